@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The whole test suite from a clean clone: installs into .venv, lints, runs pytest.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/bootstrap.sh all,dev
+.venv/bin/ruff check .
+.venv/bin/ruff format --check .
+exec .venv/bin/python -m pytest "$@"
