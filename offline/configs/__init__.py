@@ -1,0 +1,1 @@
+"""Packaged YAML build configurations (``default.yaml`` and ``family_<x>.yaml`` overrides)."""

@@ -1,0 +1,81 @@
+# Default offline build configuration (paper section IV, appendix A). Family files (family_<x>.yaml)
+# override parts of it; `python -m offline build --set key.path=value` overrides single keys.
+family: a
+seed: 0
+grid:
+  n_mu: 5            # mu levels (installed servers)
+  n_psi: 5           # psi points (SLA setpoints; several psi dimensions share this many points)
+env:
+  days: 1            # episode length of training envs (96 x 15-minute steps per day)
+  eval_days: 1       # episode length for scoring / quality evaluation
+  eval_seed: 1000    # workload/weather seed of evaluation episodes (never a training seed)
+sla:
+  temperature_tolerance: 0.1   # C of mean violation an expert may have and still "meet the SLA"
+  humidity_tolerance: 0.5      # %RH (family c)
+objective:
+  # scalar objective per spec (lower is better): energy_weight * HVAC energy / IT energy
+  # + water_weight * water (L) / IT energy (kWh); families set the weights for their objective.
+  energy_weight: 1.0
+  water_weight: 0.0
+reward:
+  proposer: grammar  # grammar | llm
+  scoring: boundary  # boundary (paper) | interior (ablation "w/o bound": random interior specs)
+  iterations: 5
+  candidates: 5      # N per iteration
+  top_k: 3
+  train_steps: 150000  # short-policy PPO steps per (candidate, boundary spec)
+  seed: 0
+  llm:
+    url: null         # or env DCOPILOT_LLM_URL (an OpenAI-compatible base URL, e.g. http://127.0.0.1:8000/v1)
+    model: null       # or env DCOPILOT_LLM_MODEL
+    api_key: null     # or env DCOPILOT_LLM_API_KEY
+    timeout_s: 60
+    retries: 3
+    temperature: 0.8
+    max_tokens: 1200
+experts:
+  algo: ppo
+  total_steps: 600000
+  n_envs: 16
+  retries: 1          # an expert that misses its SLA is retrained (new seed, 1.5x steps) this many times
+  ppo:
+    learning_rate: 0.0003
+    n_steps: 256
+    batch_size: 1024
+    n_epochs: 5
+    gamma: 0.95
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    log_std_init: -2.0
+    net_arch: [64, 64]
+  baseline_search:
+    levels: 5         # grid levels per action dimension for the best-constant-action search
+    refine: 2         # local refinement rounds around the best point
+rollouts:
+  seeds: 3            # workload/weather seeds per spec
+  days: 2
+  noise_std: [0.0, 0.15, 0.3]   # executed-action noise (normalised units); labels are the clean action
+distill:
+  seeds: [0, 1, 2]    # distillation seeds (the artefact ships the first; all are evaluated)
+  main_hidden: [64, 64]
+  embed_dim: 32
+  hyper_hidden: [256, 256]
+  cpn_hidden: [256, 256]
+  epochs: 200
+  batch_size: 2048
+  lr: 0.001
+  weight_decay: 0.00001
+  patience: 25        # early stopping on the held-out validation NLL
+  val_specs: 6        # interior specs (off the grid) with their own expert-labelled rollouts for validation
+  val_seed: 777
+evaluation:
+  heldout_specs: 20
+  heldout_seed: 4242
+  retrain_experts: 8   # held-out specs that also get a freshly trained expert (the oracle)
+executor:
+  kind: local          # local | ray
+  workers: null        # default: all cores
+  address: null        # ray cluster address (null: start a local ray)
+output:
+  dir: models
