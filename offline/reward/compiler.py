@@ -7,7 +7,7 @@ A reward form is a short program in a tiny, whitelisted subset of Python express
 
 Allowed: numeric constants; bare names of the family's observations, actions, plant metrics, psi
 parameters, SLA constants (``temperature_band``, ``humidity_band``) and ``pi``; names assigned earlier in
-the same program; ``+ - * / // % **``, unary ``- +``; comparisons (``<``, ``<=``, ... chained too, giving 0/1);
+the same program; ``+ - * / // % **``, unary ``- +``; comparisons (chained too, giving 0/1);
 ``and``/``or``/``not``; ``x if cond else y``; calls to ``abs``, ``min``, ``max`` (elementwise, 2+ arguments),
 ``clip(x, lo, hi)``, ``exp`` and ``sqrt``. Statements are single-name assignments and one final expression
 (``reward = ...`` as the last statement is accepted too).
