@@ -1,4 +1,4 @@
-"""Task-family specifications: named, unit-annotated observations, actions, metrics and the (mu, psi) envelope.
+"""Task-family specifications: named, unit-annotated observations, actions, metrics, the (mu, psi) envelope.
 
 Everything a controller, the offline pipeline or an artefact manifest needs to know about a family's
 interface lives here, so names and bounds are defined once.
@@ -184,7 +184,7 @@ class FamilySpec:
         return lo + (np.asarray(o, dtype=np.float64) + 1.0) * 0.5 * (hi - lo)
 
     def physical_to_obs(self, x: np.ndarray | Mapping[str, float]) -> np.ndarray:
-        """Map physical observations to the normalised float32 RL observation (may exceed [-1, 1] slightly)."""
+        """Map physical observations to the normalised float32 RL observation (may exceed [-1, 1])."""
         x = self._as_array(x, self.observations, "observation")
         lo, hi = self._bounds(self.observations)
         return (2.0 * (x - lo) / (hi - lo) - 1.0).astype(np.float32)

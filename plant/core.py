@@ -1,0 +1,259 @@
+"""`DCManager`: a batch of scenes of one family with their own (mu, psi), workload and weather clocks.
+
+This is the numpy-facing simulator used by the gymnasium env (batch of one), the SB3 vector env and the BMS
+emulator. It owns the state arrays, resets scenes from a numpy Generator, calls the numba kernel and turns its
+outputs into named observations and metrics (physical units).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from plant import physics, psychro
+from plant.scene import Scene, load_scene
+from plant.spec import FamilySpec, SpecError, get_family
+from plant.weather import load_weather
+from plant.workload import WorkloadConfig, workload_schedule
+
+STEP_SECONDS = 900.0
+STEPS_PER_DAY = 96
+DEFAULT_SUBSTEP_SECONDS = 60.0
+
+# Metrics that are means over time vs. totals over an episode.
+TOTAL_METRICS = ("water", "evaporation", "drift", "blowdown", "it_energy", "hvac_energy")
+
+
+class PlantError(ValueError):
+    """Bad input to the simulator (non-finite action, malformed batch)."""
+
+
+class DCManager:
+    """Batched simulation of `n` scenes of one family (see plant.physics for the physics)."""
+
+    def __init__(
+        self,
+        family: str | FamilySpec,
+        mus: Sequence[Any],
+        psis: Sequence[Any],
+        days: float = 1.0,
+        substep_seconds: float = DEFAULT_SUBSTEP_SECONDS,
+        scene: Scene | str | None = None,
+        workload: WorkloadConfig | None = None,
+        start_day: int | None = None,
+    ) -> None:
+        self.spec = family if isinstance(family, FamilySpec) else get_family(family)
+        if len(mus) != len(psis) or len(mus) == 0:
+            raise SpecError(f"need as many mu as psi values (got {len(mus)} and {len(psis)}), at least one")
+        self.n = len(mus)
+        self.mu = [self.spec.parse_mu(m) for m in mus]
+        self.psi = [self.spec.parse_psi(p) for p in psis]
+        if days <= 0 or not np.isfinite(days):
+            raise SpecError(f"days must be a positive number, got {days!r}")
+        self.days = float(days)
+        self.episode_steps = max(1, round(self.days * STEPS_PER_DAY))
+        n_sub = round(STEP_SECONDS / substep_seconds)
+        if n_sub < 1 or abs(n_sub * substep_seconds - STEP_SECONDS) > 1e-6:
+            raise SpecError(f"substep_seconds must divide {STEP_SECONDS:g} s, got {substep_seconds!r}")
+        self.n_sub = n_sub
+        if scene is None:
+            scene = self.spec.scene
+        self.scene = load_scene(scene) if isinstance(scene, str) else scene
+        self.params = self.scene.params()
+        self.weather = load_weather(self.scene.weather_file)
+        self.wx = self.weather.table()
+        self.workload_cfg = workload or WorkloadConfig()
+        self.start_day = start_day
+        self.plant_mode = 1 if "chilled_water_setpoint" in self.spec.action_names else 0
+        self.servers = np.array([m["server_units"] for m in self.mu], dtype=np.float64)
+        self.psi_arrays = {k: np.array([p[k] for p in self.psi]) for k in self.spec.psi_names}
+        self.state = np.zeros((self.n, physics.N_STATE))
+        self.minute = np.zeros(self.n)
+        self.step_idx = np.zeros(self.n, dtype=np.int64)
+        self.schedule = np.zeros((self.n, self.episode_steps + 2))
+        self.out = np.zeros((self.n, physics.N_OUT))
+        self._act = np.zeros((self.n, physics.N_ACT))
+        self._act_index = [
+            {
+                "supply_air_temperature_setpoint": physics.A_TSA,
+                "airflow_fraction": physics.A_FLOW,
+                "dehumidifier_command": physics.A_DH,
+                "chilled_water_setpoint": physics.A_CHW,
+                "tower_fan_speed": physics.A_TOWER,
+            }[name]
+            for name in self.spec.action_names
+        ]
+        self.metrics: dict[str, np.ndarray] = {}
+        self._accum: dict[str, np.ndarray] = {}
+
+    # --- spec changes (server installation, SLA change) ---------------------------------------------------
+    def set_mu(self, i: int, mu: Any) -> None:
+        self.mu[i] = self.spec.parse_mu(mu)
+        self.servers[i] = self.mu[i]["server_units"]
+
+    def set_psi(self, i: int, psi: Any) -> None:
+        self.psi[i] = self.spec.parse_psi(psi)
+        for k in self.spec.psi_names:
+            self.psi_arrays[k][i] = self.psi[i][k]
+
+    # --- reset ---------------------------------------------------------------------------------------------
+    def reset_one(self, i: int, rng: np.random.Generator) -> None:
+        """New episode for scene i: seeded start day and workload, initial state near the setpoint."""
+        day = self.start_day if self.start_day is not None else int(rng.integers(0, 365))
+        self.minute[i] = day * 1440.0
+        self.step_idx[i] = 0
+        self.schedule[i] = workload_schedule(rng, self.episode_steps + 2, day * 24.0, self.workload_cfg)
+        sp = self.psi[i]["temperature_setpoint"]
+        ta = sp + rng.uniform(-0.5, 0.5)
+        p = self.params
+        p_it = self.servers[i] * (
+            p[physics.P_IDLE] + (p[physics.P_PEAK] - p[physics.P_IDLE]) * self.schedule[i, 0]
+        )
+        tm = ta + (1.0 - p[physics.P_F_AIR]) * p_it / p[physics.P_K_MASS]
+        rh = self.psi[i].get("humidity_setpoint", 50.0) / 100.0 + rng.uniform(-0.03, 0.03)
+        w = float(psychro.humidity_ratio_from_rh(ta, rh, psychro.P_STD))
+        _db, _, _, wb = (float(v) for v in self.wx[int(day * 24) % self.wx.shape[0]])
+        self.state[i] = (ta, tm, w, wb + 4.0)
+        # the observation before the first step: a typical 10 K coil temperature drop
+        self.out[i] = 0.0
+        self.out[i, physics.OUT["zone_air_temperature"]] = ta
+        self.out[i, physics.OUT["zone_relative_humidity"]] = 100.0 * rh
+        self.out[i, physics.OUT["supply_air_temperature"]] = ta - 10.0
+        self.out[i, physics.OUT["it_power"]] = p_it
+        self.out[i, physics.OUT["chilled_water_temperature"]] = 10.0
+        self.out[i, physics.OUT["condenser_water_temperature"]] = wb + 4.0
+        self._set_outdoor(i)
+        for acc in self._accum.values():
+            acc[i] = 0.0
+
+    def _set_outdoor(self, i: int) -> None:
+        db, w, pres, wb = self.wx[int(self.minute[i] // 60) % self.wx.shape[0]]
+        self.out[i, physics.OUT["outdoor_dry_bulb"]] = db
+        self.out[i, physics.OUT["outdoor_wet_bulb"]] = wb
+        self.out[i, physics.OUT["outdoor_relative_humidity"]] = 100.0 * psychro.relative_humidity(db, w, pres)
+
+    # --- step ----------------------------------------------------------------------------------------------
+    def set_actions(self, act_phys: np.ndarray) -> None:
+        """Physical actions (n, n_actions) in family order; non-finite values raise PlantError."""
+        a = np.asarray(act_phys, dtype=np.float64).reshape(self.n, len(self._act_index))
+        if not np.all(np.isfinite(a)):
+            bad = np.argwhere(~np.isfinite(a))[0]
+            raise PlantError(
+                f"action {self.spec.action_names[bad[1]]!r} of scene {bad[0]} is not finite ({a[tuple(bad)]})"
+            )
+        lo = np.array([v.low for v in self.spec.actions])
+        hi = np.array([v.high for v in self.spec.actions])
+        a = np.clip(a, lo, hi)
+        self._act[:] = 0.0
+        if self.plant_mode == 0:
+            self._act[:, physics.A_TOWER] = self.params[physics.P_TW_DEFAULT]
+        for j, k in enumerate(self._act_index):
+            self._act[:, k] = a[:, j]
+        self.applied_actions = a
+
+    def step(self) -> dict[str, np.ndarray]:
+        """Advance every scene one control step with the actions set; returns metrics by name."""
+        rows = np.arange(self.n)
+        util = self.schedule[rows, self.step_idx]
+        physics.dc_step(
+            self.params,
+            self.state,
+            self._act,
+            self.servers,
+            util,
+            self.minute,
+            self.wx,
+            self.plant_mode,
+            self.n_sub,
+            STEP_SECONDS,
+            self.out,
+        )
+        self.minute += STEP_SECONDS / 60.0
+        self.step_idx += 1
+        self.metrics = self._metrics()
+        return self.metrics
+
+    def _metrics(self) -> dict[str, np.ndarray]:
+        o = self.out
+        ix = physics.OUT
+        m = {name: o[:, ix[name]].copy() for name in physics.OUT_NAMES}
+        t = m["zone_air_temperature"]
+        sp = self.psi_arrays["temperature_setpoint"]
+        band = self.spec.sla.get("temperature_band", 1.0)
+        m["temperature_violation"] = np.maximum(0.0, np.maximum(t - (sp + band), (sp - band) - t))
+        m["temperature_error"] = t - sp
+        if "humidity_setpoint" in self.psi_arrays:
+            rh = m["zone_relative_humidity"]
+            hs = self.psi_arrays["humidity_setpoint"]
+            hb = self.spec.sla.get("humidity_band", 5.0)
+            m["humidity_violation"] = np.maximum(0.0, np.maximum(rh - (hs + hb), (hs - hb) - rh))
+        else:
+            m["humidity_violation"] = np.zeros(self.n)
+        hvac = (
+            m["crac_fan_power"]
+            + m["chiller_power"]
+            + m["chw_pump_power"]
+            + m["cw_pump_power"]
+            + m["tower_fan_power"]
+            + m["dehumidifier_power"]
+        )
+        m["hvac_power"] = hvac
+        m["hvac_energy"] = hvac * STEP_SECONDS / 3600.0
+        it = np.maximum(m["it_power"], 1e-9)
+        m["pue"] = (it + hvac) / it
+        m["water"] = m["evaporation"] + m["drift"] + m["blowdown"]
+        m["wue"] = m["water"] / np.maximum(m["it_energy"], 1e-9)
+        return m
+
+    # --- observations --------------------------------------------------------------------------------------
+    def physical_obs(self) -> np.ndarray:
+        """(n, obs_dim) observation in physical units, family order."""
+        rows = np.arange(self.n)
+        idx = np.minimum(self.step_idx, self.schedule.shape[1] - 2)
+        hour = (self.minute / 60.0) % 24.0
+        o = self.out
+        ix = physics.OUT
+        values = {
+            "zone_air_temperature": o[:, ix["zone_air_temperature"]],
+            "supply_air_temperature": o[:, ix["supply_air_temperature"]],
+            "it_power": o[:, ix["it_power"]],
+            "workload_utilisation": self.schedule[rows, idx],
+            "workload_next": self.schedule[rows, idx + 1],
+            "outdoor_dry_bulb": o[:, ix["outdoor_dry_bulb"]],
+            "outdoor_wet_bulb": o[:, ix["outdoor_wet_bulb"]],
+            "time_of_day_sin": np.sin(2.0 * np.pi * hour / 24.0),
+            "time_of_day_cos": np.cos(2.0 * np.pi * hour / 24.0),
+            "zone_relative_humidity": o[:, ix["zone_relative_humidity"]],
+            "outdoor_relative_humidity": o[:, ix["outdoor_relative_humidity"]],
+            "chilled_water_temperature": o[:, ix["chilled_water_temperature"]],
+            "condenser_water_temperature": o[:, ix["condenser_water_temperature"]],
+        }
+        return np.stack([values[n] for n in self.spec.obs_names], axis=1)
+
+    def done(self) -> np.ndarray:
+        return self.step_idx >= self.episode_steps
+
+
+def summarise(history: Sequence[dict[str, np.ndarray]] | dict[str, list[float]]) -> dict[str, float]:
+    """Episode summary of per-step metrics: time means, plus totals for energy and water (for scene 0)."""
+    if isinstance(history, dict):
+        cols = {k: np.asarray(v, dtype=float) for k, v in history.items()}
+    else:
+        cols = {k: np.array([float(np.atleast_1d(h[k])[0]) for h in history]) for k in history[0]}
+    out: dict[str, float] = {}
+    for k, v in cols.items():
+        out[f"mean_{k}"] = float(v.mean())
+    for k in TOTAL_METRICS:
+        if k in cols:
+            out[f"total_{k}"] = float(cols[k].sum())
+    if "it_energy" in cols and "hvac_energy" in cols:
+        it = cols["it_energy"].sum()
+        out["pue"] = float((it + cols["hvac_energy"].sum()) / max(it, 1e-9))
+        if "water" in cols:
+            out["wue"] = float(cols["water"].sum() / max(it, 1e-9))
+    if "temperature_error" in cols:
+        out["mae_temperature"] = float(np.abs(cols["temperature_error"]).mean())
+    out["steps"] = float(len(next(iter(cols.values()))))
+    return out
