@@ -276,17 +276,33 @@ def tower_effectiveness(p: np.ndarray, fan: float) -> float:
 
 @njit(cache=True)
 def tower_water(
-    p: np.ndarray, fan: float, q_rej: float, t_db: float, w_out: float, pres: float, t_guess: float
+    p: np.ndarray,
+    fan: float,
+    q_rej: float,
+    t_db: float,
+    w_out: float,
+    pres: float,
+    t_water: float,
+    eps: float,
 ) -> tuple[float, float, float]:
-    """Evaporation from the air-side balance (leaving air saturated), drift and blowdown, kg/s."""
+    """Evaporation from the tower's air-side balance, plus drift and blowdown, kg/s.
+
+    The air gains the rejected heat as enthalpy (h_out = h_in + Q / m_air). Its dry-bulb approaches the mean
+    water temperature with the tower effectiveness (sensible share); the rest of the enthalpy gain is
+    moisture. Air that would be supersaturated leaves saturated at h_out. So cool, dry air and more airflow
+    take a larger sensible share (less water per kWh); hot air evaporates more than Q / h_fg.
+    """
     if q_rej <= 0.0:
         return 0.0, 0.0, 0.0
     m_air = max(fan, p[P_TW_NAT]) * p[P_TW_AIR]
     h_in = enthalpy(t_db, w_out)
     h_out = h_in + q_rej / m_air
-    t_lv = saturated_temperature_from_enthalpy(h_out, pres, t_guess)
-    evap = m_air * max(0.0, saturation_humidity_ratio(t_lv, pres) - w_out)
-    evap = min(evap, q_rej / H_FG)
+    t_lv = t_db + eps * (t_water - t_db)
+    w_lv = (h_out - CP_AIR * t_lv) / (2501.0 + CP_VAP * t_lv)
+    if w_lv > saturation_humidity_ratio(t_lv, pres):
+        t_lv = saturated_temperature_from_enthalpy(h_out, pres, t_water)
+        w_lv = saturation_humidity_ratio(t_lv, pres)
+    evap = m_air * max(0.0, w_lv - w_out)
     drift = p[P_TW_DRIFT] * p[P_CWP_FLOW]
     blowdown = evap / (p[P_TW_COC] - 1.0)
     return evap, drift, blowdown
@@ -482,8 +498,9 @@ def dc_step(
             else:
                 q_coil = 0.0
             q_coil = max(q_coil, 0.0)
-            p_ch, q_rej, t_cw, _t_hot = plant_loop_substep(p, q_coil, t_chw, t_wb, tower_fan, t_cw)
-            ev, dr, bd = tower_water(p, tower_fan, q_rej, t_db, w_out, pres, t_wb + 3.0)
+            p_ch, q_rej, t_cw, t_hot = plant_loop_substep(p, q_coil, t_chw, t_wb, tower_fan, t_cw)
+            eps = tower_effectiveness(p, tower_fan)
+            ev, dr, bd = tower_water(p, tower_fan, q_rej, t_db, w_out, pres, 0.5 * (t_cw + t_hot), eps)
             p_chwp = chw_pump_power(p, q_coil)
             # accumulate (kJ or kg over the sub-step)
             e_fan += p_fan * h

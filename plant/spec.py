@@ -79,7 +79,7 @@ _ACT = {
 
 MU_SERVERS = Var("server_units", "servers", 100.0, 150.0, "installed server units in the zone")
 PSI_TEMPERATURE = Var("temperature_setpoint", "C", 22.0, 27.0, "zone temperature SLA setpoint (band +-1 C)")
-PSI_HUMIDITY = Var("humidity_setpoint", "%RH", 45.0, 55.0, "zone RH SLA setpoint (band +-5 %RH)")
+PSI_HUMIDITY = Var("humidity_setpoint", "%RH", 50.0, 60.0, "zone RH SLA setpoint (band +-5 %RH)")
 
 # Metrics reported in every step's info (name -> unit).
 METRICS: dict[str, str] = {

@@ -47,14 +47,14 @@ building:
         min_flow_fraction: {value: 0.3, unit: "1"}
       - name: cw-pump
         loop: {value: condenser, unit: loop}
-        design_flow: {value: 14, unit: kg/s}
-        design_power: {value: 3.5, unit: kW}
+        design_flow: {value: 8, unit: kg/s}
+        design_power: {value: 2.5, unit: kW}
         min_flow_fraction: {value: 1.0, unit: "1"}
     towers:
       - name: tower-1
         design_airflow: {value: 14, unit: kg/s}
         design_fan_power: {value: 5.5, unit: kW}
-        ntu_design: {value: 2.2, unit: "1"}
+        ntu_design: {value: 1.2, unit: "1"}
         ntu_airflow_exponent: {value: 0.6, unit: "1"}
         natural_draft_fraction: {value: 0.12, unit: "1"}
         drift_fraction: {value: 0.0002, unit: "1"}              # of circulating water

@@ -12,7 +12,7 @@ building:
       mass_air_conductance: {value: 30, unit: kW/K}
       it_heat_to_air_fraction: {value: 0.6, unit: "1"}          # server exhaust heat straight into room air
       envelope_ua: {value: 0.6, unit: kW/K}
-      outdoor_air_flow: {value: 0.5, unit: kg/s}                # ventilation air (humid)
+      outdoor_air_flow: {value: 0.3, unit: kg/s}                # ventilation air (humid)
       racks:
         - name: rack-row-A
           count: {value: 10, unit: racks}
@@ -32,8 +32,8 @@ building:
           contact_factor: {value: 0.85, unit: "1"}
           evaporator_temperature: {value: 6.0, unit: C}
           rated_power: {value: 4.0, unit: kW}
-          humidifier_capacity: {value: 12.0, unit: kg/h}
-          humidifier_power: {value: 1.2, unit: kW}
+          humidifier_capacity: {value: 25.0, unit: kg/h}
+          humidifier_power: {value: 2.0, unit: kW}
   plant:
     chilled_water_reset_offset: {value: 6.0, unit: K}          # families a-c: chw setpoint = supply setpoint - offset
     chillers:
@@ -54,14 +54,14 @@ building:
         min_flow_fraction: {value: 0.3, unit: "1"}
       - name: cw-pump
         loop: {value: condenser, unit: loop}
-        design_flow: {value: 14, unit: kg/s}
-        design_power: {value: 3.5, unit: kW}
+        design_flow: {value: 8, unit: kg/s}
+        design_power: {value: 2.5, unit: kW}
         min_flow_fraction: {value: 1.0, unit: "1"}
     towers:
       - name: tower-1
         design_airflow: {value: 14, unit: kg/s}
         design_fan_power: {value: 5.5, unit: kW}
-        ntu_design: {value: 2.2, unit: "1"}
+        ntu_design: {value: 1.2, unit: "1"}
         ntu_airflow_exponent: {value: 0.6, unit: "1"}
         natural_draft_fraction: {value: 0.12, unit: "1"}
         drift_fraction: {value: 0.0002, unit: "1"}              # of circulating water
