@@ -23,7 +23,8 @@ reward:
   iterations: 5
   candidates: 5      # N per iteration
   top_k: 3
-  train_steps: 150000  # short-policy PPO steps per (candidate, boundary spec)
+  train_steps: 100000  # short-policy PPO steps per (candidate, boundary spec)
+  fixed_source: null   # a reward-form source to use as is (skips evolution)
   seed: 0
   llm:
     url: null         # or env DCOPILOT_LLM_URL (an OpenAI-compatible base URL, e.g. http://127.0.0.1:8000/v1)
@@ -37,6 +38,7 @@ experts:
   algo: ppo
   total_steps: 600000
   n_envs: 16
+  distil_failed: false  # distil experts that miss their SLA anyway (they are always reported)
   retries: 1          # an expert that misses its SLA is retrained (new seed, 1.5x steps) this many times
   ppo:
     learning_rate: 0.0003
@@ -52,6 +54,7 @@ experts:
   baseline_search:
     levels: 5         # grid levels per action dimension for the best-constant-action search
     refine: 2         # local refinement rounds around the best point
+    episodes: 2       # evaluation episodes per candidate action
 rollouts:
   seeds: 3            # workload/weather seeds per spec
   days: 2
@@ -67,7 +70,7 @@ distill:
   lr: 0.001
   weight_decay: 0.00001
   patience: 25        # early stopping on the held-out validation NLL
-  val_specs: 6        # interior specs (off the grid) with their own expert-labelled rollouts for validation
+  val_specs: 4        # interior specs (off the grid) with their own expert-labelled rollouts for validation
   val_seed: 777
 evaluation:
   heldout_specs: 20

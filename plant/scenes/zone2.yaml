@@ -7,9 +7,9 @@ building:
   rooms:
     - name: zone2
       air_volume: {value: 1500, unit: m3}
-      air_capacity_multiplier: {value: 3.0, unit: "1"}          # furniture, raised floor, cable trays
+      air_capacity_multiplier: {value: 1.0, unit: "1"}          # furnishings belong to the mass node
       mass_heat_capacity: {value: 60, unit: MJ/K}              # servers, racks, slab (equipment/structure node)
-      mass_air_conductance: {value: 30, unit: kW/K}
+      mass_air_conductance: {value: 40, unit: kW/K}
       it_heat_to_air_fraction: {value: 0.6, unit: "1"}          # server exhaust heat straight into room air
       envelope_ua: {value: 0.6, unit: kW/K}
       outdoor_air_flow: {value: 0.3, unit: kg/s}                # ventilation air (humid)

@@ -1,0 +1,99 @@
+"""``python -m offline build --family {a..e|all}`` (console script ``dcopilot-offline``)."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from offline.common.config import ConfigError, load_config
+
+FAMILIES = ("a", "b", "c", "d", "e")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="dcopilot-offline", description="DCoPilot offline pipeline")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    b = sub.add_parser("build", help="build the hypernetwork artefact of one or all families")
+    b.add_argument("--family", required=True, choices=[*FAMILIES, "all"])
+    b.add_argument("--config", help="YAML file merged over the packaged defaults")
+    b.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override, e.g. grid.n_mu=3"
+    )
+    b.add_argument("--grid", help="grid size MUxPSI, e.g. 5x5")
+    b.add_argument("--iterations", type=int, help="reward-evolution iterations")
+    b.add_argument("--candidates", type=int, help="reward candidates per iteration")
+    b.add_argument("--reward-steps", type=int, help="PPO steps per candidate and scoring spec")
+    b.add_argument("--expert-steps", type=int, help="PPO steps per expert")
+    b.add_argument("--epochs", type=int, help="distillation epochs (max; early stopping)")
+    b.add_argument("--seed", type=int)
+    b.add_argument("--proposer", choices=["grammar", "llm"])
+    b.add_argument("--scoring", choices=["boundary", "interior"], help="interior = ablation w/o boundary")
+    b.add_argument("--executor", choices=["local", "ray", "serial"])
+    b.add_argument("--workers", type=int, help="executor workers (default: all cores)")
+    b.add_argument("--ray-address", help="Ray cluster address (default: start a local Ray)")
+    b.add_argument("--out", help="artefact folder (default models/<family>); with --family all, a parent")
+    b.add_argument("--work-dir", help="scratch folder for pools and logs (default runs/build_<family>)")
+    return p
+
+
+def _overrides(args: argparse.Namespace) -> list[str]:
+    o = list(args.set)
+    if args.grid:
+        try:
+            m, s = (int(x) for x in args.grid.lower().split("x"))
+        except ValueError:
+            raise ConfigError(f"--grid must look like 5x5, got {args.grid!r}") from None
+        o += [f"grid.n_mu={m}", f"grid.n_psi={s}"]
+    for flag, key in (
+        ("iterations", "reward.iterations"),
+        ("candidates", "reward.candidates"),
+        ("reward_steps", "reward.train_steps"),
+        ("expert_steps", "experts.total_steps"),
+        ("epochs", "distill.epochs"),
+        ("seed", "seed"),
+        ("proposer", "reward.proposer"),
+        ("scoring", "reward.scoring"),
+        ("executor", "executor.kind"),
+        ("workers", "executor.workers"),
+        ("ray_address", "executor.address"),
+    ):
+        v = getattr(args, flag)
+        if v is not None:
+            o.append(f"{key}={v}")
+    return o
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(argv)
+    from offline.pipeline import build_family
+
+    fams = FAMILIES if args.family == "all" else (args.family,)
+    command = "python -m offline " + " ".join(shlex.quote(a) for a in argv)
+    results = []
+    t0 = time.perf_counter()
+    for f in fams:
+        try:
+            cfg = load_config(f, args.config, _overrides(args))
+        except ConfigError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        out = None
+        if args.out:
+            out = Path(args.out) / f if args.family == "all" else Path(args.out)
+        work = None
+        if args.work_dir:
+            work = Path(args.work_dir) / f if args.family == "all" else Path(args.work_dir)
+        results.append(build_family(f, cfg, out_dir=out, work_dir=work, command=command))
+    if len(results) > 1:
+        print(f"built {len(results)} families in {time.perf_counter() - t0:.0f} s:")
+        for r in results:
+            print(f"  {r['family']}: {r['artefact']} ({r['timings']['total makespan']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

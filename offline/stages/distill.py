@@ -1,0 +1,206 @@
+"""Stage 5: distillation of the trajectory pool into the hypernetwork ``H(e) -> theta`` (and the CPN).
+
+Both minimise the Gaussian negative log-likelihood of the pool's (clean expert) actions. Validation uses a
+separate pool from experts trained at interior specs that are not on the grid; training stops early when
+the validation NLL has not improved for ``distill.patience`` epochs and the best-validation weights are
+kept. Curves go to CSV and PNG.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def dense_forward(theta, obs, mspec):
+    """Main-policy forward of ONE flat theta (P,) on rows ``obs`` (B, obs_dim) with dense layers; the same
+    layout and maths as ``service.policy_model.hypernet.main_policy_forward`` (a test checks they agree)."""
+    import torch
+    import torch.nn.functional as F
+
+    from service.policy_model.hypernet import LOG_STD_MAX, LOG_STD_MIN
+
+    p = {name: theta[a:b].reshape(shape) for name, a, b, shape in mspec.param_slices()}
+    act = torch.tanh if mspec.activation == "tanh" else torch.relu
+    h = obs
+    for i in range(mspec.n_hidden_layers):
+        h = act(F.linear(h, p[f"l{i}.weight"], p[f"l{i}.bias"]))
+    mean = F.linear(h, p["mu.weight"], p["mu.bias"])
+    log_std = p["log_std"].clamp(LOG_STD_MIN, LOG_STD_MAX).expand_as(mean)
+    return mean, log_std
+
+
+def _tensors(pool: Mapping[str, np.ndarray], low: np.ndarray, high: np.ndarray, n_mu: int):
+    import torch
+
+    e = np.asarray(pool["e"], dtype=np.float64)
+    e_n = (2.0 * (e - low) / (high - low) - 1.0).astype(np.float32)
+    return (
+        torch.from_numpy(e_n[:, :n_mu].copy()),
+        torch.from_numpy(e_n[:, n_mu:].copy()),
+        torch.from_numpy(np.asarray(pool["obs"], dtype=np.float32)),
+        torch.from_numpy(np.asarray(pool["action"], dtype=np.float32)),
+    )
+
+
+def train_model(item: dict[str, Any]) -> dict[str, Any]:
+    """Train one model (``item["kind"]`` = "hyper" or "cpn") on ``item["pool"]``, validating on
+    ``item["val_pool"]``. Returns the best-validation state dict (numpy), the curves and timings."""
+    import torch
+
+    from service.policy_model.architecture import MainPolicySpec
+    from service.policy_model.hypernet import (
+        ConditionalPolicyNetwork,
+        HyperNetwork,
+        gaussian_nll,
+    )
+
+    torch.set_num_threads(int(item.get("threads", 1)))
+    dc = item["distill"]
+    seed = int(item["seed"])
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    low, high = np.asarray(item["low"]), np.asarray(item["high"])
+    n_mu, n_psi = int(item["n_mu"]), int(item["n_psi"])
+    obs_dim, act_dim = int(item["obs_dim"]), int(item["act_dim"])
+    mspec = MainPolicySpec(obs_dim, act_dim, tuple(dc["main_hidden"]))
+    tr = _tensors(item["pool"], low, high, n_mu)
+    va = _tensors(item["val_pool"], low, high, n_mu)
+    if item["kind"] == "hyper":
+        model = HyperNetwork(
+            n_mu, n_psi, mspec, embed_dim=int(dc["embed_dim"]), hidden=tuple(dc["hyper_hidden"])
+        )
+
+        def nll(mu_n, psi_n, obs, act):
+            # one theta per distinct spec in the batch; each spec's rows then go through ordinary dense
+            # layers (much cheaper than a per-row batched matmul over (B, n_params) weights)
+            e = torch.cat([mu_n, psi_n], 1)
+            uniq, inv = torch.unique(e, dim=0, return_inverse=True)
+            theta = model(uniq[:, :n_mu], uniq[:, n_mu:])
+            order = torch.argsort(inv)
+            counts = torch.bincount(inv, minlength=uniq.shape[0]).tolist()
+            obs_s, act_s = obs[order], act[order]
+            means, stds, o = [], [], 0
+            for g, c in enumerate(counts):
+                if c == 0:
+                    continue
+                m, ls = dense_forward(theta[g], obs_s[o : o + c], mspec)
+                means.append(m)
+                stds.append(ls)
+                o += c
+            mean, log_std = torch.cat(means), torch.cat(stds)
+            loss = gaussian_nll(mean, log_std, act_s)
+            out_mean = torch.empty_like(mean)
+            out_mean[order] = mean
+            return loss, out_mean
+
+    else:
+        model = ConditionalPolicyNetwork(n_mu, n_psi, obs_dim, act_dim, hidden=tuple(dc["cpn_hidden"]))
+
+        def nll(mu_n, psi_n, obs, act):
+            mean, log_std = model(mu_n, psi_n, obs)
+            return gaussian_nll(mean, log_std, act), mean
+
+    opt = torch.optim.AdamW(model.parameters(), lr=float(dc["lr"]), weight_decay=float(dc["weight_decay"]))
+    epochs, bs, patience = int(dc["epochs"]), int(dc["batch_size"]), int(dc["patience"])
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(
+        opt, T_max=max(1, epochs), eta_min=float(dc["lr"]) * 0.05
+    )
+    n = tr[0].shape[0]
+    curves: list[dict[str, float]] = []
+    best, best_state, best_epoch, bad = float("inf"), None, -1, 0
+    t0 = time.perf_counter()
+    for ep in range(epochs):
+        model.train()
+        perm = torch.from_numpy(rng.permutation(n))
+        tot, cnt = 0.0, 0
+        for b in range(0, n, bs):
+            ix = perm[b : b + bs]
+            loss, _ = nll(tr[0][ix], tr[1][ix], tr[2][ix], tr[3][ix])
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
+            opt.step()
+            tot += loss.item() * len(ix)
+            cnt += len(ix)
+        sched.step()
+        model.eval()
+        with torch.no_grad():
+            vl, vmean = nll(*va)
+            vmae = float((vmean.clamp(-1, 1) - va[3]).abs().mean())
+        curves.append({"epoch": ep, "train_nll": tot / cnt, "val_nll": float(vl), "val_action_mae": vmae})
+        if float(vl) < best - 1e-4:
+            best, best_epoch, bad = float(vl), ep, 0
+            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+        else:
+            bad += 1
+            if bad >= patience:
+                break
+    assert best_state is not None
+    return {
+        "kind": item["kind"],
+        "seed": seed,
+        "state": {k: v.numpy() for k, v in best_state.items()},
+        "config": model.config(),
+        "curves": curves,
+        "best_epoch": best_epoch,
+        "best_val_nll": best,
+        "epochs_run": len(curves),
+        "train_s": time.perf_counter() - t0,
+    }
+
+
+def write_curves(results: Sequence[Mapping[str, Any]], folder: str | Path) -> list[str]:
+    """``curves_<kind>.csv`` (all seeds) and ``curves.png``; returns the file names written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder = Path(folder)
+    names = []
+    for kind in sorted({r["kind"] for r in results}):
+        fname = f"curves_{kind}.csv"
+        with open(folder / fname, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["seed", "epoch", "train_nll", "val_nll", "val_action_mae"])
+            for r in results:
+                if r["kind"] != kind:
+                    continue
+                for c in r["curves"]:
+                    w.writerow(
+                        [
+                            r["seed"],
+                            c["epoch"],
+                            f"{c['train_nll']:.5f}",
+                            f"{c['val_nll']:.5f}",
+                            f"{c['val_action_mae']:.5f}",
+                        ]
+                    )
+        names.append(fname)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for r in results:
+        ep = [c["epoch"] for c in r["curves"]]
+        style = "-" if r["kind"] == "hyper" else "--"
+        lab = f"{'HyperNet' if r['kind'] == 'hyper' else 'CPN'} seed {r['seed']}"
+        axes[0].plot(ep, [c["train_nll"] for c in r["curves"]], style, label=f"{lab} train", alpha=0.6)
+        axes[0].plot(ep, [c["val_nll"] for c in r["curves"]], style, label=f"{lab} val")
+        axes[1].plot(ep, [c["val_action_mae"] for c in r["curves"]], style, label=lab)
+    axes[0].set_xlabel("epoch")
+    axes[0].set_ylabel("NLL")
+    axes[0].set_title("NLL (validation: held-out interior specs)")
+    axes[1].set_xlabel("epoch")
+    axes[1].set_ylabel("|a - a_expert| (normalised)")
+    axes[1].set_title("validation action MAE")
+    axes[0].legend(fontsize=6)
+    axes[1].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(folder / "curves.png", dpi=90)
+    plt.close(fig)
+    names.append("curves.png")
+    return names

@@ -1,0 +1,87 @@
+"""Stage 4 (paper step 7): the trajectory pool ``(e, s, a)``.
+
+All experts run at once in one vectorised plant: env ``i`` runs spec ``spec_index[i]`` with its own seed
+and action-noise level, and the batched main-policy forward computes every env's expert action in one
+einsum per step (cost grows sub-linearly in the number of specs). The executed action is
+``clip(expert + N(0, sigma), -1, 1)``; the recorded label is always the expert's clean (deterministic)
+action, so noisy rollouts widen state coverage without teaching the noise (issue 3's feasibility study).
+
+Pool format (``pool.npz``, all float32 unless noted; N samples):
+
+- ``e`` (N, n_mu + n_psi): spec in physical units, order ``mu_names + psi_names``
+- ``spec_index`` (N,) int32: row into ``specs`` (the JSON list in ``pool_specs.json``)
+- ``obs`` (N, obs_dim): the plant-normalised observation (== the artefact's normalisation)
+- ``action`` (N, act_dim): the expert's clean action, normalised to [-1, 1]
+- ``seed`` (N,) int32: workload/weather seed index; ``noise_std`` (N,): executed-action noise;
+  ``t`` (N,) int32: control step within the episode
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from offline.common.policy import theta_policy
+from offline.common.types import Spec
+from offline.stages.simulate import run_episodes
+from plant.spec import FamilySpec
+from service.policy_model.architecture import MainPolicySpec
+
+
+def collect_pool(
+    family: FamilySpec,
+    specs: Sequence[Spec],
+    thetas: np.ndarray,
+    mspec: MainPolicySpec,
+    cfg: Mapping[str, Any],
+    seed: int,
+) -> dict[str, np.ndarray]:
+    rc = cfg["rollouts"]
+    n_seeds = int(rc["seeds"])
+    noises = [float(x) for x in rc["noise_std"]]
+    env_spec, env_seed, env_noise = [], [], []
+    for si in range(len(specs)):
+        for k in range(n_seeds):
+            for nz in noises:
+                env_spec.append(si)
+                env_seed.append(k)
+                env_noise.append(nz)
+    env_spec_a = np.array(env_spec)
+    pol = theta_policy(thetas, env_spec_a, mspec)
+    _, rec = run_episodes(
+        family,
+        [specs[i] for i in env_spec],
+        pol,
+        seed=seed,
+        days=float(rc["days"]),
+        noise_std=np.array(env_noise),
+        record=True,
+        noise_seed=seed + 1,
+        env_seeds=[seed + k for k in env_seed],
+    )
+    assert rec is not None
+    T, n = rec["obs"].shape[:2]
+    e = np.stack([s.vector() for s in specs]).astype(np.float32)
+    idx = np.tile(env_spec_a, T)
+    return {
+        "e": e[idx],
+        "spec_index": idx.astype(np.int32),
+        "obs": rec["obs"].reshape(T * n, -1),
+        "action": rec["action"].reshape(T * n, -1),
+        "seed": np.tile(np.array(env_seed), T).astype(np.int32),
+        "noise_std": np.tile(np.array(env_noise), T).astype(np.float32),
+        "t": np.repeat(np.arange(T), n).astype(np.int32),
+    }
+
+
+def save_pool(pool: Mapping[str, np.ndarray], specs: Sequence[Spec], folder: str | Path, name: str) -> Path:
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.npz"
+    np.savez_compressed(path, **pool)
+    (folder / f"{name}_specs.json").write_text(json.dumps([s.as_dict() for s in specs], indent=1))
+    return path

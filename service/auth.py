@@ -1,0 +1,112 @@
+"""API keys (stored as sha256 hashes) and roles.
+
+Roles and what they may do:
+
+| permission | viewer | integrator | operator | admin |
+| --- | --- | --- | --- | --- |
+| read (families, zones, specs, history) | yes | yes | yes | yes |
+| control (telemetry, actions, weights download) | | yes | | yes |
+| specs (create zones, post specs, weights download) | | | yes | yes |
+"""
+
+from __future__ import annotations
+
+import hashlib
+import secrets
+import threading
+import time
+from dataclasses import dataclass
+from enum import StrEnum
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session, sessionmaker
+
+from service.db.models import ApiKey, utcnow
+from service.settings import ROLES
+
+
+class Permission(StrEnum):
+    READ = "read"
+    CONTROL = "control"
+    SPECS = "specs"
+    WEIGHTS = "weights"
+
+
+GRANTS: dict[str, frozenset[Permission]] = {
+    "viewer": frozenset({Permission.READ}),
+    "integrator": frozenset({Permission.READ, Permission.CONTROL, Permission.WEIGHTS}),
+    "operator": frozenset({Permission.READ, Permission.SPECS, Permission.WEIGHTS}),
+    "admin": frozenset(Permission),
+}
+
+
+@dataclass(frozen=True)
+class Principal:
+    name: str
+    role: str
+
+    def can(self, permission: Permission) -> bool:
+        return permission in GRANTS.get(self.role, frozenset())
+
+
+ANONYMOUS_VIEWER = Principal("anonymous", "viewer")
+DEV_ADMIN = Principal("dev-admin", "admin")
+
+
+def hash_key(key: str) -> str:
+    return hashlib.sha256(key.encode()).hexdigest()
+
+
+def new_key() -> str:
+    return "dcp_" + secrets.token_urlsafe(32)
+
+
+def create_key(session: Session, role: str, name: str) -> tuple[ApiKey, str]:
+    """Store a new key (hashed) and return the row and the plain key (shown once)."""
+    if role not in ROLES:
+        raise ValueError(f"role must be one of {ROLES}")
+    key = new_key()
+    row = ApiKey(name=name, role=role, key_hash=hash_key(key), key_prefix=key[:12])
+    session.add(row)
+    session.flush()
+    return row, key
+
+
+def revoke_key(session: Session, prefix_or_id: str) -> int:
+    rows = session.scalars(
+        select(ApiKey).where(
+            (ApiKey.key_prefix == prefix_or_id)
+            | (ApiKey.id == (int(prefix_or_id) if prefix_or_id.isdigit() else -1))
+        )
+    ).all()
+    for r in rows:
+        r.revoked_at = utcnow()
+    return len(rows)
+
+
+class Authenticator:
+    """Resolves a presented key to a :class:`Principal`; DB lookups are cached for ``ttl`` seconds."""
+
+    def __init__(self, sessions: sessionmaker[Session], env_keys: list[tuple[str, str]], ttl: float) -> None:
+        self._sessions, self._ttl = sessions, ttl
+        self._env = {hash_key(k): Principal(f"env:{role}:{k[:6]}", role) for role, k in env_keys}
+        self._cache: dict[str, tuple[float, Principal | None]] = {}
+        self._lock = threading.Lock()
+
+    def authenticate(self, key: str) -> Principal | None:
+        h = hash_key(key)
+        p = self._env.get(h)
+        if p is not None:
+            return p
+        now = time.monotonic()
+        hit = self._cache.get(h)
+        if hit is not None and now - hit[0] < self._ttl:
+            return hit[1]
+        with self._sessions() as s:
+            row = s.scalar(select(ApiKey).where(ApiKey.key_hash == h))
+        p = Principal(row.name, row.role) if row is not None and row.revoked_at is None else None
+        with self._lock:
+            if len(self._cache) > 10_000:
+                self._cache.clear()
+            self._cache[h] = (now, p)
+        return p

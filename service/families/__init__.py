@@ -1,0 +1,1 @@
+"""Task families: the artefacts loaded from ``models/<family>/``."""

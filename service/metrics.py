@@ -1,0 +1,124 @@
+"""Every Prometheus metric of the service, on the service's own CollectorRegistry.
+
+Labels are bounded: family (artefact folders), source/mode/kind (fixed vocabularies), route (route
+templates) and zone (capped at ``max_zone_labels``; later zones share the label ``_other``).
+"""
+
+from __future__ import annotations
+
+import threading
+
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
+
+GENERATION_BUCKETS = (2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 5e-2, 0.1, 1.0)
+ACTION_BUCKETS = (5e-6, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 5e-3, 1e-2, 0.1)
+HTTP_BUCKETS = (1e-4, 2.5e-4, 5e-4, 1e-3, 2.5e-3, 5e-3, 1e-2, 2.5e-2, 5e-2, 0.1, 0.25, 1.0, 5.0)
+
+OVERRIDE_KINDS = (
+    "clamp",
+    "rate_limit",
+    "fallback_no_policy",
+    "fallback_missing",
+    "fallback_stale",
+    "fallback_out_of_range",
+    "fallback_sla_violation",
+)
+OTHER_ZONE = "_other"
+
+
+class ServiceMetrics:
+    def __init__(self, max_zone_labels: int = 200) -> None:
+        self.registry = r = CollectorRegistry(auto_describe=True)
+        self._max_zones = max_zone_labels
+        self._zones: set[str] = set()
+        self._lock = threading.Lock()
+
+        self.http_requests = Counter(
+            "dcopilot_http_requests", "HTTP requests", ["route", "method", "status"], registry=r
+        )
+        self.http_latency = Histogram(
+            "dcopilot_http_request_duration_seconds",
+            "HTTP request handling time in the service",
+            ["route"],
+            buckets=HTTP_BUCKETS,
+            registry=r,
+        )
+        self.generation_latency = Histogram(
+            "dcopilot_policy_generation_seconds",
+            "hypernetwork forward: spec -> main-policy weights",
+            ["family"],
+            buckets=GENERATION_BUCKETS,
+            registry=r,
+        )
+        self.action_latency = Histogram(
+            "dcopilot_action_compute_seconds",
+            "observation -> setpoints inside the service (policy forward + safety layer)",
+            ["family"],
+            buckets=ACTION_BUCKETS,
+            registry=r,
+        )
+        self.actions = Counter("dcopilot_actions", "actions served", ["family", "mode"], registry=r)
+        self.spec_revisions = Counter(
+            "dcopilot_spec_revisions", "spec revisions activated", ["family", "source"], registry=r
+        )
+        self.extrapolations = Counter(
+            "dcopilot_extrapolations", "spec revisions outside the trained envelope", ["family"], registry=r
+        )
+        self.safety_overrides = Counter(
+            "dcopilot_safety_overrides", "safety-layer overrides by kind", ["family", "kind"], registry=r
+        )
+        self.telemetry_samples = Counter(
+            "dcopilot_telemetry_samples", "telemetry samples accepted", ["family"], registry=r
+        )
+        self.step_records_dropped = Counter(
+            "dcopilot_step_records_dropped", "action step records that could not be stored", registry=r
+        )
+        self.step_queue = Gauge(
+            "dcopilot_step_record_queue", "step records waiting to be written", registry=r
+        )
+        self.policy_reloads = Counter(
+            "dcopilot_policy_cache_reloads",
+            "zone policies (re)loaded into this process",
+            ["reason"],
+            registry=r,
+        )
+        self.artefacts = Gauge(
+            "dcopilot_artefact_info", "loaded artefacts (value 1)", ["family", "version", "hash"], registry=r
+        )
+        self.artefact_errors = Gauge(
+            "dcopilot_artefact_load_errors", "artefact folders that failed to load", registry=r
+        )
+        # per zone
+        self.zone_violation = Gauge(
+            "dcopilot_zone_violation_cost",
+            "SLA violation cost of the last observation: max(0, x - upper, lower - x)",
+            ["zone", "kind"],
+            registry=r,
+        )
+        self.zone_sla_ok = Gauge(
+            "dcopilot_zone_sla_ok",
+            "1 when the last observation was inside every SLA band",
+            ["zone"],
+            registry=r,
+        )
+        self.zone_fallback = Gauge(
+            "dcopilot_zone_fallback_active",
+            "1 when the last action came from the fallback",
+            ["zone"],
+            registry=r,
+        )
+        self.zone_pue = Gauge("dcopilot_zone_pue", "last reported PUE", ["zone"], registry=r)
+        self.zone_wue = Gauge("dcopilot_zone_wue", "last reported WUE (L/kWh)", ["zone"], registry=r)
+        self.zone_mu_estimate = Gauge(
+            "dcopilot_zone_mu_estimate", "telemetry estimate of server_units", ["zone"], registry=r
+        )
+
+    def zone(self, zone_id: str) -> str:
+        """The metric label for a zone (bounded cardinality)."""
+        if zone_id in self._zones:
+            return zone_id
+        with self._lock:
+            if len(self._zones) < self._max_zones:
+                self._zones.add(zone_id)
+                return zone_id
+        return OTHER_ZONE

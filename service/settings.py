@@ -1,0 +1,97 @@
+"""All service configuration in one pydantic-settings class (environment prefix ``DCOPILOT_``)."""
+
+from __future__ import annotations
+
+from functools import cached_property
+from pathlib import Path
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+ROLES = ("viewer", "integrator", "operator", "admin")
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="DCOPILOT_", extra="ignore")
+
+    # storage ---------------------------------------------------------------------------------------------
+    database_url: str = Field(
+        "sqlite:///dcopilot.db", description="SQLAlchemy URL (SQLite file or PostgreSQL)"
+    )
+    models_dir: Path = Field(Path("models"), description="folder with one artefact folder per family")
+    migrate_on_startup: bool = True
+
+    # serving ---------------------------------------------------------------------------------------------
+    host: str = "127.0.0.1"
+    port: int = 8000
+    workers: int = 1
+    access_log: bool = True
+
+    # authentication --------------------------------------------------------------------------------------
+    api_keys: str = Field(
+        "",
+        description="bootstrap keys from the environment, 'role:key[,role:key...]'; keys made with "
+        "'python -m service create-key' live hashed in the database",
+    )
+    auth_disabled: bool = Field(False, description="development only: every request acts as admin")
+    open_reads: bool = Field(False, description="GET endpoints of families/zones/specs without a key")
+    open_metrics: bool = Field(True, description="/metrics without a key (Prometheus scrape)")
+    auth_cache_ttl_s: float = Field(
+        5.0, ge=0, description="how long a key lookup is cached (revocation delay)"
+    )
+
+    # policy cache ----------------------------------------------------------------------------------------
+    policy_cache_ttl_s: float = Field(
+        0.5, ge=0, description="how often a process re-checks a zone's version in the DB (cross-process)"
+    )
+
+    # safety layer ----------------------------------------------------------------------------------------
+    control_step_s: float = Field(900.0, gt=0, description="nominal control step (15 min)")
+    stale_after_s: float = Field(1800.0, gt=0, description="observation older than this -> fallback")
+    rate_limit_fraction: float = Field(
+        0.25, gt=0, le=1, description="max change of each action per control step, fraction of its range"
+    )
+    sla_fallback_margin_c: float = Field(
+        0.0, ge=0, description="fallback when the zone is further than this outside its temperature band"
+    )
+    sla_fallback_margin_rh: float = Field(0.0, ge=0, description="same for the humidity band (%RH)")
+    fallback_target_offset_c: float = Field(
+        1.0, description="fallback PI drives the zone air temperature to (setpoint - offset)"
+    )
+    fallback_kp: float = Field(1.5, ge=0, description="fallback PI gain, C supply per C zone error")
+    fallback_ki: float = Field(0.3, ge=0, description="fallback PI integral gain, per control step")
+
+    # telemetry -------------------------------------------------------------------------------------------
+    telemetry_auto_regenerate: bool = True
+    mu_change_threshold: float = Field(3.0, gt=0, description="server units")
+    mu_sustain_minutes: float = Field(30.0, ge=0, description="of sample time the change must persist")
+    mu_window_minutes: float = Field(60.0, gt=0, description="median window of the mu estimate")
+    telemetry_max_samples: int = Field(10_000, ge=1, description="per request")
+
+    # step records ----------------------------------------------------------------------------------------
+    step_flush_interval_s: float = Field(0.2, gt=0)
+    step_queue_max: int = Field(100_000, ge=1)
+
+    # metrics ---------------------------------------------------------------------------------------------
+    max_zone_labels: int = Field(200, ge=1, description="per-zone metric series; further zones -> '_other'")
+
+    @field_validator("api_keys")
+    @classmethod
+    def _check_keys(cls, v: str) -> str:
+        for item in filter(None, (p.strip() for p in v.split(","))):
+            role, sep, key = item.partition(":")
+            if not sep or role not in ROLES or len(key) < 16:
+                raise ValueError(
+                    f"DCOPILOT_API_KEYS entries are 'role:key' with role in {ROLES} and a key of at least "
+                    "16 characters"
+                )
+        return v
+
+    @cached_property
+    def env_keys(self) -> list[tuple[str, str]]:
+        """``[(role, key)]`` from :attr:`api_keys`."""
+        out = []
+        for item in filter(None, (p.strip() for p in self.api_keys.split(","))):
+            role, _, key = item.partition(":")
+            out.append((role, key))
+        return out

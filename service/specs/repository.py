@@ -1,0 +1,28 @@
+from __future__ import annotations
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from service.db.models import SpecRevision
+
+
+def get(session: Session, zone_id: str, revision: int) -> SpecRevision | None:
+    return session.scalar(
+        select(SpecRevision).where(SpecRevision.zone_id == zone_id, SpecRevision.revision == revision)
+    )
+
+
+def by_id(session: Session, revision_id: int | None) -> SpecRevision | None:
+    return session.get(SpecRevision, revision_id) if revision_id is not None else None
+
+
+def history(session: Session, zone_id: str, limit: int, before: int | None) -> list[SpecRevision]:
+    q = select(SpecRevision).where(SpecRevision.zone_id == zone_id)
+    if before is not None:
+        q = q.where(SpecRevision.revision < before)
+    return list(session.scalars(q.order_by(SpecRevision.revision.desc()).limit(limit)))
+
+
+def add(session: Session, rev: SpecRevision) -> None:
+    session.add(rev)
+    session.flush()

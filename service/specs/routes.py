@@ -1,0 +1,57 @@
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Path, Query
+
+from service.auth import Permission
+from service.deps import CacheDep, MetricsDep, PrincipalFor, RegistryDep, SessionDep
+from service.schemas import ERROR_RESPONSES, ZoneId
+from service.specs import service
+from service.specs.schemas import SpecCreate, SpecRevisionList, SpecRevisionOut
+
+router = APIRouter(prefix="/v1/zones/{zone_id}/specs", tags=["specs"], responses=ERROR_RESPONSES)
+ZonePath = Annotated[ZoneId, Path()]
+
+
+@router.post(
+    "",
+    status_code=201,
+    response_model=SpecRevisionOut,
+    summary="Post a spec: generate its policy and activate it",
+    description="Validates (mu, psi) against the family's trained envelope, generates the main-policy "
+    "weights with the hypernetwork (generation_ms reports the time), records the revision with who/when/why "
+    "and makes it active for every process sharing the database. Outside the envelope it is refused with "
+    "422 outside_envelope unless allow_extrapolation is true, which flags the revision.",
+)
+def post_spec(
+    zone_id: ZonePath,
+    body: SpecCreate,
+    session: SessionDep,
+    registry: RegistryDep,
+    cache: CacheDep,
+    metrics: MetricsDep,
+    principal: PrincipalFor(Permission.SPECS),
+) -> dict:
+    return service.post_spec(session, registry, cache, metrics, zone_id, body, principal.name)
+
+
+@router.get("", response_model=SpecRevisionList, summary="Revision history, newest first")
+def list_specs(
+    zone_id: ZonePath,
+    session: SessionDep,
+    _: PrincipalFor(Permission.READ),
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+    before: Annotated[int | None, Query(ge=1, description="revisions older than this")] = None,
+) -> dict:
+    return service.list_revisions(session, zone_id, limit, before)
+
+
+@router.get("/{revision}", response_model=SpecRevisionOut, summary="One revision")
+def get_spec(
+    zone_id: ZonePath,
+    revision: Annotated[int, Path(ge=1)],
+    session: SessionDep,
+    _: PrincipalFor(Permission.READ),
+) -> dict:
+    return service.get_revision(session, zone_id, revision)

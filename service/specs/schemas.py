@@ -1,0 +1,49 @@
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Literal
+
+from pydantic import BaseModel, Field
+
+from service.schemas import FiniteFloat, StrictModel, Units, VarName
+
+
+class SpecCreate(StrictModel):
+    mu: dict[VarName, FiniteFloat] | None = Field(
+        None,
+        description="dynamics parameters by name (e.g. server_units); omitted: keep the active spec's mu",
+        examples=[{"server_units": 120}],
+    )
+    psi: dict[VarName, FiniteFloat] | None = Field(
+        None,
+        description="SLA parameters by name (e.g. temperature_setpoint); omitted: keep the active psi",
+        examples=[{"temperature_setpoint": 24.0}],
+    )
+    units: Units = None
+    reason: str = Field("", max_length=500, description="why (kept in the registry)")
+    allow_extrapolation: bool = Field(
+        False, description="accept a spec outside the trained envelope; the revision is then flagged"
+    )
+
+
+class SpecRevisionOut(BaseModel):
+    zone_id: str
+    revision: int
+    mu: dict[str, float]
+    psi: dict[str, float]
+    source: Literal["operator", "telemetry"]
+    actor: str
+    reason: str
+    created_at: datetime
+    extrapolated: bool
+    envelope_violations: list[str]
+    artefact_version: str
+    artefact_hash: str
+    policy_id: str
+    generation_ms: float = Field(description="hypernetwork forward time for this revision (ms)")
+    active: bool
+
+
+class SpecRevisionList(BaseModel):
+    revisions: list[SpecRevisionOut]
+    next_before: int | None = Field(None, description="pass as ?before= for the next page")

@@ -1,0 +1,1 @@
+"""Zones: control loops bound to a family, holding their active spec and policy."""

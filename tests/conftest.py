@@ -1,0 +1,9 @@
+"""Shared fixtures."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault(
+    "NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__), "..", ".venv", "numba-cache")
+)
