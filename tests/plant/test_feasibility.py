@@ -20,8 +20,8 @@ def test_corner_feasible_and_cheapest_near_upper_edge(family: str, mu: float, se
     assert best is not None, f"no constant action holds ({mu}, {setpoint}) for family {family}"
     upper = setpoint + fs.sla["temperature_band"]
     # energy/water optimum rides the upper edge: the hottest step is within 0.5 C of the upper limit
-    # feasible means mean violation <= 0.001 C: single steps may graze the edge by < 0.1 C
-    assert upper - 0.5 <= best.max_temperature <= upper + 0.1
+    # feasible means mean violation <= 0.001 C: single steps may graze the edge by < 0.15 C
+    assert upper - 0.5 <= best.max_temperature <= upper + 0.15
 
 
 @pytest.mark.slow

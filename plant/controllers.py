@@ -1,0 +1,61 @@
+"""Classical controllers for the plant: the rule-based reference a BMS would run without DCoPilot.
+
+`PIController` is a discrete PI loop on zone air temperature that moves the supply-air setpoint (airflow
+fixed), with a relative-humidity rule for the dehumidifier/humidifier of zone 2 and fixed water-side
+setpoints. It is the baseline of the `plant day` command, the emulator's fallback when the service is
+unreachable, and the PID method of the evaluation (its gains are tuned there, not here).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from plant.spec import FamilySpec, get_family
+
+
+@dataclass
+class PIController:
+    """PI on zone temperature -> supply-air setpoint; humidity and water side by simple rules.
+
+    The loop tracks `target = setpoint + offset` (offset < band keeps a margin to the upper SLA edge);
+    the integral is clamped to the actuator range (anti-windup).
+    """
+
+    family: FamilySpec
+    kp: float = 2.0  # C of supply-air setpoint per C of zone error
+    ki: float = 0.25  # C per C per 15-minute step
+    offset: float = 0.5  # C above the SLA setpoint
+    airflow: float = 0.8  # fixed airflow fraction
+    chilled_water_setpoint: float = 10.0
+    tower_fan_speed: float = 0.7
+    humidity_gain: float = 0.03  # command per %RH above target; ~18 %RH per step at full command
+    _integral: float = field(default=0.0, init=False)
+
+    @classmethod
+    def for_family(cls, family: str, **gains: float) -> PIController:
+        return cls(family=get_family(family), **gains)
+
+    def reset(self) -> None:
+        self._integral = 0.0
+
+    def act(self, obs: Mapping[str, float], psi: Mapping[str, float]) -> dict[str, float]:
+        """Physical setpoints by name from a physical observation and the SLA spec."""
+        fs = self.family
+        bounds = {v.name: (v.low, v.high) for v in fs.actions}
+        lo, hi = bounds["supply_air_temperature_setpoint"]
+        err = float(obs["zone_air_temperature"]) - (float(psi["temperature_setpoint"]) + self.offset)
+        nominal = float(psi["temperature_setpoint"]) - 6.0
+        self._integral = float(np.clip(self._integral + self.ki * err, lo - nominal, hi - nominal))
+        supply = float(np.clip(nominal - self.kp * err - self._integral, lo, hi))
+        out = {"supply_air_temperature_setpoint": supply, "airflow_fraction": self.airflow}
+        if "dehumidifier_command" in bounds:
+            rh = float(obs.get("zone_relative_humidity", 50.0))
+            target = float(psi.get("humidity_setpoint", 55.0))
+            out["dehumidifier_command"] = float(np.clip(self.humidity_gain * (rh - target), -1.0, 1.0))
+        if "chilled_water_setpoint" in bounds:
+            out["chilled_water_setpoint"] = self.chilled_water_setpoint
+            out["tower_fan_speed"] = self.tower_fan_speed
+        return {k: float(np.clip(v, *bounds[k])) for k, v in out.items()}
