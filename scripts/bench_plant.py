@@ -14,13 +14,13 @@ import time
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
+import gymnasium as gym
+import numpy as np
+import torch
 
-import plant  # noqa: E402,F401  (registers the gym ids)
-from plant import ENV_IDS, make_vec_env  # noqa: E402
-from plant.spec import get_family  # noqa: E402
+import plant  # noqa: F401  (registers the gym ids)
+from plant import ENV_IDS, make_vec_env
+from plant.spec import get_family
 
 
 def single_steps_per_s(family: str, seconds: float) -> float:
