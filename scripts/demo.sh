@@ -3,4 +3,4 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/bootstrap.sh all,dev
-exec .venv/bin/python -m plant day "$@"
+exec .venv/bin/python -m plant demo "$@"

@@ -1,0 +1,276 @@
+"""The BMS emulator: steps zones of the simulated plant against the service on an accelerated clock.
+
+Every 15-minute step and zone: apply the scenario's events, read the plant's sensors (with any sensor
+fault), post telemetry, ask the service for setpoints, apply them to the plant, record what happened.
+`mode="retrain"` is the paper's retraining baseline: the zone's telemetry-driven regeneration is off and
+every new specification reaches the service only after `retrain_window_days`, as when a DRL policy must
+be retrained for it (EvoReward); the old policy stays in charge meanwhile.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
+from typing import Any, Literal
+
+import numpy as np
+
+from plant.bms.client import ServiceClient
+from plant.bms.scenario import Event, Scenario, ZoneScenario
+from plant.core import DCManager
+
+log = logging.getLogger("plant.bms")
+EPOCH = datetime(2026, 1, 1, tzinfo=UTC)
+TELEMETRY_FIELDS = ("it_power", "workload_utilisation", "zone_air_temperature", "zone_relative_humidity")
+TELEMETRY_EXTRA = ("zone_air_temperature", "zone_relative_humidity", "supply_air_temperature")
+TELEMETRY_METRICS = ("hvac_power", "water")
+
+
+@dataclass
+class EventRecord:
+    """What became of one event: when the plant changed, when the service's new policy took over."""
+
+    event: Event
+    wall_start: float
+    policy_before: str | None
+    new_policy: str | None = None
+    active_step: int | None = None
+    wall_active: float | None = None
+
+    @property
+    def sim_latency_h(self) -> float | None:
+        return None if self.active_step is None else (self.active_step - self.event.step) / 4.0
+
+    @property
+    def wall_latency_s(self) -> float | None:
+        return None if self.wall_active is None else self.wall_active - self.wall_start
+
+
+@dataclass
+class ZoneRun:
+    spec: ZoneScenario
+    sim: DCManager
+    psi: dict[str, float]
+    zone_id: str
+    policy_id: str | None = None
+    last_obs: dict[str, float] = field(default_factory=dict)
+    last_metrics: dict[str, float] = field(default_factory=dict)
+    pending: list[tuple[int, Event]] = field(default_factory=list)  # delayed specs (retrain mode)
+    faults: list[Event] = field(default_factory=list)
+    open_events: list[EventRecord] = field(default_factory=list)
+
+
+@dataclass
+class RunResult:
+    scenario: Scenario
+    mode: str
+    rows: list[dict[str, Any]]
+    events: list[EventRecord]
+    wall_s: float
+    retries: int
+    outage_s: float
+
+
+def zone_id_for(z: ZoneScenario, mode: str) -> str:
+    return z.id if mode == "dcopilot" else f"{z.id}-{mode}"
+
+
+class Emulator:
+    """Runs one scenario against the service behind `client`."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        client: ServiceClient,
+        mode: Literal["dcopilot", "retrain"] = "dcopilot",
+        retrain_window_days: float = 3.0,
+        step_wall_s: float = 0.0,
+        restart_service: Callable[[], None] | None = None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> None:
+        self.sc, self.client, self.mode = scenario, client, mode
+        self.window_steps = round(retrain_window_days * 96)
+        self.step_wall_s = step_wall_s
+        self.restart_service = restart_service
+        self.progress = progress
+        self.zones: list[ZoneRun] = []
+        self.records: list[EventRecord] = []
+
+    # --- set-up -------------------------------------------------------------------------------------------
+    def _commission(self) -> None:
+        rng = np.random.default_rng(self.sc.seed)
+        for z in self.sc.zones:
+            sim = DCManager(z.family, [z.mu], [z.psi], days=self.sc.days + 1, start_day=self.sc.start_day)
+            sim.reset_one(0, np.random.default_rng(rng.integers(2**32)))
+            zid = zone_id_for(z, self.mode)
+            out = self.client.put_zone(zid, z.family, z.mu, z.psi, auto_mu=self.mode == "dcopilot")
+            run = ZoneRun(spec=z, sim=sim, psi=dict(z.psi), zone_id=zid)
+            run.policy_id = _active_policy(out)
+            self.zones.append(run)
+            log.info("zone %s (family %s) commissioned: mu %s psi %s policy %s", zid, z.family, z.mu, z.psi,
+                     run.policy_id)  # fmt: skip
+
+    # --- events -------------------------------------------------------------------------------------------
+    def _apply_events(self, step: int) -> None:
+        for ev in (e for e in self.sc.events if e.step == step):
+            log.info("[%s] event: %s", self.mode, ev.label())
+            if ev.type == "service_restart":
+                if self.restart_service is None:
+                    log.warning("service_restart: this runner does not manage the service; skipped")
+                else:
+                    self.restart_service()
+                continue
+            run = next(r for r in self.zones if r.spec.id == ev.zone)
+            if ev.type == "sensor_fault":
+                run.faults.append(ev)
+                continue
+            rec = EventRecord(ev, time.monotonic(), run.policy_id)
+            self.records.append(rec)
+            run.open_events.append(rec)
+            if ev.type == "server_installation":
+                assert ev.mu is not None
+                run.sim.set_mu(0, ev.mu)  # the plant changes; the service must find out from telemetry
+                if self.mode == "retrain":
+                    run.pending.append((step + self.window_steps, ev))
+            elif ev.type == "sla_change":
+                assert ev.psi is not None
+                run.psi = dict(ev.psi)
+                run.sim.set_psi(0, ev.psi)  # the SLA the plant is judged by changes now
+                if self.mode == "retrain":
+                    run.pending.append((step + self.window_steps, ev))
+                else:
+                    self._post_spec(run, ev, step)
+        for run in self.zones:
+            for due, ev in [p for p in run.pending if p[0] == step]:
+                run.pending.remove((due, ev))
+                log.info(
+                    "[retrain] retrained policy for '%s' arrives after %.1f days",
+                    ev.label(),
+                    self.window_steps / 96,
+                )
+                self._post_spec(run, ev, step)
+
+    def _post_spec(self, run: ZoneRun, ev: Event, step: int) -> None:
+        mu = ev.mu if ev.type == "server_installation" else None
+        reason = ev.reason or ev.label()
+        out = self.client.post_spec(run.zone_id, psi=ev.psi, mu=mu, reason=reason)
+        log.info("  spec posted: policy %s, generated in %s us, inside envelope: %s", out.get("policy_id"),
+                 out.get("generation_us"), out.get("inside_envelope"))  # fmt: skip
+
+    # --- one step -----------------------------------------------------------------------------------------
+    def _sensors(self, run: ZoneRun, step: int) -> dict[str, float | None]:
+        fs = run.sim.spec
+        obs: dict[str, float | None] = dict(
+            zip(fs.obs_names, map(float, run.sim.physical_obs()[0]), strict=True)
+        )
+        for f in list(run.faults):
+            if step >= f.step + f.steps:
+                run.faults.remove(f)
+                log.info("[%s] sensor %s of %s recovered", self.mode, f.field, run.zone_id)
+                continue
+            assert f.field is not None
+            if f.mode == "missing":
+                obs[f.field] = None
+            elif f.mode == "stuck":
+                obs[f.field] = run.last_obs.get(f.field, obs[f.field])
+            else:  # a failed transmitter: half a span above the physical range
+                var = next(v for v in fs.observations if v.name == f.field)
+                obs[f.field] = var.high + 0.5 * (var.high - var.low)
+        return obs
+
+    def _step_zone(self, run: ZoneRun, step: int, now: datetime) -> dict[str, Any]:
+        fs = run.sim.spec
+        stamp = now.timestamp()
+        obs = self._sensors(run, step)
+        # telemetry carries only readings inside their physical range (a BMS drops failed meters there);
+        # the action request carries everything and the service's safety layer judges it
+        ok = {
+            v.name: obs[v.name]
+            for v in fs.observations
+            if obs[v.name] is not None and v.low <= obs[v.name] <= v.high
+        }
+        if "it_power" in ok and "workload_utilisation" in ok:
+            extra = {k: ok[k] for k in TELEMETRY_EXTRA if k in ok}
+            self.client.post_telemetry(run.zone_id, stamp, ok["it_power"], ok["workload_utilisation"], extra)
+        meters = {k: run.last_metrics[k] for k in TELEMETRY_METRICS if k in run.last_metrics}
+        t0 = time.perf_counter()
+        resp = self.client.post_action(run.zone_id, stamp, obs, meters)
+        action_ms = 1e3 * (time.perf_counter() - t0)
+        setpoints = resp.get("setpoints", {})
+        act = np.array([[float(setpoints[n]) for n in fs.action_names]])
+        run.sim.set_actions(act)
+        m = {k: float(v[0]) for k, v in run.sim.step().items()}
+        run.last_obs = {k: v for k, v in obs.items() if v is not None}
+        run.last_metrics = m
+        policy = resp.get("policy_id")
+        if policy != run.policy_id:
+            for rec in run.open_events:
+                rec.new_policy, rec.active_step, rec.wall_active = policy, step, time.monotonic()
+                log.info("[%s] zone %s: new policy %s active %.2f h (sim) / %.2f s (wall) after '%s'", self.mode,
+                         run.zone_id, policy, rec.sim_latency_h, rec.wall_latency_s, rec.event.label())  # fmt: skip
+            run.open_events.clear()
+            run.policy_id = policy
+        safety = resp.get("safety") or {}
+        sp = run.psi["temperature_setpoint"]
+        band = fs.sla["temperature_band"]
+        row: dict[str, Any] = {
+            "step": step,
+            "day": step / 96.0,
+            "timestamp": now.isoformat(),
+            "mode": self.mode,
+            "zone": run.zone_id,
+            "family": fs.name,
+            "server_units": run.sim.mu[0]["server_units"],
+            "temperature_setpoint": sp,
+            "band_low": sp - band,
+            "band_high": sp + band,
+            "policy_id": policy,
+            "safety_acted": bool(safety.get("acted", False)),
+            "safety_reason": ";".join(safety.get("fallback_reasons") or []),
+            "fallback": bool(safety.get("fallback", False)),
+            "action_ms": action_ms,
+            **{f"obs_{k}": (math.nan if v is None else v) for k, v in obs.items() if k in TELEMETRY_FIELDS},
+            **{f"act_{n}": float(act[0, j]) for j, n in enumerate(fs.action_names)},
+            **{k: m[k] for k in (
+                "zone_air_temperature", "zone_relative_humidity", "temperature_violation", "humidity_violation",
+                "temperature_error", "it_power", "hvac_power", "water", "it_energy", "hvac_energy", "pue", "wue")},
+        }  # fmt: skip
+        if "humidity_setpoint" in run.psi:
+            row["humidity_setpoint"] = run.psi["humidity_setpoint"]
+        return row
+
+    # --- the run ------------------------------------------------------------------------------------------
+    def run(self) -> RunResult:
+        t_start = time.monotonic()
+        retries0, outage0 = self.client.stats.retries, self.client.stats.outage_s
+        self._commission()
+        rows: list[dict[str, Any]] = []
+        base = EPOCH + timedelta(days=self.sc.start_day)
+        for step in range(self.sc.steps):
+            tick = time.monotonic()
+            self._apply_events(step)
+            now = base + timedelta(minutes=15 * step)
+            for run in self.zones:
+                rows.append(self._step_zone(run, step, now))
+            if self.progress:
+                self.progress(step + 1, self.sc.steps)
+            if self.step_wall_s > 0:
+                time.sleep(max(0.0, self.step_wall_s - (time.monotonic() - tick)))
+        return RunResult(
+            self.sc,
+            self.mode,
+            rows,
+            self.records,
+            time.monotonic() - t_start,
+            self.client.stats.retries - retries0,
+            self.client.stats.outage_s - outage0,
+        )
+
+
+def _active_policy(zone: dict[str, Any]) -> str | None:
+    active = zone.get("active") or {}
+    return active.get("policy_id") if isinstance(active, dict) else None

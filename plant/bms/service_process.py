@@ -1,0 +1,88 @@
+"""Start, restart and stop the DCoPilot service as a child process (`python -m service serve`).
+
+The plant never imports the service: it runs the service's own entry point, as an operator would, and
+talks to it over HTTP.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+
+import httpx
+
+log = logging.getLogger("plant.bms")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class ServiceProcess:
+    """One service process on 127.0.0.1 with the given `DCOPILOT_*` environment."""
+
+    def __init__(
+        self, env: Mapping[str, str], log_path: Path, port: int | None = None, ready_timeout_s: float = 90.0
+    ):
+        self.port = port or free_port()
+        self.env = {**os.environ, **env, "DCOPILOT_HOST": "127.0.0.1", "DCOPILOT_PORT": str(self.port)}
+        self.log_path = log_path
+        self.ready_timeout_s = ready_timeout_s
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.restarts = 0
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def start(self) -> None:
+        cmd = [sys.executable, "-m", "service", "serve", "--host", "127.0.0.1", "--port", str(self.port)]
+        with self.log_path.open("ab") as fh:
+            self.proc = subprocess.Popen(cmd, env=self.env, stdout=fh, stderr=subprocess.STDOUT)
+        deadline = time.monotonic() + self.ready_timeout_s
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"service exited with {self.proc.returncode}; see {self.log_path}")
+            try:
+                if httpx.get(f"{self.url}/readyz", timeout=2.0).status_code == 200:
+                    log.info("service ready at %s (pid %d)", self.url, self.proc.pid)
+                    return
+            except httpx.TransportError:
+                pass
+            time.sleep(0.2)
+        self.stop()
+        raise RuntimeError(f"service not ready within {self.ready_timeout_s:.0f} s; see {self.log_path}")
+
+    def stop(self) -> None:
+        if self.proc is None:
+            return
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.proc = None
+
+    def restart(self) -> None:
+        """Stop the process and start a new one on the same port and database (state comes from the DB)."""
+        log.info("restarting the service (pid %s)", self.proc.pid if self.proc else None)
+        self.stop()
+        self.restarts += 1
+        self.start()
+
+    def __enter__(self) -> ServiceProcess:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
