@@ -1,33 +1,28 @@
-"""Typed FastAPI dependencies: DB session (commit or roll back), principal and role checks, app state."""
+"""Typed FastAPI dependencies: the DB session (commit or roll back), app state, principal and role checks."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import Annotated, Any
 
 from fastapi import Depends, Request, Security
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
-from service.auth import ANONYMOUS_VIEWER, DEV_ADMIN, Permission, Principal
-from service.errors import Forbidden, Unauthorized
+from service.actions.service import ActionService
+from service.auth import ANONYMOUS_VIEWER, DEV_ADMIN, GRANTS, Authenticator, Permission, Principal
+from service.errors import ForbiddenError, UnauthorizedError
+from service.families.service import ArtefactRegistry
+from service.metrics import ServiceMetrics
+from service.policies.cache import PolicyCache
+from service.policies.service import WeightsStore
 from service.settings import Settings
-
-if TYPE_CHECKING:
-    from service.actions.service import ActionService
-    from service.families.service import ArtefactRegistry
-    from service.metrics import ServiceMetrics
-    from service.policies.service import PolicyCache
 
 _bearer = HTTPBearer(auto_error=False, description="API key as a bearer token")
 _api_key = APIKeyHeader(name="X-API-Key", auto_error=False, description="API key")
 
 
-def _state(request: Request, name: str) -> Any:
-    return getattr(request.app.state, name)
-
-
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
@@ -44,12 +39,33 @@ def get_session(request: Request) -> Iterator[Session]:
         session.close()
 
 
+async def get_registry(request: Request) -> ArtefactRegistry:
+    return request.app.state.registry
+
+
+async def get_cache(request: Request) -> PolicyCache:
+    return request.app.state.cache
+
+
+async def get_metrics(request: Request) -> ServiceMetrics:
+    return request.app.state.metrics
+
+
+async def get_actions(request: Request) -> ActionService:
+    return request.app.state.actions
+
+
+async def get_weights(request: Request) -> WeightsStore:
+    return request.app.state.weights
+
+
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
-RegistryDep = Annotated["ArtefactRegistry", Depends(lambda request: request.app.state.registry)]
-CacheDep = Annotated["PolicyCache", Depends(lambda request: request.app.state.cache)]
-MetricsDep = Annotated["ServiceMetrics", Depends(lambda request: request.app.state.metrics)]
-ActionsDep = Annotated["ActionService", Depends(lambda request: request.app.state.actions)]
+RegistryDep = Annotated[ArtefactRegistry, Depends(get_registry)]
+CacheDep = Annotated[PolicyCache, Depends(get_cache)]
+MetricsDep = Annotated[ServiceMetrics, Depends(get_metrics)]
+ActionsDep = Annotated[ActionService, Depends(get_actions)]
+WeightsDep = Annotated[WeightsStore, Depends(get_weights)]
 
 
 async def get_principal_optional(
@@ -63,9 +79,10 @@ async def get_principal_optional(
     key = api_key or (bearer.credentials if bearer is not None else None)
     if not key:
         return None
-    principal = request.app.state.authenticator.authenticate(key)
+    authenticator: Authenticator = request.app.state.authenticator
+    principal = authenticator.authenticate(key)
     if principal is None:
-        raise Unauthorized("the API key is unknown or revoked")
+        raise UnauthorizedError("the API key is unknown or revoked")
     return principal
 
 
@@ -76,10 +93,13 @@ def require(permission: Permission) -> Callable[..., Any]:
         if principal is None:
             if permission is Permission.READ and request.app.state.settings.open_reads:
                 return ANONYMOUS_VIEWER
-            raise Unauthorized("missing API key: send 'Authorization: Bearer <key>' or 'X-API-Key: <key>'")
+            raise UnauthorizedError(
+                "missing API key: send 'Authorization: Bearer <key>' or 'X-API-Key: <key>'"
+            )
         if not principal.can(permission):
-            raise Forbidden(
-                f"role {principal.role!r} may not {permission.value}; see the README's role table"
+            allowed = sorted(r for r, g in GRANTS.items() if permission in g)
+            raise ForbiddenError(
+                f"role {principal.role!r} may not {permission.value}; roles allowed: {allowed}"
             )
         return principal
 

@@ -1,7 +1,12 @@
-"""Typed domain errors and the one JSON error shape ``{"error": {"code", "message", "field"}}``."""
+"""Typed domain errors and the one JSON error shape ``{"error": {"code", "message", "field"}}``.
+
+Every failure — a domain error raised by a service module, a request that fails validation, an HTTP
+error from routing, or an unexpected exception — goes through :func:`handle_error`.
+"""
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import orjson
@@ -10,8 +15,12 @@ from fastapi.exceptions import RequestValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import Response
 
+log = logging.getLogger("dcopilot.errors")
+
 
 class DomainError(Exception):
+    """Base of the service's typed errors; subclasses fix the HTTP status and the error code."""
+
     status_code = 400
     code = "bad_request"
 
@@ -22,31 +31,31 @@ class DomainError(Exception):
             self.code = code
 
 
-class InvalidInput(DomainError):
+class InvalidInputError(DomainError):
     status_code, code = 422, "invalid_input"
 
 
-class OutsideEnvelope(DomainError):
+class OutsideEnvelopeError(DomainError):
     status_code, code = 422, "outside_envelope"
 
 
-class NotFound(DomainError):
+class NotFoundError(DomainError):
     status_code, code = 404, "not_found"
 
 
-class Conflict(DomainError):
+class ConflictError(DomainError):
     status_code, code = 409, "conflict"
 
 
-class Unauthorized(DomainError):
+class UnauthorizedError(DomainError):
     status_code, code = 401, "unauthorized"
 
 
-class Forbidden(DomainError):
+class ForbiddenError(DomainError):
     status_code, code = 403, "forbidden"
 
 
-class Unavailable(DomainError):
+class UnavailableError(DomainError):
     status_code, code = 503, "unavailable"
 
 
@@ -54,7 +63,9 @@ def error_body(code: str, message: str, field: str | None = None) -> dict[str, A
     return {"error": {"code": code, "message": message, "field": field}}
 
 
-def error_response(status: int, code: str, message: str, field: str | None = None, headers=None) -> Response:
+def error_response(
+    status: int, code: str, message: str, field: str | None = None, headers: dict[str, str] | None = None
+) -> Response:
     return Response(
         orjson.dumps(error_body(code, message, field)),
         status_code=status,
@@ -63,40 +74,49 @@ def error_response(status: int, code: str, message: str, field: str | None = Non
     )
 
 
-def _loc(loc: tuple[Any, ...]) -> str:
-    return ".".join(str(p) for p in loc)
-
-
 _HTTP_CODES = {
     400: "bad_request",
     401: "unauthorized",
     403: "forbidden",
     404: "not_found",
     405: "method_not_allowed",
+    413: "too_large",
 }
 
 
-def install_error_handlers(app: FastAPI) -> None:
-    @app.exception_handler(DomainError)
-    async def _domain(request: Request, exc: DomainError) -> Response:
+def _validation_message(first: dict[str, Any]) -> str:
+    kind = first.get("type", "")
+    if kind == "json_invalid":
+        return "request body is not valid JSON"
+    if kind == "finite_number":
+        return "must be a finite number (NaN and Infinity are not allowed)"
+    if kind == "extra_forbidden":
+        return "unknown field"
+    return str(first.get("msg", "invalid request"))
+
+
+async def handle_error(request: Request, exc: Exception) -> Response:
+    """The one error handler: map any exception to the JSON error shape."""
+    if isinstance(exc, DomainError):
         headers = {"WWW-Authenticate": "Bearer"} if exc.status_code == 401 else None
         return error_response(exc.status_code, exc.code, exc.message, exc.field, headers)
-
-    @app.exception_handler(RequestValidationError)
-    async def _validation(request: Request, exc: RequestValidationError) -> Response:
+    if isinstance(exc, RequestValidationError):
         errs = exc.errors()
         first = errs[0] if errs else {"loc": (), "msg": "invalid request"}
-        loc = tuple(first.get("loc", ()))
-        field = _loc(loc) or None
-        msg = str(first.get("msg", "invalid request"))
-        if first.get("type") == "json_invalid":
-            msg = "request body is not valid JSON"
-        elif first.get("type") in ("finite_number",):
-            msg = "must be a finite number (NaN and Infinity are not allowed)"
+        loc = [str(p) for p in first.get("loc", ())]
+        if loc and loc[0] in ("body", "query", "path"):
+            loc = loc[1:]
+        field = ".".join(loc) or None
         more = f" (+{len(errs) - 1} more)" if len(errs) > 1 else ""
-        return error_response(422, "invalid_request", f"{field or 'request'}: {msg}{more}", field)
-
-    @app.exception_handler(StarletteHTTPException)
-    async def _http(request: Request, exc: StarletteHTTPException) -> Response:
+        message = f"{field or 'request'}: {_validation_message(first)}{more}"
+        return error_response(422, "invalid_request", message, field)
+    if isinstance(exc, StarletteHTTPException):
         code = _HTTP_CODES.get(exc.status_code, "http_error")
         return error_response(exc.status_code, code, str(exc.detail), None, getattr(exc, "headers", None))
+    log.exception("unhandled error on %s %s", request.method, request.url.path)
+    return error_response(500, "internal_error", "internal error; the request was not applied")
+
+
+def install_error_handler(app: FastAPI) -> None:
+    for exc_type in (DomainError, RequestValidationError, StarletteHTTPException, Exception):
+        app.add_exception_handler(exc_type, handle_error)

@@ -8,21 +8,18 @@ from __future__ import annotations
 
 import threading
 
-from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, disable_created_metrics
+
+disable_created_metrics()  # no *_created series: they double the scrape for no dashboard value
 
 GENERATION_BUCKETS = (2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 5e-2, 0.1, 1.0)
 ACTION_BUCKETS = (5e-6, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 5e-3, 1e-2, 0.1)
 HTTP_BUCKETS = (1e-4, 2.5e-4, 5e-4, 1e-3, 2.5e-3, 5e-3, 1e-2, 2.5e-2, 5e-2, 0.1, 0.25, 1.0, 5.0)
 
-OVERRIDE_KINDS = (
-    "clamp",
-    "rate_limit",
-    "fallback_no_policy",
-    "fallback_missing",
-    "fallback_stale",
-    "fallback_out_of_range",
-    "fallback_sla_violation",
-)
+# the vocabularies of the bounded labels
+OVERRIDE_KINDS = ("clamp", "rate_limit", "fallback")
+FALLBACK_REASONS = ("missing", "non_finite", "out_of_range", "stale", "sla_violation", "no_policy")
+VIOLATION_KINDS = ("temperature", "humidity")
 OTHER_ZONE = "_other"
 
 
@@ -65,7 +62,17 @@ class ServiceMetrics:
             "dcopilot_extrapolations", "spec revisions outside the trained envelope", ["family"], registry=r
         )
         self.safety_overrides = Counter(
-            "dcopilot_safety_overrides", "safety-layer overrides by kind", ["family", "kind"], registry=r
+            "dcopilot_safety_overrides",
+            "safety-layer overrides: kind clamp|rate_limit (per action changed) or fallback (per step), "
+            "reason the fallback reason or the action name",
+            ["family", "kind", "reason"],
+            registry=r,
+        )
+        self.fallback_steps = Counter(
+            "dcopilot_fallback_steps",
+            "control steps served by the fallback controller",
+            ["family"],
+            registry=r,
         )
         self.telemetry_samples = Counter(
             "dcopilot_telemetry_samples", "telemetry samples accepted", ["family"], registry=r
@@ -90,8 +97,14 @@ class ServiceMetrics:
         )
         # per zone
         self.zone_violation = Gauge(
-            "dcopilot_zone_violation_cost",
-            "SLA violation cost of the last observation: max(0, x - upper, lower - x)",
+            "dcopilot_zone_violation",
+            "SLA violation of the last step, max(0, |x - setpoint| - band): C (temperature), %RH (humidity)",
+            ["zone", "kind"],
+            registry=r,
+        )
+        self.zone_violation_total = Counter(
+            "dcopilot_zone_violation_hours",
+            "accumulated SLA violation x step length: C·h (temperature), %RH·h (humidity)",
             ["zone", "kind"],
             registry=r,
         )
@@ -107,8 +120,12 @@ class ServiceMetrics:
             ["zone"],
             registry=r,
         )
-        self.zone_pue = Gauge("dcopilot_zone_pue", "last reported PUE", ["zone"], registry=r)
-        self.zone_wue = Gauge("dcopilot_zone_wue", "last reported WUE (L/kWh)", ["zone"], registry=r)
+        self.zone_pue = Gauge(
+            "dcopilot_zone_pue", "PUE of the last step, (IT + HVAC power) / IT power", ["zone"], registry=r
+        )
+        self.zone_wue = Gauge(
+            "dcopilot_zone_wue", "WUE of the last step, water / IT energy (L/kWh)", ["zone"], registry=r
+        )
         self.zone_mu_estimate = Gauge(
             "dcopilot_zone_mu_estimate", "telemetry estimate of server_units", ["zone"], registry=r
         )

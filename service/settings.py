@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from functools import cached_property
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -35,6 +36,7 @@ class Settings(BaseSettings):
     )
     auth_disabled: bool = Field(False, description="development only: every request acts as admin")
     open_reads: bool = Field(False, description="GET endpoints of families/zones/specs without a key")
+    open_health: bool = Field(True, description="/healthz and /readyz without a key")
     open_metrics: bool = Field(True, description="/metrics without a key (Prometheus scrape)")
     auth_cache_ttl_s: float = Field(
         5.0, ge=0, description="how long a key lookup is cached (revocation delay)"
@@ -48,18 +50,27 @@ class Settings(BaseSettings):
     # safety layer ----------------------------------------------------------------------------------------
     control_step_s: float = Field(900.0, gt=0, description="nominal control step (15 min)")
     stale_after_s: float = Field(1800.0, gt=0, description="observation older than this -> fallback")
+    max_clock_skew_s: float = Field(
+        300.0, ge=0, description="observation time further in the future than this -> fallback (stale)"
+    )
+    actions_on_invalid: Literal["reject", "fallback"] = Field(
+        "reject",
+        description="default for a bad observation (missing, non-finite, out of range): 422, or the "
+        "fallback controller; a request may override it with on_invalid",
+    )
     rate_limit_fraction: float = Field(
         0.25, gt=0, le=1, description="max change of each action per control step, fraction of its range"
     )
     sla_fallback_margin_c: float = Field(
-        0.0, ge=0, description="fallback when the zone is further than this outside its temperature band"
+        0.5, ge=0, description="fallback when the zone is further than this outside its temperature band"
     )
-    sla_fallback_margin_rh: float = Field(0.0, ge=0, description="same for the humidity band (%RH)")
+    sla_fallback_margin_rh: float = Field(2.5, ge=0, description="same for the humidity band (%RH)")
     fallback_target_offset_c: float = Field(
         1.0, description="fallback PI drives the zone air temperature to (setpoint - offset)"
     )
     fallback_kp: float = Field(1.5, ge=0, description="fallback PI gain, C supply per C zone error")
     fallback_ki: float = Field(0.3, ge=0, description="fallback PI integral gain, per control step")
+    fallback_humidity_gain: float = Field(0.2, ge=0, description="dehumidifier command per %RH error")
 
     # telemetry -------------------------------------------------------------------------------------------
     telemetry_auto_regenerate: bool = True
@@ -67,6 +78,7 @@ class Settings(BaseSettings):
     mu_sustain_minutes: float = Field(30.0, ge=0, description="of sample time the change must persist")
     mu_window_minutes: float = Field(60.0, gt=0, description="median window of the mu estimate")
     telemetry_max_samples: int = Field(10_000, ge=1, description="per request")
+    telemetry_bucket_s: float = Field(300.0, gt=0, description="aggregation bucket of stored telemetry")
 
     # step records ----------------------------------------------------------------------------------------
     step_flush_interval_s: float = Field(0.2, gt=0)

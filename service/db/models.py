@@ -77,62 +77,88 @@ class Zone(Base):
     auto_mu: Mapped[bool] = mapped_column(Boolean, default=True)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     created_by: Mapped[str] = mapped_column(String(100))
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     # id of the active spec_revisions row (no FK: avoids a table cycle; kept consistent by the service)
-    active_revision_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    active_spec_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
     # bumped on every activation; processes compare it to notice a spec posted elsewhere
     version: Mapped[int] = mapped_column(Integer, default=0)
     revision_seq: Mapped[int] = mapped_column(Integer, default=0)
-    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
-    # telemetry mu estimator state (shared by all processes)
+    # telemetry mu estimator state (shared by all processes); times are sample times, epoch seconds
     mu_estimate: Mapped[float | None] = mapped_column(Float, nullable=True)
     mu_estimate_time: Mapped[float | None] = mapped_column(Float, nullable=True)
     mu_pending_since: Mapped[float | None] = mapped_column(Float, nullable=True)
 
 
+class Policy(Base):
+    """A generated main policy; the id is content-addressed (artefact hash + weights hash)."""
+
+    __tablename__ = "policies"
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    family: Mapped[str] = mapped_column(String(32))
+    artefact_version: Mapped[str] = mapped_column(String(100))
+    artefact_hash: Mapped[str] = mapped_column(String(64))
+    weights_hash: Mapped[str] = mapped_column(String(64))
+    n_params: Mapped[int] = mapped_column(Integer)
+    mu: Mapped[dict[str, float]] = mapped_column(JSON)
+    psi: Mapped[dict[str, float]] = mapped_column(JSON)
+    generation_us: Mapped[float] = mapped_column(Float)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
 class SpecRevision(Base):
+    """An immutable spec revision of a zone: (mu, psi), who, when, why, and the policy it generated."""
+
     __tablename__ = "spec_revisions"
     __table_args__ = (UniqueConstraint("zone_id", "revision", name="uq_spec_revisions_zone_revision"),)
     id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
     zone_id: Mapped[str] = mapped_column(ForeignKey("zones.id", ondelete="CASCADE"), index=True)
     revision: Mapped[int] = mapped_column(Integer)
+    family: Mapped[str] = mapped_column(String(32))
     mu: Mapped[dict[str, float]] = mapped_column(JSON)
     psi: Mapped[dict[str, float]] = mapped_column(JSON)
-    source: Mapped[str] = mapped_column(String(16))
+    source: Mapped[str] = mapped_column(String(16))  # operator | telemetry
     actor: Mapped[str] = mapped_column(String(100))
     reason: Mapped[str] = mapped_column(Text, default="")
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     extrapolated: Mapped[bool] = mapped_column(Boolean, default=False)
     envelope_violations: Mapped[list[str]] = mapped_column(JSON, default=list)
-    artefact_version: Mapped[str] = mapped_column(String(100))
-    artefact_hash: Mapped[str] = mapped_column(String(64))
-    policy_id: Mapped[str] = mapped_column(String(32))
-    generation_ms: Mapped[float] = mapped_column(Float)
+    policy_id: Mapped[str] = mapped_column(ForeignKey("policies.id"))
+    generation_us: Mapped[float] = mapped_column(Float)
 
 
-class TelemetrySample(Base):
-    __tablename__ = "telemetry_samples"
-    __table_args__ = (Index("ix_telemetry_samples_zone_t", "zone_id", "t"),)
+class TelemetryAggregate(Base):
+    """Telemetry of one zone summed per time bucket (sample time); feeds the mu estimator."""
+
+    __tablename__ = "telemetry_aggregates"
+    __table_args__ = (UniqueConstraint("zone_id", "bucket_start", name="uq_telemetry_aggregates_bucket"),)
     id: Mapped[int] = mapped_column(BigId, primary_key=True, autoincrement=True)
     zone_id: Mapped[str] = mapped_column(ForeignKey("zones.id", ondelete="CASCADE"))
-    t: Mapped[float] = mapped_column(Float)  # sample time, epoch seconds (may be a simulated clock)
-    it_power: Mapped[float] = mapped_column(Float)  # kW
-    workload_utilisation: Mapped[float] = mapped_column(Float)
-    extra: Mapped[dict[str, float] | None] = mapped_column(JSON, nullable=True)
-    received_at: Mapped[float] = mapped_column(Float)  # server wall clock, epoch seconds
+    bucket_start: Mapped[float] = mapped_column(Float)  # epoch seconds, multiple of the bucket width
+    n: Mapped[int] = mapped_column(Integer, default=0)
+    it_power_sum: Mapped[float] = mapped_column(Float, default=0.0)  # kW
+    it_power_min: Mapped[float] = mapped_column(Float)
+    it_power_max: Mapped[float] = mapped_column(Float)
+    utilisation_sum: Mapped[float] = mapped_column(Float, default=0.0)
+    per_unit_power_sum: Mapped[float] = mapped_column(Float, default=0.0)  # sum of P_idle + dP u (kW)
+    extra_sums: Mapped[dict[str, float]] = mapped_column(JSON, default=dict)
+    updated_at: Mapped[float] = mapped_column(Float)  # server wall clock, epoch seconds
 
 
 class ActionStep(Base):
+    """One served control step (written in batches off the hot path), enough for SLA reporting."""
+
     __tablename__ = "action_steps"
     __table_args__ = (Index("ix_action_steps_zone_id_id", "zone_id", "id"),)
     id: Mapped[int] = mapped_column(BigId, primary_key=True, autoincrement=True)
     zone_id: Mapped[str] = mapped_column(String(64))  # no FK: written in batches off the hot path
     t: Mapped[float] = mapped_column(Float)  # control-step time, epoch seconds
     received_at: Mapped[float] = mapped_column(Float)
-    revision: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    spec_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
     policy_id: Mapped[str | None] = mapped_column(String(32), nullable=True)
-    mode: Mapped[str] = mapped_column(String(16))
+    mode: Mapped[str] = mapped_column(String(16))  # policy | fallback
     reasons: Mapped[str] = mapped_column(String(400), default="")
+    temperature_violation: Mapped[float | None] = mapped_column(Float, nullable=True)  # C
+    humidity_violation: Mapped[float | None] = mapped_column(Float, nullable=True)  # %RH
     observation: Mapped[dict[str, Any]] = mapped_column(JSON)
     action: Mapped[dict[str, float]] = mapped_column(JSON)
-    overrides: Mapped[list[Any]] = mapped_column(JSON, default=list)
     compute_us: Mapped[float] = mapped_column(Float)

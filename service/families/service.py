@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from service.errors import NotFound, Unavailable
+from service.errors import NotFoundError, UnavailableError
 from service.families.repository import discover
 from service.policy_model import Artefact
 
@@ -22,7 +22,7 @@ class ArtefactRegistry:
     def get(self, family: str) -> Artefact:
         art = self.artefacts.get(family)
         if art is None:
-            raise NotFound(
+            raise NotFoundError(
                 f"family {family!r} has no loaded artefact; loaded families: {sorted(self.artefacts)}",
                 "family",
             )
@@ -31,7 +31,9 @@ class ArtefactRegistry:
     def for_zone(self, family: str) -> Artefact:
         art = self.artefacts.get(family)
         if art is None:
-            raise Unavailable(f"the artefact of family {family!r} is not loaded in this service", "family")
+            raise UnavailableError(
+                f"the artefact of family {family!r} is not loaded in this service", "family"
+            )
         return art
 
 

@@ -1,17 +1,31 @@
-"""SQL for the policy cache: a cheap version probe and the full active-spec load."""
+"""SQL of the policies domain: policy rows, the cheap zone-version probe and the active-spec load."""
 
 from __future__ import annotations
 
 from sqlalchemy import Connection, select
 from sqlalchemy.orm import Session
 
-from service.db.models import SpecRevision, Zone
+from service.db.models import Policy, SpecRevision, Zone
 
 _zones = Zone.__table__
 
 
+def get(session: Session, policy_id: str) -> Policy | None:
+    return session.get(Policy, policy_id)
+
+
+def add_if_absent(session: Session, policy: Policy) -> Policy:
+    """Content-addressed: an identical policy generated before is reused."""
+    existing = session.get(Policy, policy.id)
+    if existing is not None:
+        return existing
+    session.add(policy)
+    session.flush()
+    return policy
+
+
 def zone_version(conn: Connection, zone_id: str) -> int | None:
-    """The zone's activation counter (one indexed primary-key read), or None if the zone does not exist."""
+    """The zone's activation counter (one primary-key read), or None if the zone does not exist."""
     return conn.execute(select(_zones.c.version).where(_zones.c.id == zone_id)).scalar()
 
 
@@ -19,7 +33,7 @@ def zone_with_active(session: Session, zone_id: str) -> tuple[Zone, SpecRevision
     zone = session.get(Zone, zone_id, populate_existing=True)
     if zone is None:
         return None
-    rev = session.get(SpecRevision, zone.active_revision_id) if zone.active_revision_id else None
+    rev = session.get(SpecRevision, zone.active_spec_id) if zone.active_spec_id else None
     return zone, rev
 
 

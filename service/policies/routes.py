@@ -2,61 +2,55 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-import orjson
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Path, Query
 from fastapi.responses import Response
 
 from service.auth import Permission
-from service.deps import CacheDep, PrincipalFor
+from service.deps import PrincipalFor, RegistryDep, SessionDep, WeightsDep
+from service.policies import service
 from service.policies.schemas import PolicyOut, PolicyWeightsJson
-from service.policies.service import export_weights, policy_view
-from service.schemas import ERROR_RESPONSES, ZoneId
+from service.schemas import ERROR_RESPONSES
 
-router = APIRouter(prefix="/v1/zones/{zone_id}/policy", tags=["policies"], responses=ERROR_RESPONSES)
+router = APIRouter(prefix="/v1/policies", tags=["policies"], responses=ERROR_RESPONSES)
+_JSON_SCHEMA = PolicyWeightsJson.model_json_schema(ref_template="#/components/schemas/{model}")
+_JSON_SCHEMA.pop("$defs", None)
+PolicyId = Annotated[str, Path(min_length=1, max_length=32, pattern=r"^pol_[0-9a-f]{24}$")]
 
 
-@router.get("", response_model=PolicyOut, summary="The zone's active generated policy")
-def get_policy(zone_id: ZoneId, cache: CacheDep, _: PrincipalFor(Permission.READ)) -> dict:
-    return policy_view(cache.get(zone_id))
+@router.get("/{policy_id}", response_model=PolicyOut, summary="A generated policy's metadata")
+def get_policy(
+    policy_id: PolicyId, session: SessionDep, registry: RegistryDep, _: PrincipalFor(Permission.READ)
+) -> dict:
+    return service.get_policy(session, registry, policy_id)
 
 
 @router.get(
-    "/weights",
-    summary="Download the active policy's weights for edge deployment",
-    description="safetensors (default): one tensor per main-policy layer (l0.weight, l0.bias, …, mu.weight, "
-    "mu.bias, log_std) and a JSON 'policy' metadata entry with names, bounds, normalisation and the action "
-    "mapping. format=json: the flat theta with its layout.",
+    "/{policy_id}/weights",
+    summary="Download the policy's weights for edge deployment",
+    description="format=safetensors (default): one float32 tensor per main-policy layer (l0.weight, "
+    "l0.bias, …, mu.weight, mu.bias, log_std) and header metadata 'format', 'policy', 'observations', "
+    "'actions', 'normalisation' (JSON strings) and 'action_mapping'. format=json: the same metadata with the "
+    "flat theta and its layout. Run it as: obs_n = (obs - obs_mean) / obs_std; h = tanh(W h + b) per "
+    "hidden layer; mean = mu.weight h + mu.bias; then the action mapping.",
     responses={
         200: {
             "content": {
                 "application/octet-stream": {"schema": {"type": "string", "format": "binary"}},
-                "application/json": {
-                    "schema": PolicyWeightsJson.model_json_schema(ref_template="#/components/schemas/{model}")
-                },
+                "application/json": {"schema": _JSON_SCHEMA},
             }
         }
     },
 )
 def get_weights(
-    zone_id: ZoneId,
-    cache: CacheDep,
+    policy_id: PolicyId,
+    session: SessionDep,
+    registry: RegistryDep,
+    weights: WeightsDep,
     _: PrincipalFor(Permission.WEIGHTS),
     format: Annotated[Literal["safetensors", "json"], Query()] = "safetensors",
 ) -> Response:
-    entry = cache.get(zone_id)
-    view = policy_view(entry)
-    headers = {"X-Policy-Id": view["policy_id"], "X-Policy-Revision": str(view["revision"])}
-    if format == "json":
-        assert entry.artefact is not None and entry.active is not None
-        layout = [
-            {"name": n, "offset": s, "shape": list(shape)}
-            for n, s, _e, shape in entry.artefact.spec.param_slices()
-        ]
-        body = {"policy": view, "layout": layout, "theta": entry.active.generated.theta}
-        return Response(
-            orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY),
-            media_type="application/json",
-            headers=headers,
-        )
-    headers["Content-Disposition"] = f'attachment; filename="{zone_id}-{view["policy_id"]}.safetensors"'
-    return Response(export_weights(entry), media_type="application/octet-stream", headers=headers)
+    body, media = service.export_weights(session, registry, weights, policy_id, format)
+    headers = {"X-Policy-Id": policy_id}
+    if format == "safetensors":
+        headers["Content-Disposition"] = f'attachment; filename="{policy_id}.safetensors"'
+    return Response(body, media_type=media, headers=headers)

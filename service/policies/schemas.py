@@ -1,29 +1,35 @@
 from __future__ import annotations
 
+from datetime import datetime
 from typing import Any
 
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
 
 
 class PolicyOut(BaseModel):
-    zone_id: str
-    family: str
     policy_id: str
-    revision: int
-    mu: dict[str, float]
-    psi: dict[str, float]
-    extrapolated: bool
+    family: str
     artefact_version: str
     artefact_hash: str
-    artefact_current: bool | None
-    main_policy: dict[str, Any]
-    observations: list[str]
-    actions: list[str]
-    normalisation: dict[str, list[float]]
+    artefact_loaded: bool = Field(description="the artefact that generated it is the one loaded now")
+    weights_hash: str = Field(description="sha256 of the float32 theta vector (little-endian)")
+    n_params: int
+    mu: dict[str, float]
+    psi: dict[str, float]
+    generation_us: float = Field(description="hypernetwork forward time when it was first generated")
+    created_at: datetime
+    main_policy: dict[str, Any] | None = None
+    observations: list[str] | None = None
+    actions: list[str] | None = None
     weights_url: str
 
 
 class PolicyWeightsJson(BaseModel):
+    format: str = Field(description="dcopilot-main-policy-v1")
     policy: PolicyOut
-    layout: list[dict[str, Any]]
+    layout: list[dict[str, Any]] = Field(description="[{name, offset, shape}] slices of theta")
+    observations: list[dict[str, Any]]
+    actions: list[dict[str, Any]]
+    normalisation: dict[str, list[float]]
+    action_mapping: str
     theta: list[float]

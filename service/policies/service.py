@@ -1,204 +1,154 @@
-"""The per-process cache of active zone policies.
-
-Each entry remembers the zone row's ``version`` (bumped on every activation). A lookup older than
-``ttl`` seconds re-reads that one integer; when it changed — a spec posted to another process sharing
-the database — the active revision is loaded and its policy regenerated (deterministic, ~0.1 ms). So
-every process serves a new spec within ``ttl`` (default 0.5 s) without a per-request query.
-"""
+"""Generated policies: content-addressed ids, policy rows, metadata views and the weights export."""
 
 from __future__ import annotations
 
 import hashlib
 import json
-import logging
 import threading
-import time
-from dataclasses import dataclass
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
 import safetensors.numpy
-from sqlalchemy import Engine
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.orm import Session
 
-from service.db.models import SpecRevision, Zone
-from service.errors import NotFound, Unavailable
+from service.db.models import Policy
+from service.errors import ConflictError, NotFoundError
 from service.families.service import ArtefactRegistry
-from service.metrics import ServiceMetrics
 from service.policies import repository as repo
 from service.policy_model import Artefact, GeneratedPolicy
 
-log = logging.getLogger("dcopilot.policies")
+WEIGHTS_FORMAT = "dcopilot-main-policy-v1"
+ACTION_MAPPING = "a = clip(mean, -1, 1); physical = low + (a + 1) / 2 * (high - low)"
 
 
-def policy_id_for(artefact_hash: str, mu: dict[str, float], psi: dict[str, float]) -> str:
-    """A stable id of the policy generated from (artefact, mu, psi) — independent of float noise."""
-    payload = json.dumps({"a": artefact_hash, "mu": mu, "psi": psi}, sort_keys=True).encode()
-    return hashlib.sha256(payload).hexdigest()[:16]
+def weights_hash(theta: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(theta, dtype="<f4").tobytes()).hexdigest()
 
 
-@dataclass(frozen=True)
-class ActivePolicy:
-    revision_id: int
-    revision: int
-    policy_id: str
-    generated: GeneratedPolicy
-    mu: dict[str, float]
-    psi: dict[str, float]
-    extrapolated: bool
-    artefact_hash: str  # of the artefact the revision was made with
-
-    @classmethod
-    def from_revision(cls, rev: SpecRevision, generated: GeneratedPolicy) -> ActivePolicy:
-        return cls(
-            revision_id=rev.id,
-            revision=rev.revision,
-            policy_id=rev.policy_id,
-            generated=generated,
-            mu=dict(rev.mu),
-            psi=dict(rev.psi),
-            extrapolated=bool(rev.extrapolated),
-            artefact_hash=rev.artefact_hash,
-        )
+def policy_id_for(artefact_hash: str, w_hash: str) -> str:
+    return "pol_" + hashlib.sha256(f"{artefact_hash}:{w_hash}".encode()).hexdigest()[:24]
 
 
-@dataclass
-class CachedZone:
-    zone_id: str
-    family: str
-    artefact: Artefact | None
-    version: int
-    active: ActivePolicy | None
-    checked_at: float
+def record_policy(
+    session: Session, art: Artefact, generated: GeneratedPolicy, generation_us: float
+) -> Policy:
+    """Store (or reuse) the policy row of a freshly generated policy (no commit)."""
+    w_hash = weights_hash(generated.theta)
+    return repo.add_if_absent(
+        session,
+        Policy(
+            id=policy_id_for(art.version_hash, w_hash),
+            family=art.family,
+            artefact_version=art.artefact_version,
+            artefact_hash=art.version_hash,
+            weights_hash=w_hash,
+            n_params=art.spec.n_params,
+            mu=generated.mu,
+            psi=generated.psi,
+            generation_us=generation_us,
+        ),
+    )
 
-    @property
-    def artefact_current(self) -> bool | None:
-        if self.active is None or self.artefact is None:
-            return None
-        return self.active.artefact_hash == self.artefact.version_hash
+
+def _get(session: Session, policy_id: str) -> Policy:
+    row = repo.get(session, policy_id)
+    if row is None:
+        raise NotFoundError(f"policy {policy_id!r} does not exist", "policy_id")
+    return row
 
 
-class PolicyCache:
-    def __init__(
-        self,
-        engine: Engine,
-        sessions: sessionmaker[Session],
-        registry: ArtefactRegistry,
-        metrics: ServiceMetrics,
-        ttl: float,
-    ) -> None:
-        self._engine, self._sessions, self._registry = engine, sessions, registry
-        self._metrics, self._ttl = metrics, ttl
-        self._zones: dict[str, CachedZone] = {}
+def policy_view(row: Policy, art: Artefact | None) -> dict[str, Any]:
+    loaded = art is not None and art.version_hash == row.artefact_hash
+    view: dict[str, Any] = {
+        "policy_id": row.id,
+        "family": row.family,
+        "artefact_version": row.artefact_version,
+        "artefact_hash": row.artefact_hash,
+        "artefact_loaded": loaded,
+        "weights_hash": row.weights_hash,
+        "n_params": row.n_params,
+        "mu": row.mu,
+        "psi": row.psi,
+        "generation_us": row.generation_us,
+        "created_at": row.created_at,
+        "weights_url": f"/v1/policies/{row.id}/weights",
+    }
+    if loaded and art is not None:
+        view["main_policy"] = art.spec.to_manifest()
+        view["observations"] = art.obs_names
+        view["actions"] = art.action_names
+    return view
+
+
+def get_policy(session: Session, registry: ArtefactRegistry, policy_id: str) -> dict[str, Any]:
+    row = _get(session, policy_id)
+    return policy_view(row, registry.artefacts.get(row.family))
+
+
+class WeightsStore:
+    """Regenerates a policy's theta from its row (deterministic) and keeps the last few in memory."""
+
+    def __init__(self, size: int = 64) -> None:
+        self._items: OrderedDict[str, np.ndarray] = OrderedDict()
+        self._size = size
         self._lock = threading.Lock()
 
-    def warm(self) -> int:
-        """Load every zone's active policy (start-up restore); returns the number of zones."""
-        with self._sessions() as s:
-            ids = repo.all_zone_ids(s)
-        for zid in ids:
-            try:
-                self._load(zid, "startup")
-            except Unavailable as exc:
-                log.error("zone %s not restored: %s", zid, exc.message)
-        return len(ids)
-
-    def get(self, zone_id: str) -> CachedZone:
-        entry = self._zones.get(zone_id)
-        now = time.monotonic()
-        if entry is not None and now - entry.checked_at < self._ttl:
-            return entry
-        with self._engine.connect() as conn:
-            version = repo.zone_version(conn, zone_id)
-        if version is None:
-            self._zones.pop(zone_id, None)
-            raise NotFound(f"zone {zone_id!r} does not exist", "zone_id")
-        if entry is not None and entry.version == version:
-            entry.checked_at = now
-            return entry
-        return self._load(zone_id, "changed" if entry is not None else "miss")
-
-    def _load(self, zone_id: str, reason: str) -> CachedZone:
-        with self._sessions() as s:
-            found = repo.zone_with_active(s, zone_id)
-            if found is None:
-                self._zones.pop(zone_id, None)
-                raise NotFound(f"zone {zone_id!r} does not exist", "zone_id")
-            zone, rev = found
-            entry = self.build(zone, rev)
-        self._metrics.policy_reloads.labels(reason).inc()
-        return self._store(entry)
-
-    def build(
-        self, zone: Zone, rev: SpecRevision | None, generated: GeneratedPolicy | None = None
-    ) -> CachedZone:
-        art = self._registry.artefacts.get(zone.family)
-        active = None
-        if rev is not None and art is not None:
-            if generated is None:
-                generated = art.generate(rev.mu, rev.psi)
-            active = ActivePolicy.from_revision(rev, generated)
-        return CachedZone(zone.id, zone.family, art, zone.version, active, time.monotonic())
-
-    def _store(self, entry: CachedZone) -> CachedZone:
+    def theta(self, row: Policy, art: Artefact) -> np.ndarray:
         with self._lock:
-            old = self._zones.get(entry.zone_id)
-            if old is None or old.version <= entry.version:
-                self._zones[entry.zone_id] = entry
-                return entry
-            return old
-
-    def install(self, zone: Zone, rev: SpecRevision, generated: GeneratedPolicy) -> CachedZone:
-        """After a commit in this process: serve the new policy at once."""
-        return self._store(self.build(zone, rev, generated))
-
-    def forget(self, zone_id: str) -> None:
-        self._zones.pop(zone_id, None)
-
-
-def policy_view(entry: CachedZone) -> dict[str, Any]:
-    if entry.active is None or entry.artefact is None:
-        raise NotFound(f"zone {entry.zone_id!r} has no active policy; post a spec first", "zone_id")
-    art, a = entry.artefact, entry.active
-    return {
-        "zone_id": entry.zone_id,
-        "family": entry.family,
-        "policy_id": a.policy_id,
-        "revision": a.revision,
-        "mu": a.mu,
-        "psi": a.psi,
-        "extrapolated": a.extrapolated,
-        "artefact_version": art.artefact_version,
-        "artefact_hash": art.version_hash,
-        "artefact_current": entry.artefact_current,
-        "main_policy": {**art.spec.to_manifest(), "n_params": art.spec.n_params},
-        "observations": art.obs_names,
-        "actions": art.action_names,
-        "normalisation": art.manifest["normalisation"],
-        "weights_url": f"/v1/zones/{entry.zone_id}/policy/weights",
-    }
+            hit = self._items.get(row.id)
+            if hit is not None:
+                self._items.move_to_end(row.id)
+                return hit
+        theta = art.generate(row.mu, row.psi).theta
+        if weights_hash(theta) != row.weights_hash:
+            raise ConflictError(
+                f"policy {row.id} no longer regenerates bit-exactly on this host; post the spec again",
+                "policy_id",
+            )
+        with self._lock:
+            self._items[row.id] = theta
+            while len(self._items) > self._size:
+                self._items.popitem(last=False)
+        return theta
 
 
-def export_weights(entry: CachedZone) -> bytes:
-    """The active main policy as safetensors (one tensor per layer) with everything needed to run it at
-    the edge in the metadata: layout, observation/action names and bounds, normalisation."""
-    view = policy_view(entry)
-    a, art = entry.active, entry.artefact
-    assert a is not None and art is not None
-    tensors = {
-        name: np.ascontiguousarray(a.generated.theta[s:e].reshape(shape))
-        for name, s, e, shape in art.spec.param_slices()
-    }
+def _weights_source(
+    session: Session, registry: ArtefactRegistry, policy_id: str
+) -> tuple[Policy, Artefact, dict[str, Any]]:
+    row = _get(session, policy_id)
+    art = registry.artefacts.get(row.family)
+    if art is None or art.version_hash != row.artefact_hash:
+        raise ConflictError(
+            f"policy {policy_id} was generated by artefact {row.artefact_hash[:12]} of family "
+            f"{row.family!r}, which is not loaded now; post the spec again to regenerate it",
+            "policy_id",
+        )
+    return row, art, policy_view(row, art)
+
+
+def export_weights(
+    session: Session, registry: ArtefactRegistry, store: WeightsStore, policy_id: str, fmt: str
+) -> tuple[bytes, str]:
+    """The policy's main-policy weights as safetensors (one tensor per layer, metadata in the header)
+    or JSON (flat theta + layout); returns (body, media type)."""
+    row, art, view = _weights_source(session, registry, policy_id)
+    theta = store.theta(row, art)
+    m = art.manifest
     meta = {
-        "format": "dcopilot-main-policy-v1",
-        "policy": json.dumps(
-            {
-                **{k: view[k] for k in ("zone_id", "family", "policy_id", "revision", "mu", "psi")},
-                **{k: view[k] for k in ("artefact_version", "artefact_hash", "main_policy", "normalisation")},
-                "observations": art.manifest["observations"],
-                "actions": art.manifest["actions"],
-                "action_mapping": "a = clip(mean, -1, 1); physical = low + (a + 1) / 2 * (high - low)",
-            }
-        ),
+        "format": WEIGHTS_FORMAT,
+        "observations": m["observations"],
+        "actions": m["actions"],
+        "normalisation": m["normalisation"],
+        "action_mapping": ACTION_MAPPING,
     }
-    return safetensors.numpy.save(tensors, metadata=meta)
+    if fmt == "json":
+        layout = [{"name": n, "offset": s, "shape": list(sh)} for n, s, _e, sh in art.spec.param_slices()]
+        body = {**meta, "policy": view, "layout": layout, "theta": theta.tolist()}
+        return json.dumps(body, default=str).encode(), "application/json"
+    tensors = {
+        name: np.ascontiguousarray(theta[s:e].reshape(shape)) for name, s, e, shape in art.spec.param_slices()
+    }
+    header = {k: json.dumps(v) if not isinstance(v, str) else v for k, v in meta.items()}
+    header["policy"] = json.dumps(view, default=str)
+    return safetensors.numpy.save(tensors, metadata=header), "application/octet-stream"

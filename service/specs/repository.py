@@ -6,14 +6,8 @@ from sqlalchemy.orm import Session
 from service.db.models import SpecRevision
 
 
-def get(session: Session, zone_id: str, revision: int) -> SpecRevision | None:
-    return session.scalar(
-        select(SpecRevision).where(SpecRevision.zone_id == zone_id, SpecRevision.revision == revision)
-    )
-
-
-def by_id(session: Session, revision_id: int | None) -> SpecRevision | None:
-    return session.get(SpecRevision, revision_id) if revision_id is not None else None
+def by_id(session: Session, spec_id: int | None) -> SpecRevision | None:
+    return session.get(SpecRevision, spec_id) if spec_id is not None else None
 
 
 def history(session: Session, zone_id: str, limit: int, before: int | None) -> list[SpecRevision]:

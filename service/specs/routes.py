@@ -8,21 +8,21 @@ from service.auth import Permission
 from service.deps import CacheDep, MetricsDep, PrincipalFor, RegistryDep, SessionDep
 from service.schemas import ERROR_RESPONSES, ZoneId
 from service.specs import service
-from service.specs.schemas import SpecCreate, SpecRevisionList, SpecRevisionOut
+from service.specs.schemas import SpecCreate, SpecList, SpecOut
 
-router = APIRouter(prefix="/v1/zones/{zone_id}/specs", tags=["specs"], responses=ERROR_RESPONSES)
+router = APIRouter(tags=["specs"], responses=ERROR_RESPONSES)
 ZonePath = Annotated[ZoneId, Path()]
 
 
 @router.post(
-    "",
+    "/v1/zones/{zone_id}/specs",
     status_code=201,
-    response_model=SpecRevisionOut,
+    response_model=SpecOut,
     summary="Post a spec: generate its policy and activate it",
     description="Validates (mu, psi) against the family's trained envelope, generates the main-policy "
-    "weights with the hypernetwork (generation_ms reports the time), records the revision with who/when/why "
-    "and makes it active for every process sharing the database. Outside the envelope it is refused with "
-    "422 outside_envelope unless allow_extrapolation is true, which flags the revision.",
+    "weights with the hypernetwork (generation_us reports the time), records the revision with who/when/why "
+    "and makes it active for every process sharing the database (within ~0.5 s). Outside the envelope it is "
+    "refused with 422 outside_envelope unless allow_extrapolation is true, which flags the revision.",
 )
 def post_spec(
     zone_id: ZonePath,
@@ -36,22 +36,19 @@ def post_spec(
     return service.post_spec(session, registry, cache, metrics, zone_id, body, principal.name)
 
 
-@router.get("", response_model=SpecRevisionList, summary="Revision history, newest first")
+@router.get("/v1/zones/{zone_id}/specs", response_model=SpecList, summary="Revisions, newest first")
 def list_specs(
     zone_id: ZonePath,
     session: SessionDep,
     _: PrincipalFor(Permission.READ),
-    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-    before: Annotated[int | None, Query(ge=1, description="revisions older than this")] = None,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 50,
+    before: Annotated[int | None, Query(ge=1, description="revisions older than this revision")] = None,
 ) -> dict:
-    return service.list_revisions(session, zone_id, limit, before)
+    return service.list_specs(session, zone_id, limit, before)
 
 
-@router.get("/{revision}", response_model=SpecRevisionOut, summary="One revision")
+@router.get("/v1/specs/{spec_id}", response_model=SpecOut, summary="One spec revision by id")
 def get_spec(
-    zone_id: ZonePath,
-    revision: Annotated[int, Path(ge=1)],
-    session: SessionDep,
-    _: PrincipalFor(Permission.READ),
+    spec_id: Annotated[int, Path(ge=1)], session: SessionDep, _: PrincipalFor(Permission.READ)
 ) -> dict:
-    return service.get_revision(session, zone_id, revision)
+    return service.get_spec(session, spec_id)

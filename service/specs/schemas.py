@@ -9,9 +9,13 @@ from service.schemas import FiniteFloat, StrictModel, Units, VarName
 
 
 class SpecCreate(StrictModel):
+    family: str | None = Field(
+        None, max_length=32, description="optional guard: refused unless it is the zone's family"
+    )
     mu: dict[VarName, FiniteFloat] | None = Field(
         None,
-        description="dynamics parameters by name (e.g. server_units); omitted: keep the active spec's mu",
+        description="dynamics parameters by name (e.g. server_units); omitted: the zone's telemetry "
+        "estimate, else the active spec's mu",
         examples=[{"server_units": 120}],
     )
     psi: dict[VarName, FiniteFloat] | None = Field(
@@ -26,24 +30,25 @@ class SpecCreate(StrictModel):
     )
 
 
-class SpecRevisionOut(BaseModel):
+class SpecOut(BaseModel):
+    spec_id: int
     zone_id: str
-    revision: int
+    revision: int = Field(description="per-zone revision number, 1, 2, …")
+    family: str
     mu: dict[str, float]
     psi: dict[str, float]
     source: Literal["operator", "telemetry"]
     actor: str
     reason: str
     created_at: datetime
+    inside_envelope: bool
     extrapolated: bool
     envelope_violations: list[str]
-    artefact_version: str
-    artefact_hash: str
     policy_id: str
-    generation_ms: float = Field(description="hypernetwork forward time for this revision (ms)")
+    generation_us: float = Field(description="hypernetwork forward time for this revision (µs)")
     active: bool
 
 
-class SpecRevisionList(BaseModel):
-    revisions: list[SpecRevisionOut]
-    next_before: int | None = Field(None, description="pass as ?before= for the next page")
+class SpecList(BaseModel):
+    specs: list[SpecOut]
+    next_before: int | None = Field(None, description="pass as ?before= for the next (older) page")

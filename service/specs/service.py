@@ -8,24 +8,30 @@ from typing import Any
 from sqlalchemy.orm import Session
 
 from service.db.models import SpecRevision, Zone, utcnow
-from service.errors import InvalidInput, NotFound, OutsideEnvelope
+from service.errors import InvalidInputError, NotFoundError, OutsideEnvelopeError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
-from service.policies.service import PolicyCache, policy_id_for
+from service.policies.cache import PolicyCache
+from service.policies.service import record_policy
 from service.policy_model import Artefact, GeneratedPolicy, SpecInputError
 from service.specs import repository as repo
 from service.zones import repository as zones_repo
 
+ESTIMATED_MU = "server_units"
+
 
 def check_units(units: dict[str, str] | None, art: Artefact, sections: tuple[str, ...]) -> None:
+    """Refuse a declared unit that is not the family's (values are never converted)."""
     if not units:
         return
     known = {v["name"]: v["unit"] for sec in sections for v in art.manifest[sec]}
     for name, unit in units.items():
         if name not in known:
-            raise InvalidInput(f"units: unknown name {name!r}; known names {sorted(known)}", f"units.{name}")
+            raise InvalidInputError(
+                f"units: unknown name {name!r}; known names {sorted(known)}", f"units.{name}"
+            )
         if unit != known[name]:
-            raise InvalidInput(
+            raise InvalidInputError(
                 f"units.{name}: {unit!r} is not the family's unit {known[name]!r}; send values in "
                 f"{known[name]}",
                 f"units.{name}",
@@ -34,22 +40,47 @@ def check_units(units: dict[str, str] | None, art: Artefact, sections: tuple[str
 
 def revision_view(rev: SpecRevision, active_id: int | None) -> dict[str, Any]:
     return {
+        "spec_id": rev.id,
         "zone_id": rev.zone_id,
         "revision": rev.revision,
+        "family": rev.family,
         "mu": rev.mu,
         "psi": rev.psi,
         "source": rev.source,
         "actor": rev.actor,
         "reason": rev.reason,
         "created_at": rev.created_at,
+        "inside_envelope": not rev.extrapolated,
         "extrapolated": rev.extrapolated,
         "envelope_violations": rev.envelope_violations,
-        "artefact_version": rev.artefact_version,
-        "artefact_hash": rev.artefact_hash,
         "policy_id": rev.policy_id,
-        "generation_ms": rev.generation_ms,
+        "generation_us": rev.generation_us,
         "active": rev.id == active_id,
     }
+
+
+def _resolve(
+    zone: Zone, art: Artefact, current: SpecRevision | None, mu: dict | None, psi: dict | None
+) -> tuple[dict[str, float], dict[str, float]]:
+    if mu is None:
+        if zone.mu_estimate is not None and art.mu_names == [ESTIMATED_MU]:
+            mu = {ESTIMATED_MU: round(float(zone.mu_estimate), 2)}
+        elif current is not None:
+            mu = dict(current.mu)
+        else:
+            raise InvalidInputError(
+                f"mu is required: zone {zone.id!r} has no telemetry estimate and no active spec yet; "
+                f"send mu with {art.mu_names}",
+                "mu",
+            )
+    if psi is None:
+        if current is None:
+            raise InvalidInputError(
+                f"psi is required: zone {zone.id!r} has no active spec yet; send psi with {art.psi_names}",
+                "psi",
+            )
+        psi = dict(current.psi)
+    return mu, psi
 
 
 def activate(
@@ -67,33 +98,30 @@ def activate(
 ) -> tuple[SpecRevision, GeneratedPolicy]:
     """Validate, generate and record a revision and make it the zone's active one (no commit).
 
-    ``zone`` must be locked (:func:`service.zones.repository.lock`). Omitted mu/psi keep the active ones.
+    ``zone`` must be locked (:func:`service.zones.repository.lock`).
     """
-    current = repo.by_id(session, zone.active_revision_id)
-    if mu is None or psi is None:
-        if current is None:
-            missing = "mu" if mu is None else "psi"
-            raise InvalidInput(f"{missing} is required: zone {zone.id!r} has no active spec yet", missing)
-        mu = dict(current.mu) if mu is None else mu
-        psi = dict(current.psi) if psi is None else psi
+    current = repo.by_id(session, zone.active_spec_id)
+    mu, psi = _resolve(zone, art, current, mu, psi)
     try:
         _, _, violations = art.check_spec(mu, psi)
     except SpecInputError as exc:
-        raise InvalidInput(str(exc), exc.field) from None
+        raise InvalidInputError(str(exc), exc.field) from None
     if violations and not allow_extrapolation:
-        raise OutsideEnvelope(
-            "; ".join(violations)
-            + ". Set allow_extrapolation=true to accept it anyway (the revision is flagged).",
+        raise OutsideEnvelopeError(
+            "; ".join(violations) + ". Set allow_extrapolation=true to accept it anyway (the revision is "
+            "flagged).",
             violations[0].split("=", 1)[0],
         )
     t0 = time.perf_counter()
     generated = art.generate(mu, psi)
     gen_s = time.perf_counter() - t0
     metrics.generation_latency.labels(art.family).observe(gen_s)
+    policy = record_policy(session, art, generated, gen_s * 1e6)
     zone.revision_seq += 1
     rev = SpecRevision(
         zone_id=zone.id,
         revision=zone.revision_seq,
+        family=art.family,
         mu=generated.mu,
         psi=generated.psi,
         source=source,
@@ -102,18 +130,26 @@ def activate(
         created_at=utcnow(),
         extrapolated=bool(violations),
         envelope_violations=violations,
-        artefact_version=art.artefact_version,
-        artefact_hash=art.version_hash,
-        policy_id=policy_id_for(art.version_hash, generated.mu, generated.psi),
-        generation_ms=gen_s * 1e3,
+        policy_id=policy.id,
+        generation_us=gen_s * 1e6,
     )
     repo.add(session, rev)
-    zone.active_revision_id = rev.id
+    zone.active_spec_id = rev.id
     zone.version += 1
     zone.updated_at = utcnow()
     zone.mu_pending_since = None
     session.flush()
     return rev, generated
+
+
+def committed(
+    cache: PolicyCache, metrics: ServiceMetrics, zone: Zone, rev: SpecRevision, generated: GeneratedPolicy
+) -> None:
+    """Bookkeeping once a revision is committed: serve it here at once, count it."""
+    cache.install(zone, rev, generated)
+    metrics.spec_revisions.labels(rev.family, rev.source).inc()
+    if rev.extrapolated:
+        metrics.extrapolations.labels(rev.family).inc()
 
 
 def post_spec(
@@ -127,7 +163,13 @@ def post_spec(
 ) -> dict[str, Any]:
     zone = zones_repo.lock(session, zone_id)
     if zone is None:
-        raise NotFound(f"zone {zone_id!r} does not exist", "zone_id")
+        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+    if body.family is not None and body.family != zone.family:
+        raise InvalidInputError(
+            f"family: this spec is for family {body.family!r} but zone {zone_id!r} is bound to family "
+            f"{zone.family!r}",
+            "family",
+        )
     art = registry.for_zone(zone.family)
     check_units(body.units, art, ("mu", "psi"))
     rev, generated = activate(
@@ -143,41 +185,25 @@ def post_spec(
         allow_extrapolation=body.allow_extrapolation,
     )
     session.commit()
-    committed(cache, metrics, zone, rev, generated, art.family)
-    return revision_view(rev, zone.active_revision_id)
+    committed(cache, metrics, zone, rev, generated)
+    return revision_view(rev, zone.active_spec_id)
 
 
-def committed(
-    cache: PolicyCache,
-    metrics: ServiceMetrics,
-    zone: Zone,
-    rev: SpecRevision,
-    generated: GeneratedPolicy,
-    family: str,
-) -> None:
-    """Bookkeeping once a revision is committed: serve it here at once, count it."""
-    cache.install(zone, rev, generated)
-    metrics.spec_revisions.labels(family, rev.source).inc()
-    if rev.extrapolated:
-        metrics.extrapolations.labels(family).inc()
-
-
-def get_revision(session: Session, zone_id: str, revision: int) -> dict[str, Any]:
-    zone = zones_repo.get(session, zone_id)
-    if zone is None:
-        raise NotFound(f"zone {zone_id!r} does not exist", "zone_id")
-    rev = repo.get(session, zone_id, revision)
+def get_spec(session: Session, spec_id: int) -> dict[str, Any]:
+    rev = repo.by_id(session, spec_id)
     if rev is None:
-        raise NotFound(f"zone {zone_id!r} has no revision {revision}", "revision")
-    return revision_view(rev, zone.active_revision_id)
+        raise NotFoundError(f"spec {spec_id} does not exist", "spec_id")
+    zone = zones_repo.get(session, rev.zone_id)
+    return revision_view(rev, zone.active_spec_id if zone is not None else None)
 
 
-def list_revisions(session: Session, zone_id: str, limit: int, before: int | None) -> dict[str, Any]:
+def list_specs(session: Session, zone_id: str, limit: int, before: int | None) -> dict[str, Any]:
     zone = zones_repo.get(session, zone_id)
     if zone is None:
-        raise NotFound(f"zone {zone_id!r} does not exist", "zone_id")
+        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
     revs = repo.history(session, zone_id, limit, before)
+    more = len(revs) == limit and revs[-1].revision > 1
     return {
-        "revisions": [revision_view(r, zone.active_revision_id) for r in revs],
-        "next_before": revs[-1].revision if len(revs) == limit and revs[-1].revision > 1 else None,
+        "specs": [revision_view(r, zone.active_spec_id) for r in revs],
+        "next_before": revs[-1].revision if more else None,
     }

@@ -3,7 +3,7 @@ from __future__ import annotations
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
-from service.db.models import SpecRevision, Zone
+from service.db.models import ActionStep, SpecRevision, Zone
 
 
 def get(session: Session, zone_id: str) -> Zone | None:
@@ -22,10 +22,15 @@ def lock(session: Session, zone_id: str) -> Zone | None:
 def list_with_active(session: Session) -> list[tuple[Zone, SpecRevision | None]]:
     rows = session.execute(
         select(Zone, SpecRevision)
-        .outerjoin(SpecRevision, SpecRevision.id == Zone.active_revision_id)
+        .outerjoin(SpecRevision, SpecRevision.id == Zone.active_spec_id)
         .order_by(Zone.id)
     ).all()
     return [(z, r) for z, r in rows]
+
+
+def latest_step(session: Session, zone_id: str) -> ActionStep | None:
+    q = select(ActionStep).where(ActionStep.zone_id == zone_id).order_by(ActionStep.id.desc()).limit(1)
+    return session.scalar(q)
 
 
 def add(session: Session, zone: Zone) -> None:

@@ -1,26 +1,38 @@
 from __future__ import annotations
 
-from fastapi import APIRouter
+from typing import Annotated
+
+from fastapi import APIRouter, Path, Response
 
 from service.auth import Permission
 from service.deps import CacheDep, MetricsDep, PrincipalFor, RegistryDep, SessionDep
 from service.schemas import ERROR_RESPONSES, ZoneId
 from service.zones import service
-from service.zones.schemas import ZoneCreate, ZoneList, ZoneOut
+from service.zones.schemas import ZoneList, ZoneOut, ZonePut
 
 router = APIRouter(prefix="/v1/zones", tags=["zones"], responses=ERROR_RESPONSES)
+ZonePath = Annotated[ZoneId, Path()]
 
 
-@router.post("", status_code=201, response_model=ZoneOut, summary="Create a zone bound to a family")
-def create_zone(
-    body: ZoneCreate,
+@router.put(
+    "/{zone_id}",
+    response_model=ZoneOut,
+    responses={201: {"model": ZoneOut, "description": "zone created"}},
+    summary="Create or update a zone bound to a family (optionally with a spec)",
+)
+def put_zone(
+    zone_id: ZonePath,
+    body: ZonePut,
+    response: Response,
     session: SessionDep,
     registry: RegistryDep,
     cache: CacheDep,
     metrics: MetricsDep,
     principal: PrincipalFor(Permission.SPECS),
 ) -> dict:
-    return service.create_zone(session, registry, cache, metrics, body, principal.name)
+    view, created = service.put_zone(session, registry, cache, metrics, zone_id, body, principal.name)
+    response.status_code = 201 if created else 200
+    return view
 
 
 @router.get("", response_model=ZoneList, summary="Every zone with its active spec")
@@ -28,6 +40,8 @@ def list_zones(session: SessionDep, _: PrincipalFor(Permission.READ)) -> dict:
     return service.list_zones(session)
 
 
-@router.get("/{zone_id}", response_model=ZoneOut, summary="One zone: active spec, policy and why")
-def get_zone(zone_id: ZoneId, session: SessionDep, _: PrincipalFor(Permission.READ)) -> dict:
+@router.get(
+    "/{zone_id}", response_model=ZoneOut, summary="One zone: active spec and policy, SLA, mu estimate"
+)
+def get_zone(zone_id: ZonePath, session: SessionDep, _: PrincipalFor(Permission.READ)) -> dict:
     return service.get_zone(session, zone_id)

@@ -1,19 +1,27 @@
 from __future__ import annotations
 
 from datetime import datetime
+from typing import Literal
 
 from pydantic import BaseModel, Field
 
-from service.schemas import StrictModel, ZoneId
-from service.specs.schemas import SpecCreate, SpecRevisionOut
+from service.schemas import StrictModel
+from service.specs.schemas import SpecCreate, SpecOut
 
 
-class ZoneCreate(StrictModel):
-    id: ZoneId
+class ZonePut(StrictModel):
     family: str = Field(min_length=1, max_length=32, examples=["a"])
     title: str = Field("", max_length=200)
     auto_mu: bool = Field(True, description="let telemetry re-estimate mu and regenerate the policy")
-    spec: SpecCreate | None = Field(None, description="optional first spec, activated at once")
+    spec: SpecCreate | None = Field(None, description="optional spec, activated at once")
+
+
+class SlaState(BaseModel):
+    state: Literal["ok", "violating", "unknown"]
+    temperature_violation: float | None = Field(None, description="C outside the band at the last step")
+    humidity_violation: float | None = Field(None, description="%RH outside the band at the last step")
+    mode: str | None = Field(None, description="policy | fallback at the last step")
+    last_step_at: datetime | None = None
 
 
 class ZoneOut(BaseModel):
@@ -23,9 +31,13 @@ class ZoneOut(BaseModel):
     auto_mu: bool
     created_at: datetime
     created_by: str
+    updated_at: datetime
     version: int = Field(description="activation counter")
-    active: SpecRevisionOut | None
-    mu_estimate: float | None = Field(None, description="latest telemetry estimate of mu")
+    active_spec: SpecOut | None
+    active_policy_id: str | None
+    sla: SlaState
+    mu_estimate: float | None = Field(None, description="latest telemetry estimate of server_units")
+    mu_estimate_at: datetime | None = Field(None, description="sample time of that estimate")
     mu_pending_since: datetime | None = Field(None, description="sample time a sustained mu change began")
 
 

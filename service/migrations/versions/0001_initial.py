@@ -1,4 +1,4 @@
-"""initial schema: api keys, zones, spec revisions, telemetry samples, action steps
+"""initial schema: api keys, zones, policies, spec revisions, telemetry aggregates, action steps
 
 Revision ID: 0001
 Revises:
@@ -37,20 +37,35 @@ def upgrade() -> None:
         sa.Column("auto_mu", sa.Boolean(), nullable=False),
         sa.Column("created_at", UTCDateTime(), nullable=False),
         sa.Column("created_by", sa.String(100), nullable=False),
-        sa.Column("active_revision_id", sa.Integer(), nullable=True),
+        sa.Column("updated_at", UTCDateTime(), nullable=False),
+        sa.Column("active_spec_id", sa.Integer(), nullable=True),
         sa.Column("version", sa.Integer(), nullable=False),
         sa.Column("revision_seq", sa.Integer(), nullable=False),
-        sa.Column("updated_at", UTCDateTime(), nullable=False),
         sa.Column("mu_estimate", sa.Float(), nullable=True),
         sa.Column("mu_estimate_time", sa.Float(), nullable=True),
         sa.Column("mu_pending_since", sa.Float(), nullable=True),
         sa.PrimaryKeyConstraint("id", name="pk_zones"),
     )
     op.create_table(
+        "policies",
+        sa.Column("id", sa.String(32), nullable=False),
+        sa.Column("family", sa.String(32), nullable=False),
+        sa.Column("artefact_version", sa.String(100), nullable=False),
+        sa.Column("artefact_hash", sa.String(64), nullable=False),
+        sa.Column("weights_hash", sa.String(64), nullable=False),
+        sa.Column("n_params", sa.Integer(), nullable=False),
+        sa.Column("mu", sa.JSON(), nullable=False),
+        sa.Column("psi", sa.JSON(), nullable=False),
+        sa.Column("generation_us", sa.Float(), nullable=False),
+        sa.Column("created_at", UTCDateTime(), nullable=False),
+        sa.PrimaryKeyConstraint("id", name="pk_policies"),
+    )
+    op.create_table(
         "spec_revisions",
         sa.Column("id", sa.Integer(), autoincrement=True, nullable=False),
         sa.Column("zone_id", sa.String(64), nullable=False),
         sa.Column("revision", sa.Integer(), nullable=False),
+        sa.Column("family", sa.String(32), nullable=False),
         sa.Column("mu", sa.JSON(), nullable=False),
         sa.Column("psi", sa.JSON(), nullable=False),
         sa.Column("source", sa.String(16), nullable=False),
@@ -59,45 +74,49 @@ def upgrade() -> None:
         sa.Column("created_at", UTCDateTime(), nullable=False),
         sa.Column("extrapolated", sa.Boolean(), nullable=False),
         sa.Column("envelope_violations", sa.JSON(), nullable=False),
-        sa.Column("artefact_version", sa.String(100), nullable=False),
-        sa.Column("artefact_hash", sa.String(64), nullable=False),
         sa.Column("policy_id", sa.String(32), nullable=False),
-        sa.Column("generation_ms", sa.Float(), nullable=False),
+        sa.Column("generation_us", sa.Float(), nullable=False),
         sa.ForeignKeyConstraint(
             ["zone_id"], ["zones.id"], name="fk_spec_revisions_zone_id_zones", ondelete="CASCADE"
         ),
+        sa.ForeignKeyConstraint(["policy_id"], ["policies.id"], name="fk_spec_revisions_policy_id_policies"),
         sa.PrimaryKeyConstraint("id", name="pk_spec_revisions"),
         sa.UniqueConstraint("zone_id", "revision", name="uq_spec_revisions_zone_revision"),
     )
     op.create_index("ix_spec_revisions_zone_id", "spec_revisions", ["zone_id"])
     op.create_table(
-        "telemetry_samples",
+        "telemetry_aggregates",
         sa.Column("id", BigId, autoincrement=True, nullable=False),
         sa.Column("zone_id", sa.String(64), nullable=False),
-        sa.Column("t", sa.Float(), nullable=False),
-        sa.Column("it_power", sa.Float(), nullable=False),
-        sa.Column("workload_utilisation", sa.Float(), nullable=False),
-        sa.Column("extra", sa.JSON(), nullable=True),
-        sa.Column("received_at", sa.Float(), nullable=False),
+        sa.Column("bucket_start", sa.Float(), nullable=False),
+        sa.Column("n", sa.Integer(), nullable=False),
+        sa.Column("it_power_sum", sa.Float(), nullable=False),
+        sa.Column("it_power_min", sa.Float(), nullable=False),
+        sa.Column("it_power_max", sa.Float(), nullable=False),
+        sa.Column("utilisation_sum", sa.Float(), nullable=False),
+        sa.Column("per_unit_power_sum", sa.Float(), nullable=False),
+        sa.Column("extra_sums", sa.JSON(), nullable=False),
+        sa.Column("updated_at", sa.Float(), nullable=False),
         sa.ForeignKeyConstraint(
-            ["zone_id"], ["zones.id"], name="fk_telemetry_samples_zone_id_zones", ondelete="CASCADE"
+            ["zone_id"], ["zones.id"], name="fk_telemetry_aggregates_zone_id_zones", ondelete="CASCADE"
         ),
-        sa.PrimaryKeyConstraint("id", name="pk_telemetry_samples"),
+        sa.PrimaryKeyConstraint("id", name="pk_telemetry_aggregates"),
+        sa.UniqueConstraint("zone_id", "bucket_start", name="uq_telemetry_aggregates_bucket"),
     )
-    op.create_index("ix_telemetry_samples_zone_t", "telemetry_samples", ["zone_id", "t"])
     op.create_table(
         "action_steps",
         sa.Column("id", BigId, autoincrement=True, nullable=False),
         sa.Column("zone_id", sa.String(64), nullable=False),
         sa.Column("t", sa.Float(), nullable=False),
         sa.Column("received_at", sa.Float(), nullable=False),
-        sa.Column("revision", sa.Integer(), nullable=True),
+        sa.Column("spec_id", sa.Integer(), nullable=True),
         sa.Column("policy_id", sa.String(32), nullable=True),
         sa.Column("mode", sa.String(16), nullable=False),
         sa.Column("reasons", sa.String(400), nullable=False),
+        sa.Column("temperature_violation", sa.Float(), nullable=True),
+        sa.Column("humidity_violation", sa.Float(), nullable=True),
         sa.Column("observation", sa.JSON(), nullable=False),
         sa.Column("action", sa.JSON(), nullable=False),
-        sa.Column("overrides", sa.JSON(), nullable=False),
         sa.Column("compute_us", sa.Float(), nullable=False),
         sa.PrimaryKeyConstraint("id", name="pk_action_steps"),
     )
@@ -106,7 +125,8 @@ def upgrade() -> None:
 
 def downgrade() -> None:
     op.drop_table("action_steps")
-    op.drop_table("telemetry_samples")
+    op.drop_table("telemetry_aggregates")
     op.drop_table("spec_revisions")
+    op.drop_table("policies")
     op.drop_table("zones")
     op.drop_table("api_keys")

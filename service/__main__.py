@@ -1,0 +1,103 @@
+"""``python -m service`` / ``dcopilot-service``: serve, migrate, create-key, revoke-key, openapi."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from service.settings import ROLES, Settings
+
+
+def _serve(args: argparse.Namespace, settings: Settings) -> int:
+    import uvicorn
+
+    from service.app import create_app
+
+    if args.models_dir:
+        settings.models_dir = Path(args.models_dir)
+    uvicorn.run(
+        create_app(settings),
+        host=args.host or settings.host,
+        port=args.port if args.port is not None else settings.port,
+        log_level=args.log_level,
+        access_log=settings.access_log,
+    )
+    return 0
+
+
+def _migrate(args: argparse.Namespace, settings: Settings) -> int:
+    from service.db.engine import make_engine
+    from service.db.migrate import current, upgrade
+
+    engine = make_engine(settings.database_url)
+    upgrade(engine, args.revision)
+    print(f"database at revision {current(engine)}")
+    return 0
+
+
+def _create_key(args: argparse.Namespace, settings: Settings) -> int:
+    from service.auth import create_key
+    from service.db.engine import make_engine, make_session_factory
+    from service.db.migrate import upgrade
+
+    engine = make_engine(settings.database_url)
+    upgrade(engine)
+    with make_session_factory(engine).begin() as session:
+        row, key = create_key(session, args.role, args.name)
+        print(key)
+        print(
+            f"created {row.role} key {row.key_prefix}… for {row.name!r}; it is shown only once",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _revoke_key(args: argparse.Namespace, settings: Settings) -> int:
+    from service.auth import revoke_key
+    from service.db.engine import make_engine, make_session_factory
+
+    with make_session_factory(make_engine(settings.database_url)).begin() as session:
+        n = revoke_key(session, args.key_prefix)
+    print(f"revoked {n} key(s)")
+    return 0 if n else 1
+
+
+def _openapi(args: argparse.Namespace, settings: Settings) -> int:
+    import yaml
+
+    from service.app import create_app
+
+    sys.stdout.write(yaml.safe_dump(create_app(settings).openapi(), sort_keys=False, allow_unicode=True))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="dcopilot-service", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("serve", help="run the HTTP service (uvicorn, one worker)")
+    p.add_argument("--host", default=None, help="default DCOPILOT_HOST (127.0.0.1)")
+    p.add_argument("--port", type=int, default=None, help="default DCOPILOT_PORT (8000)")
+    p.add_argument("--models-dir", default=None, help="default DCOPILOT_MODELS_DIR (models)")
+    p.add_argument("--log-level", default="info")
+    p.set_defaults(func=_serve)
+    p = sub.add_parser("migrate", help="apply the Alembic migrations to DCOPILOT_DATABASE_URL")
+    p.add_argument("--revision", default="head")
+    p.set_defaults(func=_migrate)
+    p = sub.add_parser("create-key", help="create an API key (stored hashed) and print it once")
+    p.add_argument("--role", required=True, choices=ROLES)
+    p.add_argument("--name", required=True)
+    p.set_defaults(func=_create_key)
+    p = sub.add_parser("revoke-key", help="revoke an API key by its prefix or id")
+    p.add_argument("key_prefix")
+    p.set_defaults(func=_revoke_key)
+    p = sub.add_parser("openapi", help="print the OpenAPI document (YAML)")
+    p.set_defaults(func=_openapi)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    return int(args.func(args, Settings()))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Actions: the control step (observation in, setpoints out) with the serving-time safety layer."""

@@ -1,0 +1,125 @@
+"""The FastAPI app factory. The lifespan opens the engine (and migrates), loads the artefacts, restores
+every zone's active policy and starts the step recorder."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from service.actions.recorder import StepRecorder
+from service.actions.routes import router as actions_router
+from service.actions.service import ActionService
+from service.auth import Authenticator
+from service.db.engine import make_engine, make_session_factory
+from service.db.migrate import upgrade
+from service.errors import install_error_handler
+from service.families.routes import router as families_router
+from service.families.service import ArtefactRegistry
+from service.health.routes import router as health_router
+from service.metrics import ServiceMetrics
+from service.policies.cache import PolicyCache
+from service.policies.routes import router as policies_router
+from service.policies.service import WeightsStore
+from service.settings import Settings
+from service.specs.routes import router as specs_router
+from service.telemetry.routes import router as telemetry_router
+from service.zones.routes import router as zones_router
+
+log = logging.getLogger("dcopilot.service")
+VERSION = "0.1.0"
+
+
+class HttpMetrics:
+    """Pure-ASGI middleware: request count and latency by route template (bounded labels)."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        t0 = time.perf_counter()
+        status = [500]
+
+        async def send_wrapper(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                status[0] = message["status"]
+            await send(message)
+
+        try:
+            await self.app(scope, receive, send_wrapper)
+        finally:
+            route = scope.get("route")
+            template = getattr(route, "path", None) or "unmatched"
+            metrics: ServiceMetrics = scope["app"].state.metrics
+            metrics.http_requests.labels(template, scope["method"], str(status[0])).inc()
+            metrics.http_latency.labels(template).observe(time.perf_counter() - t0)
+
+
+def _startup(app: FastAPI, settings: Settings) -> None:
+    engine = make_engine(settings.database_url)
+    if settings.migrate_on_startup:
+        upgrade(engine)
+    sessions = make_session_factory(engine)
+    metrics = ServiceMetrics(settings.max_zone_labels)
+    registry = ArtefactRegistry.from_dir(settings.models_dir)
+    for fam, art in registry.artefacts.items():
+        metrics.artefacts.labels(fam, art.artefact_version, art.version_hash[:12]).set(1)
+    metrics.artefact_errors.set(len(registry.errors))
+    cache = PolicyCache(engine, sessions, registry, metrics, settings.policy_cache_ttl_s)
+    restored = cache.warm()
+    recorder = StepRecorder(engine, metrics, settings.step_flush_interval_s, settings.step_queue_max)
+    recorder.start()
+    app.state.engine, app.state.sessions, app.state.metrics = engine, sessions, metrics
+    app.state.registry, app.state.cache, app.state.recorder = registry, cache, recorder
+    app.state.weights = WeightsStore()
+    app.state.actions = ActionService(cache, settings, metrics, recorder)
+    app.state.authenticator = Authenticator(sessions, settings.env_keys, settings.auth_cache_ttl_s)
+    log.info("ready: families %s, %d zones restored", sorted(registry.artefacts), restored)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        _startup(app, settings)
+        try:
+            yield
+        finally:
+            app.state.recorder.stop()
+            app.state.engine.dispose()
+
+    app = FastAPI(
+        title="DCoPilot service",
+        version=VERSION,
+        summary="Spec-driven data-center cooling control: spec registry, millisecond policy generation, "
+        "actions every control step, safety layer, Prometheus metrics.",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    install_error_handler(app)
+    app.add_middleware(HttpMetrics)
+    for router in (
+        health_router,
+        families_router,
+        zones_router,
+        specs_router,
+        telemetry_router,
+        actions_router,
+        policies_router,
+    ):
+        app.include_router(router)
+    return app
+
+
+def openapi_document(app: FastAPI | None = None) -> dict[str, Any]:
+    """The OpenAPI document without starting the app (no database, no artefacts needed)."""
+    return (app or create_app(Settings())).openapi()

@@ -1,0 +1,53 @@
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, Request
+from fastapi.responses import JSONResponse, Response
+from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
+
+from service.auth import Permission, Principal
+from service.deps import get_principal_optional, require
+from service.health.service import readiness
+
+router = APIRouter(tags=["health"])
+
+
+def _open_or(permission: Permission, setting: str):
+    checker = require(permission)
+
+    async def dependency(
+        request: Request, principal: Annotated[Principal | None, Depends(get_principal_optional)]
+    ) -> None:
+        if not getattr(request.app.state.settings, setting):
+            await checker(request, principal)
+
+    return Depends(dependency)
+
+
+@router.get(
+    "/healthz", summary="The process is alive", dependencies=[_open_or(Permission.READ, "open_health")]
+)
+async def healthz() -> dict:
+    return {"status": "ok"}
+
+
+@router.get(
+    "/readyz",
+    summary="Artefacts loaded and database reachable (503 otherwise)",
+    dependencies=[_open_or(Permission.READ, "open_health")],
+)
+def readyz(request: Request) -> JSONResponse:
+    body = readiness(request.app)
+    return JSONResponse(body, status_code=200 if body["ready"] else 503)
+
+
+@router.get(
+    "/metrics",
+    summary="Prometheus metrics (text exposition format)",
+    response_class=Response,
+    responses={200: {"content": {"text/plain": {}}}},
+    dependencies=[_open_or(Permission.READ, "open_metrics")],
+)
+def metrics(request: Request) -> Response:
+    return Response(generate_latest(request.app.state.metrics.registry), media_type=CONTENT_TYPE_LATEST)

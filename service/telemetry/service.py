@@ -1,0 +1,195 @@
+"""Telemetry ingestion: aggregate samples per bucket, update the mu estimate, and on a sustained change
+generate and activate a new policy (a ``source=telemetry`` revision)."""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from service.db.models import TelemetryAggregate, Zone
+from service.errors import InvalidInputError, NotFoundError
+from service.families.service import ArtefactRegistry
+from service.metrics import ServiceMetrics
+from service.policies.cache import PolicyCache
+from service.policy_model import Artefact
+from service.settings import Settings
+from service.specs import repository as specs_repo
+from service.specs import service as specs
+from service.telemetry import repository as repo
+from service.telemetry.estimator import PowerModel, window_estimate
+from service.zones import repository as zones_repo
+
+MU = specs.ESTIMATED_MU
+
+
+def _check_samples(art: Artefact, samples: list[Any]) -> None:
+    bounds = {v["name"]: (float(v["low"]), float(v["high"])) for v in art.manifest["observations"]}
+    for i, s in enumerate(samples):
+        lo, hi = bounds.get("it_power", (0.0, math.inf))
+        if not lo <= s.it_power <= hi:
+            raise InvalidInputError(
+                f"samples.{i}.it_power={s.it_power:g} kW is outside the plausible range [{lo:g}, {hi:g}]",
+                f"samples.{i}.it_power",
+            )
+        for name, x in (s.extra or {}).items():
+            if name not in bounds:
+                raise InvalidInputError(
+                    f"samples.{i}.extra: unknown name {name!r}; known names {sorted(bounds)}",
+                    f"samples.{i}.extra.{name}",
+                )
+            lo, hi = bounds[name]
+            if not lo <= x <= hi:
+                raise InvalidInputError(
+                    f"samples.{i}.extra.{name}={x:g} is outside the plausible range [{lo:g}, {hi:g}]",
+                    f"samples.{i}.extra.{name}",
+                )
+
+
+def _aggregate(
+    session: Session, zone_id: str, samples: list[Any], model: PowerModel | None, settings: Settings
+) -> dict[float, TelemetryAggregate]:
+    width = settings.telemetry_bucket_s
+    window = settings.mu_window_minutes * 60.0
+    t_min = min(s.timestamp for s in samples)
+    t_max = max(s.timestamp for s in samples)
+    rows = repo.buckets_between(session, zone_id, math.floor((t_min - window) / width) * width - width, t_max)
+    now = time.time()
+    for s in sorted(samples, key=lambda s: s.timestamp):
+        start = math.floor(s.timestamp / width) * width
+        row = rows.get(start)
+        if row is None:
+            row = TelemetryAggregate(
+                zone_id=zone_id,
+                bucket_start=start,
+                n=0,
+                it_power_sum=0.0,
+                it_power_min=s.it_power,
+                it_power_max=s.it_power,
+                utilisation_sum=0.0,
+                per_unit_power_sum=0.0,
+                extra_sums={},
+                updated_at=now,
+            )
+            repo.add(session, row)
+            rows[start] = row
+        row.n += 1
+        row.it_power_sum += s.it_power
+        row.it_power_min = min(row.it_power_min, s.it_power)
+        row.it_power_max = max(row.it_power_max, s.it_power)
+        row.utilisation_sum += s.workload_utilisation
+        if model is not None:
+            row.per_unit_power_sum += model.per_unit_kw(s.workload_utilisation)
+        if s.extra:
+            sums = dict(row.extra_sums or {})
+            for k, v in s.extra.items():
+                sums[k] = sums.get(k, 0.0) + v
+            row.extra_sums = sums
+        row.updated_at = now
+    return rows
+
+
+def ingest(
+    session: Session,
+    registry: ArtefactRegistry,
+    cache: PolicyCache,
+    metrics: ServiceMetrics,
+    settings: Settings,
+    zone_id: str,
+    body: Any,
+    actor: str,
+) -> dict[str, Any]:
+    zone = zones_repo.lock(session, zone_id)
+    if zone is None:
+        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+    art = registry.for_zone(zone.family)
+    _check_samples(art, body.samples)
+    model = PowerModel.from_manifest(art.manifest.get("mu_estimator"))
+    rows = _aggregate(session, zone_id, body.samples, model, settings)
+    session.flush()
+    metrics.telemetry_samples.labels(art.family).inc(len(body.samples))
+    out: dict[str, Any] = {"zone_id": zone_id, "accepted": len(body.samples), "regenerated": False}
+    if model is None or MU not in art.mu_names:
+        session.commit()
+        return {
+            **out,
+            "mu_estimate": None,
+            "mu_active": None,
+            "pending_since": None,
+            "note": f"family {art.family!r} has no mu estimator; samples stored only",
+        }
+    revs = _track(session, zone, art, rows, metrics, settings, body.samples, actor)
+    session.commit()
+    active = specs_repo.by_id(session, zone.active_spec_id)
+    if zone.mu_estimate is not None:
+        metrics.zone_mu_estimate.labels(metrics.zone(zone_id)).set(zone.mu_estimate)
+    for rev, generated in revs:
+        specs.committed(cache, metrics, zone, rev, generated)
+    if revs:
+        out.update(regenerated=True, spec=specs.revision_view(revs[-1][0], zone.active_spec_id))
+    return {
+        **out,
+        "mu_estimate": zone.mu_estimate,
+        "mu_active": float(active.mu[MU]) if active is not None else None,
+        "pending_since": zone.mu_pending_since,
+    }
+
+
+def _track(
+    session: Session,
+    zone: Zone,
+    art: Artefact,
+    rows: dict[float, TelemetryAggregate],
+    metrics: ServiceMetrics,
+    settings: Settings,
+    samples: list[Any],
+    actor: str,
+) -> list[tuple[Any, Any]]:
+    """Walk the bucket ends this post touched in time order; update the estimate and the pending change;
+    activate a telemetry revision once a change has lasted ``mu_sustain_minutes``."""
+    width, window = settings.telemetry_bucket_s, settings.mu_window_minutes * 60.0
+    sums = [(r.bucket_start, r.it_power_sum, r.per_unit_power_sum) for r in rows.values()]
+    t_last = max(s.timestamp for s in samples)
+    ends = sorted({math.floor(s.timestamp / width) * width + width for s in samples})
+    lo, hi = float(art.mu_low[0]), float(art.mu_high[0])
+    results = []
+    for end in ends:
+        est, t = window_estimate(sums, end, window), min(end, t_last)
+        if est is None:
+            continue
+        if zone.mu_estimate_time is not None and t < zone.mu_estimate_time:
+            continue  # late samples do not roll the estimate back in time
+        zone.mu_estimate, zone.mu_estimate_time = est, t
+        active = specs_repo.by_id(session, zone.active_spec_id)
+        if active is None or not (zone.auto_mu and settings.telemetry_auto_regenerate):
+            zone.mu_pending_since = None
+            continue
+        target = min(max(est, lo), hi)
+        if abs(target - float(active.mu[MU])) <= settings.mu_change_threshold:
+            zone.mu_pending_since = None
+            continue
+        if zone.mu_pending_since is None:
+            zone.mu_pending_since = t
+        if t - zone.mu_pending_since >= settings.mu_sustain_minutes * 60.0:
+            clipped = "" if target == est else f" (clipped to the trained envelope [{lo:g}, {hi:g}])"
+            reason = (
+                f"telemetry: {MU} estimate {est:.1f}{clipped} differs from the active "
+                f"{float(active.mu[MU]):g} by more than {settings.mu_change_threshold:g} for "
+                f"{(t - zone.mu_pending_since) / 60:.0f} min"
+            )
+            results.append(
+                specs.activate(
+                    session,
+                    zone,
+                    art,
+                    metrics,
+                    mu={**active.mu, MU: round(target, 2)},
+                    psi=dict(active.psi),
+                    source="telemetry",
+                    actor=actor,
+                    reason=reason,
+                )
+            )
+    return results
