@@ -1,0 +1,126 @@
+"""docker/: the compose file, Dockerfile, Prometheus and Grafana files are consistent with the repository.
+
+There is no Docker engine here, so the checks are what can be checked: `docker compose config` where the
+compose client is installed, and that every file, build target, command and metric they name exists.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+DOCKER = ROOT / "docker"
+COMPOSE = DOCKER / "docker-compose.yml"
+
+
+def _compose() -> dict:
+    return yaml.safe_load(COMPOSE.read_text())
+
+
+def _has_compose_client() -> bool:
+    if shutil.which("docker") is None:
+        return False
+    return subprocess.run(["docker", "compose", "version"], capture_output=True).returncode == 0
+
+
+@pytest.mark.skipif(
+    not _has_compose_client(), reason="the docker compose client plugin is not installed here"
+)
+def test_docker_compose_config_accepts_the_file() -> None:
+    out = subprocess.run(
+        ["docker", "compose", "-f", str(COMPOSE), "config", "--quiet"], capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr
+
+
+def test_compose_services_and_healthchecks() -> None:
+    doc = _compose()
+    assert set(doc["services"]) == {"postgres", "service", "emulator", "prometheus", "grafana"}
+    assert "healthcheck" in doc["services"]["postgres"] and "pgdata" in doc["volumes"]
+    svc = doc["services"]["service"]
+    assert svc["depends_on"]["postgres"]["condition"] == "service_healthy"
+    assert svc["environment"]["DCOPILOT_DATABASE_URL"].startswith("postgresql+psycopg://")
+    assert "operator:" in svc["environment"]["DCOPILOT_API_KEYS"]
+    assert doc["services"]["emulator"]["depends_on"]["service"]["condition"] == "service_healthy"
+
+
+def test_build_contexts_targets_and_copied_paths_exist() -> None:
+    doc = _compose()
+    dockerfile_text = (DOCKER / "Dockerfile").read_text()
+    targets = set(re.findall(r"^FROM \S+ AS (\S+)", dockerfile_text, flags=re.M))
+    for name, svc in doc["services"].items():
+        if "build" not in svc:
+            continue
+        ctx = (DOCKER / svc["build"]["context"]).resolve()
+        assert ctx == ROOT, name
+        assert (ctx / svc["build"]["dockerfile"]).is_file(), name
+        assert svc["build"]["target"] in targets, name
+    for src in re.findall(r"^COPY (?!--from)(?:--chown=\S+ )?(.+) \S+$", dockerfile_text, flags=re.M):
+        for part in src.split():
+            assert (ROOT / part).exists(), f"Dockerfile copies {part}, which is not in the repository"
+    assert "USER dcopilot" in dockerfile_text and "HEALTHCHECK" in dockerfile_text
+    assert "download.pytorch.org/whl/cpu" in dockerfile_text  # CPU-only torch
+
+
+def test_mounted_files_exist() -> None:
+    for name, svc in _compose()["services"].items():
+        for vol in svc.get("volumes", []):
+            src = vol.split(":")[0]
+            if src.startswith("."):
+                assert (DOCKER / src).exists(), f"{name} mounts {src}, which does not exist"
+
+
+@pytest.mark.parametrize("service", ["service", "emulator"])
+def test_compose_commands_are_real_entry_points(service: str) -> None:
+    """The compose command runs here too (same entry points as the no-Docker demo): `--help` parses."""
+    cmd = _compose()["services"][service]["command"]
+    assert cmd[:2] == ["python", "-m"]
+    module, sub = cmd[2], cmd[3]
+    out = subprocess.run(
+        [sys.executable, "-m", module, sub, "--help"], capture_output=True, text=True, cwd=ROOT
+    )
+    assert out.returncode == 0, out.stderr
+    for flag in (a for a in cmd[4:] if a.startswith("--")):
+        assert flag in out.stdout, f"{' '.join(cmd)}: {flag} is not an option of {module} {sub}"
+
+
+def test_prometheus_scrapes_the_service() -> None:
+    prom = yaml.safe_load((DOCKER / "prometheus" / "prometheus.yml").read_text())
+    job = prom["scrape_configs"][0]
+    assert job["metrics_path"] == "/metrics"
+    assert job["static_configs"][0]["targets"] == ["service:8000"]
+
+
+def test_dashboard_queries_use_metrics_the_service_defines() -> None:
+    metrics_src = (ROOT / "service" / "metrics.py").read_text()
+    defined = set(re.findall(r'"(dcopilot_[a-z_]+)"', metrics_src))
+    dash = json.loads((DOCKER / "grafana" / "dashboards" / "dcopilot.json").read_text())
+    titles = [p["title"] for p in dash["panels"]]
+    for needed in (
+        "temperature",
+        "violation",
+        "PUE",
+        "WUE",
+        "generation",
+        "Action latency",
+        "Safety",
+        "revisions",
+    ):
+        assert any(needed.lower() in t.lower() for t in titles), needed
+    for panel in dash["panels"]:
+        for target in panel["targets"]:
+            for name in re.findall(r"dcopilot_[a-z_]+", target["expr"]):
+                base = re.sub(r"_(bucket|count|sum|total)$", "", name)
+                assert base in defined, (
+                    f"panel {panel['title']!r} queries {name}, not defined in service/metrics.py"
+                )
+    ds = yaml.safe_load((DOCKER / "grafana" / "provisioning" / "datasources" / "prometheus.yml").read_text())
+    assert ds["datasources"][0]["uid"] == "prometheus"
