@@ -22,6 +22,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override, e.g. grid.n_mu=3"
     )
+    b.add_argument("--budget", default="default", help="budget preset: default | fast | tiny")
     b.add_argument("--grid", help="grid size MUxPSI, e.g. 5x5")
     b.add_argument("--iterations", type=int, help="reward-evolution iterations")
     b.add_argument("--candidates", type=int, help="reward candidates per iteration")
@@ -77,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     for f in fams:
         try:
-            cfg = load_config(f, args.config, _overrides(args))
+            cfg = load_config(f, args.config, _overrides(args), budget=args.budget)
         except ConfigError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import platform
 import shlex
@@ -20,6 +21,7 @@ from offline.common.timing import Timer
 from offline.common.types import boundary_set, make_grid, random_interior
 from offline.executors import make_executor
 from offline.stages import distill as distill_stage
+from offline.stages.dagger import run_dagger
 from offline.stages.evaluate import (
     aggregate,
     cpn_policy,
@@ -45,10 +47,8 @@ CONSERVATIVE = {
 def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for mod in ("numpy", "torch", "stable_baselines3", "gymnasium", "numba", "safetensors", "scipy"):
-        try:
+        with contextlib.suppress(Exception):
             out[mod] = __import__(mod).__version__
-        except Exception:  # pragma: no cover - optional
-            pass
     return out
 
 
@@ -129,7 +129,7 @@ def build_family(
         v_exp = experts[len(grid) : len(grid) + len(val_specs)]
         o_exp = experts[len(grid) + len(val_specs) :]
         with timer.stage("expert quality (constant-action search)"):
-            qrows = quality_table(fam, grid, g_exp, cfg)
+            qrows = quality_table(fam, grid, g_exp, cfg, executor)
         write_csv(qrows, work / "quality_table.csv")
         log(
             f"[{fam.name}] expert quality at the grid specs (vs best constant action):\n{format_quality(qrows)}"
@@ -184,6 +184,23 @@ def build_family(
             cpn = executor.map(
                 distill_stage.train_model, [{**base, "kind": "cpn", "seed": s} for s in seeds], "CPN"
             )
+        models = run_dagger(
+            fam,
+            cfg,
+            train_specs,
+            thetas,
+            mspec,
+            [*hyp, *cpn],
+            pool,
+            base,
+            low,
+            high,
+            executor,
+            timer,
+            seed=seed * 100 + 30,
+            log=log,
+        )
+        hyp, cpn = models[: len(hyp)], models[len(hyp) :]
         curve_files = distill_stage.write_curves([*hyp, *cpn], work)
         for r in [*hyp, *cpn]:
             log(

@@ -76,12 +76,19 @@ def load_config(
     family: str,
     config_file: str | Path | None = None,
     overrides: Iterable[str] = (),
+    budget: str | None = None,
 ) -> dict[str, Any]:
-    """The resolved configuration for ``family``."""
+    """The resolved configuration for ``family``: defaults <- family <- budget preset <- file <- overrides."""
     cfg = _package_yaml("default.yaml")
     if not cfg:
         raise ConfigError("offline/configs/default.yaml is missing")
     cfg = deep_merge(cfg, _package_yaml(f"family_{family}.yaml"))
+    if budget and budget != "default":
+        preset = _package_yaml(f"budget_{budget}.yaml")
+        if not preset:
+            raise ConfigError(f"unknown budget preset {budget!r} (offline/configs/budget_<name>.yaml)")
+        cfg = deep_merge(cfg, preset)
+        cfg["budget"] = budget
     if config_file is not None:
         cfg = deep_merge(cfg, _read_yaml(Path(config_file), str(config_file)))
     cfg["family"] = family

@@ -1,6 +1,7 @@
 # Default offline build configuration (paper section IV, appendix A). Family files (family_<x>.yaml)
 # override parts of it; `python -m offline build --set key.path=value` overrides single keys.
 family: a
+budget: default   # preset merged over these defaults (offline/configs/budget_<name>.yaml)
 seed: 0
 grid:
   n_mu: 5            # mu levels (installed servers)
@@ -72,6 +73,9 @@ distill:
   patience: 25        # early stopping on the held-out validation NLL
   val_specs: 4        # interior specs (off the grid) with their own expert-labelled rollouts for validation
   val_seed: 777
+  dagger_rounds: 1    # DAgger: roll out the distilled policies at the grid specs, label with the expert, refit
+  dagger_noise: [0.0, 0.15]
+  dagger_epochs: 40   # max epochs per DAgger refit (early stopping as above)
 evaluation:
   heldout_specs: 20
   heldout_seed: 4242

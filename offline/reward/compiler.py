@@ -206,8 +206,15 @@ class _Compiler:
 
     def call(self, node: ast.Call, d: int) -> _Node:
         if not isinstance(node.func, ast.Name):
-            what = "attribute call" if isinstance(node.func, ast.Attribute) else "indirect call"
+            if isinstance(node.func, ast.Attribute):
+                what = f"attribute call '.{node.func.attr}()'"
+            else:
+                what = f"indirect call (of a {self.describe(node.func).replace(' is not allowed', '')})"
             raise _fail(node, f"{what} is not allowed; only {sorted(_FUNCS)} may be called")
+        # refuse forbidden arguments (lambdas, comprehensions, ...) by name even inside a refused call
+        for a in node.args:
+            if isinstance(a, (ast.Lambda, ast.ListComp, ast.SetComp, ast.DictComp, ast.GeneratorExp)):
+                raise _fail(a, self.describe(a))
         fname = node.func.id
         if fname not in _FUNCS:
             raise _fail(node, f"call to {fname!r} is not allowed; only {sorted(_FUNCS)} may be called")

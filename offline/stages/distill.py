@@ -21,7 +21,7 @@ def dense_forward(theta, obs, mspec):
     """Main-policy forward of ONE flat theta (P,) on rows ``obs`` (B, obs_dim) with dense layers; the same
     layout and maths as ``service.policy_model.hypernet.main_policy_forward`` (a test checks they agree)."""
     import torch
-    import torch.nn.functional as F
+    import torch.nn.functional as nnf
 
     from service.policy_model.hypernet import LOG_STD_MAX, LOG_STD_MIN
 
@@ -29,8 +29,8 @@ def dense_forward(theta, obs, mspec):
     act = torch.tanh if mspec.activation == "tanh" else torch.relu
     h = obs
     for i in range(mspec.n_hidden_layers):
-        h = act(F.linear(h, p[f"l{i}.weight"], p[f"l{i}.bias"]))
-    mean = F.linear(h, p["mu.weight"], p["mu.bias"])
+        h = act(nnf.linear(h, p[f"l{i}.weight"], p[f"l{i}.bias"]))
+    mean = nnf.linear(h, p["mu.weight"], p["mu.bias"])
     log_std = p["log_std"].clamp(LOG_STD_MIN, LOG_STD_MAX).expand_as(mean)
     return mean, log_std
 
@@ -106,11 +106,14 @@ def train_model(item: dict[str, Any]) -> dict[str, Any]:
             mean, log_std = model(mu_n, psi_n, obs)
             return gaussian_nll(mean, log_std, act), mean
 
-    opt = torch.optim.AdamW(model.parameters(), lr=float(dc["lr"]), weight_decay=float(dc["weight_decay"]))
-    epochs, bs, patience = int(dc["epochs"]), int(dc["batch_size"]), int(dc["patience"])
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(
-        opt, T_max=max(1, epochs), eta_min=float(dc["lr"]) * 0.05
-    )
+    if item.get("init_state") is not None:  # DAgger refit: warm start from the previous round
+        model.load_state_dict({k: torch.from_numpy(np.asarray(v)) for k, v in item["init_state"].items()})
+    lr = float(dc["lr"]) * float(item.get("lr_scale", 1.0))
+    opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=float(dc["weight_decay"]))
+    epochs = int(item.get("epochs", dc["epochs"]))
+    bs, patience = int(dc["batch_size"]), int(dc["patience"])
+    epoch0, rnd = int(item.get("epoch0", 0)), int(item.get("round", 0))
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, epochs), eta_min=lr * 0.05)
     n = tr[0].shape[0]
     curves: list[dict[str, float]] = []
     best, best_state, best_epoch, bad = float("inf"), None, -1, 0
@@ -133,9 +136,17 @@ def train_model(item: dict[str, Any]) -> dict[str, Any]:
         with torch.no_grad():
             vl, vmean = nll(*va)
             vmae = float((vmean.clamp(-1, 1) - va[3]).abs().mean())
-        curves.append({"epoch": ep, "train_nll": tot / cnt, "val_nll": float(vl), "val_action_mae": vmae})
+        curves.append(
+            {
+                "epoch": epoch0 + ep,
+                "round": rnd,
+                "train_nll": tot / cnt,
+                "val_nll": float(vl),
+                "val_action_mae": vmae,
+            }
+        )
         if float(vl) < best - 1e-4:
-            best, best_epoch, bad = float(vl), ep, 0
+            best, best_epoch, bad = float(vl), epoch0 + ep, 0
             best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
         else:
             bad += 1
@@ -150,7 +161,8 @@ def train_model(item: dict[str, Any]) -> dict[str, Any]:
         "curves": curves,
         "best_epoch": best_epoch,
         "best_val_nll": best,
-        "epochs_run": len(curves),
+        "epochs_run": epoch0 + len(curves),
+        "n_train": int(n),
         "train_s": time.perf_counter() - t0,
     }
 
@@ -168,7 +180,7 @@ def write_curves(results: Sequence[Mapping[str, Any]], folder: str | Path) -> li
         fname = f"curves_{kind}.csv"
         with open(folder / fname, "w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["seed", "epoch", "train_nll", "val_nll", "val_action_mae"])
+            w.writerow(["seed", "round", "epoch", "train_nll", "val_nll", "val_action_mae"])
             for r in results:
                 if r["kind"] != kind:
                     continue
@@ -176,6 +188,7 @@ def write_curves(results: Sequence[Mapping[str, Any]], folder: str | Path) -> li
                     w.writerow(
                         [
                             r["seed"],
+                            c.get("round", 0),
                             c["epoch"],
                             f"{c['train_nll']:.5f}",
                             f"{c['val_nll']:.5f}",

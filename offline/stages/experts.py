@@ -78,12 +78,30 @@ def train_experts(
     return results
 
 
+def constant_search(item: Mapping[str, Any]) -> tuple[Any, dict[str, float]]:
+    """Worker task: :func:`best_constant_action` at ``item["spec"]``."""
+    from plant.spec import get_family
+
+    fam = get_family(item["family"])
+    return best_constant_action(fam, Spec.from_dict(item["spec"]), item["cfg"], seed=int(item["seed"]))
+
+
 def quality_table(
-    family: FamilySpec, specs: Sequence[Spec], experts: Sequence[dict[str, Any]], cfg: Mapping[str, Any]
+    family: FamilySpec,
+    specs: Sequence[Spec],
+    experts: Sequence[dict[str, Any]],
+    cfg: Mapping[str, Any],
+    executor: Executor | None = None,
 ) -> list[dict[str, Any]]:
+    """Each expert's violation/objective at its own spec against the best constant action there."""
+    items = [
+        {"family": family.name, "spec": s.as_dict(), "cfg": dict(cfg), "seed": int(cfg["env"]["eval_seed"])}
+        for s in specs
+    ]
+    consts = executor.map(constant_search, items, "constant-action search") if executor else None
     rows = []
-    for s, e in zip(specs, experts, strict=True):
-        a, base = best_constant_action(family, s, cfg, seed=int(cfg["env"]["eval_seed"]))
+    for k, (s, e) in enumerate(zip(specs, experts, strict=True)):
+        a, base = consts[k] if consts else constant_search(items[k])
         ev = e["eval"]
         rel = (ev["objective"] - base["objective"]) / max(abs(base["objective"]), 1e-9)
         row = {

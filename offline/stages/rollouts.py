@@ -19,7 +19,7 @@ Pool format (``pool.npz``, all float32 unless noted; N samples):
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -39,10 +39,16 @@ def collect_pool(
     mspec: MainPolicySpec,
     cfg: Mapping[str, Any],
     seed: int,
+    executing: Callable[[np.ndarray], Callable[[np.ndarray], np.ndarray]] | None = None,
+    noises: Sequence[float] | None = None,
 ) -> dict[str, np.ndarray]:
+    """Roll out every spec x seed x noise level at once; labels are the experts' clean actions.
+
+    ``executing`` (DAgger): a factory ``env_spec_index (n_envs,) -> policy`` whose actions are executed
+    instead of the experts' (the experts still label the visited states)."""
     rc = cfg["rollouts"]
     n_seeds = int(rc["seeds"])
-    noises = [float(x) for x in rc["noise_std"]]
+    noises = [float(x) for x in (rc["noise_std"] if noises is None else noises)]
     env_spec, env_seed, env_noise = [], [], []
     for si in range(len(specs)):
         for k in range(n_seeds):
@@ -51,17 +57,18 @@ def collect_pool(
                 env_seed.append(k)
                 env_noise.append(nz)
     env_spec_a = np.array(env_spec)
-    pol = theta_policy(thetas, env_spec_a, mspec)
+    expert = theta_policy(thetas, env_spec_a, mspec)
     _, rec = run_episodes(
         family,
         [specs[i] for i in env_spec],
-        pol,
+        expert if executing is None else executing(env_spec_a),
         seed=seed,
         days=float(rc["days"]),
         noise_std=np.array(env_noise),
         record=True,
         noise_seed=seed + 1,
         env_seeds=[seed + k for k in env_seed],
+        label_policy=None if executing is None else expert,
     )
     assert rec is not None
     T, n = rec["obs"].shape[:2]
@@ -76,6 +83,11 @@ def collect_pool(
         "noise_std": np.tile(np.array(env_noise), T).astype(np.float32),
         "t": np.repeat(np.arange(T), n).astype(np.int32),
     }
+
+
+def merge_pools(*pools: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Concatenate pools with the same keys (e.g. expert rollouts + DAgger rollouts)."""
+    return {k: np.concatenate([p[k] for p in pools]) for k in pools[0]}
 
 
 def save_pool(pool: Mapping[str, np.ndarray], specs: Sequence[Spec], folder: str | Path, name: str) -> Path:

@@ -100,13 +100,15 @@ def run_episodes(
     record: bool = False,
     noise_seed: int = 0,
     env_seeds: Sequence[int] | None = None,
+    label_policy: Policy | None = None,
 ) -> tuple[EpisodeResult, dict[str, np.ndarray] | None]:
     """One episode per entry of ``specs``. Env ``i``'s workload/weather comes from ``env_seeds[i]`` when
     given (so different policies and specs can be compared on identical episodes), else from the vec env's
     own per-index seeding of ``seed``.
 
     The executed action is ``clip(policy(obs) + noise, -1, 1)``; with ``record`` the states and the clean
-    policy actions (the labels) are returned as ``obs`` (T, n, obs_dim) and ``action`` (T, n, act_dim).
+    policy actions (the labels) are returned as ``obs`` (T, n, obs_dim) and ``action`` (T, n, act_dim);
+    with ``label_policy`` the labels are its actions on the visited states instead (DAgger).
     """
     venv = make_vec(family, specs, seed, days)
     n = len(specs)
@@ -125,7 +127,8 @@ def run_episodes(
             a = np.asarray(policy(obs), dtype=np.float32)
             if record:
                 obs_rec.append(np.asarray(obs, dtype=np.float32).copy())
-                act_rec.append(a.copy())
+                lab = a if label_policy is None else np.asarray(label_policy(obs), dtype=np.float32)
+                act_rec.append(lab.copy())
             if sigma.any():
                 a = np.clip(a + rng.normal(size=a.shape).astype(np.float32) * sigma[:, None], -1.0, 1.0)
             obs, _, dones, _ = venv.step(a)
