@@ -107,6 +107,8 @@ async def handle_error(request: Request, exc: Exception) -> Response:
         if loc and loc[0] in ("body", "query", "path"):
             loc = loc[1:]
         field = ".".join(loc) or None
+        if first.get("type") == "json_invalid":
+            field = None  # the location is a character offset, not a field
         more = f" (+{len(errs) - 1} more)" if len(errs) > 1 else ""
         message = f"{field or 'request'}: {_validation_message(first)}{more}"
         return error_response(422, "invalid_request", message, field)

@@ -7,7 +7,6 @@ import socket
 import subprocess
 import sys
 import time
-import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -15,6 +14,7 @@ import httpx
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # svc_testlib (tests use --import-mode=importlib)
 KEYS = {
     "operator": "op-test-key-0123456789",
     "integrator": "int-test-key-0123456789",
@@ -136,22 +136,10 @@ def service(start_service, sqlite_url: str, models_dir: Path) -> ServiceProcess:
     return start_service(sqlite_url, models_dir)
 
 
-def postgres_url() -> str:
-    """A fresh schema on DCOPILOT_TEST_DATABASE_URL, or skip with the reason."""
-    url = os.environ.get("DCOPILOT_TEST_DATABASE_URL")
-    if not url:
-        pytest.skip(
-            "DCOPILOT_TEST_DATABASE_URL is not set (e.g. postgresql+psycopg://postgres@127.0.0.1:5432/test)"
-        )
-    from sqlalchemy import create_engine, text
-
-    schema = "svc_" + uuid.uuid4().hex[:10]
-    try:
-        engine = create_engine(url)
-        with engine.begin() as conn:
-            conn.execute(text(f"CREATE SCHEMA {schema}"))
-        engine.dispose()
-    except Exception as exc:
-        pytest.skip(f"PostgreSQL at DCOPILOT_TEST_DATABASE_URL is unreachable: {type(exc).__name__}: {exc}")
-    sep = "&" if "?" in url else "?"
-    return f"{url}{sep}options=-csearch_path%3D{schema}"
+@pytest.fixture(scope="module")
+def shared_service(tmp_path_factory: pytest.TempPathFactory, models_dir: Path) -> Iterator[ServiceProcess]:
+    """One service per test module (start-up costs ~1.5 s), on its own SQLite file."""
+    d = tmp_path_factory.mktemp("svc")
+    svc = ServiceProcess(f"sqlite:///{d / 'registry.db'}", models_dir, d / "service.log").start()
+    yield svc
+    svc.stop()
