@@ -39,6 +39,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     emu.add_argument("--repeat", action="store_true", help="run the scenario again and again (compose)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.getLogger("httpx").setLevel(logging.WARNING)
     if args.command == "day":
         from plant.day import main as day_main
 

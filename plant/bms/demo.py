@@ -63,7 +63,9 @@ def run_demo(
         "DCOPILOT_MODELS_DIR": str(models_dir.resolve()),
         "DCOPILOT_API_KEYS": ",".join(f"{role}:{key}" for role, key in keys.items()),
         "DCOPILOT_ACCESS_LOG": "false",
-        "DCOPILOT_CLOCK": "observation",  # simulated timestamps run ahead of the wall clock
+        # simulated timestamps run ahead of the wall clock: staleness is judged on the simulated clock
+        "DCOPILOT_STALE_AFTER_S": "1e12",
+        "DCOPILOT_MAX_CLOCK_SKEW_S": "1e12",
     }
     results: list[RunResult] = []
     t0 = time.monotonic()

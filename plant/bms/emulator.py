@@ -57,6 +57,7 @@ class ZoneRun:
     psi: dict[str, float]
     zone_id: str
     policy_id: str | None = None
+    prev_utilisation: float | None = None
     last_obs: dict[str, float] = field(default_factory=dict)
     last_metrics: dict[str, float] = field(default_factory=dict)
     pending: list[tuple[int, Event]] = field(default_factory=list)  # delayed specs (retrain mode)
@@ -193,9 +194,12 @@ class Emulator:
             for v in fs.observations
             if obs[v.name] is not None and v.low <= obs[v.name] <= v.high
         }
-        if "it_power" in ok and "workload_utilisation" in ok:
+        # the IT power reading is the mean over the step just ended, whose utilisation the scheduler reported
+        # one step ago: telemetry pairs the two (the observation's utilisation is the step about to start)
+        if "it_power" in ok and run.prev_utilisation is not None:
             extra = {k: ok[k] for k in TELEMETRY_EXTRA if k in ok}
-            self.client.post_telemetry(run.zone_id, stamp, ok["it_power"], ok["workload_utilisation"], extra)
+            self.client.post_telemetry(run.zone_id, stamp, ok["it_power"], run.prev_utilisation, extra)
+        run.prev_utilisation = ok.get("workload_utilisation")
         meters = {k: run.last_metrics[k] for k in TELEMETRY_METRICS if k in run.last_metrics}
         t0 = time.perf_counter()
         resp = self.client.post_action(run.zone_id, stamp, obs, meters)
@@ -206,8 +210,8 @@ class Emulator:
         m = {k: float(v[0]) for k, v in run.sim.step().items()}
         run.last_obs = {k: v for k, v in obs.items() if v is not None}
         run.last_metrics = m
-        policy = resp.get("policy_id")
-        if policy != run.policy_id:
+        policy = resp.get("policy_id")  # None while the fallback controller is in charge
+        if policy is not None and policy != run.policy_id:
             for rec in run.open_events:
                 rec.new_policy, rec.active_step, rec.wall_active = policy, step, time.monotonic()
                 log.info("[%s] zone %s: new policy %s active %.2f h (sim) / %.2f s (wall) after '%s'", self.mode,
@@ -229,6 +233,8 @@ class Emulator:
             "band_low": sp - band,
             "band_high": sp + band,
             "policy_id": policy,
+            "active_policy_id": run.policy_id,
+            "revision": resp.get("revision"),
             "safety_acted": bool(safety.get("acted", False)),
             "safety_reason": ";".join(safety.get("fallback_reasons") or []),
             "fallback": bool(safety.get("fallback", False)),

@@ -59,7 +59,7 @@ def plot(results: Sequence[RunResult], out: Path) -> list[Path]:
             xp, p = _series(res, z.id, key)
             ax[2].plot(*_daily(xp, p), color=c, marker=".", label=f"daily mean {key.upper()} ({res.mode})")
             rows = [r for r in res.rows if r["zone"].startswith(z.id)]
-            ids = [r["policy_id"] for r in rows]
+            ids = [r["active_policy_id"] for r in rows]
             rev = np.cumsum([0] + [int(a != b) for a, b in itertools.pairwise(ids)])
             ax[3].step(
                 [r["day"] for r in rows], rev, where="post", color=c, label=f"policy revisions ({res.mode})"

@@ -64,9 +64,14 @@ class Event:
         return self.step / STEPS_PER_DAY
 
     def label(self) -> str:
+        """Short human label, e.g. `day 14 zone1 SLA 23 C` or `day 28 zone1 servers 145`."""
+        psi = self.psi or {}
+        sla = " ".join(
+            f"{v:g}{' C' if 'temperature' in k else ' %RH'}" for k, v in psi.items() if k.endswith("setpoint")
+        )
         what = {
-            "sla_change": f"SLA change {self.psi}",
-            "server_installation": f"server installation {self.mu}",
+            "sla_change": f"SLA {sla}",
+            "server_installation": f"servers {(self.mu or {}).get('server_units', 0):g}",
             "sensor_fault": f"sensor fault {self.field} {self.mode} {self.steps / 4:g} h",
             "service_restart": "service restart",
         }[self.type]

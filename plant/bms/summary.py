@@ -66,7 +66,7 @@ COLUMNS = (  # key, header, width, format
     ("mode", "mode", 8, "{}"),
     ("zone", "zone", 20, "{}"),
     ("days", "days", 7, "{}"),
-    ("phase", "phase", 44, "{}"),
+    ("phase", "phase", 30, "{}"),
     ("violation_C", "viol C", 7, "{:.3f}"),
     ("humidity_violation_RH", "viol RH", 7, "{:.2f}"),
     ("mae_C", "MAE C", 6, "{:.2f}"),
