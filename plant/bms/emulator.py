@@ -239,6 +239,8 @@ class Emulator:
             "safety_reason": ";".join(safety.get("fallback_reasons") or []),
             "fallback": bool(safety.get("fallback", False)),
             "action_ms": action_ms,
+            "service_compute_us": resp.get("compute_us"),
+            "service_temperature_violation": (resp.get("sla") or {}).get("temperature_violation"),
             **{f"obs_{k}": (math.nan if v is None else v) for k, v in obs.items() if k in TELEMETRY_FIELDS},
             **{f"act_{n}": float(act[0, j]) for j, n in enumerate(fs.action_names)},
             **{k: m[k] for k in (
@@ -278,5 +280,4 @@ class Emulator:
 
 
 def _active_policy(zone: dict[str, Any]) -> str | None:
-    active = zone.get("active") or {}
-    return active.get("policy_id") if isinstance(active, dict) else None
+    return zone.get("active_policy_id")

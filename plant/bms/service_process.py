@@ -11,6 +11,7 @@ import os
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -38,6 +39,7 @@ class ServiceProcess:
         self.ready_timeout_s = ready_timeout_s
         self.proc: subprocess.Popen[bytes] | None = None
         self.restarts = 0
+        self._restarter: threading.Thread | None = None
 
     @property
     def url(self) -> str:
@@ -62,6 +64,9 @@ class ServiceProcess:
         raise RuntimeError(f"service not ready within {self.ready_timeout_s:.0f} s; see {self.log_path}")
 
     def stop(self) -> None:
+        restarter = self._restarter
+        if restarter is not None and restarter is not threading.current_thread():
+            restarter.join(timeout=self.ready_timeout_s)
         if self.proc is None:
             return
         if self.proc.poll() is None:
@@ -73,12 +78,19 @@ class ServiceProcess:
                 self.proc.wait()
         self.proc = None
 
-    def restart(self) -> None:
-        """Stop the process and start a new one on the same port and database (state comes from the DB)."""
+    def restart(self, background: bool = True) -> None:
+        """Stop the process and start a new one on the same port and database (state comes from the DB).
+
+        In the background (default) the caller keeps stepping and meets the outage as a real BMS would.
+        """
         log.info("restarting the service (pid %s)", self.proc.pid if self.proc else None)
         self.stop()
         self.restarts += 1
-        self.start()
+        if background:
+            self._restarter = threading.Thread(target=self.start, name="service-restart", daemon=True)
+            self._restarter.start()
+        else:
+            self.start()
 
     def __enter__(self) -> ServiceProcess:
         self.start()

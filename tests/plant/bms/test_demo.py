@@ -1,0 +1,62 @@
+"""The closed-loop demo over real HTTP: events reach the service, telemetry alone reveals a server
+installation, the retraining baseline keeps its old policy, faults trigger the fallback, a restart is
+ridden out, and the report folder holds what it promises."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from plant.bms.demo import run_demo
+
+pytestmark = pytest.mark.slow
+
+
+def test_smoke_demo_dcopilot_vs_retrain(tmp_path: Path, demo_models: Path) -> None:
+    report = tmp_path / "report"
+    results, phases = run_demo("smoke", report, demo_models, retrain_window_days=3.0)
+    dco, retrain = results
+    assert [r.mode for r in results] == ["dcopilot", "retrain"]
+    assert len(dco.rows) == len(retrain.rows) == 192
+    sla, servers = dco.events
+    assert sla.event.type == "sla_change" and sla.sim_latency_h == 0.0  # the next step already uses it
+    # mu changed only in the plant: the service noticed from telemetry within a few hours
+    assert servers.event.type == "server_installation"
+    assert servers.sim_latency_h is not None and 0.0 < servers.sim_latency_h <= 3.0
+    # the baseline's window (3 days) outlasts the run: its policy never changes after commissioning
+    assert all(rec.new_policy is None for rec in retrain.events)
+    assert len({r["active_policy_id"] for r in retrain.rows}) == 1
+    assert len({r["active_policy_id"] for r in dco.rows}) >= 3
+    # the plant is judged against the SLA in force: the band moves with the SLA change at step 48
+    assert {r["band_high"] for r in dco.rows[:48]} == {26.0} and {r["band_high"] for r in dco.rows[48:]} == {
+        24.0
+    }
+    assert {r["server_units"] for r in dco.rows[96:]} == {145.0}
+    # phases: start, after the SLA change, after the installation, for each mode
+    assert [(p["mode"], p["days"]) for p in phases] == [
+        ("dcopilot", "0-0.5"), ("dcopilot", "0.5-1"), ("dcopilot", "1-2"),
+        ("retrain", "0-0.5"), ("retrain", "0.5-1"), ("retrain", "1-2"),
+    ]  # fmt: skip
+    # before any event both runs are the same plant, seed and policy
+    assert phases[0]["violation_C"] == pytest.approx(phases[3]["violation_C"], abs=1e-9)
+    for name in ("steps.csv", "phases.csv", "events.csv", "index.html", "zone_hall1-zone1.png"):
+        assert (report / name).stat().st_size > 0, name
+    with (report / "steps.csv").open() as fh:
+        assert sum(1 for _ in csv.DictReader(fh)) == 384
+    assert "zone_hall1-zone1.png" in (report / "index.html").read_text()
+
+
+def test_faults_fall_back_and_restart_is_ridden_out(tmp_path: Path, demo_models: Path) -> None:
+    results, _ = run_demo("faults", tmp_path / "report", demo_models, baseline=False)
+    (res,) = results
+    rows = res.rows
+    assert len(rows) == 288  # no step lost to the restart
+    assert res.retries > 0 and res.outage_s > 0  # the restart was a real outage
+    missing = [r for r in rows if 48 <= r["step"] < 56]
+    assert all(r["fallback"] and "missing" in r["safety_reason"] for r in missing)
+    implausible = [r for r in rows if 96 <= r["step"] < 104]
+    assert all(r["fallback"] and "out_of_range" in r["safety_reason"] for r in implausible)
+    it_missing = [r for r in rows if 192 <= r["step"] < 196]
+    assert all(r["fallback"] and "missing" in r["safety_reason"] for r in it_missing)
