@@ -40,3 +40,28 @@ def make_zone(client: httpx.Client, zone_id: str, family: str = "a", **spec: obj
     r = client.put(f"/v1/zones/{zone_id}", json=body)
     assert r.status_code in (200, 201), r.text
     return r.json()
+
+
+def postgres_url() -> str:
+    """A fresh schema on DCOPILOT_TEST_DATABASE_URL, or skip with the reason."""
+    import os
+    import uuid
+
+    import pytest
+    from sqlalchemy import create_engine, text
+
+    url = os.environ.get("DCOPILOT_TEST_DATABASE_URL")
+    if not url:
+        pytest.skip(
+            "DCOPILOT_TEST_DATABASE_URL is not set (e.g. postgresql+psycopg://postgres@127.0.0.1:5432/test)"
+        )
+    schema = "svc_" + uuid.uuid4().hex[:10]
+    try:
+        engine = create_engine(url)
+        with engine.begin() as conn:
+            conn.execute(text(f"CREATE SCHEMA {schema}"))
+        engine.dispose()
+    except Exception as exc:
+        pytest.skip(f"PostgreSQL at DCOPILOT_TEST_DATABASE_URL is unreachable: {type(exc).__name__}: {exc}")
+    sep = "&" if "?" in url else "?"
+    return f"{url}{sep}options=-csearch_path%3D{schema}"

@@ -1,0 +1,100 @@
+"""The safety layer over HTTP: fallback reasons, clamps and rate limits, and what the response says."""
+
+from __future__ import annotations
+
+import json
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from svc_testlib import make_zone, obs_a
+
+from service.actions.safety import clamp_and_limit
+
+
+def step(c, zone, ts=None, **kw):
+    body = {"timestamp": ts if ts is not None else time.time(), "observation": kw.pop("observation", obs_a())}
+    body.update(kw)
+    r = c.post(  # json.dumps writes NaN/Infinity tokens, as a faulty BMS would
+        f"/v1/zones/{zone}/actions", content=json.dumps(body), headers={"content-type": "application/json"}
+    )
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+@pytest.fixture(scope="module")
+def ic(shared_service):
+    admin = shared_service.client("admin")
+    for z in ("s1", "s2", "s3", "s4", "s5"):
+        make_zone(admin, z)
+    admin.put("/v1/zones/s0", json={"family": "a"})  # no spec
+    return shared_service.client("integrator")
+
+
+@pytest.mark.parametrize(
+    ("zone", "obs", "reason"),
+    [
+        ("s1", obs_a(zone_air_temperature=None), "missing"),
+        ("s1", obs_a(it_power=float("nan")), "non_finite"),
+        ("s1", obs_a(it_power=float("inf")), "non_finite"),
+        ("s1", obs_a(zone_air_temperature=60.0), "out_of_range"),
+    ],
+)
+def test_fallback_on_bad_reading(ic, zone, obs, reason):
+    a = step(ic, zone, observation=obs, on_invalid="fallback")
+    assert a["mode"] == "fallback" and a["safety"]["fallback"] and a["safety"]["acted"]
+    assert a["safety"]["fallback_reasons"] == [reason] and a["safety"]["messages"]
+    assert a["setpoints"]["airflow_fraction"] == 1.0  # full airflow
+
+
+def test_fallback_stale_and_future(ic):
+    a = step(ic, "s2", ts=time.time() - 7200)
+    assert a["safety"]["fallback_reasons"] == ["stale"]
+    a = step(ic, "s2", ts=time.time() + 3600)
+    assert a["safety"]["fallback_reasons"] == ["stale"]
+
+
+def test_fallback_no_policy(ic):
+    a = step(ic, "s0")
+    assert (
+        a["mode"] == "fallback"
+        and a["safety"]["fallback_reasons"] == ["no_policy"]
+        and a["policy_id"] is None
+    )
+
+
+def test_fallback_sla_violation_latches_until_back_in_band(ic):
+    hot = step(ic, "s3", observation=obs_a(zone_air_temperature=26.0))  # setpoint 24 +- 1, margin 0.5
+    assert (
+        hot["safety"]["fallback_reasons"] == ["sla_violation"] and hot["sla"]["temperature_violation"] == 1.0
+    )
+    cooler = step(ic, "s3", observation=obs_a(zone_air_temperature=25.5))  # still outside the band
+    assert cooler["mode"] == "fallback"
+    assert cooler["setpoints"]["supply_air_temperature_setpoint"] < 18.0  # PI cools harder than nominal
+    back = step(ic, "s3", observation=obs_a(zone_air_temperature=24.5))
+    assert back["mode"] == "policy" and back["sla"]["ok"]
+
+
+def test_rate_limit_in_policy_mode(ic):
+    first = step(ic, "s4", observation=obs_a(zone_air_temperature=24.9))
+    second = step(ic, "s4", observation=obs_a(zone_air_temperature=23.1, it_power=10, outdoor_dry_bulb=-10))
+    ov = second["safety"]["overrides"]
+    max_delta = np.array([0.25 * 16, 0.25 * 0.7])
+    d = np.abs(np.array([second["setpoints"][k] - first["setpoints"][k] for k in first["setpoints"]]))
+    assert np.all(d <= max_delta + 1e-9)
+    for o in ov:
+        assert o["kind"] in ("rate_limit", "clamp")
+    assert second["safety"]["acted"] == bool(ov)
+
+
+def test_clamp_and_limit_unit():
+    art = SimpleNamespace(
+        act_low=np.array([12.0, 0.3]),
+        act_high=np.array([28.0, 1.0]),
+        action_names=["supply_air_temperature_setpoint", "airflow_fraction"],
+    )
+
+    out, ov = clamp_and_limit(art, np.array([40.0, 0.5]), np.array([20.0, 0.5]), np.array([4.0, 0.175]))
+    assert out.tolist() == [24.0, 0.5]
+    assert [(o["kind"], o["applied"]) for o in ov] == [("clamp", 28.0), ("rate_limit", 24.0)]

@@ -1,0 +1,58 @@
+"""Static properties: no plant/offline/RL imports in the service, openapi.yaml up to date, CLI migrate."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from sqlalchemy import create_engine, inspect
+
+ROOT = Path(__file__).resolve().parents[2]
+FORBIDDEN = ("plant", "offline", "gymnasium", "stable_baselines3", "torch")
+
+
+def test_service_imports_no_plant_offline_or_rl():
+    code = (
+        "import json, sys\n"
+        "import service.__main__, service.app\n"
+        "from service.app import create_app\n"
+        "create_app()\n"
+        f"print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in {FORBIDDEN!r})))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == []
+
+
+def test_openapi_yaml_has_not_drifted():
+    gen = ROOT / "scripts" / "gen_openapi.py"
+    r = subprocess.run([sys.executable, str(gen), "--check"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+def test_migrate_and_create_key_commands(tmp_path):
+    url = f"sqlite:///{tmp_path / 'm.db'}"
+    env = {**os.environ, "DCOPILOT_DATABASE_URL": url}
+    r = subprocess.run(
+        [sys.executable, "-m", "service", "migrate"], cwd=ROOT, env=env, capture_output=True, text=True
+    )
+    assert r.returncode == 0 and "revision 0001" in r.stdout, r.stderr
+    tables = set(inspect(create_engine(url)).get_table_names())
+    assert {
+        "zones",
+        "spec_revisions",
+        "policies",
+        "telemetry_aggregates",
+        "action_steps",
+        "api_keys",
+    } <= tables
+    r = subprocess.run(
+        [sys.executable, "-m", "service", "create-key", "--role", "viewer", "--name", "ci"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0 and r.stdout.strip().startswith("dcp_"), r.stderr
