@@ -54,6 +54,13 @@ def run_demo(
 ) -> tuple[list[RunResult], list[dict[str, Any]]]:
     """Run the demo end to end; returns the runs and the phase table (also printed and written)."""
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    missing = sorted({z.family for z in sc.zones if not (models_dir / z.family / "manifest.json").is_file()})
+    if missing:
+        raise SystemExit(
+            f"no artefact for famil{'y' if len(missing) == 1 else 'ies'} {missing} in {models_dir}/ "
+            f"(expected {models_dir}/<family>/manifest.json); build one with "
+            f"`python -m offline build --family {missing[0]}` or pass --models"
+        )
     if report_dir.exists():
         shutil.rmtree(report_dir)
     report_dir.mkdir(parents=True)
