@@ -2,7 +2,7 @@
 # The whole test suite from a clean clone: installs into .venv, lints, runs pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/bootstrap.sh all,dev
+bash scripts/bootstrap.sh all,dev,distributed
 bash scripts/install_prometheus.sh
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .

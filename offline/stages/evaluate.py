@@ -24,7 +24,7 @@ def hyper_thetas(
     from service.policy_model.hypernet import HyperNetwork
 
     net = HyperNetwork(n_mu, n_psi, mspec, embed_dim=int(cfg_h["embed_dim"]), hidden=tuple(cfg_h["hidden"]))
-    net.load_state_dict({k: torch.from_numpy(np.asarray(v)) for k, v in state.items()})
+    net.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in state.items()})
     with torch.no_grad():
         t = torch.from_numpy(np.asarray(e_n, dtype=np.float32))
         return net(t[:, :n_mu], t[:, n_mu:]).numpy()
@@ -36,7 +36,7 @@ def cpn_policy(state, cfg_c, n_mu, n_psi, obs_dim, act_dim, e_n_per_env):
     from service.policy_model.hypernet import ConditionalPolicyNetwork
 
     net = ConditionalPolicyNetwork(n_mu, n_psi, obs_dim, act_dim, hidden=tuple(cfg_c["hidden"]))
-    net.load_state_dict({k: torch.from_numpy(np.asarray(v)) for k, v in state.items()})
+    net.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in state.items()})
     e = torch.from_numpy(np.asarray(e_n_per_env, dtype=np.float32))
 
     def f(obs):

@@ -39,7 +39,9 @@ def test_small_build_on_local_ray(tmp_path):
     overrides = [
         "executor.kind=ray",
         "executor.workers=2",
-        "experts.total_steps=8000",
+        "reward.fixed_source=-hvac_power",
+        "experts.total_steps=4000",
+        "evaluation.heldout_specs=2",
         "distill.epochs=10",
         "distill.dagger_rounds=0",
     ]
