@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
 
-from service.settings import ROLES, Settings
+# Policy forwards are tiny matmuls: BLAS thread pools only add latency jitter on a busy host.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+from service.settings import ROLES, Settings  # noqa: E402 - after the BLAS thread defaults
 
 
 def _serve(args: argparse.Namespace, settings: Settings) -> int:

@@ -20,13 +20,12 @@ class Settings(BaseSettings):
         "sqlite:///dcopilot.db", description="SQLAlchemy URL (SQLite file or PostgreSQL)"
     )
     models_dir: Path = Field(Path("models"), description="folder with one artefact folder per family")
-    migrate_on_startup: bool = True
+    migrate_on_startup: bool = Field(True, description="run the Alembic migrations when the app starts")
 
     # serving ---------------------------------------------------------------------------------------------
-    host: str = "127.0.0.1"
-    port: int = 8000
-    workers: int = 1
-    access_log: bool = True
+    host: str = Field("127.0.0.1", description="serve --host default")
+    port: int = Field(8000, description="serve --port default")
+    access_log: bool = Field(True, description="uvicorn access log")
 
     # authentication --------------------------------------------------------------------------------------
     api_keys: str = Field(
@@ -73,16 +72,17 @@ class Settings(BaseSettings):
     fallback_humidity_gain: float = Field(0.2, ge=0, description="dehumidifier command per %RH error")
 
     # telemetry -------------------------------------------------------------------------------------------
-    telemetry_auto_regenerate: bool = True
+    telemetry_auto_regenerate: bool = Field(True, description="sustained mu change -> new policy")
     mu_change_threshold: float = Field(3.0, gt=0, description="server units")
     mu_sustain_minutes: float = Field(30.0, ge=0, description="of sample time the change must persist")
-    mu_window_minutes: float = Field(60.0, gt=0, description="median window of the mu estimate")
-    telemetry_max_samples: int = Field(10_000, ge=1, description="per request")
+    mu_window_minutes: float = Field(
+        60.0, gt=0, description="sliding window (sample time) of the ratio estimator"
+    )
     telemetry_bucket_s: float = Field(300.0, gt=0, description="aggregation bucket of stored telemetry")
 
     # step records ----------------------------------------------------------------------------------------
-    step_flush_interval_s: float = Field(0.2, gt=0)
-    step_queue_max: int = Field(100_000, ge=1)
+    step_flush_interval_s: float = Field(0.2, gt=0, description="step-record batch interval (s)")
+    step_queue_max: int = Field(100_000, ge=1, description="queued step records before dropping")
 
     # metrics ---------------------------------------------------------------------------------------------
     max_zone_labels: int = Field(200, ge=1, description="per-zone metric series; further zones -> '_other'")
