@@ -126,6 +126,18 @@ class ServiceMetrics:
         self.zone_wue = Gauge(
             "dcopilot_zone_wue", "WUE of the last step, water / IT energy (L/kWh)", ["zone"], registry=r
         )
+        self.zone_reading = Gauge(
+            "dcopilot_zone_reading",
+            "last zone reading used by the action path: temperature (C), humidity (%RH)",
+            ["zone", "kind"],
+            registry=r,
+        )
+        self.zone_band = Gauge(
+            "dcopilot_zone_sla_band",
+            "edges of the active SLA band: temperature (C), humidity (%RH); edge low|high",
+            ["zone", "kind", "edge"],
+            registry=r,
+        )
         self.zone_mu_estimate = Gauge(
             "dcopilot_zone_mu_estimate", "telemetry estimate of server_units", ["zone"], registry=r
         )

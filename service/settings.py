@@ -52,6 +52,12 @@ class Settings(BaseSettings):
     max_clock_skew_s: float = Field(
         300.0, ge=0, description="observation time further in the future than this -> fallback (stale)"
     )
+    staleness_clock: Literal["server", "zone"] = Field(
+        "server",
+        description="what an observation's age is measured against: 'server' = the server's wall clock; "
+        "'zone' = the newest timestamp this process has seen for the zone (simulated or replayed plants "
+        "whose clock runs faster than the wall clock; no future-skew check)",
+    )
     actions_on_invalid: Literal["reject", "fallback"] = Field(
         "reject",
         description="default for a bad observation (missing, non-finite, out of range): 422, or the "

@@ -70,9 +70,7 @@ def run_demo(
         "DCOPILOT_MODELS_DIR": str(models_dir.resolve()),
         "DCOPILOT_API_KEYS": ",".join(f"{role}:{key}" for role, key in keys.items()),
         "DCOPILOT_ACCESS_LOG": "false",
-        # simulated timestamps run ahead of the wall clock: staleness is judged on the simulated clock
-        "DCOPILOT_STALE_AFTER_S": "1e12",
-        "DCOPILOT_MAX_CLOCK_SKEW_S": "1e12",
+        "DCOPILOT_STALENESS_CLOCK": "zone",  # simulated time runs ahead of the wall clock
     }
     results: list[RunResult] = []
     t0 = time.monotonic()

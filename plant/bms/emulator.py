@@ -25,6 +25,7 @@ from plant.core import DCManager
 
 log = logging.getLogger("plant.bms")
 EPOCH = datetime(2026, 1, 1, tzinfo=UTC)
+STALE_LAG_S = 7200.0  # a `stale` gateway fault delivers readings this old
 TELEMETRY_FIELDS = ("it_power", "workload_utilisation", "zone_air_temperature", "zone_relative_humidity")
 TELEMETRY_EXTRA = ("zone_air_temperature", "zone_relative_humidity", "supply_air_temperature")
 TELEMETRY_METRICS = ("hvac_power", "water")
@@ -174,6 +175,8 @@ class Emulator:
                 log.info("[%s] sensor %s of %s recovered", self.mode, f.field, run.zone_id)
                 continue
             assert f.field is not None
+            if f.mode == "stale":  # handled in _step_zone: the whole reading is old
+                continue
             if f.mode == "missing":
                 obs[f.field] = None
             elif f.mode == "stuck":
@@ -187,6 +190,8 @@ class Emulator:
         fs = run.sim.spec
         stamp = now.timestamp()
         obs = self._sensors(run, step)
+        if any(f.mode == "stale" for f in run.faults):
+            stamp -= STALE_LAG_S
         # telemetry carries only readings inside their physical range (a BMS drops failed meters there);
         # the action request carries everything and the service's safety layer judges it
         ok = {

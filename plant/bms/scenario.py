@@ -15,7 +15,8 @@ events:
 ```
 Event types: `sla_change` (an operator posts a new psi through the specs endpoint), `server_installation`
 (mu changes in the plant only; the service must notice it from telemetry), `sensor_fault` (a reading goes
-`missing`, `stuck` at its last value or `implausible` for `hours`), `service_restart` (the runner restarts
+`missing`, `stuck` at its last value or `implausible` for `hours`, or the gateway sends `stale` readings two
+hours old), `service_restart` (the runner restarts
 the service process; the emulator rides it out with retries).
 """
 
@@ -31,7 +32,7 @@ from plant.spec import SpecError, get_family
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 EVENT_TYPES = ("sla_change", "server_installation", "sensor_fault", "service_restart")
-FAULT_MODES = ("missing", "stuck", "implausible")
+FAULT_MODES = ("missing", "stuck", "implausible", "stale")
 STEPS_PER_DAY = 96
 
 
@@ -177,7 +178,8 @@ def parse_scenario(doc: Any, source: str = "<scenario>") -> Scenario:
             raise ScenarioError(f"{where}: {exc}") from exc
         if etype == "sensor_fault":
             assert fs is not None
-            fld = _req(e, "field", where, str)
+            mode = str(e.get("mode", "missing"))
+            fld = _req(e, "field", where, str) if mode != "stale" else str(e.get("field", fs.obs_names[0]))
             if fld not in fs.obs_names:
                 raise ScenarioError(
                     f"{where}.field: expected an observation of family {fs.name}: {fs.obs_names}"

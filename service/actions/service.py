@@ -7,6 +7,7 @@ Nothing here touches the database except :class:`PolicyCache` (a version probe a
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -60,16 +61,23 @@ class ActionService:
         reasons = list(dict.fromkeys(p[0] for p in check.problems))
         messages = [p[2] for p in check.problems]
         now = time.time()
-        age = now - req.timestamp
-        if age > self._s.stale_after_s or -age > self._s.max_clock_skew_s:
+        state = self._state.setdefault(zone_id, ZoneState())
+        if self._s.staleness_clock == "server":
+            age = now - req.timestamp
+            if age > self._s.stale_after_s or -age > self._s.max_clock_skew_s:
+                reasons.append("stale")
+                messages.append(
+                    f"timestamp is {age:+.0f} s from the server clock (stale after "
+                    f"{self._s.stale_after_s:g} s, future skew {self._s.max_clock_skew_s:g} s)"
+                )
+        elif state.last_t is not None and state.last_t - req.timestamp > self._s.stale_after_s:
             reasons.append("stale")
             messages.append(
-                f"timestamp is {age:+.0f} s from the server clock (stale after "
-                f"{self._s.stale_after_s:g} s, future skew {self._s.max_clock_skew_s:g} s)"
+                f"timestamp is {state.last_t - req.timestamp:.0f} s older than the zone's newest observation "
+                f"(stale after {self._s.stale_after_s:g} s)"
             )
         active = entry.active
         psi = active.psi if active is not None else {}
-        state = self._state.setdefault(zone_id, ZoneState())
         t_v, h_v = sla_violation(art, check.usable, psi)
         if self._sla_fallback(state, t_v, h_v):
             reasons.append("sla_violation")
@@ -93,10 +101,12 @@ class ActionService:
             setpoints, overrides = clamp_and_limit(
                 art, requested, state.last_action if limit else None, max_step
             )
-        state.last_action, state.last_t = setpoints, req.timestamp
+        state.last_action = setpoints
+        state.last_t = req.timestamp if state.last_t is None else max(state.last_t, req.timestamp)
         compute_s = time.perf_counter() - t0
         mode = "fallback" if reasons else "policy"
         self._observe(art, zone_id, mode, reasons, overrides, t_v, h_v, check.usable, req, compute_s)
+        self._observe_band(art, zone_id, check.usable, psi)
         out_setpoints = dict(zip(art.action_names, setpoints.tolist(), strict=True))
         self._recorder.record(
             {
@@ -142,6 +152,21 @@ class ActionService:
         elif t_v <= 0 and h_v <= 0:
             state.sla_latched = False
         return state.sla_latched
+
+    def _observe_band(
+        self, art: Artefact, zone_id: str, usable: Mapping[str, float], psi: Mapping[str, float]
+    ) -> None:
+        """Zone readings and SLA band edges, so a dashboard can draw temperature against the band."""
+        zone, sla = self._m.zone(zone_id), art.manifest.get("sla", {})
+        for kind, reading, setpoint, band in (
+            ("temperature", "zone_air_temperature", "temperature_setpoint", "temperature_band"),
+            ("humidity", "zone_relative_humidity", "humidity_setpoint", "humidity_band"),
+        ):
+            if reading in usable:
+                self._m.zone_reading.labels(zone, kind).set(usable[reading])
+            if setpoint in psi and band in sla:
+                self._m.zone_band.labels(zone, kind, "low").set(psi[setpoint] - float(sla[band]))
+                self._m.zone_band.labels(zone, kind, "high").set(psi[setpoint] + float(sla[band]))
 
     def _observe(
         self,

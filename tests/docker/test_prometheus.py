@@ -60,8 +60,7 @@ def test_prometheus_scrapes_demo_metrics(tmp_path: Path) -> None:
         "DCOPILOT_MODELS_DIR": str(_models(tmp_path)),
         "DCOPILOT_API_KEYS": ",".join(f"{r}:{k}" for r, k in KEYS.items()),
         "DCOPILOT_ACCESS_LOG": "false",
-        "DCOPILOT_STALE_AFTER_S": "1e12",
-        "DCOPILOT_MAX_CLOCK_SKEW_S": "1e12",
+        "DCOPILOT_STALENESS_CLOCK": "zone",
     }
     with ServiceProcess(env, tmp_path / "service.log") as svc:
         # the shipped scrape config, pointed at this service and scraping every second
@@ -112,6 +111,14 @@ def test_prometheus_scrapes_demo_metrics(tmp_path: Path) -> None:
                 prom_url, "histogram_quantile(0.99, sum by (le) (dcopilot_action_compute_seconds_bucket))"
             )
             assert p99 is not None and 0 < p99 < 0.05
+            band = _value(
+                prom_url, 'dcopilot_zone_sla_band{zone="hall1-zone1",kind="temperature",edge="high"}'
+            )
+            assert band == last["band_high"]  # 23 C after the SLA change, band +-1
+            reading = _value(prom_url, 'dcopilot_zone_reading{zone="hall1-zone1",kind="temperature"}')
+            assert reading == pytest.approx(
+                res.rows[-2]["zone_air_temperature"], abs=1e-9
+            )  # the last observation
             violation = _value(prom_url, 'dcopilot_zone_violation{zone="hall1-zone1",kind="temperature"}')
             assert violation == pytest.approx(last["service_temperature_violation"], abs=1e-9)
             accumulated = _value(

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -118,29 +117,11 @@ def test_cpn_shapes():
     assert mean.shape == (4, 3)
 
 
-def test_numpy_runtime_speed():
-    """Generous bound (CI noise); DESIGN §8 floor is 0.22 ms for 256 -> ~5000."""
-    torch.manual_seed(0)
+def test_production_sized_main_policy() -> None:
+    """The production layout (13 obs -> 64 -> 64 -> 4 with a Gaussian head) has ~5,000 parameters, so one
+    generation is a 256 -> ~5,000 matmul; its speed is measured by scripts/bench_service.py, not here."""
     spec = MainPolicySpec(13, 4)
-    net = HyperNetwork(1, 1, spec)
-    np_net = NumpyHyperNetwork.from_tensors(net.state_dict())
     assert 4000 < spec.n_params < 6000
-    mu, psi = np.zeros(1, np.float32), np.zeros(1, np.float32)
-    for _ in range(20):
-        np_net.generate(mu, psi)
-    t0 = time.perf_counter()
-    n = 200
-    for _ in range(n):
-        theta = np_net.generate(mu, psi)
-    gen_ms = (time.perf_counter() - t0) / n * 1e3
-    pol = MainPolicy(theta, spec)
-    x = np.zeros(13, np.float32)
-    t0 = time.perf_counter()
-    for _ in range(2000):
-        pol.mean(x)
-    act_us = (time.perf_counter() - t0) / 2000 * 1e6
-    assert gen_ms < 2.0, gen_ms
-    assert act_us < 50.0, act_us
 
 
 # --- artefacts -------------------------------------------------------------------------------------------

@@ -60,3 +60,6 @@ def test_faults_fall_back_and_restart_is_ridden_out(tmp_path: Path, demo_models:
     assert all(r["fallback"] and "out_of_range" in r["safety_reason"] for r in implausible)
     it_missing = [r for r in rows if 192 <= r["step"] < 196]
     assert all(r["fallback"] and "missing" in r["safety_reason"] for r in it_missing)
+    stale = [r for r in rows if 240 <= r["step"] < 244]
+    assert all(r["fallback"] and "stale" in r["safety_reason"] for r in stale)
+    assert not any("stale" in r["safety_reason"] for r in rows if r["step"] < 240 or r["step"] >= 244)
