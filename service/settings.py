@@ -75,7 +75,12 @@ class Settings(BaseSettings):
     )
     fallback_kp: float = Field(1.5, ge=0, description="fallback PI gain, C supply per C zone error")
     fallback_ki: float = Field(0.3, ge=0, description="fallback PI integral gain, per control step")
-    fallback_humidity_gain: float = Field(0.2, ge=0, description="dehumidifier command per %RH error")
+    fallback_humidity_gain: float = Field(
+        0.03,
+        ge=0,
+        description="dehumidifier command per %RH error (a full command moves a zone ~18 %RH per step: "
+        "gains above ~0.1 oscillate)",
+    )
 
     # telemetry -------------------------------------------------------------------------------------------
     telemetry_auto_regenerate: bool = Field(True, description="sustained mu change -> new policy")
