@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import json
 import os
 import socket
 import subprocess
@@ -112,26 +113,50 @@ def observation(i: int) -> dict[str, float]:
     }
 
 
-async def sustained(url: str, seconds: float, concurrency: int) -> tuple[int, float]:
+async def sustained(url: str, seconds: float, concurrency: int) -> tuple[int, float, float]:
+    """Keep-alive HTTP/1.1 over raw asyncio streams with pre-serialised requests.
+
+    The load generator shares the machine's cores with the server, so it must be cheap: an httpx client
+    costs about as much CPU per request as the server does. Returns (requests, wall s, client CPU s).
+    """
+    host, port = url.removeprefix("http://").split(":")
+    stamp = time.time()
+    requests = []
+    for i in range(64):
+        body = json.dumps({"timestamp": stamp, "observation": observation(i)}).encode()
+        requests.append(
+            (
+                f"POST /v1/zones/bench{i % 4}/actions HTTP/1.1\r\nHost: {host}\r\n"
+                f"Authorization: Bearer {KEY}\r\nContent-Type: application/json\r\n"
+                f"Content-Length: {len(body)}\r\n\r\n"
+            ).encode()
+            + body
+        )
     done = 0
     deadline = time.perf_counter() + seconds
-    async with httpx.AsyncClient(base_url=url, headers={"Authorization": f"Bearer {KEY}"}) as c:
 
-        async def worker(w: int) -> None:
-            nonlocal done
-            i = 0
-            while time.perf_counter() < deadline:
-                r = await c.post(
-                    f"/v1/zones/bench{w % 4}/actions",
-                    json={"timestamp": time.time(), "observation": observation(i)},
-                )
-                r.raise_for_status()
-                done += 1
-                i += 1
+    async def worker(w: int) -> None:
+        nonlocal done
+        reader, writer = await asyncio.open_connection(host, int(port))
+        i = w
+        while time.perf_counter() < deadline:
+            writer.write(requests[i % len(requests)])
+            head = await reader.readuntil(b"\r\n\r\n")
+            if not head.startswith(b"HTTP/1.1 200"):
+                raise RuntimeError(head.decode(errors="replace"))
+            length = next(
+                int(line.split(b":")[1])
+                for line in head.split(b"\r\n")
+                if line.lower().startswith(b"content-length")
+            )
+            await reader.readexactly(length)
+            done += 1
+            i += 1
+        writer.close()
 
-        t0 = time.perf_counter()
-        await asyncio.gather(*(worker(w) for w in range(concurrency)))
-        return done, time.perf_counter() - t0
+    t0, c0 = time.perf_counter(), time.process_time()
+    await asyncio.gather(*(worker(w) for w in range(concurrency)))
+    return done, time.perf_counter() - t0, time.process_time() - c0
 
 
 def main() -> int:
@@ -168,9 +193,10 @@ def main() -> int:
                 c.post(f"/v1/zones/bench{i % 4}/actions", json=body).raise_for_status()
                 ts.append(time.perf_counter() - t0)
             print(f"HTTP action (sequential, keep-alive): {pct(ts[100:])}")
-            n, dt = asyncio.run(sustained(url, min(args.seconds, 60.0), args.concurrency))
+            n, dt, cpu = asyncio.run(sustained(url, min(args.seconds, 60.0), args.concurrency))
             print(
-                f"sustained actions: {n / dt:.0f} actions/s ({n} in {dt:.1f} s, {args.concurrency} concurrent clients, one worker)"
+                f"sustained actions: {n / dt:.0f} actions/s ({n} in {dt:.1f} s, {args.concurrency} concurrent "
+                f"keep-alive connections, one worker; the load generator used {cpu / dt:.0%} of a core)"
             )
             m = c.get("/metrics").text
             line = [x for x in m.splitlines() if x.startswith("dcopilot_action_compute_seconds_sum")]
