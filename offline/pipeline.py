@@ -241,6 +241,10 @@ def build_family(
                 "reward_evolution.json": (work / "reward_evolution.json").read_bytes(),
                 **{f: (work / f).read_bytes() for f in curve_files},
             }
+            max_pool = float(cfg["output"].get("max_pool_mb", 5.0)) * 1e6
+            if (work / "pool.npz").stat().st_size <= max_pool:  # small pools travel with the artefact
+                extra["pool.npz"] = work / "pool.npz"
+                extra["pool_specs.json"] = work / "pool_specs.json"
             from service.policy_model import write_artefact
 
             art = write_artefact(

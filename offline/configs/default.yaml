@@ -86,3 +86,4 @@ executor:
   address: null        # ray cluster address (null: start a local ray)
 output:
   dir: models
+  max_pool_mb: 5      # the trajectory pool is copied into the artefact when at most this size

@@ -113,8 +113,15 @@ def run_dagger(
             pools, items = dagger_round(
                 fam, cfg, specs, thetas, mspec, models, pools, base, low, high, rnd, seed
             )
-        with timer.stage("hypernetwork training"):
-            refits = executor.map(distill_stage.train_model, items, f"DAgger round {rnd}")
+        refits: list[dict[str, Any] | None] = [None] * len(items)
+        for kind, stage in (("hyper", "hypernetwork training"), ("cpn", "CPN training")):
+            idx = [i for i, it in enumerate(items) if it["kind"] == kind]
+            with timer.stage(stage):
+                done = executor.map(
+                    distill_stage.train_model, [items[i] for i in idx], f"DAgger {kind} {rnd}"
+                )
+            for i, r in zip(idx, done, strict=True):
+                refits[i] = r
         models = [merge_results(o, n) for o, n in zip(models, refits, strict=True)]
         log(f"[{fam.name}] DAgger round {rnd}: pools grown to {len(pools[0]['obs'])} samples")
     return models

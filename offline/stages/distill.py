@@ -107,7 +107,7 @@ def train_model(item: dict[str, Any]) -> dict[str, Any]:
             return gaussian_nll(mean, log_std, act), mean
 
     if item.get("init_state") is not None:  # DAgger refit: warm start from the previous round
-        model.load_state_dict({k: torch.from_numpy(np.asarray(v)) for k, v in item["init_state"].items()})
+        model.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in item["init_state"].items()})
     lr = float(dc["lr"]) * float(item.get("lr_scale", 1.0))
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=float(dc["weight_decay"]))
     epochs = int(item.get("epochs", dc["epochs"]))
