@@ -1,0 +1,114 @@
+"""``python -m offline.evaluation evaluate`` (and, once wired, ``python -m offline evaluate``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+FAMILIES = ("a", "b", "c", "d", "e")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    from offline.evaluation.runner import ALL_METHODS
+
+    p.add_argument("--family", default="all", help="a..e, a comma list, or all")
+    p.add_argument("--budget", default="quick", choices=["quick", "full", "smoke"])
+    p.add_argument("--out", default="results", help="results folder (tables, figures, raw/)")
+    p.add_argument("--methods", default="all", help=f"comma list of {','.join(ALL_METHODS)} (default all)")
+    p.add_argument("--models", default="models", help="artefact root (models/<family>/manifest.json)")
+    p.add_argument("--cache", default="runs/eval_cache", help="cache of trained baselines and episodes")
+    p.add_argument("--no-figures", action="store_true", help="skip the figure experiments")
+    p.add_argument("--tables-only", action="store_true", help="rebuild tables/figures from <out>/raw only")
+
+
+def register(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``evaluate`` subcommand to an ``argparse`` subparsers object."""
+    p = subparsers.add_parser("evaluate", help="held-out evaluation against baselines (Table I, figures)")
+    add_arguments(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def _families(arg: str) -> list[str]:
+    if arg == "all":
+        return list(FAMILIES)
+    fams = [f.strip().lower() for f in arg.split(",") if f.strip()]
+    bad = [f for f in fams if f not in FAMILIES]
+    if bad:
+        raise SystemExit(f"error: unknown family {bad}; choose from {FAMILIES} or all")
+    return fams
+
+
+def _methods(arg: str) -> list[str]:
+    from offline.evaluation.runner import ALL_METHODS
+
+    if arg == "all":
+        return list(ALL_METHODS)
+    ms = [m.strip() for m in arg.split(",") if m.strip()]
+    bad = [m for m in ms if m not in ALL_METHODS]
+    if bad:
+        raise SystemExit(f"error: unknown method {bad}; choose from {ALL_METHODS}")
+    return ms
+
+
+def machine() -> dict[str, Any]:
+    import os
+
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpus": len(os.sched_getaffinity(0)),
+        "gpu": "none used",
+    }
+
+
+def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
+    from offline.evaluation import figures, report
+    from offline.evaluation.budgets import get_budget
+    from offline.evaluation.runner import run_family
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    budget = get_budget(args.budget)
+    t0 = time.perf_counter()
+    if not args.tables_only:
+        for f in _families(args.family):
+            run_family(
+                f,
+                budget,
+                _methods(args.methods),
+                out,
+                Path(args.models),
+                Path(args.cache),
+                figures=not args.no_figures,
+            )
+    cmd = "python -m offline evaluate " + " ".join(
+        shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
+    )
+    meta = {
+        "command": cmd,
+        "budget": budget.as_dict(),
+        "machine": machine(),
+        "wall_s": time.perf_counter() - t0,
+        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
+    text = report.write(out, meta)
+    figures.write_all(out)
+    print(text)
+    (out / "run.json").write_text(json.dumps(meta, indent=1))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    p = argparse.ArgumentParser(prog="python -m offline.evaluation", description="DCoPilot evaluation")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    register(sub)
+    args = p.parse_args(argv)
+    return args.func(args, argv[1:])

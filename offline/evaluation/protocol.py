@@ -1,0 +1,214 @@
+"""Held-out specifications and the closed-loop episode runner every method is evaluated with.
+
+Held-out specs: the fixed list in ``heldout.yaml`` followed by seeded random draws, all strictly inside the
+envelope (``MARGIN`` of each range from its bounds) and off the 5 x 5 training grid (at least
+``MIN_GRID_DIST`` of one range from every grid point, L-inf in normalised units). Every method runs the
+same episodes: env ``(spec, seed)`` starts from ``np.random.default_rng(seed)`` (start day, workload,
+initial state) — the seeding of ``plant.baselines.evaluate_constant``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import yaml
+
+from offline.common.types import Spec, make_grid
+from plant.core import DCManager
+from plant.spec import FamilySpec
+
+HELDOUT_FILE = Path(__file__).with_name("heldout.yaml")
+MARGIN = 0.02
+MIN_GRID_DIST = 0.05
+RANDOM_SEED = 6060  # + family index
+
+
+class Controller(Protocol):
+    """A batched controller: physical observations (n, obs_dim) -> physical actions (n, act_dim)."""
+
+    def reset(self, sim: DCManager) -> None: ...
+
+    def act(self, sim: DCManager, obs: np.ndarray) -> np.ndarray: ...
+
+    def set_spec(self, i: int, spec: Spec) -> None: ...
+
+
+def _unit(fam: FamilySpec, spec: Spec) -> np.ndarray:
+    vars_ = (*fam.mu, *fam.psi)
+    lo = np.array([v.low for v in vars_])
+    hi = np.array([v.high for v in vars_])
+    return (spec.vector() - lo) / (hi - lo)
+
+
+def grid_distance(fam: FamilySpec, spec: Spec, grid: Sequence[Spec]) -> float:
+    """Smallest L-inf distance (normalised units) from ``spec`` to a grid point."""
+    u = _unit(fam, spec)
+    return float(min(np.abs(u - _unit(fam, g)).max() for g in grid))
+
+
+def inside(fam: FamilySpec, spec: Spec, margin: float = MARGIN) -> bool:
+    u = _unit(fam, spec)
+    return bool(np.all(u >= margin - 1e-9) and np.all(u <= 1.0 - margin + 1e-9))
+
+
+def fixed_specs(fam: FamilySpec) -> list[Spec]:
+    data = yaml.safe_load(HELDOUT_FILE.read_text())
+    out = []
+    for j, row in enumerate(data["common"]):
+        mu = {"server_units": float(row["server_units"])}
+        psi = {"temperature_setpoint": float(row["temperature_setpoint"])}
+        if "humidity_setpoint" in fam.psi_names:
+            psi["humidity_setpoint"] = float(data["c_humidity_setpoint"][j])
+        out.append(Spec.make(mu, psi))
+    return out
+
+
+def random_specs(fam: FamilySpec, n: int, exclude: Sequence[Spec], seed: int | None = None) -> list[Spec]:
+    """``n`` seeded draws inside the envelope, off the grid and apart from ``exclude`` (>= MIN_GRID_DIST)."""
+    from plant.spec import FAMILIES
+
+    rng = np.random.default_rng(RANDOM_SEED + list(FAMILIES).index(fam.name) if seed is None else seed)
+    grid = make_grid(fam, 5, 5)
+    vars_ = (*fam.mu, *fam.psi)
+    taken = list(exclude)
+    out: list[Spec] = []
+    while len(out) < n:
+        u = rng.uniform(MARGIN, 1.0 - MARGIN, size=len(vars_))
+        vals = [v.low + ui * (v.high - v.low) for v, ui in zip(vars_, u, strict=True)]
+        vals = [round(x) if v.unit == "servers" else round(x, 2) for v, x in zip(vars_, vals, strict=True)]
+        nm = len(fam.mu)
+        s = Spec.make(
+            dict(zip(fam.mu_names, vals[:nm], strict=True)), dict(zip(fam.psi_names, vals[nm:], strict=True))
+        )
+        if not inside(fam, s) or grid_distance(fam, s, grid) < MIN_GRID_DIST:
+            continue
+        if taken and grid_distance(fam, s, taken) < MIN_GRID_DIST / 2:
+            continue
+        taken.append(s)
+        out.append(s)
+    return out
+
+
+def heldout_specs(
+    fam: FamilySpec, n_fixed: int, n_random: int, extra_grid: Sequence[Spec] = ()
+) -> list[Spec]:
+    """The evaluation's held-out specs: ``n_fixed`` from the file, then ``n_random`` seeded draws. Specs
+    closer than MIN_GRID_DIST to ``extra_grid`` (an artefact's own grid/validation specs) are dropped."""
+    fixed = fixed_specs(fam)[:n_fixed]
+    specs = [*fixed, *random_specs(fam, n_random, fixed)]
+    if extra_grid:
+        specs = [s for s in specs if grid_distance(fam, s, extra_grid) >= MIN_GRID_DIST]
+    return specs
+
+
+@dataclass
+class Rollout:
+    """Per-env episode aggregates (length n) and optional per-step traces (T, n)."""
+
+    specs: list[Spec]
+    seeds: list[int]
+    temperature_violation: np.ndarray
+    humidity_violation: np.ndarray
+    temperature_mae: np.ndarray
+    max_temperature_violation: np.ndarray
+    hvac_energy: np.ndarray
+    water: np.ndarray
+    it_energy: np.ndarray
+    steps: int
+    traces: dict[str, np.ndarray] | None = None
+
+    def objective(self, ew: float, ww: float) -> np.ndarray:
+        it = np.maximum(self.it_energy, 1e-9)
+        return (ew * self.hvac_energy + ww * self.water) / it
+
+    def rows(self, ew: float, ww: float) -> list[dict[str, Any]]:
+        it = np.maximum(self.it_energy, 1e-9)
+        obj = self.objective(ew, ww)
+        return [
+            {
+                "spec": s.key(),
+                "seed": int(sd),
+                "temperature_violation": float(self.temperature_violation[i]),
+                "humidity_violation": float(self.humidity_violation[i]),
+                "temperature_mae": float(self.temperature_mae[i]),
+                "max_temperature_violation": float(self.max_temperature_violation[i]),
+                "hvac_energy": float(self.hvac_energy[i]),
+                "water": float(self.water[i]),
+                "it_energy": float(self.it_energy[i]),
+                "pue": float((self.it_energy[i] + self.hvac_energy[i]) / it[i]),
+                "wue": float(self.water[i] / it[i]),
+                "objective": float(obj[i]),
+            }
+            for i, (s, sd) in enumerate(zip(self.specs, self.seeds, strict=True))
+        ]
+
+
+Event = tuple[int, int, Callable[[DCManager, Any], None]]  # (step, env, fn(sim, controller))
+
+TRACE_KEYS = ("zone_air_temperature", "temperature_violation", "pue", "hvac_power", "it_power")
+
+
+def simulate(
+    fam: FamilySpec,
+    specs: Sequence[Spec],
+    seeds: Sequence[int],
+    days: float,
+    controller: Controller,
+    events: Sequence[Event] = (),
+    trace: bool = False,
+    start_day: int | None = None,
+) -> Rollout:
+    """Run one episode per ``(specs[i], seeds[i])`` in one batched plant under ``controller``."""
+    if len(specs) != len(seeds):
+        raise ValueError("need one seed per spec")
+    sim = DCManager(
+        fam, [s.mu_dict for s in specs], [s.psi_dict for s in specs], days=days, start_day=start_day
+    )
+    for i, sd in enumerate(seeds):
+        sim.reset_one(i, np.random.default_rng(int(sd)))
+    controller.reset(sim)
+    n = sim.n
+    acc = {k: np.zeros(n) for k in ("tv", "hv", "mae", "hvac", "water", "it", "tmax")}
+    tr: dict[str, list[np.ndarray]] = {k: [] for k in TRACE_KEYS}
+    by_step: dict[int, list[tuple[int, Callable]]] = {}
+    for step, i, fn in events:
+        by_step.setdefault(int(step), []).append((i, fn))
+    for t in range(sim.episode_steps):
+        for _i, fn in by_step.get(t, []):
+            fn(sim, controller)
+        a = np.asarray(controller.act(sim, sim.physical_obs()), dtype=np.float64)
+        sim.set_actions(a)
+        m = sim.step()
+        acc["tv"] += m["temperature_violation"]
+        acc["hv"] += m["humidity_violation"]
+        acc["mae"] += np.abs(m["temperature_error"])
+        acc["hvac"] += m["hvac_energy"]
+        acc["water"] += m["water"]
+        acc["it"] += m["it_energy"]
+        acc["tmax"] = np.maximum(acc["tmax"], m["temperature_violation"])
+        if trace:
+            for k in TRACE_KEYS:
+                tr[k].append(m[k].copy())
+    T = sim.episode_steps
+    return Rollout(
+        specs=list(specs),
+        seeds=[int(s) for s in seeds],
+        temperature_violation=acc["tv"] / T,
+        humidity_violation=acc["hv"] / T,
+        temperature_mae=acc["mae"] / T,
+        max_temperature_violation=acc["tmax"],
+        hvac_energy=acc["hvac"],
+        water=acc["water"],
+        it_energy=acc["it"],
+        steps=T,
+        traces={k: np.stack(v) for k, v in tr.items()} if trace else None,
+    )
+
+
+def episodes(specs: Sequence[Spec], seeds: Sequence[int]) -> tuple[list[Spec], list[int]]:
+    """The cross product specs x seeds, spec-major."""
+    return [s for s in specs for _ in seeds], [int(sd) for _ in specs for sd in seeds]

@@ -1,0 +1,79 @@
+"""Write the tables of all families found under ``<out>/raw``: ``table1.md/.csv``, ``summary.csv``,
+``bars.md/.csv``, ``episodes_<family>.csv`` and ``results.md`` (everything in one page)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from offline.evaluation import tables
+
+
+def _status(out: Path) -> dict[str, Any]:
+    st = {}
+    for p in sorted((out / "raw").glob("*/status.json")):
+        st[p.parent.name] = json.loads(p.read_text())
+    return st
+
+
+def write(out: Path, meta: dict[str, Any]) -> str:
+    raw = tables.load_raw(out)
+    if not raw:
+        return "no results under " + str(out / "raw")
+    summary = tables.summary_table(raw)
+    t1_md, t1_csv = tables.table1(summary, raw)
+    bars_md, bars_rows = tables.bars(summary)
+    detail = tables.detail_markdown(summary)
+    tables.write_csv(t1_csv, out / "table1.csv")
+    tables.write_csv(summary, out / "summary.csv")
+    if bars_rows:
+        tables.write_csv(bars_rows, out / "bars.csv")
+    for fam, ms in raw.items():
+        rows = [{"method": k, **r} for k, v in ms.items() for r in v["rows"]]
+        tables.write_csv(rows, out / f"episodes_{fam}.csv")
+    (out / "table1.md").write_text(t1_md + "\n")
+    (out / "bars.md").write_text(bars_md + "\n")
+    st = _status(out)
+    notes = []
+    for fam, s in st.items():
+        for k, v in s["status"].items():
+            if v != "ok":
+                notes.append(f"- ({fam}) {k}: {v}")
+    budgets = {fam: s["budget"]["name"] for fam, s in st.items()}
+    text = "\n".join(
+        [
+            "# DCoPilot evaluation results",
+            "",
+            f"Command: `{meta.get('command', '')}`; machine: {meta.get('machine')}; budgets per family: {budgets}.",
+            "",
+            "## Table I analogue (mean over held-out specs and seeds)",
+            "",
+            "Cells: temperature violation (C) / [humidity violation (%RH) for c /] PUE for o1 / WUE (L/kWh) for o2. "
+            "Bold: lowest violation among deployable methods; lowest objective among deployable methods with "
+            f"violation <= {tables.VIOLATION_BAR} C. MPC is a non-deployable reference and never bold. "
+            "'(n specs)': evaluated on the first n held-out specs only.",
+            "",
+            t1_md,
+            "",
+            "## Temperature MAE to the setpoint",
+            "",
+            tables.mae_table(summary),
+            "",
+            "## Bars (issue 6)",
+            "",
+            bars_md,
+            "",
+            "## Per method: mean +- spread over seeds, worst case",
+            "",
+            detail,
+            "",
+            "## Not run / notes",
+            "",
+            *(notes or ["- none"]),
+            "",
+        ]
+    )
+    (out / "results.md").write_text(text)
+    (out / "budget.json").write_text(json.dumps({fam: s["budget"] for fam, s in st.items()}, indent=1))
+    return "\n".join(["Table I analogue:", t1_md, "", "Bars:", bars_md])

@@ -1,0 +1,230 @@
+"""Evaluate the requested methods of one family on the held-out protocol and write raw results.
+
+Expensive steps (PID tuning, PPO experts, reduced builds, MPC episodes) are cached under
+``<cache>/<budget>/<family>`` so a family can be re-run, extended with more methods, or its tables rebuilt
+without recomputation.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from offline.common.config import load_config
+from offline.common.types import Spec
+from offline.evaluation import ablation, cpn, dcopilot, fixed_drl, mpc, oracle, pid, piecewise, scenarios
+from offline.evaluation.base import Context, Method, cached
+from offline.evaluation.budgets import Budget
+from offline.evaluation.protocol import episodes, heldout_specs, simulate
+from plant.spec import get_family
+
+PREPARE: dict[str, Callable[[Context], Method]] = {
+    "pid": pid.prepare,
+    "fixed_drl": fixed_drl.prepare,
+    "cpn": cpn.prepare,
+    "abl": ablation.prepare_abl,
+    "piecewise": piecewise.prepare,
+    "dcopilot_small": ablation.prepare_small,
+    "dcopilot": dcopilot.prepare,
+    "oracle": oracle.prepare,
+    "mpc": mpc.prepare,
+}
+ALL_METHODS = tuple(PREPARE)
+NOT_RUN = {
+    "maml": "MAML zero-shot (paper Fig. 10) was not run: no meta-RL implementation in the repository and no "
+    "budget left on the 2-core machine after the baselines above.",
+    "pearl": "PEARL zero-shot (paper Fig. 10) was not run, for the same reason as MAML.",
+}
+
+
+def make_context(family: str, budget: Budget, models: Path, cache: Path, log=print) -> Context:
+    fam = get_family(family)
+    art = None
+    adir = models / fam.name
+    if (adir / "manifest.json").exists():
+        from service.policy_model import load_artefact
+
+        art = load_artefact(adir)
+    if art is not None and (adir / "resolved_config.yaml").exists():
+        import yaml
+
+        cfg = yaml.safe_load((adir / "resolved_config.yaml").read_text())
+    else:
+        cfg = load_config(fam.name, None, [], budget="fast")
+    source = ""
+    if art is not None:
+        source = (art.manifest.get("reward_form") or {}).get("source") or ""
+    if not source:
+        source = _default_source(fam.name, cfg)
+    extra: list[Spec] = []
+    if art is not None:
+        env = art.manifest.get("trained_envelope") or {}
+        extra = [Spec.from_dict(d) for d in (env.get("grid") or []) + (env.get("validation_specs") or [])]
+    specs = heldout_specs(fam, budget.n_fixed_specs, budget.n_random_specs, extra)
+    ctx = Context(
+        fam=fam,
+        budget=budget,
+        cfg=cfg,
+        specs=specs,
+        cache=cache / budget.name / fam.name,
+        artefact=art,
+        reward_source=source,
+        log=log,
+    )
+    ctx.cache.mkdir(parents=True, exist_ok=True)
+    return ctx
+
+
+def _default_source(family: str, cfg: dict[str, Any]) -> str:
+    """Without an artefact: the build's reward form from its work folder, else the grammar's first form."""
+    p = Path("runs") / f"build_{family}" / "reward_evolution.json"
+    if p.exists():
+        return json.loads(p.read_text())["selected"]["source"]
+    from offline.reward.grammar import GrammarProposer
+    from plant.spec import get_family as gf
+
+    return GrammarProposer(gf(family), seed=int(cfg["reward"]["seed"])).propose(1, [], 0)[0].source
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+def evaluate_method(ctx: Context, m: Method) -> list[dict[str, Any]]:
+    b = ctx.budget
+    specs = m.specs if m.specs is not None else ctx.specs
+    es, ed = episodes(specs, b.seeds)
+    key = {
+        "info": _jsonable({k: v for k, v in m.info.items() if k != "curves"}),
+        "specs": [s.key() for s in specs],
+        "seeds": list(b.seeds),
+        "days": b.days,
+        "v": 1,
+    }
+
+    def run() -> list[dict[str, Any]]:
+        return simulate(ctx.fam, es, ed, b.days, m.make(es)).rows(ctx.ew, ctx.ww)
+
+    return cached(ctx, f"episodes_{m.key}", key, run)
+
+
+def run_family(
+    family: str,
+    budget: Budget,
+    methods: Sequence[str],
+    out: Path,
+    models: Path,
+    cache: Path,
+    figures: bool = True,
+    log=print,
+) -> dict[str, Any]:
+    ctx = make_context(family, budget, models, cache, log)
+    fam = ctx.fam.name
+    raw = out / "raw" / fam
+    raw.mkdir(parents=True, exist_ok=True)
+    status: dict[str, Any] = {}
+    log(
+        f"[{fam}] {len(ctx.specs)} held-out specs x {len(budget.seeds)} seeds x {budget.days:g} days; artefact: {ctx.artefact.path if ctx.artefact else 'none'}"
+    )
+    for key in methods:
+        if key == "piecewise" and fam not in budget.piecewise_families:
+            status[key] = (
+                f"not run for family {fam} at budget {budget.name} (piecewise_families={list(budget.piecewise_families)})"
+            )
+            continue
+        if key == "dcopilot_small" and fam not in budget.small_build_families:
+            status[key] = (
+                f"not run for family {fam} at budget {budget.name} (small_build_families={list(budget.small_build_families)})"
+            )
+            continue
+        t0 = time.perf_counter()
+        try:
+            m = PREPARE[key](ctx)
+            ctx.methods[key] = m
+            rows = evaluate_method(ctx, m)
+        except Exception as exc:  # one failing method must not sink the others; it is reported
+            status[key] = f"failed: {exc!r}"
+            log(f"[{fam}] {key} FAILED: {exc!r}\n{traceback.format_exc()}")
+            continue
+        dt = time.perf_counter() - t0
+        rec = {
+            "key": key,
+            "label": m.label,
+            "family": fam,
+            "budget": budget.name,
+            "deployable": m.deployable,
+            "zero_shot": m.zero_shot,
+            "info": _jsonable(m.info),
+            "rows": rows,
+            "wall_s": dt,
+        }
+        (raw / f"{key}.json").write_text(json.dumps(rec, indent=1))
+        tv = np.mean([r["temperature_violation"] for r in rows])
+        log(
+            f"[{fam}] {key:15s} viol {tv:.3f} C  obj {np.mean([r['objective'] for r in rows]):.4f}  ({dt:.0f} s)"
+        )
+        status[key] = "ok"
+    if figures:
+        status.update(_figure_data(ctx, raw))
+    status.update({k: v for k, v in NOT_RUN.items()})
+    (raw / "status.json").write_text(
+        json.dumps(
+            {
+                "family": fam,
+                "budget": budget.as_dict(),
+                "specs": [s.as_dict() for s in ctx.specs],
+                "status": status,
+            },
+            indent=1,
+        )
+    )
+    return status
+
+
+def _figure_data(ctx: Context, raw: Path) -> dict[str, str]:
+    st: dict[str, str] = {}
+    fam, b = ctx.fam.name, ctx.budget
+    jobs: list[tuple[str, Callable[[], Any]]] = []
+    if fam == "a":
+        jobs.append(("fig7", lambda: scenarios.fig7(ctx)))
+        if ctx.artefact is not None:
+            jobs.append(("fig8", lambda: scenarios.fig8(ctx)))
+    if fam in b.fig11_families:
+        jobs.append(("fig11", lambda: _fig11(ctx)))
+    for name, fn in jobs:
+        t0 = time.perf_counter()
+        try:
+            data = fn()
+        except Exception as exc:
+            st[name] = f"failed: {exc!r}"
+            ctx.log(f"[{fam}] {name} FAILED: {exc!r}\n{traceback.format_exc()}")
+            continue
+        (raw / f"{name}.json").write_text(json.dumps(_jsonable(data)))
+        st[name] = "ok"
+        ctx.log(f"[{fam}] {name} data ({time.perf_counter() - t0:.0f} s)")
+    return st
+
+
+def _fig11(ctx: Context) -> dict[str, Any]:
+    out = {"evolution": ablation.evolution_curves(ctx)}
+    if "piecewise" in ctx.methods:
+        out["piecewise_curves"] = ctx.methods["piecewise"].info.get("curves", [])
+    seed = int(ctx.cfg["reward"]["seed"])
+    if "dcopilot_small" in ctx.methods:
+        src = ablation.evolve_form(ctx, "boundary", seed)["selected"]["source"]
+        out["unified_curves"] = ablation.small_build(ctx, src, "dcopilot_small")["curves_hyper"]
+    return out
