@@ -37,7 +37,10 @@ _PARAMS: dict[str, dict[str, tuple[float, float, bool]]] = {
     "temp_band": {"w": (0.5, 50.0, True), "margin": (0.0, 0.6, False), "p": (1.0, 2.0, False)},
     "temp_track": {"w": (0.01, 2.0, True), "off": (-0.6, 0.9, False)},
     "in_band": {"w": (0.05, 1.0, True), "margin": (0.0, 0.5, False)},
-    "hum_band": {"w": (0.02, 2.0, True), "margin": (0.0, 3.0, False), "p": (1.0, 2.0, False)},
+    # humidity excess is in %RH (a few units where temperature excess is tenths of a C): below ~0.2 the
+    # term is too weak to matter next to the energy term (family c build 1 selected w=0.02 and its
+    # short policies ignored humidity), so the range starts there
+    "hum_band": {"w": (0.2, 5.0, True), "margin": (0.0, 3.0, False), "p": (1.0, 2.0, False)},
     "energy": {"w": (0.5, 20.0, True)},
     "water": {"w": (0.05, 5.0, True)},
 }
@@ -92,7 +95,7 @@ def seed_genomes(family: FamilySpec) -> list[Genome]:
     required, _ = term_types(family)
     base: Genome = {"temp_band": {"w": 10.0, "margin": 0.2, "p": 2.0}}
     if "hum_band" in required:
-        base["hum_band"] = {"w": 0.5, "margin": 1.0, "p": 2.0}
+        base["hum_band"] = {"w": 1.0, "margin": 1.5, "p": 2.0}
     if "energy" in required:
         base["energy"] = {"w": 4.0}
     if "water" in required:

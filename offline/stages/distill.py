@@ -207,6 +207,8 @@ def write_curves(results: Sequence[Mapping[str, Any]], folder: str | Path) -> li
     axes[0].set_xlabel("epoch")
     axes[0].set_ylabel("NLL")
     axes[0].set_title("NLL (validation: held-out interior specs)")
+    lo = min(min(c["train_nll"] for c in r["curves"]) for r in results)
+    axes[0].set_ylim(lo - 0.5, max(lo + 8.0, 5.0))  # an overfitting log_std makes val NLL explode
     axes[1].set_xlabel("epoch")
     axes[1].set_ylabel("|a - a_expert| (normalised)")
     axes[1].set_title("validation action MAE")
