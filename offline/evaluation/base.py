@@ -84,6 +84,8 @@ def cached(ctx: Context, name: str, key: Mapping[str, Any], fn: Callable[[], Any
 
 def ppo_item(ctx: Context, spec: Spec, source: str, steps: int, seed: int, tag: Any = 0) -> dict[str, Any]:
     """A work item for :func:`offline.stages.train.train_ppo` with the build's PPO settings."""
+    if not source:
+        raise RuntimeError(f"family {ctx.fam.name}: the build has not selected its reward form yet")
     cfg = ctx.cfg
     return {
         "family": ctx.fam.name,

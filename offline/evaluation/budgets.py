@@ -26,19 +26,19 @@ class Budget:
     pid_tune_seeds: tuple[int, ...] = (100, 101)
     pid_tune_days: float = 2.0
     # DRL baselines (PPO as in the offline pipeline)
-    fixed_drl_steps: int = 100_000
+    fixed_drl_steps: int = 300_000  # = the fast build's expert steps
     oracle_specs: int = 8  # held-out specs that get their own expert (the first ones)
-    oracle_steps: int = 50_000
+    oracle_steps: int = 150_000  # half the fast build's expert steps (time)
     # model-based optimum
     mpc_horizon: int = 16  # steps (15 min each)
     mpc_block: int = 16  # steps per action block of a plan (16: one constant action over the horizon)
     mpc_replan: int = 4  # the plan is re-optimised every this many steps
-    mpc_samples: int = 24
-    mpc_iters: int = 3
-    mpc_elites: int = 5
-    mpc_specs: int = 8  # held-out specs evaluated by MPC (the first ones: the oracle's)
+    mpc_samples: int = 48
+    mpc_iters: int = 4
+    mpc_elites: int = 6
+    mpc_specs: int = 20  # held-out specs evaluated by MPC (the first ones)
     # reward-form ablations (reduced offline builds)
-    evo_iterations: int = 2
+    evo_iterations: int = 3
     evo_candidates: int = 3
     evo_steps: int = 8_192
     small_grid: tuple[int, int] = (3, 3)
@@ -57,7 +57,7 @@ class Budget:
     fig7_days: float = 2.0
     fig8_days: float = 40.0
     fig8_window_days: float = 3.0
-    fig8_steps: int = 50_000
+    fig8_steps: int = 150_000
     extra: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:

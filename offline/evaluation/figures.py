@@ -151,14 +151,16 @@ def fig11(data: dict[str, Any], committed: Path | None, path: Path) -> None:
         ("unified_curves", "unified form (small build)", "-"),
         ("piecewise_curves", "piecewise forms (small build)", "--"),
     ):
-        rows = data.get(key) or []
+        rows = [r for r in (data.get(key) or []) if r.get("round", 0) == 0]  # distillation before DAgger
         if rows:
             axes[0].plot([r["epoch"] for r in rows], [r["train_nll"] for r in rows], st, label=f"{lab} train")
             axes[0].plot(
                 [r["epoch"] for r in rows], [r["val_nll"] for r in rows], st, alpha=0.6, label=f"{lab} val"
             )
     if committed is not None:
-        rows = [r for r in _curves(committed / "curves_hyper.csv") if r["seed"] == 0]
+        rows = [
+            r for r in _curves(committed / "curves_hyper.csv") if r["seed"] == 0 and r.get("round", 0) == 0
+        ]
         if rows:
             axes[0].plot(
                 [r["epoch"] for r in rows],
@@ -166,7 +168,11 @@ def fig11(data: dict[str, Any], committed: Path | None, path: Path) -> None:
                 ":",
                 label="committed artefact train",
             )
-    axes[0].set_xlabel("epoch")
+    ys = [ln.get_ydata() for ln in axes[0].get_lines()]
+    if ys:
+        allv = np.concatenate([np.asarray(y, dtype=float) for y in ys])
+        axes[0].set_ylim(float(allv.min()) - 0.5, float(np.percentile(allv, 98)) + 0.5)
+    axes[0].set_xlabel("epoch (before DAgger)")
     axes[0].set_ylabel("hypernetwork NLL")
     axes[0].set_title("unified vs piecewise reward")
     axes[0].legend(fontsize=7)

@@ -96,13 +96,21 @@ def random_specs(fam: FamilySpec, n: int, exclude: Sequence[Spec], seed: int | N
 def heldout_specs(
     fam: FamilySpec, n_fixed: int, n_random: int, extra_grid: Sequence[Spec] = ()
 ) -> list[Spec]:
-    """The evaluation's held-out specs: ``n_fixed`` from the file, then ``n_random`` seeded draws. Specs
-    closer than MIN_GRID_DIST to ``extra_grid`` (an artefact's own grid/validation specs) are dropped."""
+    """The evaluation's held-out specs: ``n_fixed`` from the file, then ``n_random`` seeded draws. Fixed
+    specs closer than MIN_GRID_DIST to ``extra_grid`` (an artefact's own grid/validation specs) are
+    dropped and replaced by further draws, which avoid ``extra_grid`` too."""
     fixed = fixed_specs(fam)[:n_fixed]
-    specs = [*fixed, *random_specs(fam, n_random, fixed)]
     if extra_grid:
-        specs = [s for s in specs if grid_distance(fam, s, extra_grid) >= MIN_GRID_DIST]
-    return specs
+        fixed = [s for s in fixed if grid_distance(fam, s, extra_grid) >= MIN_GRID_DIST]
+    n = n_random + n_fixed - len(fixed)
+    drawn: list[Spec] = []
+    pool = random_specs(fam, n + 64, fixed)
+    for s in pool:
+        if len(drawn) == n:
+            break
+        if not extra_grid or grid_distance(fam, s, extra_grid) >= MIN_GRID_DIST:
+            drawn.append(s)
+    return [*fixed, *drawn]
 
 
 @dataclass

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from offline.common.config import load_config
-from offline.common.types import Spec
+from offline.common.types import Spec, make_grid, random_interior
 from offline.evaluation import ablation, cpn, dcopilot, fixed_drl, mpc, oracle, pid, piecewise, scenarios
 from offline.evaluation.base import Context, Method, cached
 from offline.evaluation.budgets import Budget
@@ -44,28 +44,43 @@ NOT_RUN = {
 
 
 def make_context(family: str, budget: Budget, models: Path, cache: Path, log=print) -> Context:
+    """Context of one family. Before its artefact exists, the build's work folder (``runs/build_<f>``)
+    supplies the resolved configuration and the selected reward form, so the baselines can run early."""
+    import yaml
+
     fam = get_family(family)
     art = None
     adir = models / fam.name
+    work = Path("runs") / f"build_{fam.name}"
     if (adir / "manifest.json").exists():
         from service.policy_model import load_artefact
 
         art = load_artefact(adir)
-    if art is not None and (adir / "resolved_config.yaml").exists():
-        import yaml
-
-        cfg = yaml.safe_load((adir / "resolved_config.yaml").read_text())
-    else:
-        cfg = load_config(fam.name, None, [], budget="fast")
+    cfg_file = next(
+        (p for p in (adir / "resolved_config.yaml", work / "resolved_config.yaml") if p.exists()), None
+    )
+    if art is not None and not (adir / "resolved_config.yaml").exists():
+        cfg_file = None
+    cfg = yaml.safe_load(cfg_file.read_text()) if cfg_file else load_config(fam.name, None, [], budget="fast")
     source = ""
     if art is not None:
         source = (art.manifest.get("reward_form") or {}).get("source") or ""
-    if not source:
+    pending = (
+        art is None
+        and (work / "resolved_config.yaml").exists()
+        and not (work / "reward_evolution.json").exists()
+    )
+    if not source and not pending:  # pending: the build has not selected its form yet (DRL baselines wait)
         source = _default_source(fam.name, cfg)
-    extra: list[Spec] = []
     if art is not None:
         env = art.manifest.get("trained_envelope") or {}
         extra = [Spec.from_dict(d) for d in (env.get("grid") or []) + (env.get("validation_specs") or [])]
+    else:  # the build's grid and validation specs are deterministic functions of its configuration
+        grid = make_grid(fam, int(cfg["grid"]["n_mu"]), int(cfg["grid"]["n_psi"]))
+        extra = [
+            *grid,
+            *random_interior(fam, int(cfg["distill"]["val_specs"]), int(cfg["distill"]["val_seed"]), grid),
+        ]
     specs = heldout_specs(fam, budget.n_fixed_specs, budget.n_random_specs, extra)
     ctx = Context(
         fam=fam,
@@ -181,7 +196,12 @@ def run_family(
     if figures:
         status.update(_figure_data(ctx, raw))
     status.update({k: v for k, v in NOT_RUN.items()})
-    (raw / "status.json").write_text(
+    sfile = raw / "status.json"
+    if sfile.exists():  # runs of other methods of this family keep their entries
+        old = json.loads(sfile.read_text())
+        if old.get("budget", {}).get("name") == budget.name:
+            status = {**old.get("status", {}), **status}
+    sfile.write_text(
         json.dumps(
             {
                 "family": fam,

@@ -129,9 +129,9 @@ def fig8(ctx: Context) -> dict[str, Any]:
         assert r.traces is not None
         tr = r.traces
         out[k] = {
-            "temperature": tr["zone_air_temperature"][:, 0].tolist(),
-            "violation": tr["temperature_violation"][:, 0].tolist(),
-            "pue": tr["pue"][:, 0].tolist(),
+            "temperature": np.round(tr["zone_air_temperature"][:, 0], 3).tolist(),
+            "violation": np.round(tr["temperature_violation"][:, 0], 4).tolist(),
+            "pue": np.round(tr["pue"][:, 0], 4).tolist(),
             "mean_violation": float(r.temperature_violation[0]),
             "hvac_energy": float(r.hvac_energy[0]),
         }

@@ -90,7 +90,7 @@ def paired_gap(
         "mean": float(np.mean(rel)),
         "worst": float(np.max(rel)),
         "violation_diff": float(np.mean(dv)),
-        "n": len(pairs),
+        "n": len({q["spec"] for _, q in pairs}),
     }
 
 

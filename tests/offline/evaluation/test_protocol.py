@@ -31,8 +31,9 @@ def test_heldout_specs_are_reproducible_and_start_with_the_fixed_list() -> None:
     assert [s.key() for s in heldout_specs(fam, QUICK.n_fixed_specs, 0)] == [s.key() for s in a[:3]]
 
 
-def test_specs_near_an_artefact_grid_are_dropped() -> None:
+def test_specs_near_an_artefact_grid_are_replaced() -> None:
     fam = FAMILIES["a"]
     specs = heldout_specs(fam, 8, 0)
     kept = heldout_specs(fam, 8, 0, extra_grid=[specs[0]])
-    assert specs[0].key() not in {s.key() for s in kept} and len(kept) == 7
+    assert specs[0].key() not in {s.key() for s in kept} and len(kept) == 8
+    assert all(grid_distance(fam, s, [specs[0]]) >= MIN_GRID_DIST for s in kept)
