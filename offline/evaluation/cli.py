@@ -12,15 +12,15 @@ from pathlib import Path
 from typing import Any
 
 FAMILIES = ("a", "b", "c", "d", "e")
+# = runner.ALL_METHODS (kept here so building the parser imports nothing heavy; a test checks they agree)
+METHODS = ("pid", "fixed_drl", "cpn", "abl", "piecewise", "dcopilot_small", "dcopilot", "oracle", "mpc")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from offline.evaluation.runner import ALL_METHODS
-
     p.add_argument("--family", default="all", help="a..e, a comma list, or all")
     p.add_argument("--budget", default="quick", choices=["quick", "full", "smoke"])
     p.add_argument("--out", default="results", help="results folder (tables, figures, raw/)")
-    p.add_argument("--methods", default="all", help=f"comma list of {','.join(ALL_METHODS)} (default all)")
+    p.add_argument("--methods", default="all", help=f"comma list of {','.join(METHODS)} (default all)")
     p.add_argument("--models", default="models", help="artefact root (models/<family>/manifest.json)")
     p.add_argument("--cache", default="runs/eval_cache", help="cache of trained baselines and episodes")
     p.add_argument("--no-figures", action="store_true", help="skip the figure experiments")
@@ -46,14 +46,12 @@ def _families(arg: str) -> list[str]:
 
 
 def _methods(arg: str) -> list[str]:
-    from offline.evaluation.runner import ALL_METHODS
-
     if arg == "all":
-        return list(ALL_METHODS)
+        return list(METHODS)
     ms = [m.strip() for m in arg.split(",") if m.strip()]
-    bad = [m for m in ms if m not in ALL_METHODS]
+    bad = [m for m in ms if m not in METHODS]
     if bad:
-        raise SystemExit(f"error: unknown method {bad}; choose from {ALL_METHODS}")
+        raise SystemExit(f"error: unknown method {bad}; choose from {METHODS}")
     return ms
 
 

@@ -134,6 +134,10 @@ def fig9(
                     lw=1.6,
                     label=f"{lab} s{int(seed)} val",
                 )
+    ys = [np.asarray(ln.get_ydata(), dtype=float) for ln in axes[1].get_lines()]
+    if ys:
+        allv = np.concatenate(ys)
+        axes[1].set_ylim(float(allv.min()) - 0.5, float(np.percentile(allv, 97)) + 0.5)
     axes[1].set_xlabel("epoch")
     axes[1].set_ylabel("Gaussian NLL")
     axes[1].set_title("distillation loss (artefact curves)")
@@ -205,6 +209,31 @@ def fig11(data: dict[str, Any], committed: Path | None, path: Path) -> None:
     plt.close(fig)
 
 
+def fig10(data: dict[str, Any], path: Path) -> None:
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
+    for m in data["methods"].values():
+        t = np.arange(len(m["temperature"])) * 0.25
+        lab = f"{m['label']} (viol {m['mean_violation']:.3f} C, HVAC {m['hvac_energy']:.0f} kWh)"
+        axes[0].plot(t, m["it_power"], lw=0.9, label=lab)
+        axes[1].plot(t, m["total_power"], lw=0.9, label=lab)
+        axes[2].plot(t, m["temperature"], lw=0.9, label=lab)
+    axes[2].axhspan(21.0, 23.0, color="0.9", zorder=0)
+    for ax in axes:
+        for j in range(1, len(data["servers"])):
+            ax.axvline(j * data["segment_steps"] * 0.25, color="k", ls=":", lw=0.8)
+    axes[0].set_ylabel("IT power (kW)")
+    axes[1].set_ylabel("IT + HVAC power (kW)")
+    axes[2].set_ylabel("zone air temperature (C)")
+    axes[2].set_xlabel("hour")
+    axes[2].legend(fontsize=7)
+    servers = " -> ".join(f"{s:g}" for s in data["servers"])
+    fig.suptitle(f"Fig. 10 analogue, family (a), zero-shot: servers {servers}, SLA 22 C (MAML/PEARL not run)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def write_all(out: Path) -> list[str]:
     written = []
     raw = out / "raw"
@@ -216,6 +245,10 @@ def write_all(out: Path) -> list[str]:
     if d8:
         fig8(d8, out / "fig8_40_day_operation.png")
         written.append("fig8_40_day_operation.png")
+    d10 = _load(raw / "a" / "fig10.json")
+    if d10 and d10.get("methods"):
+        fig10(d10, out / "fig10_zero_shot_server_changes.png")
+        written.append("fig10_zero_shot_server_changes.png")
     for fdir in sorted(raw.glob("*")):
         h, c = _load(fdir / "dcopilot.json"), _load(fdir / "cpn.json")
         if h and c:

@@ -37,8 +37,8 @@ PREPARE: dict[str, Callable[[Context], Method]] = {
 }
 ALL_METHODS = tuple(PREPARE)
 NOT_RUN = {
-    "maml": "MAML zero-shot (paper Fig. 10) was not run: no meta-RL implementation in the repository and no "
-    "budget left on the 2-core machine after the baselines above.",
+    "maml": "MAML zero-shot (paper Fig. 10) was not run: no meta-RL implementation in the repository (SB3 has "
+    "none) and no time on the 2 shared cores for one; fig10 compares the methods that exist instead.",
     "pearl": "PEARL zero-shot (paper Fig. 10) was not run, for the same reason as MAML.",
 }
 
@@ -223,6 +223,7 @@ def _figure_data(ctx: Context, raw: Path) -> dict[str, str]:
         jobs.append(("fig7", lambda: scenarios.fig7(ctx)))
         if ctx.artefact is not None:
             jobs.append(("fig8", lambda: scenarios.fig8(ctx)))
+            jobs.append(("fig10", lambda: scenarios.fig10(ctx)))
     if fam in b.fig11_families:
         jobs.append(("fig11", lambda: _fig11(ctx)))
     for name, fn in jobs:

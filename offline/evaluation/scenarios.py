@@ -141,3 +141,46 @@ def fig8(ctx: Context) -> dict[str, Any]:
     out["estimated_servers"] = est.get("servers")
     out["expert_steps"] = b.fig8_steps
     return out
+
+
+FIG10_SERVERS = (100.0, 115.0, 135.0, 150.0)  # the paper's 100/115/135/185; 185 is outside our envelope
+FIG10_METHODS = ("pid", "fixed_drl", "cpn", "dcopilot", "mpc")
+
+
+def fig10(ctx: Context) -> dict[str, Any]:
+    """24 h at a 22 C SLA with server installations every 6 h (100 -> 115 -> 135 -> 150), deployed zero-shot:
+    spec-conditioned methods get the server count estimated from telemetry one step after each change."""
+    fam, art = ctx.fam, ctx.artefact
+    psi = {**{v.name: 0.5 * (v.low + v.high) for v in fam.psi}, "temperature_setpoint": 22.0}
+    specs = [Spec.make({"server_units": n}, psi) for n in FIG10_SERVERS]
+    seg = STEPS_PER_DAY // len(specs)
+    out: dict[str, Any] = {"servers": list(FIG10_SERVERS), "segment_steps": seg, "methods": {}}
+    for key in FIG10_METHODS:
+        m = ctx.methods.get(key)
+        if m is None:
+            continue
+        events = []
+        for j, s in enumerate(specs[1:], start=1):
+
+            def install(sim, ctl, s=s):
+                sim.set_mu(0, s.mu_dict)
+
+            def regen(sim, ctl):
+                n = _estimate_servers(art, sim.physical_obs()[0], fam.obs_names)
+                ctl.set_spec(0, Spec.make({"server_units": n}, psi))
+
+            events += [(j * seg, 0, install), (j * seg + 1, 0, regen)]
+        r = simulate(
+            fam, [specs[0]], [0], 1.0, m.make([specs[0]]), events, trace=True, start_day=FIG8["start_day"]
+        )
+        assert r.traces is not None
+        tr = r.traces
+        out["methods"][key] = {
+            "label": m.label,
+            "it_power": np.round(tr["it_power"][:, 0], 2).tolist(),
+            "total_power": np.round(tr["it_power"][:, 0] + tr["hvac_power"][:, 0], 2).tolist(),
+            "temperature": np.round(tr["zone_air_temperature"][:, 0], 3).tolist(),
+            "mean_violation": float(r.temperature_violation[0]),
+            "hvac_energy": float(r.hvac_energy[0]),
+        }
+    return out

@@ -7,6 +7,25 @@ import pytest
 
 from offline.evaluation.cli import main
 
+
+def test_cli_method_list_matches_the_runner() -> None:
+    from offline.evaluation.cli import METHODS
+    from offline.evaluation.runner import ALL_METHODS
+
+    assert tuple(METHODS) == tuple(ALL_METHODS)
+
+
+def test_register_adds_evaluate_to_a_parser() -> None:
+    import argparse
+
+    from offline.evaluation.cli import register
+
+    p = argparse.ArgumentParser()
+    register(p.add_subparsers(dest="cmd"))
+    args = p.parse_args(["evaluate", "--family", "a", "--budget", "quick", "--methods", "pid,mpc"])
+    assert args.cmd == "evaluate" and args.budget == "quick" and callable(args.func)
+
+
 EXPECTED = [
     "table1.md",
     "table1.csv",
