@@ -143,12 +143,14 @@ def write_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> None:
 
 def format_quality(rows: Sequence[Mapping[str, Any]]) -> str:
     lines = [
-        f"{'spec':44s} {'viol C':>7s} {'obj':>8s} {'const viol':>10s} {'const obj':>9s} {'vs const':>8s} sla",
+        f"{'spec':44s} {'viol C':>7s} {'hum %RH':>7s} {'obj':>8s} {'const viol':>10s} {'const hum':>9s} "
+        f"{'const obj':>9s} {'vs const':>8s} sla",
     ]
     for r in rows:
         lines.append(
-            f"{r['spec']:44s} {r['expert_temperature_violation']:7.3f} {r['expert_objective']:8.4f} "
-            f"{r['const_temperature_violation']:10.3f} {r['const_objective']:9.4f} "
+            f"{r['spec']:44s} {r['expert_temperature_violation']:7.3f} {r['expert_humidity_violation']:7.3f} "
+            f"{r['expert_objective']:8.4f} {r['const_temperature_violation']:10.3f} "
+            f"{r['const_humidity_violation']:9.3f} {r['const_objective']:9.4f} "
             f"{100 * r['objective_vs_const']:+7.2f}% {'ok' if r['expert_sla_met'] else 'MISS'}"
         )
     return "\n".join(lines)
