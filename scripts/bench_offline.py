@@ -71,8 +71,8 @@ def family_report(folder: Path) -> dict:
 def markdown(reps: list[dict]) -> str:
     lines = [
         "| family | policy | held-out mean viol (C) | worst spec (C) | hum viol mean / worst (%RH) | "
-        "viol gap to retrained expert mean / worst (C) | objective gap mean / worst | PUE | WUE |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "viol gap to retrained expert mean / worst (C) | objective gap mean / worst | MAE (C) | PUE | WUE |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in reps:
         for kind, name in (("hyper", "HyperNet"), ("cpn", "CPN")):
@@ -81,19 +81,21 @@ def markdown(reps: list[dict]) -> str:
                 f"| {r['family']} | {name} ({s['seeds']} seeds) | {s['mean_viol']:.3f} | {s['worst_viol']:.3f} | "
                 f"{s['mean_hum']:.2f} / {s['worst_hum']:.2f} | {s['gap_viol_mean']:+.3f} / {s['gap_viol_worst']:+.3f} | "
                 f"{100 * s['gap_obj_mean']:+.2f}% / {100 * s['gap_obj_worst']:+.2f}% ({s['obj_metric']}) | "
-                f"{s['pue']:.4f} | {s['wue']:.3f} |"
+                f"{s['mae']:.3f} | {s['pue']:.4f} | {s['wue']:.3f} |"
             )
         o, rd = r["oracle_expert"], r["random"]
         if o:
             lines.append(
                 f"| {r['family']} | retrained expert ({r['n_oracle']} specs) | {o['mean_temperature_violation']:.3f} | "
                 f"{o['worst_temperature_violation']:.3f} | {o['mean_humidity_violation']:.2f} / "
-                f"{o['worst_humidity_violation']:.2f} | | | {o['mean_pue']:.4f} | {o['mean_wue']:.3f} |"
+                f"{o['worst_humidity_violation']:.2f} | | | {o['mean_temperature_mae']:.3f} | {o['mean_pue']:.4f} | "
+                f"{o['mean_wue']:.3f} |"
             )
         lines.append(
             f"| {r['family']} | random | {rd['mean_temperature_violation']:.3f} | "
             f"{rd['worst_temperature_violation']:.3f} | {rd['mean_humidity_violation']:.2f} / "
-            f"{rd['worst_humidity_violation']:.2f} | | | {rd['mean_pue']:.4f} | {rd['mean_wue']:.3f} |"
+            f"{rd['worst_humidity_violation']:.2f} | | | {rd['mean_temperature_mae']:.3f} | {rd['mean_pue']:.4f} | "
+            f"{rd['mean_wue']:.3f} |"
         )
     lines += [
         "",
