@@ -1,0 +1,101 @@
+family: e
+budget: fast
+seed: 0
+grid:
+  n_mu: 5
+  n_psi: 5
+env:
+  days: 1
+  eval_days: 1
+  eval_seed: 1000
+sla:
+  temperature_tolerance: 0.1
+  humidity_tolerance: 0.5
+objective:
+  energy_weight: 1.0
+  water_weight: 0.5
+reward:
+  proposer: grammar
+  scoring: boundary
+  iterations: 2
+  candidates: 4
+  top_k: 3
+  train_steps: 60000
+  fixed_source: null
+  seed: 0
+  llm:
+    url: null
+    model: null
+    api_key: null
+    timeout_s: 60
+    retries: 3
+    temperature: 0.8
+    max_tokens: 1200
+experts:
+  algo: ppo
+  total_steps: 200000
+  n_envs: 16
+  distil_failed: false
+  retries: 1
+  ppo:
+    learning_rate: 0.0003
+    n_steps: 256
+    batch_size: 1024
+    n_epochs: 5
+    gamma: 0.95
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    log_std_init: -2.0
+    net_arch:
+    - 64
+    - 64
+  baseline_search:
+    levels: 5
+    refine: 2
+    episodes: 2
+rollouts:
+  seeds: 3
+  days: 2
+  noise_std:
+  - 0.0
+  - 0.15
+  - 0.3
+distill:
+  seeds:
+  - 0
+  - 1
+  - 2
+  main_hidden:
+  - 64
+  - 64
+  embed_dim: 32
+  hyper_hidden:
+  - 256
+  - 256
+  cpn_hidden:
+  - 256
+  - 256
+  epochs: 100
+  batch_size: 2048
+  lr: 0.001
+  weight_decay: 1.0e-05
+  patience: 25
+  val_specs: 4
+  val_seed: 777
+  dagger_rounds: 1
+  dagger_noise:
+  - 0.0
+  - 0.15
+  dagger_epochs: 30
+evaluation:
+  heldout_specs: 20
+  heldout_seed: 4242
+  retrain_experts: 8
+executor:
+  kind: local
+  workers: 2
+  address: null
+output:
+  dir: models
+  max_pool_mb: 5
