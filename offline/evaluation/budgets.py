@@ -47,8 +47,8 @@ class Budget:
     small_epochs: int = 120
     small_dagger_rounds: int = 1
     piecewise_candidates: int = 3
-    small_build_families: tuple[str, ...] = ("a",)  # families with the equal-budget unified build
-    piecewise_families: tuple[str, ...] = ("a",)
+    small_build_families: tuple[str, ...] = ("a", "b", "c", "d", "e")  # equal-budget unified build
+    piecewise_families: tuple[str, ...] = ("a", "b", "c", "d", "e")
     fig11_seeds: tuple[int, ...] = (0, 1, 2)
     fig11_families: tuple[str, ...] = ("a",)
     # figures
@@ -98,6 +98,8 @@ QUICK = Budget(
     small_epochs=20,
     small_dagger_rounds=0,
     piecewise_candidates=2,
+    small_build_families=("a",),
+    piecewise_families=("a",),
     fig11_seeds=(0,),
     fig7_points=3,
     fig7_seeds=(0,),

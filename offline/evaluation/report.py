@@ -51,7 +51,7 @@ def write(out: Path, meta: dict[str, Any]) -> str:
             "",
             "Cells: temperature violation (C) / [humidity violation (%RH) for c /] PUE for o1 / WUE (L/kWh) for o2. "
             "Bold: lowest violation among deployable methods; lowest objective among deployable methods with "
-            f"violation <= {tables.VIOLATION_BAR} C. MPC is a non-deployable reference and never bold. "
+            f"violation <= {tables.VIOLATION_BAR} C (and <= {tables.HUMIDITY_BAR} %RH). MPC is a non-deployable reference and never bold. "
             "'(n specs)': evaluated on the first n held-out specs only.",
             "",
             t1_md,

@@ -30,6 +30,7 @@ METRICS = (
 ORDER = ("pid", "fixed_drl", "cpn", "abl", "piecewise", "dcopilot_small", "dcopilot", "oracle", "mpc")
 ZERO_SHOT = ("pid", "fixed_drl", "cpn", "abl")
 VIOLATION_BAR = 0.2  # C
+HUMIDITY_BAR = 1.0  # %RH (0.2 of the 5 %RH band, as 0.2 C is of the 1 C band)
 OBJECTIVE_BAR = 0.03  # relative to the oracle
 # Table I columns per family: (metric, format)
 CELLS = {
@@ -123,7 +124,8 @@ def _best(vals: Mapping[str, float]) -> set[str]:
 
 def table1(summary: Sequence[Mapping[str, Any]], raw: Mapping[str, Any]) -> tuple[str, list[list[str]]]:
     """Markdown and CSV rows of the Table I analogue. Bold: the lowest violation among deployable methods;
-    the lowest objective among deployable methods whose temperature violation is <= VIOLATION_BAR."""
+    the lowest objective among deployable methods whose temperature violation is <= VIOLATION_BAR (and
+    humidity violation <= HUMIDITY_BAR)."""
     fams = [f for f in "abcde" if f in raw]
     by = {(r["family"], r["method"]): r for r in summary}
     methods = [m for m in ORDER if any((f, m) in by for f in fams)]
@@ -136,7 +138,11 @@ def table1(summary: Sequence[Mapping[str, Any]], raw: Mapping[str, Any]) -> tupl
             ok = [
                 m
                 for m in dep
-                if metric.endswith("violation") or by[(f, m)]["temperature_violation"] <= VIOLATION_BAR
+                if metric.endswith("violation")
+                or (
+                    by[(f, m)]["temperature_violation"] <= VIOLATION_BAR
+                    and by[(f, m)]["humidity_violation"] <= HUMIDITY_BAR
+                )
             ]
             cand = {m: float(fmt.format(by[(f, m)][metric])) for m in ok}
             for m in _best(cand):
