@@ -1,6 +1,7 @@
 """Quality and makespan report of the committed offline artefacts (a benchmark report, not a test).
 
-    .venv/bin/python scripts/bench_offline.py [models] [--markdown]
+    .venv/bin/python scripts/bench_offline.py [models] [--json]
+    .venv/bin/python scripts/bench_offline.py --distill-ablation a     # needs runs/build_a/ pools
 
 Reads ``models/<family>/manifest.json`` and ``evaluation.json`` and prints, per family: the held-out
 figures of the hypernetwork and the CPN over the distillation seeds (mean and worst spec), their gaps to
@@ -132,7 +133,71 @@ BARS_NAMES = [
 ]
 
 
+def distill_ablation(family: str, work: Path, epochs: int = 100) -> list[dict]:
+    """What the rollout choices buy: distil seed 0 from (1) clean expert rollouts only and (2) clean + noisy
+    rollouts, without DAgger, from the build's saved pools (``runs/build_<f>/``), and evaluate both on the
+    artefact's held-out specs (the shipped model adds one DAgger round to (2))."""
+    from offline.common.config import load_config
+    from offline.common.types import Spec
+    from offline.executors import LocalExecutor
+    from offline.stages import distill
+    from offline.stages.evaluate import aggregate, evaluate_policies, hyper_thetas, main_spec_of
+    from plant.spec import get_family
+
+    fam = get_family(family)
+    art = Path("models") / family
+    cfg = load_config(family, art / "resolved_config.yaml")
+    pool = dict(np.load(work / "pool.npz"))
+    vpool = dict(np.load(work / "val_pool.npz"))
+    clean = {k: v[pool["noise_std"] == 0] for k, v in pool.items()}
+    env_vars = (*fam.mu, *fam.psi)
+    low, high = np.array([v.low for v in env_vars]), np.array([v.high for v in env_vars])
+    dc = {**cfg["distill"], "epochs": epochs}
+    base = {
+        "val_pool": vpool,
+        "low": low,
+        "high": high,
+        "n_mu": len(fam.mu),
+        "n_psi": len(fam.psi),
+        "obs_dim": len(fam.observations),
+        "act_dim": len(fam.actions),
+        "distill": dc,
+        "kind": "hyper",
+        "seed": 0,
+    }
+    with LocalExecutor(2) as ex:
+        res = ex.map(distill.train_model, [{**base, "pool": clean}, {**base, "pool": pool}], "ablation")
+    ev = json.loads((art / "evaluation.json").read_text())
+    held = [Spec.from_dict(d) for d in ev["heldout_specs"]]
+    e_n = 2.0 * (np.stack([h.vector() for h in held]) - low) / (high - low) - 1.0
+    mspec = main_spec_of(fam, dc["main_hidden"])
+    pols = {
+        name: ("theta", hyper_thetas(r["state"], r["config"], mspec, len(fam.mu), len(fam.psi), e_n), mspec)
+        for name, r in zip(("clean rollouts only", "clean + noisy rollouts"), res, strict=True)
+    }
+    rows = evaluate_policies(fam, held, pols, cfg)
+    out = []
+    for (name, rr), r in zip(rows.items(), res, strict=True):
+        out.append(
+            {"variant": name, "n_train": r["n_train"], "best_val_nll": r["best_val_nll"], **aggregate(rr)}
+        )
+    shipped = ev["summary"]["hyper_s0"]
+    out.append(
+        {"variant": "clean + noisy + 1 DAgger round (shipped)", "best_val_nll": float("nan"), **shipped}
+    )
+    return out
+
+
 def main(argv: list[str]) -> int:
+    if argv[:1] == ["--distill-ablation"]:
+        fam = argv[1]
+        for r in distill_ablation(fam, Path("runs") / f"build_{fam}"):
+            print(
+                f"| {fam} | {r['variant']} | {r.get('n_train', '')} | {r['mean_temperature_violation']:.3f} | "
+                f"{r['worst_temperature_violation']:.3f} | {r['mean_temperature_mae']:.3f} | "
+                f"{r['mean_hvac_energy']:.1f} | {r['mean_water']:.0f} |"
+            )
+        return 0
     root = Path(argv[0]) if argv and not argv[0].startswith("--") else Path("models")
     reps = [family_report(p) for p in sorted(root.iterdir()) if (p / "manifest.json").is_file()]
     if "--json" in argv:
