@@ -1,4 +1,5 @@
-"""``python -m offline build --family {a..e|all}`` (console script ``dcopilot-offline``)."""
+"""``python -m offline build --family {a..e|all}`` and ``python -m offline evaluate`` (console script
+``dcopilot-offline``)."""
 
 from __future__ import annotations
 
@@ -37,6 +38,9 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--ray-address", help="Ray cluster address (default: start a local Ray)")
     b.add_argument("--out", help="artefact folder (default models/<family>); with --family all, a parent")
     b.add_argument("--work-dir", help="scratch folder for pools and logs (default runs/build_<family>)")
+    from offline.evaluation.cli import register
+
+    register(sub)
     return p
 
 
@@ -70,6 +74,8 @@ def _overrides(args: argparse.Namespace) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
+    if args.cmd == "evaluate":
+        return int(args.func(args) or 0)
     from offline.pipeline import build_family
 
     fams = FAMILIES if args.family == "all" else (args.family,)
