@@ -20,8 +20,13 @@ import tempfile
 import time
 from pathlib import Path
 
-import httpx
-import numpy as np
+# serve-like: one BLAS thread (as `python -m service serve` sets), so the figures do not depend on how
+# many cores other jobs leave free
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import httpx  # noqa: E402
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
