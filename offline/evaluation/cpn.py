@@ -16,7 +16,7 @@ def prepare(ctx: Context) -> Method:
     low, high = spec_bounds(ctx.fam)
     return Method(
         key="cpn",
-        label="CPN pi(a|s,e)",
+        label="CPN (conditional policy)",
         make=lambda specs: CPNController(ctx.fam, tensors, low, high, specs),
         info={"artefact": str(art.path), "hidden": art.manifest.get("cpn", {}).get("hidden")},
     )
