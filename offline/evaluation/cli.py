@@ -86,14 +86,23 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
                 Path(args.cache),
                 figures=not args.no_figures,
             )
-    cmd = "python -m offline evaluate " + " ".join(
+    cmd = "python -m offline.evaluation evaluate " + " ".join(
         shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
     )
+    prev = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
+    history = list(prev.get("commands", []))
+    if not args.tables_only:
+        history.append(
+            {
+                "command": cmd,
+                "wall_s": round(time.perf_counter() - t0, 1),
+                "at": time.strftime("%Y-%m-%dT%H:%M:%S"),
+            }
+        )
     meta = {
         "command": cmd,
-        "budget": budget.as_dict(),
+        "commands": history,
         "machine": machine(),
-        "wall_s": time.perf_counter() - t0,
         "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
     text = report.write(out, meta)

@@ -41,11 +41,17 @@ def write(out: Path, meta: dict[str, Any]) -> str:
             if v != "ok":
                 notes.append(f"- ({fam}) {k}: {v}")
     budgets = {fam: s["budget"]["name"] for fam, s in st.items()}
+    names = sorted(set(budgets.values()))
+    fams = ",".join(sorted(budgets)) if len(budgets) < 5 else "all"
+    reproduce = (
+        f"python -m offline.evaluation evaluate --family {fams} --budget {'|'.join(names)} --out {out}"
+    )
     text = "\n".join(
         [
             "# DCoPilot evaluation results",
             "",
-            f"Command: `{meta.get('command', '')}`; machine: {meta.get('machine')}; budgets per family: {budgets}.",
+            f"Reproduce: `{reproduce}` (cached stages are reused; the commands that produced "
+            f"these files are listed in `run.json`). Machine: {meta.get('machine')}. Budgets per family: {budgets}.",
             "",
             "## Table I analogue (mean over held-out specs and seeds)",
             "",
