@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
     if args.cmd == "evaluate":
-        return int(args.func(args) or 0)
+        return int(args.func(args, argv[1:]) or 0)
     from offline.pipeline import build_family
 
     fams = FAMILIES if args.family == "all" else (args.family,)
