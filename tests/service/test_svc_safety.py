@@ -98,3 +98,21 @@ def test_clamp_and_limit_unit():
     out, ov = clamp_and_limit(art, np.array([40.0, 0.5]), np.array([20.0, 0.5]), np.array([4.0, 0.175]))
     assert out.tolist() == [24.0, 0.5]
     assert [(o["kind"], o["applied"]) for o in ov] == [("clamp", 28.0), ("rate_limit", 24.0)]
+
+
+def test_zone_staleness_clock_for_simulated_plants(start_service, sqlite_url, models_dir):
+    """DCOPILOT_STALENESS_CLOCK=zone: a plant whose clock runs far ahead of the wall clock is not stale,
+    but an observation much older than the zone's newest one is, and it does not move the zone clock back."""
+    svc = start_service(sqlite_url, models_dir, DCOPILOT_STALENESS_CLOCK="zone")
+    make_zone(svc.client("admin"), "sim")
+    ic = svc.client("integrator")
+    future = time.time() + 400 * 86400.0  # a simulation a year ahead of the wall clock
+    for k in range(3):
+        a = step(ic, "sim", ts=future + 900.0 * k)
+        assert "stale" not in a["safety"]["fallback_reasons"]
+    newest = future + 1800.0
+    old = step(ic, "sim", ts=newest - 7200.0)
+    assert old["safety"]["fallback_reasons"] == ["stale"]
+    assert "older than the zone's newest observation" in old["safety"]["messages"][0]
+    a = step(ic, "sim", ts=newest - 600.0)  # within 30 min of the newest: fine again
+    assert "stale" not in a["safety"]["fallback_reasons"]
