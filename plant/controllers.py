@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -43,19 +44,48 @@ class PIController:
 
     def act(self, obs: Mapping[str, float], psi: Mapping[str, float]) -> dict[str, float]:
         """Physical setpoints by name from a physical observation and the SLA spec."""
-        fs = self.family
-        bounds = {v.name: (v.low, v.high) for v in fs.actions}
-        lo, hi = bounds["supply_air_temperature_setpoint"]
-        err = float(obs["zone_air_temperature"]) - (float(psi["temperature_setpoint"]) + self.offset)
-        nominal = float(psi["temperature_setpoint"]) - 6.0
-        self._integral = float(np.clip(self._integral + self.ki * err, lo - nominal, hi - nominal))
-        supply = float(np.clip(nominal - self.kp * err - self._integral, lo, hi))
-        out = {"supply_air_temperature_setpoint": supply, "airflow_fraction": self.airflow}
-        if "dehumidifier_command" in bounds:
-            rh = float(obs.get("zone_relative_humidity", 50.0))
-            target = float(psi.get("humidity_setpoint", 55.0))
-            out["dehumidifier_command"] = float(np.clip(self.humidity_gain * (rh - target), -1.0, 1.0))
-        if "chilled_water_setpoint" in bounds:
-            out["chilled_water_setpoint"] = self.chilled_water_setpoint
-            out["tower_fan_speed"] = self.tower_fan_speed
-        return {k: float(np.clip(v, *bounds[k])) for k, v in out.items()}
+        out, integral = pi_law(
+            self.family,
+            float(obs["zone_air_temperature"]),
+            float(psi["temperature_setpoint"]),
+            self._integral,
+            {k: getattr(self, k) for k in GAINS},
+            rh=float(obs.get("zone_relative_humidity", 50.0)),
+            rh_target=float(psi.get("humidity_setpoint", 55.0)),
+        )
+        self._integral = float(integral)
+        return {k: float(v) for k, v in out.items()}
+
+
+GAINS = ("kp", "ki", "offset", "airflow", "chilled_water_setpoint", "tower_fan_speed", "humidity_gain")
+
+
+def pi_law(
+    family: FamilySpec,
+    zone_temperature: Any,
+    setpoint: Any,
+    integral: Any,
+    gains: Mapping[str, Any],
+    rh: Any = None,
+    rh_target: Any = None,
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The PI law, once, for a scalar or an array of envs: (setpoints by name, new integral).
+
+    Gains may be scalars or per-env arrays (tuning batches); every output is clipped to its actuator
+    bounds. `rh`/`rh_target` are only read by families with a dehumidifier.
+    """
+    bounds = {v.name: (v.low, v.high) for v in family.actions}
+    lo, hi = bounds["supply_air_temperature_setpoint"]
+    err = np.asarray(zone_temperature, dtype=np.float64) - (setpoint + gains["offset"])
+    nominal = setpoint - 6.0
+    integral = np.clip(integral + gains["ki"] * err, lo - nominal, hi - nominal)
+    out = {
+        "supply_air_temperature_setpoint": np.clip(nominal - gains["kp"] * err - integral, lo, hi),
+        "airflow_fraction": np.broadcast_to(gains["airflow"], err.shape),
+    }
+    if "dehumidifier_command" in bounds:
+        out["dehumidifier_command"] = np.clip(gains["humidity_gain"] * (rh - rh_target), -1.0, 1.0)
+    if "chilled_water_setpoint" in bounds:
+        out["chilled_water_setpoint"] = np.broadcast_to(gains["chilled_water_setpoint"], err.shape)
+        out["tower_fan_speed"] = np.broadcast_to(gains["tower_fan_speed"], err.shape)
+    return {k: np.clip(v, *bounds[k]) for k, v in out.items()}, integral

@@ -19,18 +19,17 @@ import numpy as np
 from offline.common.types import Spec
 from offline.evaluation.base import Context, Method, cached, nominal_spec
 from offline.evaluation.protocol import simulate
-from plant.controllers import PIController
+from plant.controllers import GAINS, PIController, pi_law
 from plant.core import DCManager
 from plant.spec import FamilySpec
 
 TUNE_TOL = {"temperature": 0.02, "humidity": 0.1}
-GAIN_NAMES = ("kp", "ki", "offset", "airflow", "chilled_water_setpoint", "tower_fan_speed", "humidity_gain")
 
 
 def default_gains() -> dict[str, float]:
     """PIController's untuned defaults."""
     d = PIController.for_family("a")
-    return {k: float(getattr(d, k)) for k in GAIN_NAMES}
+    return {k: float(getattr(d, k)) for k in GAINS}
 
 
 class VectorPI:
@@ -46,7 +45,6 @@ class VectorPI:
             if "zone_relative_humidity" in fam.obs_names
             else None
         )
-        self.bounds = {v.name: (v.low, v.high) for v in fam.actions}
         self.integral = np.zeros(0)
 
     def reset(self, sim: DCManager) -> None:
@@ -56,24 +54,18 @@ class VectorPI:
         pass  # the SLA setpoint is read from the plant each step
 
     def act(self, sim: DCManager, obs: np.ndarray) -> np.ndarray:
-        g = self.g
-        lo, hi = self.bounds["supply_air_temperature_setpoint"]
-        sp = sim.psi_arrays["temperature_setpoint"]
-        err = obs[:, self.i_zone] - (sp + g["offset"])
-        nominal = sp - 6.0
-        self.integral = np.clip(self.integral + g["ki"] * err, lo - nominal, hi - nominal)
-        out = {
-            "supply_air_temperature_setpoint": np.clip(nominal - g["kp"] * err - self.integral, lo, hi),
-            "airflow_fraction": np.broadcast_to(g["airflow"], err.shape),
-        }
-        if "dehumidifier_command" in self.bounds:
-            rh = obs[:, self.i_rh]
-            target = sim.psi_arrays.get("humidity_setpoint", np.full(sim.n, 55.0))
-            out["dehumidifier_command"] = np.clip(g["humidity_gain"] * (rh - target), -1.0, 1.0)
-        if "chilled_water_setpoint" in self.bounds:
-            out["chilled_water_setpoint"] = np.broadcast_to(g["chilled_water_setpoint"], err.shape)
-            out["tower_fan_speed"] = np.broadcast_to(g["tower_fan_speed"], err.shape)
-        return np.stack([np.clip(out[k], *self.bounds[k]) for k in self.names], axis=1)
+        rh = obs[:, self.i_rh] if self.i_rh is not None else None
+        rh_target = sim.psi_arrays.get("humidity_setpoint", np.full(sim.n, 55.0))
+        out, self.integral = pi_law(
+            self.fam,
+            obs[:, self.i_zone],
+            sim.psi_arrays["temperature_setpoint"],
+            self.integral,
+            self.g,
+            rh,
+            rh_target,
+        )
+        return np.stack([out[k] for k in self.names], axis=1)
 
 
 def candidates(fam: FamilySpec, ctx_budget) -> list[dict[str, float]]:
@@ -96,7 +88,7 @@ def score_gains(
 ) -> list[dict[str, float]]:
     """Mean violation/objective of each gain set at ``spec`` over ``seeds`` (one batched run)."""
     k = len(seeds)
-    env_gains = {n: np.repeat([float(g[n]) for g in gains], k) for n in GAIN_NAMES}
+    env_gains = {n: np.repeat([float(g[n]) for g in gains], k) for n in GAINS}
     env_specs = [spec] * (len(gains) * k)
     env_seeds = [int(s) for _ in gains for s in seeds]
     r = simulate(fam, env_specs, env_seeds, days, VectorPI(fam, env_gains))
