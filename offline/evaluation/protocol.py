@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from offline.common.types import Spec, make_grid
+from offline.stages.simulate import EpisodeResult
 from plant.core import DCManager
 from plant.spec import FamilySpec
 
@@ -113,44 +114,17 @@ def heldout_specs(
     return [*fixed, *drawn]
 
 
-@dataclass
-class Rollout:
-    """Per-env episode aggregates (length n) and optional per-step traces (T, n)."""
+@dataclass(kw_only=True)
+class Rollout(EpisodeResult):
+    """Per-env episode aggregates (length n) with their specs and seeds, and optional per-step traces (T, n)."""
 
     specs: list[Spec]
     seeds: list[int]
-    temperature_violation: np.ndarray
-    humidity_violation: np.ndarray
-    temperature_mae: np.ndarray
-    max_temperature_violation: np.ndarray
-    hvac_energy: np.ndarray
-    water: np.ndarray
-    it_energy: np.ndarray
-    steps: int
     traces: dict[str, np.ndarray] | None = None
 
-    def objective(self, ew: float, ww: float) -> np.ndarray:
-        it = np.maximum(self.it_energy, 1e-9)
-        return (ew * self.hvac_energy + ww * self.water) / it
-
     def rows(self, ew: float, ww: float) -> list[dict[str, Any]]:
-        it = np.maximum(self.it_energy, 1e-9)
-        obj = self.objective(ew, ww)
         return [
-            {
-                "spec": s.key(),
-                "seed": int(sd),
-                "temperature_violation": float(self.temperature_violation[i]),
-                "humidity_violation": float(self.humidity_violation[i]),
-                "temperature_mae": float(self.temperature_mae[i]),
-                "max_temperature_violation": float(self.max_temperature_violation[i]),
-                "hvac_energy": float(self.hvac_energy[i]),
-                "water": float(self.water[i]),
-                "it_energy": float(self.it_energy[i]),
-                "pue": float((self.it_energy[i] + self.hvac_energy[i]) / it[i]),
-                "wue": float(self.water[i] / it[i]),
-                "objective": float(obj[i]),
-            }
+            {"spec": s.key(), "seed": int(sd), **self.row(i, ew, ww)}
             for i, (s, sd) in enumerate(zip(self.specs, self.seeds, strict=True))
         ]
 
