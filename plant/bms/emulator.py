@@ -55,7 +55,6 @@ class EventRecord:
 class ZoneRun:
     spec: ZoneScenario
     sim: DCManager
-    psi: dict[str, float]
     zone_id: str
     policy_id: str | None = None
     prev_utilisation: float | None = None
@@ -64,6 +63,11 @@ class ZoneRun:
     pending: list[tuple[int, Event]] = field(default_factory=list)  # delayed specs (retrain mode)
     faults: list[Event] = field(default_factory=list)
     open_events: list[EventRecord] = field(default_factory=list)
+
+    @property
+    def psi(self) -> dict[str, float]:
+        """The SLA the plant is judged by (changes at an SLA event, whatever the service knows)."""
+        return self.sim.psi[0]
 
 
 @dataclass
@@ -110,7 +114,7 @@ class Emulator:
             sim.reset_one(0, np.random.default_rng(rng.integers(2**32)))
             zid = zone_id_for(z, self.mode)
             out = self.client.put_zone(zid, z.family, z.mu, z.psi, auto_mu=self.mode == "dcopilot")
-            run = ZoneRun(spec=z, sim=sim, psi=dict(z.psi), zone_id=zid)
+            run = ZoneRun(spec=z, sim=sim, zone_id=zid)
             run.policy_id = _active_policy(out)
             self.zones.append(run)
             log.info("zone %s (family %s) commissioned: mu %s psi %s policy %s", zid, z.family, z.mu, z.psi,
@@ -134,18 +138,13 @@ class Emulator:
             self.records.append(rec)
             run.open_events.append(rec)
             if ev.type == "server_installation":
-                assert ev.mu is not None
                 run.sim.set_mu(0, ev.mu)  # the plant changes; the service must find out from telemetry
-                if self.mode == "retrain":
-                    run.pending.append((step + self.window_steps, ev))
-            elif ev.type == "sla_change":
-                assert ev.psi is not None
-                run.psi = dict(ev.psi)
+            else:
                 run.sim.set_psi(0, ev.psi)  # the SLA the plant is judged by changes now
-                if self.mode == "retrain":
-                    run.pending.append((step + self.window_steps, ev))
-                else:
-                    self._post_spec(run, ev, step)
+            if self.mode == "retrain":
+                run.pending.append((step + self.window_steps, ev))
+            elif ev.type == "sla_change":
+                self._post_spec(run, ev)
         for run in self.zones:
             for due, ev in [p for p in run.pending if p[0] == step]:
                 run.pending.remove((due, ev))
@@ -154,9 +153,9 @@ class Emulator:
                     ev.label(),
                     self.window_steps / 96,
                 )
-                self._post_spec(run, ev, step)
+                self._post_spec(run, ev)
 
-    def _post_spec(self, run: ZoneRun, ev: Event, step: int) -> None:
+    def _post_spec(self, run: ZoneRun, ev: Event) -> None:
         mu = ev.mu if ev.type == "server_installation" else None
         reason = ev.reason or ev.label()
         out = self.client.post_spec(run.zone_id, psi=ev.psi, mu=mu, reason=reason)
