@@ -231,6 +231,7 @@ class Emulator:
             "timestamp": now.isoformat(),
             "mode": self.mode,
             "zone": run.zone_id,
+            "scenario_zone": run.spec.id,
             "family": fs.name,
             "server_units": run.sim.mu[0]["server_units"],
             "temperature_setpoint": sp,

@@ -27,8 +27,13 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
         w.writerows(rows)
 
 
-def _series(result: RunResult, zone_prefix: str, key: str) -> tuple[np.ndarray, np.ndarray]:
-    rows = [r for r in result.rows if r["zone"].startswith(zone_prefix)]
+def _zone_rows(result: RunResult, zone_id: str) -> list[dict[str, Any]]:
+    """The rows of the scenario's zone `zone_id` (whatever the run mode named it at the service)."""
+    return [r for r in result.rows if r["scenario_zone"] == zone_id]
+
+
+def _series(result: RunResult, zone_id: str, key: str) -> tuple[np.ndarray, np.ndarray]:
+    rows = _zone_rows(result, zone_id)
     return np.array([r["day"] for r in rows]), np.array([float(r[key]) for r in rows])
 
 
@@ -58,7 +63,7 @@ def plot(results: Sequence[RunResult], out: Path) -> list[Path]:
             key = "wue" if z.family == "d" else "pue"
             xp, p = _series(res, z.id, key)
             ax[2].plot(*_daily(xp, p), color=c, marker=".", label=f"daily mean {key.upper()} ({res.mode})")
-            rows = [r for r in res.rows if r["zone"].startswith(z.id)]
+            rows = _zone_rows(res, z.id)
             ids = [r["active_policy_id"] for r in rows]
             rev = np.cumsum([0] + [int(a != b) for a, b in itertools.pairwise(ids)])
             ax[3].step(

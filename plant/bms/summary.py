@@ -22,7 +22,7 @@ def phases(result: RunResult) -> list[dict[str, Any]]:
         zone_events = [
             rec
             for rec in result.events
-            if rec.event.type in PHASE_EVENTS and zone.startswith(rec.event.zone or "")
+            if rec.event.type in PHASE_EVENTS and rec.event.zone == rows[0]["scenario_zone"]
         ]
         cuts = [0, *[rec.event.step for rec in zone_events], result.scenario.steps]
         labels = ["start", *[rec.event.label() for rec in zone_events]]
