@@ -159,20 +159,8 @@ def build_family(
         )
 
         # 5. distillation ----------------------------------------------------------------------------------
-        env_vars = (*fam.mu, *fam.psi)
-        low = np.array([v.low for v in env_vars])
-        high = np.array([v.high for v in env_vars])
-        base = {
-            "pool": pool,
-            "val_pool": vpool,
-            "low": low,
-            "high": high,
-            "n_mu": len(fam.mu),
-            "n_psi": len(fam.psi),
-            "obs_dim": len(fam.observations),
-            "act_dim": len(fam.actions),
-            "distill": cfg["distill"],
-        }
+        base = distill_stage.train_item(fam, pool, vpool, cfg["distill"])
+        low, high = base["low"], base["high"]
         seeds = [int(s) for s in cfg["distill"]["seeds"]]
         with timer.stage("hypernetwork training"):
             hyp = executor.map(

@@ -150,21 +150,9 @@ def distill_ablation(family: str, work: Path, epochs: int = 100) -> list[dict]:
     pool = dict(np.load(work / "pool.npz"))
     vpool = dict(np.load(work / "val_pool.npz"))
     clean = {k: v[pool["noise_std"] == 0] for k, v in pool.items()}
-    env_vars = (*fam.mu, *fam.psi)
-    low, high = np.array([v.low for v in env_vars]), np.array([v.high for v in env_vars])
     dc = {**cfg["distill"], "epochs": epochs}
-    base = {
-        "val_pool": vpool,
-        "low": low,
-        "high": high,
-        "n_mu": len(fam.mu),
-        "n_psi": len(fam.psi),
-        "obs_dim": len(fam.observations),
-        "act_dim": len(fam.actions),
-        "distill": dc,
-        "kind": "hyper",
-        "seed": 0,
-    }
+    base = {**distill.train_item(fam, None, vpool, dc), "kind": "hyper", "seed": 0}
+    low, high = base["low"], base["high"]
     with LocalExecutor(2) as ex:
         res = ex.map(distill.train_model, [{**base, "pool": clean}, {**base, "pool": pool}], "ablation")
     ev = json.loads((art / "evaluation.json").read_text())

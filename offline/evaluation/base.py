@@ -176,11 +176,6 @@ class ConstantController:
         return np.broadcast_to(self.action, (sim.n, self.action.shape[-1]))
 
 
-def spec_bounds(fam: FamilySpec) -> tuple[np.ndarray, np.ndarray]:
-    vars_ = (*fam.mu, *fam.psi)
-    return np.array([v.low for v in vars_]), np.array([v.high for v in vars_])
-
-
 def nominal_spec(fam: FamilySpec) -> Spec:
     """The envelope centre (a 5 x 5 grid point): where PID is tuned and the fixed DRL agent is trained."""
     mid = {v.name: 0.5 * (v.low + v.high) for v in fam.mu}

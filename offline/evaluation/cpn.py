@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import safetensors.numpy
 
-from offline.evaluation.base import Context, CPNController, Method, spec_bounds
+from offline.evaluation.base import Context, CPNController, Method
+from offline.stages.distill import spec_bounds
 
 
 def prepare(ctx: Context) -> Method:

@@ -18,7 +18,8 @@ import numpy as np
 from offline.common.timing import Timer
 from offline.common.types import make_grid, random_interior
 from offline.evaluation.ablation import small_cfg
-from offline.evaluation.base import Context, Method, ThetaController, cached, ppo_item, spec_bounds
+from offline.evaluation.base import Context, Method, ThetaController, cached, ppo_item
+from offline.stages.distill import spec_bounds
 
 
 def _select_form(ctx: Context, spec, j: int) -> dict[str, Any]:
@@ -81,18 +82,8 @@ def build(ctx: Context) -> dict[str, Any]:
     vcfg = copy.deepcopy(cfg)
     vcfg["rollouts"]["noise_std"] = [0.0, max(cfg["rollouts"]["noise_std"])]
     vpool = collect_pool(fam, val, v_thetas, mspec, vcfg, seed=seed * 100 + 60)
-    low, high = spec_bounds(fam)
-    base = {
-        "pool": pool,
-        "val_pool": vpool,
-        "low": low,
-        "high": high,
-        "n_mu": len(fam.mu),
-        "n_psi": len(fam.psi),
-        "obs_dim": len(fam.observations),
-        "act_dim": len(fam.actions),
-        "distill": cfg["distill"],
-    }
+    base = distill_stage.train_item(fam, pool, vpool, cfg["distill"])
+    low, high = base["low"], base["high"]
     hyp = distill_stage.train_model({**base, "kind": "hyper", "seed": 0})
     ex = make_executor("serial")
     try:

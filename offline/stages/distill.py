@@ -17,6 +17,33 @@ from typing import Any
 import numpy as np
 
 
+def spec_bounds(fam: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Physical bounds of the spec vector e = (mu, psi), the order the models normalise it in."""
+    vars_ = (*fam.mu, *fam.psi)
+    return np.array([v.low for v in vars_]), np.array([v.high for v in vars_])
+
+
+def train_item(
+    fam: Any,
+    pool: Mapping[str, np.ndarray] | None,
+    val_pool: Mapping[str, np.ndarray],
+    distill_cfg: Mapping[str, Any],
+) -> dict[str, Any]:
+    """The family-level part of a `train_model` item (add `kind` and `seed`; `pool` may be set later)."""
+    low, high = spec_bounds(fam)
+    return {
+        "pool": pool,
+        "val_pool": val_pool,
+        "low": low,
+        "high": high,
+        "n_mu": len(fam.mu),
+        "n_psi": len(fam.psi),
+        "obs_dim": len(fam.observations),
+        "act_dim": len(fam.actions),
+        "distill": distill_cfg,
+    }
+
+
 def dense_forward(theta, obs, mspec):
     """Main-policy forward of ONE flat theta (P,) on rows ``obs`` (B, obs_dim) with dense layers; the same
     layout and maths as ``service.policy_model.hypernet.main_policy_forward`` (a test checks they agree)."""
