@@ -254,9 +254,9 @@ def build_family(
         executor.close()
 
 
-def _evaluate(fam, cfg, heldout, oracle_specs, o_exp, hyp, cpn, mspec, low, high) -> dict[str, Any]:
+def _distilled_policies(fam, hyp, cpn, mspec, e_n: np.ndarray) -> dict[str, Any]:
+    """`evaluate_policies` entries of every distillation seed's hypernetwork and CPN at the specs `e_n`."""
     n_mu, n_psi = len(fam.mu), len(fam.psi)
-    e_n = 2.0 * (np.stack([s.vector() for s in heldout]) - low) / (high - low) - 1.0
     pols: dict[str, Any] = {}
     for r in hyp:
         pols[f"hyper_s{r['seed']}"] = (
@@ -272,7 +272,12 @@ def _evaluate(fam, cfg, heldout, oracle_specs, o_exp, hyp, cpn, mspec, low, high
             )
 
         pols[f"cpn_s{r['seed']}"] = ("fn", factory)
-    pols["random"] = ("random", None)
+    return pols
+
+
+def _evaluate(fam, cfg, heldout, oracle_specs, o_exp, hyp, cpn, mspec, low, high) -> dict[str, Any]:
+    e_n = 2.0 * (np.stack([s.vector() for s in heldout]) - low) / (high - low) - 1.0
+    pols = {**_distilled_policies(fam, hyp, cpn, mspec, e_n), "random": ("random", None)}
     rows = evaluate_policies(fam, heldout, pols, cfg)
     out: dict[str, Any] = {
         "heldout_specs": [s.as_dict() for s in heldout],
@@ -302,28 +307,7 @@ def _evaluate(fam, cfg, heldout, oracle_specs, o_exp, hyp, cpn, mspec, low, high
     if oracle_specs:
         n = len(oracle_specs)
         ethetas = np.stack([e["theta"] for e in o_exp])
-        sub = {"expert": ("theta", ethetas, mspec)}
-        e_sub = e_n[:n]
-        for r in hyp:
-            sub[f"hyper_s{r['seed']}"] = (
-                "theta",
-                hyper_thetas(r["state"], r["config"], mspec, n_mu, n_psi, e_sub),
-                mspec,
-            )
-        for r in cpn:
-
-            def factory(which, r=r):
-                return cpn_policy(
-                    r["state"],
-                    r["config"],
-                    n_mu,
-                    n_psi,
-                    len(fam.observations),
-                    len(fam.actions),
-                    e_sub[which],
-                )
-
-            sub[f"cpn_s{r['seed']}"] = ("fn", factory)
+        sub = {"expert": ("theta", ethetas, mspec), **_distilled_policies(fam, hyp, cpn, mspec, e_n[:n])}
         srows = evaluate_policies(fam, oracle_specs, sub, cfg)
         obj = fam.objective if fam.objective in ("energy", "water") else "objective"
         out["vs_retrained_expert"] = {
