@@ -1,7 +1,7 @@
 """One stable-baselines3 PPO training at one spec (a worker task: candidate scoring and experts).
 
 Why PPO with these settings (see ``experts.ppo`` in ``offline/configs/default.yaml``): the issue's
-feasibility study and our own measurements (README, "Offline pipeline") found PPO with low initial action
+feasibility study and our own measurements (docs/offline.md, "Algorithm and budget choices") found PPO with low initial action
 noise (``log_std_init=-2``), a short horizon (``gamma=0.95``: the thermal response is minutes to hours, the
 control step 15 minutes) and 16 batched envs reaching zero violation near the constant-action optimum,
 where SAC at the same wall time was slower per sample on a CPU (one gradient step per env step) and short
