@@ -1,7 +1,7 @@
 """Executors for stages that fan out over specs: a local process pool (default) and Ray.
 
 Both run a module-level function over a list of picklable items and return the results in input order,
-with a progress bar. Workers run single-threaded torch/BLAS (one core per task), which is what makes
+with a progress bar (one line per stage when the output is not a terminal: `plant.progress`). Workers run single-threaded torch/BLAS (one core per task), which is what makes
 ``n_workers`` = cores the fastest setting for many small SB3 trainings.
 """
 
@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
 
-from tqdm.auto import tqdm
+from plant.progress import Stage, track
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -66,7 +66,8 @@ class SerialExecutor(Executor):
     kind = "serial"
 
     def map(self, fn, items, desc=""):
-        return [fn(it) for it in tqdm(items, desc=desc, leave=False, disable=not items)]
+        items = list(items)
+        return [fn(it) for it in track(items, desc or "items")]
 
 
 class LocalExecutor(Executor):
@@ -97,7 +98,7 @@ class LocalExecutor(Executor):
         futures = {pool.submit(_call, fn, it): i for i, it in enumerate(items)}
         results: list[Any] = [None] * len(items)
         pending = set(futures)
-        with tqdm(total=len(items), desc=desc, leave=False) as bar:
+        with Stage(len(items), desc or "items") as bar:
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for f in done:
@@ -148,7 +149,7 @@ class RayExecutor(Executor):
         index = {r: i for i, r in enumerate(refs)}
         results: list[Any] = [None] * len(items)
         pending = list(refs)
-        with tqdm(total=len(items), desc=desc, leave=False) as bar:
+        with Stage(len(items), desc or "items") as bar:
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
                 for r in done:

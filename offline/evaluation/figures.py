@@ -50,6 +50,14 @@ def fig7(data: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+def daily_means(values: np.ndarray, steps_per_day: int = 96) -> tuple[np.ndarray, np.ndarray]:
+    """Per-day means of a step series and the day edges [0, 1, ..., days]: day d's mean covers [d, d + 1)
+    on the plot's day axis (the last day may be partial)."""
+    days = int(np.ceil(len(values) / steps_per_day))
+    means = np.array([values[d * steps_per_day : (d + 1) * steps_per_day].mean() for d in range(days)])
+    return np.arange(days + 1, dtype=float), means
+
+
 def fig8(data: dict[str, Any], path: Path) -> None:
     plt = _plt()
     fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
@@ -62,12 +70,8 @@ def fig8(data: dict[str, Any], path: Path) -> None:
     }
     for k, lab in labels.items():
         axes[0].plot(t, data[k]["temperature"], lw=0.6, label=f"{lab}")
-        v = np.array(data[k]["violation"])
-        days = int(np.ceil(len(v) / 96))
-        daily = [v[d * 96 : (d + 1) * 96].mean() for d in range(days)]
-        axes[1].step(
-            np.arange(days) + 1, daily, where="post", label=f"{lab}: mean {data[k]['mean_violation']:.3f} C"
-        )
+        edges, daily = daily_means(np.array(data[k]["violation"]))
+        axes[1].stairs(daily, edges, label=f"{lab}: mean {data[k]['mean_violation']:.3f} C")
     for ax in axes:
         for e in data["events"].values():
             ax.axvline(e / 96.0, color="k", ls=":", lw=0.8)

@@ -96,6 +96,10 @@ class ServiceClient:
         except httpx.TransportError:
             return False
 
+    def families(self) -> dict[str, Any]:
+        """`GET /v1/families`: the loaded artefacts (version, hash, schema)."""
+        return self._request("GET", "/v1/families", "operator" if self.keys["operator"] else "integrator")
+
     def put_zone(
         self,
         zone_id: str,

@@ -6,8 +6,8 @@ from __future__ import annotations
 import logging
 import secrets
 import shutil
-import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,29 +16,21 @@ from plant.bms.emulator import Emulator, RunResult
 from plant.bms.report import write_report
 from plant.bms.scenario import Scenario, load_scenario
 from plant.bms.service_process import ServiceProcess
-from plant.bms.summary import format_phases, phases
+from plant.bms.summary import format_glossary, format_phases, format_run_info, phases, run_info
+from plant.progress import Stage
 
 log = logging.getLogger("plant.bms")
 
 
-def progress_bar(label: str):
-    """A tqdm bar when tqdm is installed, else a line every 10 %."""
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover
-        tqdm = None
-    state: dict[str, Any] = {}
+def progress_bar(label: str) -> Callable[[int, int], None]:
+    """The emulator's step callback: a bar on a terminal, one line when the run ends otherwise."""
+    state: dict[str, Stage] = {}
 
     def update(done: int, total: int) -> None:
-        if tqdm is not None:
-            bar = state.setdefault(
-                "bar", tqdm(total=total, desc=label, unit="step", file=sys.stderr, leave=False)
-            )
-            bar.update(done - bar.n)
-            if done == total:
-                bar.close()
-        elif done * 10 // total != (done - 1) * 10 // total:
-            print(f"{label}: {100 * done // total}%", file=sys.stderr, flush=True)
+        stage = state.setdefault("stage", Stage(total, label, unit="steps"))
+        stage.update(done - stage.n)
+        if done == total:
+            stage.close()
 
     return update
 
@@ -76,6 +68,7 @@ def run_demo(
     t0 = time.monotonic()
     with ServiceProcess(env, report_dir / "service.log") as svc:
         client = ServiceClient(svc.url, keys["operator"], keys["integrator"])
+        info = run_info(client.families(), sc.name, {z.family for z in sc.zones})
         modes = ["dcopilot", "retrain"] if baseline else ["dcopilot"]
         for mode in modes:
             log.info("running scenario %s (%g days, %d zones) with %s", sc.name, sc.days, len(sc.zones), mode)
@@ -86,10 +79,12 @@ def run_demo(
             results.append(emu.run())
         client.close()
     rows = [p for res in results for p in phases(res)]
-    page = write_report(results, rows, report_dir)
+    page = write_report(results, rows, report_dir, info)
     print(f"\nscenario {sc.name}: {sc.days:g} simulated days, {len(sc.zones)} zone(s), "
           f"{time.monotonic() - t0:.0f} s wall; retraining window of the baseline {retrain_window_days:g} days")  # fmt: skip
+    print(format_run_info(info))
     print(format_phases(rows))
+    print(f"\ncolumns:\n{format_glossary()}")
     print(f"\nreport: {page}")
     return results, rows
 
@@ -105,12 +100,13 @@ def run_emulator(args: Any) -> int:
         time.sleep(1.0)
     sc = load_scenario(args.scenario)
     while True:
+        info = run_info(client.families(), sc.name, {z.family for z in sc.zones})
         emu = Emulator(sc, client, mode=args.mode, retrain_window_days=args.retrain_window_days,
                        step_wall_s=args.step_wall_s, progress=progress_bar(args.mode))  # fmt: skip
         res = emu.run()
         rows = phases(res)
-        print(format_phases(rows), flush=True)
+        print(f"{format_run_info(info)}\n{format_phases(rows)}", flush=True)
         if args.report is not None:
-            write_report([res], rows, args.report)
+            write_report([res], rows, args.report, info)
         if not args.repeat:
             return 0

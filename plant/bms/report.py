@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import html
 import itertools
+import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -12,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from plant.bms.emulator import RunResult
-from plant.bms.summary import COLUMNS, format_phases
+from plant.bms.summary import COLUMNS, GLOSSARY, format_run_info
 
 COLOURS = {"dcopilot": "tab:blue", "retrain": "tab:red"}
 
@@ -93,20 +94,23 @@ def plot(results: Sequence[RunResult], out: Path) -> list[Path]:
         ax[2].set_ylabel("WUE L/kWh" if z.family == "d" else "PUE")
         ax[3].set_ylabel("revisions")
         ax[3].set_xlabel("simulated day")
-        for a in ax:
-            a.legend(fontsize=7, loc="upper left")
+        for a in ax:  # legends beside the panels, never over the data
+            a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
             a.grid(alpha=0.3)
         fig.suptitle(f"{sc.name}: zone {z.id} (family {z.family})")
         fig.tight_layout()
         path = out / f"zone_{z.id}.png"
-        fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=110, bbox_inches="tight")
         plt.close(fig)
         paths.append(path)
     return paths
 
 
-def write_report(results: Sequence[RunResult], phase_rows: Sequence[dict[str, Any]], out: Path) -> Path:
-    """Write steps.csv, phases.csv, events.csv, PNGs and index.html into `out`; returns the HTML path."""
+def write_report(
+    results: Sequence[RunResult], phase_rows: Sequence[dict[str, Any]], out: Path, info: dict[str, Any]
+) -> Path:
+    """Write steps.csv, phases.csv, events.csv, run.json, PNGs and index.html into `out`; returns the HTML
+    path. `info` is `summary.run_info` (date, scenario, artefact versions)."""
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "steps.csv", [r for res in results for r in res.rows])
     write_csv(out / "phases.csv", phase_rows)
@@ -116,6 +120,7 @@ def write_report(results: Sequence[RunResult], phase_rows: Sequence[dict[str, An
         for res in results for rec in res.events
     ]  # fmt: skip
     write_csv(out / "events.csv", events)
+    (out / "run.json").write_text(json.dumps(info, indent=1) + "\n")
     pngs = plot(results, out)
     sc = results[0].scenario
     head = "".join(f"<th>{html.escape(h)}</th>" for _, h, _, _ in COLUMNS)
@@ -128,15 +133,20 @@ def write_report(results: Sequence[RunResult], phase_rows: Sequence[dict[str, An
         f"{res.retries} retried requests, {res.outage_s:.1f} s of service outage ridden out</li>"
         for res in results
     )
+    glossary = "".join(
+        f"<dt><b>{html.escape(h)}</b></dt><dd>{html.escape(GLOSSARY[h])}</dd>" for _, h, _, _ in COLUMNS
+    )
     imgs = "".join(f'<p><img src="{p.name}" style="max-width:100%"></p>' for p in pngs)
     page = f"""<!doctype html><html><head><meta charset="utf-8"><title>DCoPilot demo: {html.escape(sc.name)}</title>
 <style>body{{font-family:sans-serif;margin:2em}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;
 padding:2px 6px;font-size:12px}}</style></head><body>
 <h1>DCoPilot closed-loop demo: {html.escape(sc.name)}</h1><p>{html.escape(sc.description)}</p>
+<p>{html.escape(format_run_info(info))}</p>
 <ul>{runs}</ul><h2>Phases</h2><table><tr>{head}</tr>{body}</table>
+<h3>Columns</h3><dl>{glossary}</dl>
 <p>Raw data: <a href="steps.csv">steps.csv</a>, <a href="phases.csv">phases.csv</a>,
-<a href="events.csv">events.csv</a>.</p><h2>Plots</h2>{imgs}
-<pre>{html.escape(format_phases(phase_rows))}</pre></body></html>"""
+<a href="events.csv">events.csv</a>, <a href="run.json">run.json</a>.</p><h2>Plots</h2>{imgs}
+</body></html>"""
     path = out / "index.html"
     path.write_text(page)
     return path
