@@ -36,6 +36,7 @@ from plant.spec import METRICS, FamilySpec, get_family
 MAX_SOURCE_CHARS = 4000
 MAX_NODES = 600
 MAX_DEPTH = 40
+MAX_LITERAL = 1e12  # |constant| bound: larger literals are typos or overflow probes, never a reward weight
 
 Array = np.ndarray
 Env = dict[str, Array]
@@ -125,9 +126,10 @@ class _Compiler:
             v = node.value
             if isinstance(v, bool) or not isinstance(v, int | float):
                 raise _fail(node, f"constant {v!r} is not allowed (only int and float numbers)")
+            if not -MAX_LITERAL <= v <= MAX_LITERAL:  # int/float comparison is exact: no OverflowError
+                shown = f"{v!r}" if len(str(v)) <= 24 else f"{str(v)[:12]}... ({len(str(v))} digits)"
+                raise _fail(node, f"constant {shown} is not finite or exceeds {MAX_LITERAL:g} in magnitude")
             fv = float(v)
-            if not math.isfinite(fv):
-                raise _fail(node, f"constant {v!r} is not finite")
             return lambda env, fv=fv: np.float64(fv)
         if isinstance(node, ast.Name):
             return self.name(node)
@@ -436,15 +438,29 @@ def _compile(source: str, family: FamilySpec) -> tuple[Callable[[Mapping[str, En
         tree = ast.parse(source, mode="exec")
     except SyntaxError as exc:
         raise RewardCompileError(f"line {exc.lineno}, col {exc.offset}: syntax error: {exc.msg}") from None
+    except (RecursionError, MemoryError):  # CPython's parser on e.g. 3,000 nested unary minus signs
+        raise RewardCompileError(
+            f"top level: expression nested too deeply (more than {MAX_DEPTH} levels)"
+        ) from None
     comp = _Compiler(reward_names(family))
     fn = comp.program(tree)
     return fn, dict(comp.used)
 
 
+# Whatever the source, compiling it raises only RewardCompileError: these are the other errors a hostile
+# or broken source could provoke inside the parser or numpy, turned into a refusal.
+_LEAKS = (RecursionError, MemoryError, ArithmeticError, ValueError, TypeError)
+
+
 def compile_reward(source: str, family: str | FamilySpec, probe: int = 256, seed: int = 0) -> CompiledReward:
     """Compile ``source`` for ``family``; probe it on ``probe`` random in-bounds inputs and refuse it if any
     output is not finite or if the value does not depend on any state/action (a constant reward)."""
-    r = CompiledReward(source, family)
+    try:
+        r = CompiledReward(source, family)
+    except RewardCompileError:
+        raise
+    except _LEAKS as exc:
+        raise RewardCompileError(f"top level: cannot compile ({type(exc).__name__}: {exc})") from None
     if probe:
         env = _probe_inputs(r.family, probe, seed)
         try:
@@ -452,6 +468,10 @@ def compile_reward(source: str, family: str | FamilySpec, probe: int = 256, seed
         except RewardRuntimeError as exc:
             raise RewardCompileError(
                 f"top level: reward is not finite on in-bounds probe inputs ({exc})"
+            ) from None
+        except _LEAKS as exc:
+            raise RewardCompileError(
+                f"top level: reward fails on in-bounds probe inputs ({type(exc).__name__}: {exc})"
             ) from None
         if not set(r.names_used.values()) - {"psi", "sla"} or np.ptp(out) == 0.0:
             raise RewardCompileError(

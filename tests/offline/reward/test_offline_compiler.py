@@ -88,3 +88,26 @@ def test_psi_names_depend_on_family():
     compile_reward("-abs(zone_relative_humidity - humidity_setpoint)", "c")
     with pytest.raises(RewardCompileError, match="humidity_setpoint"):
         compile_reward("-abs(zone_relative_humidity - humidity_setpoint)", "a")
+
+
+@pytest.mark.parametrize(
+    ("source", "what"),
+    [
+        ("1" + "0" * 400 + "*it_power", "exceeds"),  # was OverflowError (int too large for a float)
+        ("1e999*it_power", "exceeds"),  # a float literal that is infinite
+        ("-" * 3000 + "zone_air_temperature", "nested too deeply"),  # was RecursionError in the parser
+        ("+" * 200 + "it_power", "nested too deeply"),
+        ("(" * 300 + "it_power" + ")" * 300, "nested"),
+        ("it_power\x00", "null"),
+        ("a=1+1+1+1+1+1\n" * 250 + "a*it_power", "too large"),
+    ],
+)
+def test_hostile_sources_raise_only_compile_errors(source, what):
+    """Overflowing literals and deep nesting are refusals, never another exception type."""
+    with pytest.raises(RewardCompileError, match=what):
+        compile_reward(source, "a")
+
+
+def test_large_but_bounded_literals_still_compile():
+    r = compile_reward("-1e9 * hvac_power / max(it_power, 1)", "a", probe=8)
+    assert r.names_used == {"hvac_power": "metrics", "it_power": "metrics"}

@@ -177,3 +177,15 @@ def test_proposer_gives_up_cleanly_when_endpoint_is_down():
     prop = _proposer("http://127.0.0.1:9/v1", retries=1, timeout_s=0.5)
     assert prop.propose(2, [], 0) == []
     assert prop.usage["failed_requests"] == 2
+
+
+def test_proposer_survives_replies_that_used_to_crash_the_compiler(server_factory):
+    """A reply whose code overflowed or recursed in the compiler is refused like any other; the build
+    goes on with the next reply."""
+    hostile = "```python\n1" + "0" * 400 + "*it_power\n```\n```python\n" + "-" * 3000 + "it_power\n```"
+    srv = server_factory([(200, hostile, 0.0), (200, GOOD, 0.0)])
+    prop = _proposer(srv.url, retries=2)
+    cands = prop.propose(1, [], 0)
+    assert len(cands) == 1 and "band" in cands[0].source
+    assert prop.usage["refused_candidates"] == 2
+    assert "nested too deeply" in srv.requests[1]["body"]["messages"][-1]["content"]
