@@ -84,8 +84,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -134,8 +153,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -194,8 +232,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -253,8 +310,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -290,8 +366,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -357,8 +452,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -400,6 +514,7 @@ paths:
         schema:
           anyOf:
           - type: integer
+            maximum: 9223372036854775807
             minimum: 1
           - type: 'null'
           description: revisions older than this revision
@@ -430,8 +545,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -451,6 +585,7 @@ paths:
         required: true
         schema:
           type: integer
+          maximum: 9223372036854775807
           minimum: 1
           title: Spec Id
       responses:
@@ -478,8 +613,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -543,8 +697,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -608,8 +781,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -658,8 +850,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -778,8 +989,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:

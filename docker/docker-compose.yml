@@ -33,7 +33,7 @@ services:
     environment:
       <<: *keys
       DCOPILOT_DATABASE_URL: postgresql+psycopg://dcopilot:${POSTGRES_PASSWORD:-dcopilot}@postgres:5432/dcopilot
-      DCOPILOT_API_KEYS: operator:${DCOPILOT_OPERATOR_KEY:-demo-operator-key-change-me},integrator:${DCOPILOT_INTEGRATOR_KEY:-demo-integrator-key-change-me},viewer:${DCOPILOT_VIEWER_KEY:-demo-viewer-key-change-me}
+      DCOPILOT_API_KEYS: operator:demo-operator:${DCOPILOT_OPERATOR_KEY:-demo-operator-key-change-me},integrator:demo-integrator:${DCOPILOT_INTEGRATOR_KEY:-demo-integrator-key-change-me},viewer:demo-viewer:${DCOPILOT_VIEWER_KEY:-demo-viewer-key-change-me}
       DCOPILOT_MIGRATE_ON_STARTUP: "true"
       # the emulator's clock runs ~4,500x faster than the wall clock: judge staleness on the zone's own clock
       DCOPILOT_STALENESS_CLOCK: zone

@@ -77,7 +77,7 @@ def start(models_dir: Path, db: Path) -> tuple[subprocess.Popen, str]:
         **os.environ,
         "DCOPILOT_DATABASE_URL": f"sqlite:///{db}",
         "DCOPILOT_MODELS_DIR": str(models_dir),
-        "DCOPILOT_API_KEYS": f"admin:{KEY}",
+        "DCOPILOT_API_KEYS": f"admin:bench:{KEY}",
         "DCOPILOT_ACCESS_LOG": "false",
     }
     cmd = [

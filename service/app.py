@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from typing import Any
 
@@ -15,7 +15,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from service.actions.recorder import StepRecorder
 from service.actions.routes import router as actions_router
 from service.actions.service import ActionService
-from service.auth import Authenticator
+from service.auth import Authenticator, Principal
 from service.db.engine import make_engine, make_session_factory
 from service.db.migrate import upgrade
 from service.errors import install_error_handler
@@ -23,6 +23,7 @@ from service.families.routes import router as families_router
 from service.families.service import ArtefactRegistry
 from service.health.routes import router as health_router
 from service.metrics import ServiceMetrics
+from service.middleware import RequestGuard
 from service.policies.cache import PolicyCache
 from service.policies.routes import router as policies_router
 from service.policies.service import WeightsStore
@@ -85,6 +86,14 @@ def _startup(app: FastAPI, settings: Settings) -> None:
     log.info("ready: families %s, %d zones restored", sorted(registry.artefacts), restored)
 
 
+def _authenticate(app: FastAPI) -> Callable[[str], Principal | None]:
+    return lambda key: app.state.authenticator.authenticate(key)
+
+
+def _cached_principal(app: FastAPI) -> Callable[[str], Principal | None]:
+    return lambda key: app.state.authenticator.cached(key)
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
 
@@ -106,7 +115,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     install_error_handler(app)
-    app.add_middleware(HttpMetrics)
+    app.add_middleware(
+        RequestGuard,
+        max_body_bytes=settings.max_body_bytes,
+        authenticate=None if settings.auth_disabled else _authenticate(app),
+        cached_principal=None if settings.auth_disabled else _cached_principal(app),
+    )
+    app.add_middleware(HttpMetrics)  # outermost: counts the guard's refusals too
     for router in (
         health_router,
         families_router,

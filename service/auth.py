@@ -87,11 +87,26 @@ def revoke_key(session: Session, prefix_or_id: str) -> int:
 class Authenticator:
     """Resolves a presented key to a :class:`Principal`; DB lookups are cached for ``ttl`` seconds."""
 
-    def __init__(self, sessions: sessionmaker[Session], env_keys: list[tuple[str, str]], ttl: float) -> None:
+    def __init__(
+        self, sessions: sessionmaker[Session], env_keys: list[tuple[str, str, str]], ttl: float
+    ) -> None:
         self._sessions, self._ttl = sessions, ttl
-        self._env = {hash_key(k): Principal(f"env:{role}:{k[:6]}", role) for role, k in env_keys}
+        # the actor is the configured name: no part of the secret is ever written to the registry
+        self._env = {hash_key(k): Principal(f"env:{name}", role) for role, name, k in env_keys}
         self._cache: dict[str, tuple[float, Principal | None]] = {}
         self._lock = threading.Lock()
+
+    def cached(self, key: str) -> Principal | None:
+        """The principal of an environment key or of a fresh cache entry; None when a lookup is needed
+        (answers from memory only, so it may run on the event loop)."""
+        h = hash_key(key)
+        p = self._env.get(h)
+        if p is not None:
+            return p
+        hit = self._cache.get(h)
+        if hit is not None and time.monotonic() - hit[0] < self._ttl:
+            return hit[1]
+        return None
 
     def authenticate(self, key: str) -> Principal | None:
         h = hash_key(key)

@@ -95,6 +95,15 @@ def _validation_message(first: dict[str, Any]) -> str:
     return str(first.get("msg", "invalid request"))
 
 
+def _cause(exc: BaseException) -> str:
+    cause = exc.__cause__
+    if isinstance(cause, UnicodeDecodeError):
+        return f"not UTF-8: byte 0x{cause.object[cause.start]:02x} at offset {cause.start}"
+    if isinstance(cause, RecursionError):
+        return "nested too deeply"
+    return type(cause).__name__
+
+
 async def handle_error(request: Request, exc: Exception) -> Response:
     """The one error handler: map any exception to the JSON error shape."""
     if isinstance(exc, DomainError):
@@ -112,6 +121,10 @@ async def handle_error(request: Request, exc: Exception) -> Response:
         more = f" (+{len(errs) - 1} more)" if len(errs) > 1 else ""
         message = f"{field or 'request'}: {_validation_message(first)}{more}"
         return error_response(422, "invalid_request", message, field)
+    if isinstance(exc, StarletteHTTPException) and exc.status_code == 400 and exc.__cause__ is not None:
+        # FastAPI's body parser failed outright (not UTF-8, nested too deeply for the JSON parser, ...):
+        # the same contract error as any other malformed JSON
+        return error_response(422, "invalid_request", f"request body is not valid JSON ({_cause(exc)})")
     if isinstance(exc, StarletteHTTPException):
         code = _HTTP_CODES.get(exc.status_code, "http_error")
         return error_response(exc.status_code, code, str(exc.detail), None, getattr(exc, "headers", None))

@@ -9,6 +9,8 @@ from pydantic import BaseModel, ConfigDict, Field
 # A JSON number that is finite (NaN/Infinity refused) and really a number (no strings, no booleans).
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False, strict=True)]
 NonNegativeFloat = Annotated[float, Field(allow_inf_nan=False, strict=True, ge=0)]
+# Row ids and revision numbers: 64-bit on every backend, so a larger number is a client error, not a 500.
+MAX_DB_INT = 2**63 - 1
 VarName = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
 ZoneId = Annotated[
     str,
@@ -44,5 +46,12 @@ ERROR_RESPONSES = {
     401: {"model": ErrorResponse, "description": "missing or unknown API key"},
     403: {"model": ErrorResponse, "description": "the key's role may not do this"},
     404: {"model": ErrorResponse, "description": "unknown zone, family or revision"},
-    422: {"model": ErrorResponse, "description": "invalid input (names, units, numbers, envelope)"},
+    413: {"model": ErrorResponse, "description": "body larger than DCOPILOT_MAX_BODY_BYTES (too_large)"},
+    422: {
+        "model": ErrorResponse,
+        "description": "invalid request (schema, JSON: invalid_request) or input (names, units, numbers, "
+        "envelope: invalid_input, outside_envelope)",
+    },
+    500: {"model": ErrorResponse, "description": "internal error; the request was not applied"},
+    503: {"model": ErrorResponse, "description": "database or artefact unavailable; retry after Retry-After"},
 }

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from functools import cached_property
 from pathlib import Path
 from typing import Literal
@@ -10,6 +11,7 @@ from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 ROLES = ("viewer", "integrator", "operator", "admin")
+_KEY_NAME = re.compile(r"[A-Za-z0-9._-]{1,32}")
 
 
 class Settings(BaseSettings):
@@ -26,12 +28,18 @@ class Settings(BaseSettings):
     host: str = Field("127.0.0.1", description="serve --host default")
     port: int = Field(8000, description="serve --port default")
     access_log: bool = Field(True, description="uvicorn access log")
+    max_body_bytes: int = Field(
+        4 * 1024 * 1024,
+        ge=1024,
+        description="largest request body (bytes); larger ones get 413 before they are read or parsed",
+    )
 
     # authentication --------------------------------------------------------------------------------------
     api_keys: str = Field(
         "",
-        description="bootstrap keys from the environment, 'role:key[,role:key...]'; keys made with "
-        "'python -m service create-key' live hashed in the database",
+        description="bootstrap keys from the environment, 'role:name:key[,role:name:key...]' (the name is "
+        "the audit actor, shown as env:<name>); keys made with 'python -m service create-key' live hashed "
+        "in the database",
     )
     auth_disabled: bool = Field(False, description="development only: every request acts as admin")
     open_reads: bool = Field(False, description="GET endpoints of families/zones/specs without a key")
@@ -101,20 +109,31 @@ class Settings(BaseSettings):
     @field_validator("api_keys")
     @classmethod
     def _check_keys(cls, v: str) -> str:
-        for item in filter(None, (p.strip() for p in v.split(","))):
-            role, sep, key = item.partition(":")
-            if not sep or role not in ROLES or len(key) < 16:
+        names = set()
+        for i, item in enumerate(filter(None, (p.strip() for p in v.split(",")))):
+            parts = item.split(":", 2)
+            if len(parts) != 3:
                 raise ValueError(
-                    f"DCOPILOT_API_KEYS entries are 'role:key' with role in {ROLES} and a key of at least "
-                    "16 characters"
+                    f"DCOPILOT_API_KEYS entry {i + 1} has no name: entries are 'role:name:key' (the name is "
+                    "shown as the audit actor; the key is never shown)"
                 )
+            role, name, key = parts
+            if role not in ROLES or not _KEY_NAME.fullmatch(name) or len(key) < 16:
+                raise ValueError(
+                    f"DCOPILOT_API_KEYS entry {i + 1} ({role}:{name}:...): entries are 'role:name:key' with "
+                    f"role in {ROLES}, a name of 1-32 letters, digits, '.', '_' or '-', and a key of at "
+                    "least 16 characters"
+                )
+            if name in names:
+                raise ValueError(f"DCOPILOT_API_KEYS: the name {name!r} is used twice")
+            names.add(name)
         return v
 
     @cached_property
-    def env_keys(self) -> list[tuple[str, str]]:
-        """``[(role, key)]`` from :attr:`api_keys`."""
+    def env_keys(self) -> list[tuple[str, str, str]]:
+        """``[(role, name, key)]`` from :attr:`api_keys`."""
         out = []
         for item in filter(None, (p.strip() for p in self.api_keys.split(","))):
-            role, _, key = item.partition(":")
-            out.append((role, key))
+            role, name, key = item.split(":", 2)
+            out.append((role, name, key))
         return out

@@ -60,7 +60,7 @@ def run_demo(
     env = {
         "DCOPILOT_DATABASE_URL": database_url or f"sqlite:///{(report_dir / 'dcopilot.db').resolve()}",
         "DCOPILOT_MODELS_DIR": str(models_dir.resolve()),
-        "DCOPILOT_API_KEYS": ",".join(f"{role}:{key}" for role, key in keys.items()),
+        "DCOPILOT_API_KEYS": ",".join(f"{role}:demo-{role}:{key}" for role, key in keys.items()),
         "DCOPILOT_ACCESS_LOG": "false",
         "DCOPILOT_STALENESS_CLOCK": "zone",  # simulated time runs ahead of the wall clock
     }

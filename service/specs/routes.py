@@ -6,7 +6,7 @@ from fastapi import APIRouter, Path, Query
 
 from service.auth import Permission
 from service.deps import CacheDep, MetricsDep, PrincipalFor, RegistryDep, SessionDep
-from service.schemas import ERROR_RESPONSES, ZoneId
+from service.schemas import ERROR_RESPONSES, MAX_DB_INT, ZoneId
 from service.specs import service
 from service.specs.schemas import SpecCreate, SpecList, SpecOut
 
@@ -42,13 +42,15 @@ def list_specs(
     session: SessionDep,
     _: PrincipalFor(Permission.READ),
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
-    before: Annotated[int | None, Query(ge=1, description="revisions older than this revision")] = None,
+    before: Annotated[
+        int | None, Query(ge=1, le=MAX_DB_INT, description="revisions older than this revision")
+    ] = None,
 ) -> dict:
     return service.list_specs(session, zone_id, limit, before)
 
 
 @router.get("/v1/specs/{spec_id}", response_model=SpecOut, summary="One spec revision by id")
 def get_spec(
-    spec_id: Annotated[int, Path(ge=1)], session: SessionDep, _: PrincipalFor(Permission.READ)
+    spec_id: Annotated[int, Path(ge=1, le=MAX_DB_INT)], session: SessionDep, _: PrincipalFor(Permission.READ)
 ) -> dict:
     return service.get_spec(session, spec_id)

@@ -58,7 +58,7 @@ def test_prometheus_scrapes_demo_metrics(tmp_path: Path) -> None:
     env = {
         "DCOPILOT_DATABASE_URL": f"sqlite:///{tmp_path / 'dcopilot.db'}",
         "DCOPILOT_MODELS_DIR": str(_models(tmp_path)),
-        "DCOPILOT_API_KEYS": ",".join(f"{r}:{k}" for r, k in KEYS.items()),
+        "DCOPILOT_API_KEYS": ",".join(f"{r}:{r}:{k}" for r, k in KEYS.items()),
         "DCOPILOT_ACCESS_LOG": "false",
         "DCOPILOT_STALENESS_CLOCK": "zone",
     }

@@ -21,7 +21,7 @@ KEYS = {
     "viewer": "view-test-key-0123456789",
     "admin": "admin-test-key-0123456789",
 }
-ENV_KEYS = ",".join(f"{r}:{k}" for r, k in KEYS.items())
+ENV_KEYS = ",".join(f"{r}:{r}:{k}" for r, k in KEYS.items())  # role:name:key
 
 
 def free_port() -> int:
