@@ -638,6 +638,151 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+  /v1/zones/{zone_id}/specs/preview:
+    post:
+      tags:
+      - specs
+      summary: 'Preview a spec: validate it and show what would change, writing nothing'
+      description: 'Runs the same resolution and checks as a post (omitted mu from the telemetry estimate
+        or the active spec, omitted psi from the active spec; names, units, finite numbers, trained envelope)
+        and returns the validated mu/psi, the envelope verdict (accepted, or the refusal a post would
+        get) and the values that differ from the active revision. No revision, policy or zone change is
+        recorded. Needs the specs permission (operator, admin): a preview is the first half of a post.'
+      operationId: preview_spec_v1_zones__zone_id__specs_preview_post
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+      parameters:
+      - name: zone_id
+        in: path
+        required: true
+        schema:
+          type: string
+          minLength: 1
+          maxLength: 64
+          pattern: ^[a-z0-9][a-z0-9_-]*$
+          description: lower-case letters, digits, '-' and '_'
+          examples:
+          - zone1
+          title: Zone Id
+        description: lower-case letters, digits, '-' and '_'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/SpecDraft'
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SpecPreview'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: invalid input (names, units, numbers, envelope)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+  /v1/zones/{zone_id}/specs/{revision}/rollback:
+    post:
+      tags:
+      - specs
+      summary: 'Roll back: re-activate an earlier revision as a new revision'
+      description: Copies the (mu, psi) of revision `revision` of the zone into a NEW revision with the
+        caller as actor, the given reason and `rollback_of` set, generates its policy and activates it.
+        The history is never rewritten. A revision outside the current artefact's envelope is refused
+        (422 outside_envelope) unless it was accepted as extrapolated before or allow_extrapolation is
+        true.
+      operationId: rollback_spec_v1_zones__zone_id__specs__revision__rollback_post
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+      parameters:
+      - name: zone_id
+        in: path
+        required: true
+        schema:
+          type: string
+          minLength: 1
+          maxLength: 64
+          pattern: ^[a-z0-9][a-z0-9_-]*$
+          description: lower-case letters, digits, '-' and '_'
+          examples:
+          - zone1
+          title: Zone Id
+        description: lower-case letters, digits, '-' and '_'
+      - name: revision
+        in: path
+        required: true
+        schema:
+          type: integer
+          minimum: 1
+          description: per-zone revision number to re-activate
+          title: Revision
+        description: per-zone revision number to re-activate
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/RollbackCreate'
+      responses:
+        '201':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SpecOut'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: invalid input (names, units, numbers, envelope)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: that revision is already active
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
   /v1/zones/{zone_id}/telemetry:
     post:
       tags:
@@ -802,6 +947,106 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '503':
           description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+  /v1/zones/{zone_id}/history:
+    get:
+      tags:
+      - actions
+      summary: The zone's step records, oldest first, paginated
+      description: 'Each served control step: time, which controller acted (policy or fallback, and why),
+        the active spec, the SLA violation, the readings and the setpoints. Filter by step time with from/to
+        (ISO 8601 or epoch seconds); page with after=next_after. Records are written in batches (~0.2
+        s late).'
+      operationId: get_history_v1_zones__zone_id__history_get
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+      parameters:
+      - name: zone_id
+        in: path
+        required: true
+        schema:
+          type: string
+          minLength: 1
+          maxLength: 64
+          pattern: ^[a-z0-9][a-z0-9_-]*$
+          description: lower-case letters, digits, '-' and '_'
+          examples:
+          - zone1
+          title: Zone Id
+        description: lower-case letters, digits, '-' and '_'
+      - name: from
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          description: steps at or after this time (ISO 8601 or epoch s)
+          title: From
+        description: steps at or after this time (ISO 8601 or epoch s)
+      - name: to
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          description: steps at or before this time
+          title: To
+        description: steps at or before this time
+      - name: after
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: integer
+            minimum: 0
+          - type: 'null'
+          description: records after this id (next_after)
+          title: After
+        description: records after this id (next_after)
+      - name: limit
+        in: query
+        required: false
+        schema:
+          type: integer
+          maximum: 5000
+          minimum: 1
+          default: 1000
+          title: Limit
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StepHistory'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: invalid input (names, units, numbers, envelope)
           content:
             application/json:
               schema:
@@ -1379,6 +1624,27 @@ components:
       - created_at
       - weights_url
       title: PolicyOut
+    RollbackCreate:
+      properties:
+        reason:
+          type: string
+          maxLength: 500
+          minLength: 1
+          title: Reason
+          description: why (kept in the registry with who and when); required, not blank
+          examples:
+          - raise the setpoint for the summer efficiency campaign (ticket OPS-1234)
+        allow_extrapolation:
+          type: boolean
+          title: Allow Extrapolation
+          description: re-activate a revision that is outside the current artefact's envelope (a revision
+            that was accepted as extrapolated may be re-activated without it)
+          default: false
+      additionalProperties: false
+      type: object
+      required:
+      - reason
+      title: RollbackCreate
     Safety:
       properties:
         acted:
@@ -1487,6 +1753,37 @@ components:
       required:
       - state
       title: SlaState
+    SpecChange:
+      properties:
+        section:
+          type: string
+          enum:
+          - mu
+          - psi
+          title: Section
+        name:
+          type: string
+          title: Name
+        unit:
+          type: string
+          title: Unit
+        active:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Active
+          description: 'value in the active revision (null: no active spec)'
+        proposed:
+          type: number
+          title: Proposed
+      type: object
+      required:
+      - section
+      - name
+      - unit
+      - active
+      - proposed
+      title: SpecChange
     SpecCreate:
       properties:
         family:
@@ -1538,12 +1835,76 @@ components:
           - type: 'null'
           title: Units
           description: optional name -> unit; a unit that differs from the family's is refused
+        allow_extrapolation:
+          type: boolean
+          title: Allow Extrapolation
+          description: accept a spec outside the trained envelope; the revision is then flagged
+          default: false
         reason:
           type: string
           maxLength: 500
+          minLength: 1
           title: Reason
-          description: why (kept in the registry)
-          default: ''
+          description: why (kept in the registry with who and when); required, not blank
+          examples:
+          - raise the setpoint for the summer efficiency campaign (ticket OPS-1234)
+      additionalProperties: false
+      type: object
+      required:
+      - reason
+      title: SpecCreate
+      description: 'A spec to activate: a draft plus the operator''s reason.'
+    SpecDraft:
+      properties:
+        family:
+          anyOf:
+          - type: string
+            maxLength: 32
+          - type: 'null'
+          title: Family
+          description: 'optional guard: refused unless it is the zone''s family'
+        mu:
+          anyOf:
+          - patternProperties:
+              ^[A-Za-z][A-Za-z0-9_]*$:
+                type: number
+            propertyNames:
+              maxLength: 64
+              minLength: 1
+            type: object
+          - type: 'null'
+          title: Mu
+          description: 'dynamics parameters by name (e.g. server_units); omitted: the zone''s telemetry
+            estimate, else the active spec''s mu'
+          examples:
+          - server_units: 120
+        psi:
+          anyOf:
+          - patternProperties:
+              ^[A-Za-z][A-Za-z0-9_]*$:
+                type: number
+            propertyNames:
+              maxLength: 64
+              minLength: 1
+            type: object
+          - type: 'null'
+          title: Psi
+          description: 'SLA parameters by name (e.g. temperature_setpoint); omitted: keep the active psi'
+          examples:
+          - temperature_setpoint: 24.0
+        units:
+          anyOf:
+          - patternProperties:
+              ^[A-Za-z][A-Za-z0-9_]*$:
+                type: string
+                maxLength: 16
+            propertyNames:
+              maxLength: 64
+              minLength: 1
+            type: object
+          - type: 'null'
+          title: Units
+          description: optional name -> unit; a unit that differs from the family's is refused
         allow_extrapolation:
           type: boolean
           title: Allow Extrapolation
@@ -1551,7 +1912,8 @@ components:
           default: false
       additionalProperties: false
       type: object
-      title: SpecCreate
+      title: SpecDraft
+      description: 'A spec as an operator drafts it: what the preview checks (no reason needed yet).'
     SpecList:
       properties:
         specs:
@@ -1606,6 +1968,12 @@ components:
         reason:
           type: string
           title: Reason
+        rollback_of:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Rollback Of
+          description: the earlier revision this one re-activated (a rollback), else null
         created_at:
           type: string
           format: date-time
@@ -1650,6 +2018,182 @@ components:
       - generation_us
       - active
       title: SpecOut
+    SpecPreview:
+      properties:
+        zone_id:
+          type: string
+          title: Zone Id
+        family:
+          type: string
+          title: Family
+        active_revision:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Active Revision
+          description: the revision the draft is compared with
+        mu:
+          additionalProperties:
+            type: number
+          type: object
+          title: Mu
+          description: validated mu the revision would get
+        mu_source:
+          type: string
+          enum:
+          - request
+          - telemetry_estimate
+          - active_spec
+          title: Mu Source
+        psi:
+          additionalProperties:
+            type: number
+          type: object
+          title: Psi
+          description: validated psi the revision would get
+        inside_envelope:
+          type: boolean
+          title: Inside Envelope
+        envelope_violations:
+          items:
+            type: string
+          type: array
+          title: Envelope Violations
+        accepted:
+          type: boolean
+          title: Accepted
+          description: a post of this draft would be accepted (inside the envelope, or allow_extrapolation)
+        refusal:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Refusal
+          description: why a post would be refused (422 outside_envelope)
+        changes:
+          items:
+            $ref: '#/components/schemas/SpecChange'
+          type: array
+          title: Changes
+          description: values that differ from the active revision
+      type: object
+      required:
+      - zone_id
+      - family
+      - active_revision
+      - mu
+      - mu_source
+      - psi
+      - inside_envelope
+      - envelope_violations
+      - accepted
+      - changes
+      title: SpecPreview
+      description: What posting the draft would do; nothing is written.
+    StepHistory:
+      properties:
+        zone_id:
+          type: string
+          title: Zone Id
+        steps:
+          items:
+            $ref: '#/components/schemas/StepRecord'
+          type: array
+          title: Steps
+          description: oldest first
+        next_after:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Next After
+          description: 'pass as ?after= for the next page; null: no more'
+      type: object
+      required:
+      - zone_id
+      - steps
+      title: StepHistory
+    StepRecord:
+      properties:
+        id:
+          type: integer
+          title: Id
+          description: record id, increasing; the page cursor
+        t:
+          type: number
+          title: T
+          description: control-step time, epoch seconds (UTC)
+        time:
+          type: string
+          format: date-time
+          title: Time
+          description: the same time, ISO 8601 UTC
+        mode:
+          type: string
+          enum:
+          - policy
+          - fallback
+          title: Mode
+          description: which controller acted
+        fallback_reasons:
+          items:
+            type: string
+          type: array
+          title: Fallback Reasons
+        spec_id:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Spec Id
+          description: the active spec revision's id (GET /v1/specs/{spec_id})
+        policy_id:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Policy Id
+        temperature_violation:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Temperature Violation
+          description: C outside the band
+        humidity_violation:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Humidity Violation
+          description: '%RH outside the band'
+        observation:
+          additionalProperties:
+            anyOf:
+            - type: number
+            - type: 'null'
+          type: object
+          title: Observation
+          description: the readings sent, physical units
+        setpoints:
+          additionalProperties:
+            type: number
+          type: object
+          title: Setpoints
+          description: the setpoints returned, physical units
+        compute_us:
+          type: number
+          title: Compute Us
+      type: object
+      required:
+      - id
+      - t
+      - time
+      - mode
+      - fallback_reasons
+      - spec_id
+      - policy_id
+      - temperature_violation
+      - humidity_violation
+      - observation
+      - setpoints
+      - compute_us
+      title: StepRecord
+      description: One served control step as recorded (written in batches, ~0.2 s after the response).
     StepSla:
       properties:
         temperature_violation:

@@ -12,10 +12,12 @@ from typing import Any
 from fastapi import FastAPI
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from service.actions.history_routes import router as history_router
 from service.actions.recorder import StepRecorder
 from service.actions.routes import router as actions_router
 from service.actions.service import ActionService
 from service.auth import Authenticator, Principal
+from service.console.routes import install_console
 from service.db.engine import make_engine, make_session_factory
 from service.db.migrate import upgrade
 from service.errors import install_error_handler
@@ -28,6 +30,7 @@ from service.policies.cache import PolicyCache
 from service.policies.routes import router as policies_router
 from service.policies.service import WeightsStore
 from service.settings import Settings
+from service.specs.revision_routes import router as spec_revisions_router
 from service.specs.routes import router as specs_router
 from service.telemetry.routes import router as telemetry_router
 from service.zones.routes import router as zones_router
@@ -112,6 +115,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         summary="Spec-driven data-center cooling control: spec registry, millisecond policy generation, "
         "actions every control step, safety layer, Prometheus metrics.",
         lifespan=lifespan,
+        docs_url=None,  # served from packaged assets by service.console (works offline)
+        redoc_url=None,
     )
     app.state.settings = settings
     install_error_handler(app)
@@ -127,11 +132,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         families_router,
         zones_router,
         specs_router,
+        spec_revisions_router,
         telemetry_router,
         actions_router,
+        history_router,
         policies_router,
     ):
         app.include_router(router)
+    install_console(app)
     return app
 
 

@@ -124,8 +124,10 @@ class ServiceClient:
         zone_id: str,
         psi: Mapping[str, float] | None = None,
         mu: Mapping[str, float] | None = None,
-        reason: str = "",
+        *,
+        reason: str,
     ) -> dict[str, Any]:
+        """Post a spec; the service requires a non-blank reason (kept with who and when)."""
         body: dict[str, Any] = {"reason": reason}
         if psi is not None:
             body["psi"] = dict(psi)

@@ -124,6 +124,8 @@ class SpecRevision(Base):
     envelope_violations: Mapped[list[str]] = mapped_column(JSON, default=list)
     policy_id: Mapped[str] = mapped_column(ForeignKey("policies.id"))
     generation_us: Mapped[float] = mapped_column(Float)
+    # the per-zone revision number a rollback re-activated (its mu/psi were copied from it), else null
+    rollback_of: Mapped[int | None] = mapped_column(Integer, nullable=True)
 
 
 class TelemetryAggregate(Base):

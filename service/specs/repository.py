@@ -20,3 +20,8 @@ def history(session: Session, zone_id: str, limit: int, before: int | None) -> l
 def add(session: Session, rev: SpecRevision) -> None:
     session.add(rev)
     session.flush()
+
+
+def by_revision(session: Session, zone_id: str, revision: int) -> SpecRevision | None:
+    q = select(SpecRevision).where(SpecRevision.zone_id == zone_id, SpecRevision.revision == revision)
+    return session.scalar(q)

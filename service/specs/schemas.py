@@ -1,14 +1,32 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, field_validator
 
 from service.schemas import FiniteFloat, StrictModel, Units, VarName
 
+Reason = Annotated[
+    str,
+    Field(
+        min_length=1,
+        max_length=500,
+        description="why (kept in the registry with who and when); required, not blank",
+        examples=["raise the setpoint for the summer efficiency campaign (ticket OPS-1234)"],
+    ),
+]
 
-class SpecCreate(StrictModel):
+
+def _not_blank(v: str) -> str:
+    if not v.strip():
+        raise ValueError("must say why (a non-blank text)")
+    return v.strip()
+
+
+class SpecDraft(StrictModel):
+    """A spec as an operator drafts it: what the preview checks (no reason needed yet)."""
+
     family: str | None = Field(
         None, max_length=32, description="optional guard: refused unless it is the zone's family"
     )
@@ -24,10 +42,17 @@ class SpecCreate(StrictModel):
         examples=[{"temperature_setpoint": 24.0}],
     )
     units: Units = None
-    reason: str = Field("", max_length=500, description="why (kept in the registry)")
     allow_extrapolation: bool = Field(
         False, description="accept a spec outside the trained envelope; the revision is then flagged"
     )
+
+
+class SpecCreate(SpecDraft):
+    """A spec to activate: a draft plus the operator's reason."""
+
+    reason: Reason
+
+    _reason_not_blank = field_validator("reason")(_not_blank)
 
 
 class SpecOut(BaseModel):
@@ -40,6 +65,9 @@ class SpecOut(BaseModel):
     source: Literal["operator", "telemetry"]
     actor: str
     reason: str
+    rollback_of: int | None = Field(
+        None, description="the earlier revision this one re-activated (a rollback), else null"
+    )
     created_at: datetime
     inside_envelope: bool
     extrapolated: bool
@@ -52,3 +80,40 @@ class SpecOut(BaseModel):
 class SpecList(BaseModel):
     specs: list[SpecOut]
     next_before: int | None = Field(None, description="pass as ?before= for the next (older) page")
+
+
+class SpecChange(BaseModel):
+    section: Literal["mu", "psi"]
+    name: str
+    unit: str
+    active: float | None = Field(description="value in the active revision (null: no active spec)")
+    proposed: float
+
+
+class SpecPreview(BaseModel):
+    """What posting the draft would do; nothing is written."""
+
+    zone_id: str
+    family: str
+    active_revision: int | None = Field(description="the revision the draft is compared with")
+    mu: dict[str, float] = Field(description="validated mu the revision would get")
+    mu_source: Literal["request", "telemetry_estimate", "active_spec"]
+    psi: dict[str, float] = Field(description="validated psi the revision would get")
+    inside_envelope: bool
+    envelope_violations: list[str]
+    accepted: bool = Field(
+        description="a post of this draft would be accepted (inside the envelope, or allow_extrapolation)"
+    )
+    refusal: str | None = Field(None, description="why a post would be refused (422 outside_envelope)")
+    changes: list[SpecChange] = Field(description="values that differ from the active revision")
+
+
+class RollbackCreate(StrictModel):
+    reason: Reason
+    allow_extrapolation: bool = Field(
+        False,
+        description="re-activate a revision that is outside the current artefact's envelope (a revision "
+        "that was accepted as extrapolated may be re-activated without it)",
+    )
+
+    _reason_not_blank = field_validator("reason")(_not_blank)

@@ -55,16 +55,27 @@ def revision_view(rev: SpecRevision, active_id: int | None) -> dict[str, Any]:
         "envelope_violations": rev.envelope_violations,
         "policy_id": rev.policy_id,
         "generation_us": rev.generation_us,
+        "rollback_of": rev.rollback_of,
         "active": rev.id == active_id,
     }
+
+
+def mu_source(zone: Zone, art: Artefact, current: SpecRevision | None, mu: dict | None) -> str:
+    """Where an omitted mu comes from: the request, the zone's telemetry estimate or the active spec."""
+    if mu is not None:
+        return "request"
+    if zone.mu_estimate is not None and art.mu_names == [ESTIMATED_MU]:
+        return "telemetry_estimate"
+    return "active_spec" if current is not None else "request"
 
 
 def _resolve(
     zone: Zone, art: Artefact, current: SpecRevision | None, mu: dict | None, psi: dict | None
 ) -> tuple[dict[str, float], dict[str, float]]:
+    source = mu_source(zone, art, current, mu)
     if mu is None:
-        if zone.mu_estimate is not None and art.mu_names == [ESTIMATED_MU]:
-            mu = {ESTIMATED_MU: round(float(zone.mu_estimate), 2)}
+        if source == "telemetry_estimate":
+            mu = {ESTIMATED_MU: round(float(zone.mu_estimate or 0.0), 2)}
         elif current is not None:
             mu = dict(current.mu)
         else:
@@ -83,6 +94,28 @@ def _resolve(
     return mu, psi
 
 
+def validate(
+    zone: Zone, art: Artefact, current: SpecRevision | None, mu: dict | None, psi: dict | None
+) -> tuple[dict[str, float], dict[str, float], list[str]]:
+    """Resolve omitted mu/psi and check names, numbers and the envelope: (mu, psi, violations)."""
+    mu, psi = _resolve(zone, art, current, mu, psi)
+    try:
+        mu_v, psi_v, violations = art.check_spec(mu, psi)
+    except SpecInputError as exc:
+        raise InvalidInputError(str(exc), exc.field) from None
+    mu = dict(zip(art.mu_names, mu_v.tolist(), strict=True))
+    psi = dict(zip(art.psi_names, psi_v.tolist(), strict=True))
+    return mu, psi, violations
+
+
+def refusal(violations: list[str]) -> str:
+    """The outside_envelope message of a refused spec."""
+    return (
+        "; ".join(violations) + ". Set allow_extrapolation=true to accept it anyway (the revision is "
+        "flagged)."
+    )
+
+
 def activate(
     session: Session,
     zone: Zone,
@@ -95,23 +128,16 @@ def activate(
     actor: str,
     reason: str,
     allow_extrapolation: bool = False,
+    rollback_of: int | None = None,
 ) -> tuple[SpecRevision, GeneratedPolicy]:
     """Validate, generate and record a revision and make it the zone's active one (no commit).
 
     ``zone`` must be locked (:func:`service.zones.repository.lock`).
     """
     current = repo.by_id(session, zone.active_spec_id)
-    mu, psi = _resolve(zone, art, current, mu, psi)
-    try:
-        _, _, violations = art.check_spec(mu, psi)
-    except SpecInputError as exc:
-        raise InvalidInputError(str(exc), exc.field) from None
+    mu, psi, violations = validate(zone, art, current, mu, psi)
     if violations and not allow_extrapolation:
-        raise OutsideEnvelopeError(
-            "; ".join(violations) + ". Set allow_extrapolation=true to accept it anyway (the revision is "
-            "flagged).",
-            violations[0].split("=", 1)[0],
-        )
+        raise OutsideEnvelopeError(refusal(violations), violations[0].split("=", 1)[0])
     t0 = time.perf_counter()
     generated = art.generate(mu, psi)
     gen_s = time.perf_counter() - t0
@@ -132,6 +158,7 @@ def activate(
         envelope_violations=violations,
         policy_id=policy.id,
         generation_us=gen_s * 1e6,
+        rollback_of=rollback_of,
     )
     repo.add(session, rev)
     zone.active_spec_id = rev.id

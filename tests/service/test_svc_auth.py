@@ -15,7 +15,11 @@ from svc_testlib import make_zone, obs_a
 READ = [("get", "/v1/families", None), ("get", "/v1/zones", None), ("get", "/v1/zones/az", None)]
 SPECS = [
     ("put", "/v1/zones/az", {"family": "a"}),
-    ("post", "/v1/zones/az/specs", {"mu": {"server_units": 120}, "psi": {"temperature_setpoint": 24}}),
+    (
+        "post",
+        "/v1/zones/az/specs",
+        {"mu": {"server_units": 120}, "psi": {"temperature_setpoint": 24}, "reason": "role matrix"},
+    ),
 ]
 CONTROL = [
     (

@@ -72,7 +72,7 @@ def test_specs_post_list_get(shared_service):
     )
     assert c.get("/v1/specs/999999").status_code == 404
     # psi omitted keeps the active one; mu omitted keeps it too (no telemetry estimate yet)
-    r = c.post("/v1/zones/cz2/specs", json={"mu": {"server_units": 140}})
+    r = c.post("/v1/zones/cz2/specs", json={"mu": {"server_units": 140}, "reason": "more servers"})
     assert r.json()["psi"] == {"temperature_setpoint": 25.0}
     z = c.get("/v1/zones/cz2").json()
     assert (
@@ -84,7 +84,7 @@ def test_envelope_refusal_and_extrapolation(shared_service):
     c = shared_service.client("operator")
     make_zone(c, "cz3")
     before = c.get("/v1/zones/cz3").json()
-    body = {"mu": {"server_units": 180}, "psi": {"temperature_setpoint": 24}}
+    body = {"mu": {"server_units": 180}, "psi": {"temperature_setpoint": 24}, "reason": "x"}
     r = c.post("/v1/zones/cz3/specs", json=body)
     err = r.json()["error"]
     assert r.status_code == 422 and err["code"] == "outside_envelope" and err["field"] == "mu.server_units"
@@ -171,7 +171,7 @@ def test_telemetry_sustained_change_regenerates(shared_service):
     z = c.get("/v1/zones/cz5").json()
     assert z["active_spec"]["source"] == "telemetry" and abs(z["mu_estimate"] - 140.0) < 1
     # mu omitted in a spec post -> the telemetry estimate
-    r = c.post("/v1/zones/cz5/specs", json={"psi": {"temperature_setpoint": 25.0}})
+    r = c.post("/v1/zones/cz5/specs", json={"psi": {"temperature_setpoint": 25.0}, "reason": "warmer"})
     assert r.status_code == 201 and abs(r.json()["mu"]["server_units"] - 140.0) < 1
 
 

@@ -22,7 +22,12 @@ def test_metrics_values(service):
     admin.post("/v1/zones/m1/specs", json={"psi": {"temperature_setpoint": 24.5}, "reason": "x"})
     admin.post(
         "/v1/zones/m1/specs",
-        json={"mu": {"server_units": 160}, "psi": {"temperature_setpoint": 24}, "allow_extrapolation": True},
+        json={
+            "mu": {"server_units": 160},
+            "psi": {"temperature_setpoint": 24},
+            "allow_extrapolation": True,
+            "reason": "x",
+        },
     )
     ic = service.client("integrator")
     meters = {"hvac_power": 30.0, "water": 45.0}

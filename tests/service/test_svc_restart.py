@@ -19,7 +19,9 @@ def test_restart_restores_active_policies(start_service, sqlite_url, models_dir)
     admin = svc.client("admin")
     for z, sp in (("r1", 23.0), ("r2", 26.0)):
         make_zone(admin, z)
-        admin.post(f"/v1/zones/{z}/specs", json={"psi": {"temperature_setpoint": sp}})
+        admin.post(
+            f"/v1/zones/{z}/specs", json={"psi": {"temperature_setpoint": sp}, "reason": "restart test"}
+        )
     before = {z: act(svc.client("integrator"), z) for z in ("r1", "r2")}
     svc.stop()
     svc2 = start_service(sqlite_url, models_dir)
@@ -42,7 +44,9 @@ def _shared(start_service, url, models_dir) -> None:
     for sp in (23.0, 25.5, 22.5):
         ib = b.client("integrator")
         act(ib, "mp")  # b has the zone cached
-        r = a.client("operator").post("/v1/zones/mp/specs", json={"psi": {"temperature_setpoint": sp}})
+        r = a.client("operator").post(
+            "/v1/zones/mp/specs", json={"psi": {"temperature_setpoint": sp}, "reason": "restart test"}
+        )
         new_policy = r.json()["policy_id"]
         t0 = time.monotonic()
         while act(ib, "mp")["policy_id"] != new_policy:

@@ -12,6 +12,7 @@ from sqlalchemy import create_engine, inspect
 
 ROOT = Path(__file__).resolve().parents[2]
 FORBIDDEN = ("plant", "offline", "gymnasium", "stable_baselines3", "torch")
+HEAD = sorted(p.name.split("_", 1)[0] for p in (ROOT / "service/migrations/versions").glob("[0-9]*.py"))[-1]
 
 
 def test_service_imports_no_plant_offline_or_rl():
@@ -38,7 +39,7 @@ def test_migrate_and_create_key_commands(tmp_path):
     r = subprocess.run(
         [sys.executable, "-m", "service", "migrate"], cwd=ROOT, env=env, capture_output=True, text=True
     )
-    assert r.returncode == 0 and "revision 0001" in r.stdout, r.stderr
+    assert r.returncode == 0 and f"revision {HEAD}" in r.stdout, r.stderr
     tables = set(inspect(create_engine(url)).get_table_names())
     assert {
         "zones",

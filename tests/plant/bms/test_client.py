@@ -69,5 +69,5 @@ def test_client_error_is_not_retried_and_carries_message(server: str) -> None:
 def test_unreachable_service_gives_up_after_retry_window() -> None:
     c = ServiceClient("http://127.0.0.1:9", retry_for_s=0.3, backoff_max_s=0.05)
     with pytest.raises(ConnectionError, match="unreachable"):
-        c.post_spec("z1", psi={"temperature_setpoint": 24.0})
+        c.post_spec("z1", psi={"temperature_setpoint": 24.0}, reason="test")
     assert c.stats.retries >= 2

@@ -1,0 +1,115 @@
+"""Operator steps around a spec post: preview a draft (nothing written) and roll back to an earlier revision
+(recorded as a new revision with its own actor and reason)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from service.errors import ConflictError, InvalidInputError, NotFoundError, OutsideEnvelopeError
+from service.families.service import ArtefactRegistry
+from service.metrics import ServiceMetrics
+from service.policies.cache import PolicyCache
+from service.specs import repository as repo
+from service.specs import service as specs
+from service.specs.schemas import RollbackCreate, SpecDraft
+from service.zones import repository as zones_repo
+
+
+def _changes(
+    art: Any, active: dict[str, dict[str, float]] | None, proposed: dict[str, dict[str, float]]
+) -> list[dict[str, Any]]:
+    out = []
+    for section in ("mu", "psi"):
+        units = {v["name"]: v["unit"] for v in art.manifest[section]}
+        for name, value in proposed[section].items():
+            before = active[section].get(name) if active is not None else None
+            if before is None or abs(float(before) - value) > 1e-9:
+                out.append(
+                    {
+                        "section": section,
+                        "name": name,
+                        "unit": units.get(name, ""),
+                        "active": before,
+                        "proposed": value,
+                    }
+                )
+    return out
+
+
+def preview(session: Session, registry: ArtefactRegistry, zone_id: str, body: SpecDraft) -> dict[str, Any]:
+    """Validate a draft as a post would, and say what it would change; reads only."""
+    zone = zones_repo.get(session, zone_id)
+    if zone is None:
+        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+    if body.family is not None and body.family != zone.family:
+        raise InvalidInputError(
+            f"family: this spec is for family {body.family!r} but zone {zone_id!r} is bound to family "
+            f"{zone.family!r}",
+            "family",
+        )
+    art = registry.for_zone(zone.family)
+    specs.check_units(body.units, art, ("mu", "psi"))
+    current = repo.by_id(session, zone.active_spec_id)
+    mu, psi, violations = specs.validate(zone, art, current, body.mu, body.psi)
+    accepted = not violations or body.allow_extrapolation
+    active = {"mu": dict(current.mu), "psi": dict(current.psi)} if current is not None else None
+    return {
+        "zone_id": zone.id,
+        "family": zone.family,
+        "active_revision": current.revision if current is not None else None,
+        "mu": mu,
+        "mu_source": specs.mu_source(zone, art, current, body.mu),
+        "psi": psi,
+        "inside_envelope": not violations,
+        "envelope_violations": violations,
+        "accepted": accepted,
+        "refusal": None if accepted else specs.refusal(violations),
+        "changes": _changes(art, active, {"mu": mu, "psi": psi}),
+    }
+
+
+def rollback(
+    session: Session,
+    registry: ArtefactRegistry,
+    cache: PolicyCache,
+    metrics: ServiceMetrics,
+    zone_id: str,
+    revision: int,
+    body: RollbackCreate,
+    actor: str,
+) -> dict[str, Any]:
+    """Re-activate revision ``revision``'s (mu, psi) as a new revision that records the rollback."""
+    zone = zones_repo.lock(session, zone_id)
+    if zone is None:
+        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+    target = repo.by_revision(session, zone_id, revision)
+    if target is None:
+        raise NotFoundError(f"zone {zone_id!r} has no revision {revision}", "revision")
+    if target.id == zone.active_spec_id:
+        raise ConflictError(
+            f"revision {revision} is already the active revision of zone {zone_id!r}", "revision"
+        )
+    art = registry.for_zone(zone.family)
+    try:
+        rev, generated = specs.activate(
+            session,
+            zone,
+            art,
+            metrics,
+            mu=dict(target.mu),
+            psi=dict(target.psi),
+            source="operator",
+            actor=actor,
+            reason=body.reason,
+            allow_extrapolation=body.allow_extrapolation or target.extrapolated,
+            rollback_of=target.revision,
+        )
+    except OutsideEnvelopeError as exc:
+        raise OutsideEnvelopeError(
+            f"revision {revision} is outside the current artefact's envelope: {exc.message}", exc.field
+        ) from None
+    session.commit()
+    specs.committed(cache, metrics, zone, rev, generated)
+    return specs.revision_view(rev, zone.active_spec_id)
