@@ -697,8 +697,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -771,8 +790,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
@@ -1045,8 +1083,27 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '422':
-          description: invalid input (names, units, numbers, envelope)
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
           content:
             application/json:
               schema:
