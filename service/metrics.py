@@ -8,7 +8,16 @@ from __future__ import annotations
 
 import threading
 
-from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, disable_created_metrics
+from prometheus_client import (
+    GC_COLLECTOR,
+    PLATFORM_COLLECTOR,
+    PROCESS_COLLECTOR,
+    CollectorRegistry,
+    Counter,
+    Gauge,
+    Histogram,
+    disable_created_metrics,
+)
 
 disable_created_metrics()  # no *_created series: they double the scrape for no dashboard value
 
@@ -29,6 +38,9 @@ class ServiceMetrics:
         self._max_zones = max_zone_labels
         self._zones: set[str] = set()
         self._lock = threading.Lock()
+        # process_* (CPU, memory, open fds, start time) and python_* (version, GC) of this process
+        for collector in (PROCESS_COLLECTOR, PLATFORM_COLLECTOR, GC_COLLECTOR):
+            r.register(collector)
 
         self.http_requests = Counter(
             "dcopilot_http_requests", "HTTP requests", ["route", "method", "status"], registry=r
@@ -102,9 +114,9 @@ class ServiceMetrics:
             ["zone", "kind"],
             registry=r,
         )
-        self.zone_violation_total = Counter(
-            "dcopilot_zone_violation_hours",
-            "accumulated SLA violation x step length: C·h (temperature), %RH·h (humidity)",
+        self.zone_violation_total = Counter(  # was dcopilot_zone_violation_hours_total (C·h): x 3600
+            "dcopilot_zone_violation_seconds",
+            "accumulated SLA violation x step length in seconds: C·s (temperature), %RH·s (humidity)",
             ["zone", "kind"],
             registry=r,
         )

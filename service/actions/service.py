@@ -195,7 +195,7 @@ class ActionService:
         for kind, v in (("temperature", t_v), ("humidity", h_v)):
             if v is not None:
                 m.zone_violation.labels(zone, kind).set(v)
-                m.zone_violation_total.labels(zone, kind).inc(v * step_h)
+                m.zone_violation_total.labels(zone, kind).inc(v * self._s.control_step_s)
         if t_v is not None or h_v is not None:
             m.zone_sla_ok.labels(zone).set(1.0 if (t_v or 0) <= 0 and (h_v or 0) <= 0 else 0.0)
         it = usable.get("it_power")

@@ -3,6 +3,7 @@ scenario; its query API must return the violation, latency and revision metrics 
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import time
@@ -19,6 +20,7 @@ from plant.bms.service_process import ServiceProcess, free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 PROMETHEUS = shutil.which("prometheus")
+PROMTOOL = shutil.which("promtool")  # shipped in the same Debian package
 KEYS = {"operator": "prom-test-operator-key-123", "integrator": "prom-test-integrator-key-123"}
 
 pytestmark = [
@@ -52,6 +54,35 @@ def _query(prom: str, expr: str) -> list[dict]:
 def _value(prom: str, expr: str) -> float | None:
     res = _query(prom, expr)
     return float(res[0]["value"][1]) if res else None
+
+
+def _dashboard_queries_answer(prom: str) -> None:
+    """Every Grafana panel query parses in Prometheus; the core panels have data after a run."""
+    dash = json.loads((ROOT / "docker" / "grafana" / "dashboards" / "dcopilot.json").read_text())
+    empty = []
+    for panel in dash["panels"]:
+        for target in panel["targets"]:
+            expr = target["expr"].replace("$zone", ".*").replace("$__range", "1h")
+            if not _query(prom, expr):  # _query asserts status == success: the expression parsed
+                empty.append(panel["title"])
+    # these need a humidity family, water meters, an HTTP error or the distrust gauge: the others must answer
+    allowed_empty = {
+        "Humidity SLA violation (last step)",
+        "WUE",
+        "HTTP errors (per second)",
+        "Policy distrusted",
+    }
+    assert set(empty) <= allowed_empty, empty
+
+
+def _promtool_clean(exposition: str) -> None:
+    """`promtool check metrics` must print nothing and exit 0 on this exposition text."""
+    assert PROMTOOL is not None, "promtool is missing although prometheus is installed"
+    assert "dcopilot_actions_total" in exposition
+    out = subprocess.run(
+        [PROMTOOL, "check", "metrics"], input=exposition, capture_output=True, text=True, timeout=30
+    )
+    assert out.returncode == 0 and not (out.stdout + out.stderr).strip(), out.stdout + out.stderr
 
 
 def test_prometheus_scrapes_demo_metrics(tmp_path: Path) -> None:
@@ -122,10 +153,18 @@ def test_prometheus_scrapes_demo_metrics(tmp_path: Path) -> None:
             violation = _value(prom_url, 'dcopilot_zone_violation{zone="hall1-zone1",kind="temperature"}')
             assert violation == pytest.approx(last["service_temperature_violation"], abs=1e-9)
             accumulated = _value(
-                prom_url, 'dcopilot_zone_violation_hours_total{zone="hall1-zone1",kind="temperature"}'
+                prom_url, 'dcopilot_zone_violation_seconds_total{zone="hall1-zone1",kind="temperature"}'
             )
-            expected_ch = 0.25 * sum(r["service_temperature_violation"] or 0.0 for r in res.rows)
-            assert accumulated == pytest.approx(expected_ch, rel=1e-6, abs=1e-9)
+            expected_cs = 900.0 * sum(r["service_temperature_violation"] or 0.0 for r in res.rows)
+            assert accumulated == pytest.approx(expected_cs, rel=1e-6, abs=1e-9)
+            # the process and Python collectors are exported
+            assert (
+                _value(prom_url, f'process_start_time_seconds{{instance="127.0.0.1:{svc.port}"}}') or 0
+            ) > 0
+            assert _query(prom_url, "python_info")
+            _dashboard_queries_answer(prom_url)
+            # the live exposition after a whole run passes Prometheus's own linter
+            _promtool_clean(httpx.get(f"{svc.url}/metrics", timeout=5).text)
         finally:
             proc.terminate()
             proc.wait(timeout=10)

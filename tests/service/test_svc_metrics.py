@@ -65,7 +65,7 @@ def test_metrics_values(service):
     zone_t = (("kind", "temperature"), ("zone", "m1"))
     assert m[("dcopilot_zone_violation", zone_t)] == 0.0  # last step back at 24 C
     assert (
-        abs(m[("dcopilot_zone_violation_hours_total", zone_t)] - 1.0 * 0.25) < 1e-9
+        abs(m[("dcopilot_zone_violation_seconds_total", zone_t)] - 1.0 * 900.0) < 1e-9
     )  # 1 C for one 15-min step
     assert m[("dcopilot_zone_sla_ok", (("zone", "m1"),))] == 1.0
     assert m[("dcopilot_zone_fallback_active", (("zone", "m1"),))] == 1.0
