@@ -3,10 +3,13 @@
 #   emulator - the simulated plant as a BMS client (numba physics, httpx)
 # Wheels are installed in builder stages; runtimes hold a venv, the code, the committed artefacts and run as a
 # non-root user. torch comes from PyTorch's CPU index, never a CUDA build.
+# Reproducible: the Python packages are the locked, tested versions (docker/requirements-<image>.lock, written
+# by scripts/lock_deps.py), installed with --no-deps and checked with `pip check`; the base image is pinned
+# to a patch release (docs/operations.md says why not by digest and how to pin one). Needs Compose v2.
 
-ARG PYTHON_VERSION=3.11
+ARG PYTHON_IMAGE=python:3.11.7-slim-bookworm
 
-FROM python:${PYTHON_VERSION}-slim AS base-builder
+FROM ${PYTHON_IMAGE} AS base-builder
 ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1
 RUN python -m venv /opt/venv
 ENV PATH=/opt/venv/bin:$PATH
@@ -18,12 +21,14 @@ COPY offline ./offline
 COPY service ./service
 
 FROM base-builder AS service-builder
-RUN pip install ".[service]"
+COPY docker/requirements-service.lock ./
+RUN pip install --no-deps -r requirements-service.lock && pip install --no-deps . && pip check
 
 FROM base-builder AS emulator-builder
-RUN pip install ".[plant]" tqdm
+COPY docker/requirements-emulator.lock ./
+RUN pip install --no-deps -r requirements-emulator.lock && pip install --no-deps . && pip check
 
-FROM python:${PYTHON_VERSION}-slim AS runtime
+FROM ${PYTHON_IMAGE} AS runtime
 RUN useradd --create-home --uid 10001 dcopilot
 ENV PATH=/opt/venv/bin:$PATH PYTHONUNBUFFERED=1 NUMBA_CACHE_DIR=/tmp/numba
 WORKDIR /app
@@ -39,9 +44,14 @@ LABEL org.opencontainers.image.title="dcopilot-service" \
       org.opencontainers.image.description="Specification-driven data-center cooling control: online service"
 COPY --from=service-builder /opt/venv /opt/venv
 COPY --chown=dcopilot:dcopilot models ./models
-ENV DCOPILOT_MODELS_DIR=/app/models DCOPILOT_HOST=0.0.0.0 DCOPILOT_PORT=8000
+# the default database is a SQLite file in a directory the non-root user owns (a volume keeps it)
+RUN install -d -o dcopilot -g dcopilot /var/lib/dcopilot
+VOLUME ["/var/lib/dcopilot"]
+ENV DCOPILOT_MODELS_DIR=/app/models DCOPILOT_HOST=0.0.0.0 DCOPILOT_PORT=8000 \
+    DCOPILOT_DATABASE_URL=sqlite:////var/lib/dcopilot/dcopilot.db
 USER dcopilot
 EXPOSE 8000
+# ready = artefacts loaded and the database answering (/healthz only says the process is alive)
 HEALTHCHECK --interval=10s --timeout=3s --start-period=30s --retries=5 \
-  CMD ["python", "-c", "import urllib.request,sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"]
+  CMD ["python", "-c", "import urllib.request,sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/readyz', timeout=2).status != 200)"]
 CMD ["python", "-m", "service", "serve", "--host", "0.0.0.0", "--port", "8000"]

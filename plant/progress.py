@@ -38,9 +38,12 @@ class Stage:
         self._bar: Any = None
         self._closed = False
         if self.mode == "bar" and total > 0:
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=total, desc=desc, unit=unit, file=self.stream, leave=False)
+            try:
+                from tqdm import tqdm
+            except ImportError:  # an image without tqdm (the emulator's): one line per stage
+                self.mode = "lines"
+            else:
+                self._bar = tqdm(total=total, desc=desc, unit=unit, file=self.stream, leave=False)
 
     def update(self, n: int = 1) -> None:
         self.n += n

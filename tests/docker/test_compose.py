@@ -157,3 +157,50 @@ def test_dashboard_has_a_zone_variable_units_and_rates() -> None:
     assert "rate(dcopilot_spec_revisions_total" in revisions["targets"][0]["expr"]
     ids = [p["id"] for p in dash["panels"]]
     assert len(set(ids)) == len(ids)
+
+
+def test_service_image_is_ready_checked_and_writes_its_database_as_the_user() -> None:
+    text = (DOCKER / "Dockerfile").read_text()
+    service = text[text.index("AS service\n") :]
+    (health,) = re.findall(r"HEALTHCHECK[^\n]*\\\n\s*CMD (.+)", service)
+    assert "/readyz" in health and "/healthz" not in health
+    url = re.search(r"DCOPILOT_DATABASE_URL=(\S+)", service).group(1)
+    assert url.startswith("sqlite:////")
+    db_dir = str(Path(url.removeprefix("sqlite:///")).parent)
+    assert re.search(rf"install -d -o dcopilot -g dcopilot {re.escape(db_dir)}\b", service)
+    assert service.index("install -d -o dcopilot") < service.index("USER dcopilot")
+
+
+@pytest.mark.parametrize(("image", "extra"), [("service", "service"), ("emulator", "plant")])
+def test_images_install_the_lock_which_satisfies_pyproject(image: str, extra: str) -> None:
+    import tomllib
+
+    from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
+
+    text = (DOCKER / "Dockerfile").read_text()
+    lock_name = f"requirements-{image}.lock"
+    assert f"COPY docker/{lock_name} ./" in text
+    assert f"pip install --no-deps -r {lock_name} && pip install --no-deps . && pip check" in text
+    pins = {}
+    for line in (DOCKER / lock_name).read_text().splitlines():
+        if line and not line.startswith("#"):
+            name, version = line.split("==")
+            pins[canonicalize_name(name)] = version
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    for spec in project["dependencies"] + project["optional-dependencies"][extra]:
+        req = Requirement(spec)
+        name = canonicalize_name(req.name)
+        if name in ("torch", "dcopilot"):  # torch: PyTorch's CPU index, pinned in the Dockerfile
+            continue
+        assert name in pins, f"{lock_name} lacks {req.name} (python scripts/lock_deps.py)"
+        assert req.specifier.contains(pins[name], prereleases=True), (
+            f"{lock_name}: {name}=={pins[name]} vs {req}"
+        )
+    assert re.search(r"^ARG PYTHON_IMAGE=python:\d+\.\d+\.\d+-slim-\w+", text, flags=re.M)  # a patch release
+
+
+def test_docs_say_compose_v2_is_required() -> None:
+    ops = (ROOT / "docs" / "operations.md").read_text()
+    assert "Compose v2" in ops and "docker compose" in ops
+    assert "docker-compose " not in ops.replace("docker-compose.yml", "")  # no v1 command line
