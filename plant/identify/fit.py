@@ -1,0 +1,303 @@
+"""Offline identification of mu from a trend log: least squares on the grey-box model, bootstrap over days.
+
+Steps: split the log into day chunks (also at gaps), hold out the last days, fit the IT power model by
+least squares on (IT power, utilisation, supply temperature), fit the room model by output-error least
+squares (free-run simulation of each training day from its measured start), estimate each parameter's
+spread by refitting on days resampled with replacement, and score the 24-hour free-run zone-temperature
+RMSE on the held-out days.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from plant.identify.greybox import INLET_REFERENCE_C, Inputs, RoomParams, it_power_model, simulate
+from plant.identify.parameters import MU_PARAMETERS, PlantMu
+from plant.identify.trendlog import TrendLog, TrendLogError
+from plant.scene import Scene
+
+DAY_S = 86400.0
+ROOM_INPUTS = ("zone_air_temperature", "supply_air_temperature", "airflow", "it_power", "outdoor_dry_bulb")
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    holdout_days: int = 4
+    min_days: int = 4
+    bootstrap: int = 16
+    seed: int = 0
+    min_supply_std_c: float = 0.3  # below this the thermal response is not excited
+    min_util_std: float = 0.02
+
+
+@dataclass
+class Identification:
+    mu: PlantMu
+    spread: dict[str, float]  # standard deviation over the day bootstrap, in the parameter's unit (nan: none)
+    interval: dict[str, tuple[float, float]]  # 5..95 % bootstrap range
+    identified: dict[str, bool]
+    room: RoomParams
+    it_theta: tuple[float, float, float]
+    train_days: list[int]
+    holdout_days: list[int]
+    holdout_rmse: list[float]  # 24-h free-run RMSE per held-out day, C
+    it_rmse_kw: float
+    notes: list[str] = field(default_factory=list)
+
+
+# --- chunks -------------------------------------------------------------------------------------------------
+def _chunks(log: TrendLog, days: np.ndarray, use: set[int]) -> tuple[Inputs, np.ndarray]:
+    """Contiguous runs of complete rows within each day in `use`, padded into an Inputs batch, and the
+    day of each run."""
+    need = [log.values[n] for n in ROOM_INPUTS]
+    fan = log.values.get("crac_fan_power")
+    ok = np.all([np.isfinite(v) for v in need], axis=0)
+    if fan is not None:
+        ok &= np.isfinite(fan)
+    gap = 2.5 * log.period_s
+    runs: list[tuple[int, int]] = []
+    start = None
+    for i in range(log.time.size):
+        cont = start is not None and ok[i] and days[i] == days[start] and log.time[i] - log.time[i - 1] <= gap
+        if start is not None and not cont:
+            if i - start >= 8:
+                runs.append((start, i))
+            start = None
+        if start is None and ok[i] and int(days[i]) in use:
+            start = i
+    if start is not None and log.time.size - start >= 8:
+        runs.append((start, log.time.size))
+    if not runs:
+        raise TrendLogError("zone_air_temperature", "no contiguous run of >= 8 complete samples in these days")
+    width = max(b - a for a, b in runs)
+
+    def pad(v: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(runs), width))
+        for r, (a, b) in enumerate(runs):
+            out[r, : b - a] = v[a:b]
+            out[r, b - a :] = v[b - 1]
+        return out
+
+    dt = np.zeros((len(runs), width))
+    valid = np.zeros((len(runs), width), dtype=bool)
+    for r, (a, b) in enumerate(runs):
+        dt[r, 1 : b - a] = np.diff(log.time[a:b])
+        valid[r, 1 : b - a] = True
+    dt[~valid] = log.period_s
+    inputs = Inputs(
+        dt=dt,
+        t_supply=pad(log.values["supply_air_temperature"]),
+        flow=pad(log.values["airflow"]),
+        p_it=pad(log.values["it_power"]),
+        t_out=pad(log.values["outdoor_dry_bulb"]),
+        p_fan=pad(fan) if fan is not None else None,
+        t_zone=pad(log.values["zone_air_temperature"]),
+        valid=valid,
+        absolute=log.airflow_absolute,
+    )
+    return inputs, np.array([days[a] for a, _ in runs])
+
+
+def _day_index(log: TrendLog) -> np.ndarray:
+    t0 = math.floor(log.time[0] / DAY_S) * DAY_S
+    return np.floor((log.time - t0) / DAY_S).astype(np.int64)
+
+
+# --- fits ---------------------------------------------------------------------------------------------------
+ROOM_FIELDS = ("m_design", "c_mass", "k_mass", "g_env", "fan_kw")
+
+
+def _room_fit(x: Inputs, p0: RoomParams, free: tuple[str, ...]) -> RoomParams:
+    z0 = np.log([max(getattr(p0, f), 1e-3) for f in free])
+    lo = z0 - np.log(20.0)
+    hi = z0 + np.log(20.0)
+
+    def params(z: np.ndarray) -> RoomParams:
+        return replace(p0, **{f: float(np.exp(v)) for f, v in zip(free, z, strict=True)})
+
+    def resid(z: np.ndarray) -> np.ndarray:
+        sim = simulate(params(z), x)
+        r = (sim - x.t_zone)[:, 1:][x.valid[:, 1:]]
+        return np.nan_to_num(r, nan=10.0)
+
+    sol = least_squares(resid, z0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-4, max_nfev=200)
+    return params(sol.x)
+
+
+def _it_fit(p: np.ndarray, u: np.ndarray | None, t_in: np.ndarray, d0: float) -> np.ndarray:
+    if u is None:
+        return np.array([np.percentile(p, 99), math.nan, math.nan])
+
+    def resid(th: np.ndarray) -> np.ndarray:
+        return (it_power_model(th, u, t_in) - p) / d0
+
+    sol = least_squares(resid, np.array([d0, 0.4, 0.01]), bounds=([1e-3, 0.0, 0.0], [1e6, 0.95, 0.2]))
+    return sol.x
+
+
+def _mu(room: RoomParams, it: np.ndarray) -> PlantMu:
+    return PlantMu(
+        it_design_load=float(it[0]),
+        airflow_per_it_kw=room.m_design / float(it[0]),
+        thermal_capacity=(room.c_air + room.c_mass) / 1000.0,
+        inlet_sensitivity=100.0 * float(it[2]),
+        idle_fraction=float(it[1]),
+    )
+
+
+def template_room(scene: Scene) -> RoomParams:
+    r = scene.room
+    return RoomParams(
+        m_design=float(scene.acu["design_airflow"]),
+        c_mass=float(r["mass_heat_capacity"]) * 1000.0,
+        k_mass=float(r["mass_air_conductance"]),
+        g_env=float(r["envelope_ua"]) + float(r["outdoor_air_flow"]) * 1.006,
+        fan_kw=float(scene.acu["design_fan_power"]),
+        c_air=float(r["air_volume"]) * 1.18 * 1.006 * float(r["air_capacity_multiplier"]),
+        f_air=float(r["it_heat_to_air_fraction"]),
+    )
+
+
+def _coverage_check(log: TrendLog, days: np.ndarray, opts: FitOptions) -> list[int]:
+    """Days with >= 50 % complete rows; refuse naming the point that limits the count."""
+    n_days = int(days.max()) + 1
+    per_day = max(1.0, DAY_S / log.period_s)
+    names = [n for n in ROOM_INPUTS if n in log.values]
+    if log.has("workload_utilisation"):
+        names.append("workload_utilisation")
+    good: dict[str, set[int]] = {}
+    for n in names:
+        fin = np.isfinite(log.values[n])
+        good[n] = {d for d in range(n_days) if fin[days == d].sum() >= 0.5 * per_day}
+    usable = set.intersection(*good.values())
+    if len(usable) < opts.min_days:
+        worst = min(names, key=lambda n: len(good[n]))
+        raise TrendLogError(
+            worst,
+            f"too few days: {len(usable)} day(s) with >= 50 % complete samples ({len(good[worst])} for this "
+            f"point); need >= {opts.min_days} ({opts.holdout_days} are held out to score the fit)",
+        )
+    return sorted(usable)
+
+
+def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Identification:
+    """Fit mu from the trend log, starting from (and keeping the unidentifiable parts of) `scene`."""
+    opts = opts or FitOptions()
+    days = _day_index(log)
+    usable = _coverage_check(log, days, opts)
+    n_hold = min(opts.holdout_days, len(usable) - 2)
+    train, hold = usable[: len(usable) - n_hold], usable[len(usable) - n_hold :]
+    mask_train = np.isin(days, train)
+    notes: list[str] = []
+    tsa = log.values["supply_air_temperature"]
+    if np.nanstd(tsa[mask_train]) < opts.min_supply_std_c:
+        raise TrendLogError(
+            "supply_air_temperature",
+            f"no excitation: std {np.nanstd(tsa[mask_train]):.2f} C over the training days (need >= "
+            f"{opts.min_supply_std_c:g} C); add a small supply-air setpoint PRBS (docs/plant.md)",
+        )
+    util = log.values.get("workload_utilisation")
+    if util is not None and np.nanstd(util[mask_train]) < opts.min_util_std:
+        raise TrendLogError(
+            "workload_utilisation",
+            f"no excitation: std {np.nanstd(util[mask_train]):.3f} (need >= {opts.min_util_std:g}): the idle "
+            "floor and design load need the utilisation to vary",
+        )
+    if util is None:
+        notes.append(
+            "no workload_utilisation point: it_design_load is the 99th percentile of IT power (a lower "
+            "bound); idle_fraction and inlet_sensitivity are not identifiable"
+        )
+    flow = log.values["airflow"]
+    p0 = template_room(scene)
+    free = ["m_design", "c_mass", "k_mass", "g_env"]
+    if log.airflow_absolute:
+        free.remove("m_design")
+        p0 = replace(p0, m_design=float(np.nanpercentile(flow, 99)))
+        notes.append("airflow logged in kg/s: the design airflow is its 99th percentile (a lower bound)")
+    if "crac_fan_power" not in log.values:
+        if np.nanstd(flow[mask_train]) >= 0.02:
+            free.append("fan_kw")
+        else:
+            notes.append("constant airflow and no crac_fan_power point: fan heat kept at the template's")
+    x_train, _ = _chunks(log, days, set(train))
+    x_hold, _ = _chunks(log, days, set(hold))
+
+    def it_fit(sel: np.ndarray) -> np.ndarray:
+        ok = sel & np.isfinite(log.values["it_power"]) & np.isfinite(tsa)
+        u = None if util is None else util
+        if u is not None:
+            ok &= np.isfinite(u)
+        d0 = float(scene.server_units * scene.rack["server_peak_power"])
+        return _it_fit(log.values["it_power"][ok], None if u is None else u[ok], tsa[ok], d0)
+
+    it = it_fit(mask_train)
+    room = _room_fit(x_train, p0, tuple(free))
+    mu = _mu(room, it)
+    # bootstrap over training days
+    rng = np.random.default_rng(opts.seed)
+    samples = []
+    train_arr = np.array(train)
+    for _ in range(opts.bootstrap):
+        pick = rng.choice(train_arr, size=train_arr.size, replace=True)
+        sel = np.zeros(days.size, dtype=bool)
+        counts = {int(d): int((pick == d).sum()) for d in set(pick.tolist())}
+        x_b, chunk_days = _chunks(log, days, set(counts))
+        x_b = _repeat(x_b, np.array([counts[int(d)] for d in chunk_days]))
+        for d in counts:
+            sel |= days == d
+        room_b = _room_fit(x_b, room, tuple(free))
+        samples.append(_mu(room_b, it_fit(sel)).as_dict())
+    spread: dict[str, float] = {}
+    interval: dict[str, tuple[float, float]] = {}
+    identified: dict[str, bool] = {}
+    for v in MU_PARAMETERS:
+        vals = np.array([s[v.name] for s in samples]) if samples else np.array([])
+        est = mu.as_dict()[v.name]
+        ok = math.isfinite(est) and vals.size > 0 and np.all(np.isfinite(vals))
+        identified[v.name] = ok
+        if ok:
+            spread[v.name] = float(np.std(vals))
+            interval[v.name] = (float(np.percentile(vals, 5)), float(np.percentile(vals, 95)))
+        else:
+            spread[v.name] = math.nan
+            interval[v.name] = (math.nan, math.nan)
+    if log.airflow_absolute:
+        identified["airflow_per_it_kw"] = False
+    if util is None:
+        identified.update(it_design_load=False, idle_fraction=False, inlet_sensitivity=False)
+    sim = simulate(room, x_hold)
+    rmse = []
+    for r in range(sim.shape[0]):
+        v = x_hold.valid[r, 1:]
+        if v.sum() * log.period_s >= 0.9 * DAY_S:
+            rmse.append(float(np.sqrt(np.mean((sim[r, 1:][v] - x_hold.t_zone[r, 1:][v]) ** 2))))
+    if not rmse:
+        notes.append("no held-out day has a full 24 h run without gaps: free-run RMSE over shorter runs")
+        for r in range(sim.shape[0]):
+            v = x_hold.valid[r, 1:]
+            rmse.append(float(np.sqrt(np.mean((sim[r, 1:][v] - x_hold.t_zone[r, 1:][v]) ** 2))))
+    pred = it_power_model(it, util, tsa) if util is not None else np.full_like(tsa, it[0])
+    okp = np.isfinite(pred) & np.isfinite(log.values["it_power"]) & np.isin(days, hold)
+    it_rmse = float(np.sqrt(np.mean((pred[okp] - log.values["it_power"][okp]) ** 2))) if okp.any() else math.nan
+    return Identification(
+        mu=mu, spread=spread, interval=interval, identified=identified, room=room,
+        it_theta=(float(it[0]), float(it[1]), float(it[2])), train_days=train, holdout_days=hold,
+        holdout_rmse=rmse, it_rmse_kw=it_rmse, notes=notes,
+    )  # fmt: skip
+
+
+def _repeat(x: Inputs, rep: np.ndarray) -> Inputs:
+    idx = np.repeat(np.arange(x.dt.shape[0]), rep)
+    take = (lambda a: None if a is None else a[idx])  # noqa: E731
+    return Inputs(
+        dt=x.dt[idx], t_supply=x.t_supply[idx], flow=x.flow[idx], p_it=x.p_it[idx], t_out=x.t_out[idx],
+        p_fan=take(x.p_fan), t_zone=x.t_zone[idx], valid=x.valid[idx], absolute=x.absolute,
+    )  # fmt: skip
+
+
+__all__ = ["INLET_REFERENCE_C", "FitOptions", "Identification", "identify", "template_room"]

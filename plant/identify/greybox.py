@@ -1,0 +1,118 @@
+"""Grey-box room model for identification: the plant's two-node heat balance with measured inputs.
+
+    C_a dT_a/dt = f P_IT + P_fan + K (T_m - T_a) + G (T_out - T_a) - m_dot c_p (T_a - T_supply)
+    C_m dT_m/dt = (1 - f) P_IT - K (T_m - T_a)
+
+is the heat balance of `plant.physics.air_loop_substep` (G = envelope UA + infiltration m_oa c_p). The
+supply-air temperature, airflow, IT power and outdoor dry bulb are measured inputs, held constant over each
+sample interval (a trend row holds the interval's values at its end); the solution over an interval is
+exact (2x2 matrix exponential), so any sample period and irregular gaps are handled. The air node's time
+constant (~30 s) is far below a 15-minute sample, so C_a and f stay at the template scene's values; what the
+log pins down is the airflow scale, the mass capacity and conductance, the envelope conductance and, when
+the fan power is not logged, the fan's design power (its heat is P_fan = P_design x speed^3).
+
+The IT power model is fitted separately from its own measurements:
+P_IT = D (phi + (1 - phi) u) (1 + s (T_supply - T_ref)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from plant.identify.parameters import CP_SUPPLY_AIR
+
+INLET_REFERENCE_C = 18.0  # C: the server inlet temperature at which the IT design load is stated
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """Per-interval inputs of `n` chunks x `T` intervals (NaN-free; `valid` masks the padding)."""
+
+    dt: np.ndarray  # s
+    t_supply: np.ndarray  # C
+    flow: np.ndarray  # airflow: fraction of design, or kg/s when `absolute`
+    p_it: np.ndarray  # kW
+    t_out: np.ndarray  # C
+    p_fan: np.ndarray | None  # kW, measured (None: modelled from the fan's design power)
+    t_zone: np.ndarray  # C, measured at each interval end (the first column is the initial state)
+    valid: np.ndarray  # bool, the interval exists
+    absolute: bool
+
+
+@dataclass(frozen=True)
+class RoomParams:
+    m_design: float  # kg/s at airflow fraction 1 (ignored when the airflow is logged in kg/s)
+    c_mass: float  # kJ/K
+    k_mass: float  # kW/K
+    g_env: float  # kW/K
+    fan_kw: float  # kW at full speed (heat into the room air)
+    c_air: float  # kJ/K (template)
+    f_air: float  # 1 (template)
+
+
+def _expm2(a11, a12, a21, a22, h):
+    """Elementwise exp(A h) of 2x2 matrices with real distinct eigenvalues (Sylvester's formula)."""
+    tr = a11 + a22
+    det = a11 * a22 - a12 * a21
+    s = np.sqrt(np.maximum(tr * tr * 0.25 - det, 1e-30))
+    l1, l2 = tr * 0.5 + s, tr * 0.5 - s
+    e1, e2 = np.exp(l1 * h), np.exp(l2 * h)
+    c = 1.0 / (l1 - l2)
+    return (
+        c * (e1 * (a11 - l2) - e2 * (a11 - l1)),
+        c * (e1 - e2) * a12,
+        c * (e1 - e2) * a21,
+        c * (e1 * (a22 - l2) - e2 * (a22 - l1)),
+    )
+
+
+def _terms(p: RoomParams, x: Inputs, j: int):
+    m = x.flow[:, j] if x.absolute else x.flow[:, j] * p.m_design
+    g_sup = m * CP_SUPPLY_AIR
+    fan = x.p_fan[:, j] if x.p_fan is not None else p.fan_kw * (x.flow[:, j] if not x.absolute else m / p.m_design) ** 3
+    return g_sup, fan
+
+
+def mass_temperature(p: RoomParams, x: Inputs, j: int, t_air: np.ndarray) -> np.ndarray:
+    """The mass temperature for which the air node is in quasi-steady state at `t_air` (chunk starts)."""
+    g_sup, fan = _terms(p, x, j)
+    net = g_sup * (t_air - x.t_supply[:, j]) + p.g_env * (t_air - x.t_out[:, j]) - p.f_air * x.p_it[:, j] - fan
+    return t_air + net / p.k_mass
+
+
+def simulate(p: RoomParams, x: Inputs) -> np.ndarray:
+    """Free-run zone air temperature at every interval end (n x T), from the measured first value."""
+    n, steps = x.dt.shape
+    out = np.full((n, steps), np.nan)
+    ta = x.t_zone[:, 0].copy()
+    tm = mass_temperature(p, x, 0, ta)
+    out[:, 0] = ta
+    ca, cm, k, f = p.c_air, p.c_mass, p.k_mass, p.f_air
+    for j in range(1, steps):
+        g_sup, fan = _terms(p, x, j)
+        a11 = -(k + g_sup + p.g_env) / ca
+        a12 = k / ca
+        a21 = k / cm
+        a22 = -k / cm
+        b1 = (g_sup * x.t_supply[:, j] + p.g_env * x.t_out[:, j] + fan + f * x.p_it[:, j]) / ca
+        b2 = (1.0 - f) * x.p_it[:, j] / cm
+        det = a11 * a22 - a12 * a21
+        xs1 = -(a22 * b1 - a12 * b2) / det
+        xs2 = -(-a21 * b1 + a11 * b2) / det
+        e11, e12, e21, e22 = _expm2(a11, a12, a21, a22, x.dt[:, j])
+        d1, d2 = ta - xs1, tm - xs2
+        ta_new = xs1 + e11 * d1 + e12 * d2
+        tm_new = xs2 + e21 * d1 + e22 * d2
+        ok = x.valid[:, j]
+        ta = np.where(ok, ta_new, ta)
+        tm = np.where(ok, tm_new, tm)
+        out[:, j] = np.where(ok, ta, np.nan)
+    return out
+
+
+def it_power_model(theta: np.ndarray, util: np.ndarray, t_inlet: np.ndarray) -> np.ndarray:
+    """P_IT = D (phi + (1 - phi) u) (1 + s (T_inlet - T_ref)); theta = (D kW, phi, s per K)."""
+    d, phi, s = theta
+    return d * (phi + (1.0 - phi) * util) * (1.0 + s * (t_inlet - INLET_REFERENCE_C))

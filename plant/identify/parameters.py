@@ -1,0 +1,90 @@
+"""mu as the identified plant: a small vector of plant parameters a site's trend log can pin down.
+
+The committed artefacts are trained over ``server_units`` alone. The identified mu adds what else changes
+the optimal policy and can be recovered from 15-minute BMS data; ``server_units`` maps onto it
+(``it_design_load = server_units x server_peak_power``), so existing clients keep working. The reasons for
+each parameter (identifiability, effect on the policy) are in docs/plant.md, section "mu: identifiable plant
+parameters".
+
+Reading ``Scene`` -> mu (the truth of a scene or variant) and mu -> ``Scene`` (a calibrated scene) is done here,
+once, so the identification, the trend-log generator and the evaluation agree on the definitions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+
+from plant.scene import Scene
+from plant.spec import Var
+
+# Moist-air specific heat used by the identification's heat balance (kJ/(kg K)); the plant's own value
+# varies with humidity ratio (1.006 + 1.86 W), W ~ 0.01 in a cooled room.
+CP_SUPPLY_AIR = 1.025
+AIR_DENSITY = 1.18  # kg/m3, as in plant.physics.params_from_scene
+
+MU_PARAMETERS: tuple[Var, ...] = (
+    Var("it_design_load", "kW", 20.0, 2000.0, "IT power at full utilisation (server_units x peak kW)"),
+    Var("airflow_per_it_kw", "kg/s/kW", 0.05, 0.6, "cooling-unit design airflow per kW of IT design load"),
+    Var("thermal_capacity", "MJ/K", 5.0, 2000.0, "room air + equipment/structure heat capacity"),
+    Var("inlet_sensitivity", "%/K", 0.0, 15.0, "IT power rise per K of server inlet temperature"),
+    Var("idle_fraction", "1", 0.0, 0.95, "server idle power as a fraction of peak"),
+)
+MU_NAMES = tuple(v.name for v in MU_PARAMETERS)
+
+
+@dataclass(frozen=True)
+class PlantMu:
+    """The identified plant parameters, in the units of `MU_PARAMETERS`."""
+
+    it_design_load: float
+    airflow_per_it_kw: float
+    thermal_capacity: float
+    inlet_sensitivity: float
+    idle_fraction: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {k: float(v) for k, v in asdict(self).items()}
+
+    def server_units(self, peak_kw_per_server: float) -> float:
+        """The committed artefacts' mu: installed servers of `peak_kw_per_server` each."""
+        return self.it_design_load / peak_kw_per_server
+
+
+def inlet_sensitivity_of(scene: Scene) -> float:
+    """The scene's IT-power inlet sensitivity in %/K (0 for scenes without that physics)."""
+    return 100.0 * float(scene.rack.get("inlet_sensitivity", 0.0))
+
+
+def mu_of_scene(scene: Scene, server_units: float | None = None) -> PlantMu:
+    """The true mu of a scene with `server_units` installed (default: the scene's own count)."""
+    n = scene.server_units if server_units is None else float(server_units)
+    peak = float(scene.rack["server_peak_power"])
+    load = n * peak
+    r = scene.room
+    c_air = r["air_volume"] * AIR_DENSITY * 1.006 * r["air_capacity_multiplier"] / 1000.0
+    return PlantMu(
+        it_design_load=load,
+        airflow_per_it_kw=float(scene.acu["design_airflow"]) / load,
+        thermal_capacity=c_air + float(r["mass_heat_capacity"]),
+        inlet_sensitivity=inlet_sensitivity_of(scene),
+        idle_fraction=float(scene.rack["server_idle_power"]) / peak,
+    )
+
+
+def mu_from_server_units(scene: Scene, server_units: float) -> PlantMu:
+    """The documented mapping for clients that still post ``server_units``: the scene's sizing otherwise."""
+    return mu_of_scene(scene, server_units)
+
+
+def check_mu(values: Mapping[str, float]) -> PlantMu:
+    """Validate a mu mapping by name and physical range; the error names the parameter."""
+    missing = [n for n in MU_NAMES if n not in values]
+    unknown = sorted(set(values) - set(MU_NAMES))
+    if missing or unknown:
+        raise ValueError(f"mu must have exactly {list(MU_NAMES)}; missing {missing}, unknown {unknown}")
+    for v in MU_PARAMETERS:
+        x = float(values[v.name])
+        if not v.low <= x <= v.high:
+            raise ValueError(f"mu.{v.name}={x:g} {v.unit} outside the physical range [{v.low:g}, {v.high:g}]")
+    return PlantMu(**{n: float(values[n]) for n in MU_NAMES})
