@@ -4,6 +4,8 @@
 - `python -m plant demo`: the closed-loop demo (starts the service, runs a scenario with DCoPilot and with
   the retraining baseline, prints the phase summary, writes a report folder).
 - `python -m plant emulate --url ...`: the BMS emulator against a running service (docker-compose).
+- `python -m plant identify --trend-log FILE --points POINTS.yaml --family a`: mu from a BMS trend log.
+- `python -m plant trendlog --out FILE`: a 14-day trend log of a (perturbed) scene, for identification tests.
 """
 
 from __future__ import annotations
@@ -37,6 +39,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     emu.add_argument("--mode", choices=("dcopilot", "retrain"), default="dcopilot")
     emu.add_argument("--wait-s", type=float, default=120.0, help="how long to wait for /readyz")
     emu.add_argument("--repeat", action="store_true", help="run the scenario again and again (compose)")
+    ident = sub.add_parser("identify", help="identify mu from a BMS trend log; write a calibrated scene")
+    ident.add_argument("--trend-log", type=Path, required=True, help="CSV or Parquet export of the BMS")
+    ident.add_argument("--points", type=Path, required=True, help="point map YAML (column and unit per point)")
+    ident.add_argument("--family", choices=list("abcde"), required=True)
+    ident.add_argument("--out", type=Path, default=None, help="write the calibrated scene YAML here")
+    ident.add_argument("--holdout-days", type=int, default=4, help="last days kept out of the fit")
+    ident.add_argument("--bootstrap", type=int, default=16, help="day-bootstrap refits for the spread")
+    tlog = sub.add_parser("trendlog", help="write a BMS-style trend log of the plant (PI + PRBS excitation)")
+    tlog.add_argument("--out", type=Path, required=True, help="CSV path; POINTS.yaml is written beside it")
+    tlog.add_argument("--family", choices=list("abcde"), default="a")
+    tlog.add_argument("--scene", default=None, help="scene name or YAML path (default: the family's)")
+    tlog.add_argument("--server-units", type=float, default=120.0)
+    tlog.add_argument("--days", type=float, default=14.0)
+    tlog.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     logging.getLogger("httpx").setLevel(logging.WARNING)
@@ -53,6 +69,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         from plant.bms.demo import run_emulator
 
         return run_emulator(args)
+    elif args.command == "identify":
+        from plant.identify.cli import run_identify
+
+        return run_identify(args.trend_log, args.points, args.family, args.out, args.holdout_days,
+                            args.bootstrap)  # fmt: skip
+    elif args.command == "trendlog":
+        from plant.identify.cli import run_trendlog
+
+        return run_trendlog(args.out, args.family, args.scene, args.server_units, args.days, args.seed)
     return 0
 
 

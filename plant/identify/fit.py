@@ -50,14 +50,34 @@ class Identification:
 
 
 # --- chunks -------------------------------------------------------------------------------------------------
+def _fill_short(x: np.ndarray, t: np.ndarray, max_gap_s: float) -> np.ndarray:
+    """Linear interpolation across runs of missing cells no longer than `max_gap_s` (a BMS data clean-up)."""
+    y = x.copy()
+    bad = ~np.isfinite(y)
+    if not bad.any() or bad.all():
+        return y
+    good = np.flatnonzero(~bad)
+    idx = np.flatnonzero(bad)
+    left = np.searchsorted(good, idx) - 1
+    ok = (left >= 0) & (left + 1 < good.size)
+    li, ri = good[np.clip(left, 0, good.size - 1)], good[np.clip(left + 1, 0, good.size - 1)]
+    ok &= (t[ri] - t[li]) <= max_gap_s
+    w = np.where(ok, (t[idx] - t[li]) / np.maximum(t[ri] - t[li], 1e-9), 0.0)
+    y[idx[ok]] = (x[li] + w * (x[ri] - x[li]))[ok]
+    return y
+
+
+INPUTS = ("supply_air_temperature", "airflow", "it_power", "outdoor_dry_bulb")
+FILL_S = 3600.0  # input cells missing for up to an hour are interpolated
+
+
 def _chunks(log: TrendLog, days: np.ndarray, use: set[int]) -> tuple[Inputs, np.ndarray]:
-    """Contiguous runs of complete rows within each day in `use`, padded into an Inputs batch, and the
-    day of each run."""
-    need = [log.values[n] for n in ROOM_INPUTS]
-    fan = log.values.get("crac_fan_power")
-    ok = np.all([np.isfinite(v) for v in need], axis=0)
-    if fan is not None:
-        ok &= np.isfinite(fan)
+    """Contiguous runs of rows within each day in `use`, padded into an Inputs batch, and the day of each
+    run. Short input blanks are interpolated; a missing zone temperature only drops that residual."""
+    names = INPUTS + (("crac_fan_power",) if "crac_fan_power" in log.values else ())
+    filled = {n: _fill_short(log.values[n], log.time, FILL_S) for n in names}
+    ok = np.all([np.isfinite(filled[n]) for n in names], axis=0)
+    tz = log.values["zone_air_temperature"]
     gap = 2.5 * log.period_s
     runs: list[tuple[int, int]] = []
     start = None
@@ -67,7 +87,7 @@ def _chunks(log: TrendLog, days: np.ndarray, use: set[int]) -> tuple[Inputs, np.
             if i - start >= 8:
                 runs.append((start, i))
             start = None
-        if start is None and ok[i] and int(days[i]) in use:
+        if start is None and ok[i] and np.isfinite(tz[i]) and int(days[i]) in use:
             start = i
     if start is not None and log.time.size - start >= 8:
         runs.append((start, log.time.size))
@@ -90,12 +110,12 @@ def _chunks(log: TrendLog, days: np.ndarray, use: set[int]) -> tuple[Inputs, np.
     dt[~valid] = log.period_s
     inputs = Inputs(
         dt=dt,
-        t_supply=pad(log.values["supply_air_temperature"]),
-        flow=pad(log.values["airflow"]),
-        p_it=pad(log.values["it_power"]),
-        t_out=pad(log.values["outdoor_dry_bulb"]),
-        p_fan=pad(fan) if fan is not None else None,
-        t_zone=pad(log.values["zone_air_temperature"]),
+        t_supply=pad(filled["supply_air_temperature"]),
+        flow=pad(filled["airflow"]),
+        p_it=pad(filled["it_power"]),
+        t_out=pad(filled["outdoor_dry_bulb"]),
+        p_fan=pad(filled["crac_fan_power"]) if "crac_fan_power" in filled else None,
+        t_zone=pad(tz),
         valid=valid,
         absolute=log.airflow_absolute,
     )
@@ -121,7 +141,7 @@ def _room_fit(x: Inputs, p0: RoomParams, free: tuple[str, ...]) -> RoomParams:
 
     def resid(z: np.ndarray) -> np.ndarray:
         sim = simulate(params(z), x)
-        r = (sim - x.t_zone)[:, 1:][x.valid[:, 1:]]
+        r = (sim - x.t_zone)[:, 1:][x.valid[:, 1:] & np.isfinite(x.t_zone[:, 1:])]
         return np.nan_to_num(r, nan=10.0)
 
     sol = least_squares(resid, z0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-4, max_nfev=200)
@@ -272,15 +292,14 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         identified.update(it_design_load=False, idle_fraction=False, inlet_sensitivity=False)
     sim = simulate(room, x_hold)
     rmse = []
-    for r in range(sim.shape[0]):
-        v = x_hold.valid[r, 1:]
-        if v.sum() * log.period_s >= 0.9 * DAY_S:
-            rmse.append(float(np.sqrt(np.mean((sim[r, 1:][v] - x_hold.t_zone[r, 1:][v]) ** 2))))
-    if not rmse:
-        notes.append("no held-out day has a full 24 h run without gaps: free-run RMSE over shorter runs")
+    for full in (True, False):
         for r in range(sim.shape[0]):
-            v = x_hold.valid[r, 1:]
-            rmse.append(float(np.sqrt(np.mean((sim[r, 1:][v] - x_hold.t_zone[r, 1:][v]) ** 2))))
+            v = x_hold.valid[r, 1:] & np.isfinite(x_hold.t_zone[r, 1:])
+            if not full or x_hold.dt[r, 1:][x_hold.valid[r, 1:]].sum() >= 0.95 * DAY_S - log.period_s:
+                rmse.append(float(np.sqrt(np.mean((sim[r, 1:][v] - x_hold.t_zone[r, 1:][v]) ** 2))))
+        if rmse:
+            break
+        notes.append("no held-out day has a 24-h run without a gap: free-run RMSE over the shorter runs")
     pred = it_power_model(it, util, tsa) if util is not None else np.full_like(tsa, it[0])
     okp = np.isfinite(pred) & np.isfinite(log.values["it_power"]) & np.isin(days, hold)
     it_rmse = float(np.sqrt(np.mean((pred[okp] - log.values["it_power"][okp]) ** 2))) if okp.any() else math.nan

@@ -1,0 +1,88 @@
+"""Output of an identification: the printed mu table and the calibrated scene YAML."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from plant.identify.fit import Identification
+from plant.identify.parameters import MU_PARAMETERS, PlantMu
+from plant.scene import SCENE_DIR, Scene, parse_scene
+
+
+def format_identification(ident: Identification, truth: PlantMu | None = None) -> str:
+    """mu with its day-bootstrap spread and 90 % range, then the held-out free-run fit error."""
+    head = f"{'parameter':<20} {'unit':>8} {'estimate':>10} {'+- (1 sd)':>10} {'90 % range':>21}"
+    if truth is not None:
+        head += f" {'truth':>10} {'error':>8}"
+    lines = [head, "-" * len(head)]
+    est, tru = ident.mu.as_dict(), truth.as_dict() if truth else {}
+    for v in MU_PARAMETERS:
+        x = est[v.name]
+        if not ident.identified[v.name]:
+            line = f"{v.name:<20} {v.unit:>8} {x:>10.4g} {'not identifiable':>32}"
+        else:
+            lo, hi = ident.interval[v.name]
+            line = f"{v.name:<20} {v.unit:>8} {x:>10.4g} {ident.spread[v.name]:>10.3g} {f'[{lo:.4g}, {hi:.4g}]':>21}"
+        if truth is not None:
+            t = tru[v.name]
+            err = f"{100 * (x - t) / t:+.1f}%" if abs(t) > 1e-9 else f"{x - t:+.3g}"
+            line += f" {t:>10.4g} {err:>8}"
+        lines.append(line)
+    r = np.array(ident.holdout_rmse)
+    lines.append("")
+    lines.append(
+        f"24-h free-run zone-temperature RMSE on {r.size} held-out day(s) {ident.holdout_days}: "
+        f"mean {r.mean():.3f} C, worst {r.max():.3f} C; IT power model RMSE {ident.it_rmse_kw:.2f} kW"
+    )
+    room = ident.room
+    lines.append(
+        f"room (nuisance): design airflow {room.m_design:.2f} kg/s, mass {room.c_mass / 1000:.1f} MJ/K, "
+        f"mass-air conductance {room.k_mass:.1f} kW/K, envelope {room.g_env:.2f} kW/K, fan {room.fan_kw:.1f} kW"
+    )
+    lines += [f"note: {n}" for n in ident.notes]
+    return "\n".join(lines)
+
+
+def _set(node: dict[str, Any], key: str, value: float) -> None:
+    node[key] = {"value": float(round(value, 6)), "unit": node[key]["unit"]}
+
+
+def calibrated_doc(ident: Identification, template: str, source: str) -> dict[str, Any]:
+    """The template scene's YAML document with the identified parameters written in."""
+    doc = yaml.safe_load((SCENE_DIR / f"{template}.yaml").read_text())
+    room = doc["building"]["rooms"][0]
+    rack, acu = room["racks"][0], room["acus"][0]
+    peak = float(rack["server_peak_power"]["value"])
+    count = float(rack["count"]["value"])
+    mu, r = ident.mu, ident.room
+    _set(rack, "servers_per_rack", mu.it_design_load / (peak * count))
+    if math.isfinite(mu.idle_fraction):
+        _set(rack, "server_idle_power", mu.idle_fraction * peak)
+    if "inlet_sensitivity" in rack and math.isfinite(mu.inlet_sensitivity):
+        _set(rack, "inlet_sensitivity", mu.inlet_sensitivity / 100.0)
+    _set(acu, "design_airflow", r.m_design)
+    _set(acu, "design_fan_power", max(r.fan_kw, 0.1))
+    _set(room, "mass_heat_capacity", r.c_mass / 1000.0)
+    _set(room, "mass_air_conductance", r.k_mass)
+    m_oa = float(room["outdoor_air_flow"]["value"])
+    _set(room, "envelope_ua", max(0.0, r.g_env - m_oa * 1.006))
+    doc["building"]["name"] = f"{doc['building'].get('name', template)} (calibrated from {Path(source).name})"
+    return doc
+
+
+def write_scene(ident: Identification, template: str, source: str, out: Path) -> Scene:
+    """Write the calibrated scene (validated by the scene loader first) and return it."""
+    doc = calibrated_doc(ident, template, source)
+    scene = parse_scene(doc, str(out))
+    header = (
+        f"# Calibrated by `python -m plant identify` from {Path(source).name}; template scene {template}.\n"
+        "# mu: " + ", ".join(f"{k}={v:.4g}" for k, v in ident.mu.as_dict().items()) + "\n"
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(header + yaml.safe_dump(doc, sort_keys=False))
+    return scene
