@@ -32,6 +32,7 @@ class FitOptions:
     seed: int = 0
     min_supply_std_c: float = 0.3  # below this the thermal response is not excited
     min_util_std: float = 0.02
+    max_lag: int = 2  # zone-sensor lags tried, in samples
 
 
 @dataclass
@@ -148,6 +149,25 @@ def _room_fit(x: Inputs, p0: RoomParams, free: tuple[str, ...]) -> RoomParams:
     return params(sol.x)
 
 
+def _shifted(log: TrendLog, lag: int) -> TrendLog:
+    """The log with the zone temperature moved `lag` rows earlier (undoing a lagging sensor)."""
+    tz = np.full_like(log.values["zone_air_temperature"], np.nan)
+    tz[: tz.size - lag] = log.values["zone_air_temperature"][lag:]
+    return replace(log, values={**log.values, "zone_air_temperature": tz})
+
+
+def _sensor_lag(log: TrendLog, days: np.ndarray, train: set[int], p0: RoomParams, free: tuple[str, ...],
+                max_lag: int) -> int:  # fmt: skip
+    """The zone-sensor lag (samples) whose room fit explains the training days best."""
+    costs = []
+    for lag in range(max_lag + 1):
+        x, _ = _chunks(_shifted(log, lag) if lag else log, days, train)
+        p = _room_fit(x, p0, free)
+        r = (simulate(p, x) - x.t_zone)[:, 1:][x.valid[:, 1:] & np.isfinite(x.t_zone[:, 1:])]
+        costs.append(float(np.sqrt(np.mean(r**2))))
+    return int(np.argmin(costs))
+
+
 def _it_fit(p: np.ndarray, u: np.ndarray | None, t_in: np.ndarray, d0: float) -> np.ndarray:
     if u is None:
         return np.array([np.percentile(p, 99), math.nan, math.nan])
@@ -155,7 +175,7 @@ def _it_fit(p: np.ndarray, u: np.ndarray | None, t_in: np.ndarray, d0: float) ->
     def resid(th: np.ndarray) -> np.ndarray:
         return (it_power_model(th, u, t_in) - p) / d0
 
-    sol = least_squares(resid, np.array([d0, 0.4, 0.01]), bounds=([1e-3, 0.0, 0.0], [1e6, 0.95, 0.2]))
+    sol = least_squares(resid, np.array([d0, 0.4, 0.01]), bounds=([1e-3, 0.0, -0.05], [1e6, 0.95, 0.3]))
     return sol.x
 
 
@@ -244,17 +264,22 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
             free.append("fan_kw")
         else:
             notes.append("constant airflow and no crac_fan_power point: fan heat kept at the template's")
+    lag = _sensor_lag(log, days, set(train), p0, tuple(free), opts.max_lag)
+    if lag:
+        notes.append(f"zone temperature sensor lags the inputs by {lag} sample(s): fitted with that lag")
+        log = _shifted(log, lag)
     x_train, _ = _chunks(log, days, set(train))
     x_hold, _ = _chunks(log, days, set(hold))
 
     def it_fit(sel: np.ndarray) -> np.ndarray:
-        ok = sel & np.isfinite(log.values["it_power"]) & np.isfinite(tsa)
+        ok = sel & np.isfinite(log.values["it_power"]) & np.isfinite(t_inlet)
         u = None if util is None else util
         if u is not None:
             ok &= np.isfinite(u)
         d0 = float(scene.server_units * scene.rack["server_peak_power"])
-        return _it_fit(log.values["it_power"][ok], None if u is None else u[ok], tsa[ok], d0)
+        return _it_fit(log.values["it_power"][ok], None if u is None else u[ok], t_inlet[ok], d0)
 
+    t_inlet = log.values["zone_air_temperature"]
     it = it_fit(mask_train)
     room = _room_fit(x_train, p0, tuple(free))
     mu = _mu(room, it)
@@ -300,7 +325,7 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         if rmse:
             break
         notes.append("no held-out day has a 24-h run without a gap: free-run RMSE over the shorter runs")
-    pred = it_power_model(it, util, tsa) if util is not None else np.full_like(tsa, it[0])
+    pred = it_power_model(it, util, t_inlet) if util is not None else np.full_like(tsa, it[0])
     okp = np.isfinite(pred) & np.isfinite(log.values["it_power"]) & np.isin(days, hold)
     it_rmse = float(np.sqrt(np.mean((pred[okp] - log.values["it_power"][okp]) ** 2))) if okp.any() else math.nan
     return Identification(

@@ -11,8 +11,10 @@ constant (~30 s) is far below a 15-minute sample, so C_a and f stay at the templ
 log pins down is the airflow scale, the mass capacity and conductance, the envelope conductance and, when
 the fan power is not logged, the fan's design power (its heat is P_fan = P_design x speed^3).
 
-The IT power model is fitted separately from its own measurements:
-P_IT = D (phi + (1 - phi) u) (1 + s (T_supply - T_ref)).
+The IT power model is fitted separately from its own measurements. Servers breathe the room air, so their
+inlet is the zone air temperature:  P_IT = D (phi + (1 - phi) u) (1 + s (T_zone - T_0)), with D, phi and s
+stated at the reference inlet T_0 = `INLET_REFERENCE_C` (a leakage or fan threshold below the operating
+range cannot be located from data that never cross it, so mu is stated where the data are).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import numpy as np
 
 from plant.identify.parameters import CP_SUPPLY_AIR
 
-INLET_REFERENCE_C = 18.0  # C: the server inlet temperature at which the IT design load is stated
+INLET_REFERENCE_C = 24.0  # C: the server inlet at which mu's IT design load, idle floor and slope are stated
 
 
 @dataclass(frozen=True)
