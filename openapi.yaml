@@ -2289,6 +2289,18 @@ components:
           - type: 'null'
           title: Mu Estimate
           description: server_units estimated over the window
+        mu_estimate_stderr:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Mu Estimate Stderr
+          description: standard error of that estimate (units)
+        mu_estimate_status:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Mu Estimate Status
+          description: ok | uncertain | outside_envelope (flagged; only the envelope edge is used) | ratio_model
         mu_active:
           anyOf:
           - type: number
@@ -2414,6 +2426,20 @@ components:
           - type: 'null'
           title: Mu Estimate
           description: latest telemetry estimate of server_units
+        mu_estimate_stderr:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Mu Estimate Stderr
+          description: standard error of the estimate (server units)
+        mu_estimate_status:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Mu Estimate Status
+          description: 'ok | uncertain (a difference within its error) | outside_envelope (flagged: only
+            the envelope edge is used) | ratio_model (too little utilisation spread: the artefact''s power
+            model)'
         mu_estimate_at:
           anyOf:
           - type: string

@@ -41,7 +41,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     emu.add_argument("--repeat", action="store_true", help="run the scenario again and again (compose)")
     ident = sub.add_parser("identify", help="identify mu from a BMS trend log; write a calibrated scene")
     ident.add_argument("--trend-log", type=Path, required=True, help="CSV or Parquet export of the BMS")
-    ident.add_argument("--points", type=Path, required=True, help="point map YAML (column and unit per point)")
+    ident.add_argument(
+        "--points", type=Path, required=True, help="point map YAML (column and unit per point)"
+    )
     ident.add_argument("--family", choices=list("abcde"), required=True)
     ident.add_argument("--out", type=Path, default=None, help="write the calibrated scene YAML here")
     ident.add_argument("--holdout-days", type=int, default=4, help="last days kept out of the fit")

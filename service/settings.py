@@ -93,9 +93,15 @@ class Settings(BaseSettings):
     # telemetry -------------------------------------------------------------------------------------------
     telemetry_auto_regenerate: bool = Field(True, description="sustained mu change -> new policy")
     mu_change_threshold: float = Field(3.0, gt=0, description="server units")
+    mu_change_z: float = Field(
+        3.0, ge=0, description="a change must also exceed this many standard errors of the estimate"
+    )
     mu_sustain_minutes: float = Field(30.0, ge=0, description="of sample time the change must persist")
+    mu_min_dwell_minutes: float = Field(
+        360.0, ge=0, description="sample time between two telemetry regenerations (at most 4 a day)"
+    )
     mu_window_minutes: float = Field(
-        60.0, gt=0, description="sliding window (sample time) of the ratio estimator"
+        1440.0, gt=0, description="longest sliding window (sample time) of the design-load estimator"
     )
     telemetry_bucket_s: float = Field(300.0, gt=0, description="aggregation bucket of stored telemetry")
 

@@ -21,7 +21,9 @@ def run_identify(
     fs = get_family(family)
     try:
         log = read_trend_log(trend_log, load_point_map(points))
-        ident = identify(log, load_scene(fs.scene), FitOptions(holdout_days=holdout_days, bootstrap=bootstrap))
+        ident = identify(
+            log, load_scene(fs.scene), FitOptions(holdout_days=holdout_days, bootstrap=bootstrap)
+        )
     except TrendLogError as exc:
         print(f"identify: refused: {exc}", file=sys.stderr)
         return 2
@@ -42,7 +44,9 @@ def _peak(scene: str) -> float:
     return float(load_scene(scene).rack["server_peak_power"])
 
 
-def run_trendlog(out: Path, family: str, scene: str | None, server_units: float, days: float, seed: int) -> int:
+def run_trendlog(
+    out: Path, family: str, scene: str | None, server_units: float, days: float, seed: int
+) -> int:
     """Simulate and write a trend log plus its point map; print the scene's true mu."""
     sc = load_scene(scene or get_family(family).scene)
     series = simulate_log(family, sc, server_units, days=days, seed=seed)

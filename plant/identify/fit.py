@@ -93,7 +93,9 @@ def _chunks(log: TrendLog, days: np.ndarray, use: set[int]) -> tuple[Inputs, np.
     if start is not None and log.time.size - start >= 8:
         runs.append((start, log.time.size))
     if not runs:
-        raise TrendLogError("zone_air_temperature", "no contiguous run of >= 8 complete samples in these days")
+        raise TrendLogError(
+            "zone_air_temperature", "no contiguous run of >= 8 complete samples in these days"
+        )
     width = max(b - a for a, b in runs)
 
     def pad(v: np.ndarray) -> np.ndarray:
@@ -327,7 +329,9 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         notes.append("no held-out day has a 24-h run without a gap: free-run RMSE over the shorter runs")
     pred = it_power_model(it, util, t_inlet) if util is not None else np.full_like(tsa, it[0])
     okp = np.isfinite(pred) & np.isfinite(log.values["it_power"]) & np.isin(days, hold)
-    it_rmse = float(np.sqrt(np.mean((pred[okp] - log.values["it_power"][okp]) ** 2))) if okp.any() else math.nan
+    it_rmse = (
+        float(np.sqrt(np.mean((pred[okp] - log.values["it_power"][okp]) ** 2))) if okp.any() else math.nan
+    )
     return Identification(
         mu=mu, spread=spread, interval=interval, identified=identified, room=room,
         it_theta=(float(it[0]), float(it[1]), float(it[2])), train_days=train, holdout_days=hold,
@@ -337,7 +341,7 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
 
 def _repeat(x: Inputs, rep: np.ndarray) -> Inputs:
     idx = np.repeat(np.arange(x.dt.shape[0]), rep)
-    take = (lambda a: None if a is None else a[idx])  # noqa: E731
+    take = lambda a: None if a is None else a[idx]  # noqa: E731
     return Inputs(
         dt=x.dt[idx], t_supply=x.t_supply[idx], flow=x.flow[idx], p_it=x.p_it[idx], t_out=x.t_out[idx],
         p_fan=take(x.p_fan), t_zone=x.t_zone[idx], valid=x.valid[idx], absolute=x.absolute,

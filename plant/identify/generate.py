@@ -72,7 +72,7 @@ def simulate_log(
     days: float = 14.0,
     seed: int = 0,
     start_day: int = 160,
-    excitation: Excitation | None = Excitation(),  # noqa: B008 - frozen
+    excitation: Excitation | None = Excitation(),
 ) -> dict[str, np.ndarray]:
     """Run the plant; returns the true series (plant units) by quantity plus `time` (epoch s, row end)."""
     fs = get_family(family)
@@ -135,7 +135,11 @@ def write_log(series: dict[str, np.ndarray], path: Path, seed: int = 0, gaps: in
             row: list[Any] = [stamp.replace("+00:00", "Z")]
             for j, (q, (_, unit)) in enumerate(COLUMNS.items()):
                 x = float(series[q][i])
-                if noise and q != "supply_air_temperature_setpoint" and ("temperature" in q or "outdoor" in q):
+                if (
+                    noise
+                    and q != "supply_air_temperature_setpoint"
+                    and ("temperature" in q or "outdoor" in q)
+                ):
                     x += float(rng.normal(0.0, 0.03))
                 elif noise and q in ("it_power", "hvac_power"):
                     x *= 1.0 + float(rng.normal(0.0, 0.003))  # revenue-grade meter, 0.3 %

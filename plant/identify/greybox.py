@@ -73,14 +73,20 @@ def _expm2(a11, a12, a21, a22, h):
 def _terms(p: RoomParams, x: Inputs, j: int):
     m = x.flow[:, j] if x.absolute else x.flow[:, j] * p.m_design
     g_sup = m * CP_SUPPLY_AIR
-    fan = x.p_fan[:, j] if x.p_fan is not None else p.fan_kw * (x.flow[:, j] if not x.absolute else m / p.m_design) ** 3
+    fan = (
+        x.p_fan[:, j]
+        if x.p_fan is not None
+        else p.fan_kw * (x.flow[:, j] if not x.absolute else m / p.m_design) ** 3
+    )
     return g_sup, fan
 
 
 def mass_temperature(p: RoomParams, x: Inputs, j: int, t_air: np.ndarray) -> np.ndarray:
     """The mass temperature for which the air node is in quasi-steady state at `t_air` (chunk starts)."""
     g_sup, fan = _terms(p, x, j)
-    net = g_sup * (t_air - x.t_supply[:, j]) + p.g_env * (t_air - x.t_out[:, j]) - p.f_air * x.p_it[:, j] - fan
+    net = (
+        g_sup * (t_air - x.t_supply[:, j]) + p.g_env * (t_air - x.t_out[:, j]) - p.f_air * x.p_it[:, j] - fan
+    )
     return t_air + net / p.k_mass
 
 

@@ -166,7 +166,9 @@ def _unit_hint(q: Quantity, unit: str, raw: np.ndarray) -> str:
     """A guess at the unit the values are really in, for the wrong-unit message ('' if none fits)."""
     med = float(np.nanmedian(raw))
     for other in UNITS[q.kind]:
-        if other == unit or (q.kind == AIRFLOW and (other in ("kg/s", "m3/s", "cfm")) != (unit in ("kg/s", "m3/s", "cfm"))):
+        if other == unit or (
+            q.kind == AIRFLOW and (other in ("kg/s", "m3/s", "cfm")) != (unit in ("kg/s", "m3/s", "cfm"))
+        ):
             continue
         y = float(np.nanmedian(_convert(q, other, np.array([med]))))
         if q.low <= y <= q.high:
@@ -184,7 +186,9 @@ def load_point_map(path: str | Path) -> dict[str, Any]:
     except yaml.YAMLError as exc:
         raise TrendLogError("points", f"{p}: invalid YAML ({exc})") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("points"), dict):
-        raise TrendLogError("points", f"{p}: expected a mapping with 'points: {{quantity: {{column, unit}}}}'")
+        raise TrendLogError(
+            "points", f"{p}: expected a mapping with 'points: {{quantity: {{column, unit}}}}'"
+        )
     unknown = sorted(set(doc["points"]) - set(QUANTITIES))
     if unknown:
         raise TrendLogError(unknown[0], f"unknown quantity in {p}; known quantities {sorted(QUANTITIES)}")
@@ -209,13 +213,17 @@ def read_trend_log(path: str | Path, point_map: Mapping[str, Any]) -> TrendLog:
     try:
         t = np.array([_timestamp(v) for v in raw_t], dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise TrendLogError("timestamp", f"column {ts_col!r}: not ISO 8601 or epoch seconds ({exc})") from None
+        raise TrendLogError(
+            "timestamp", f"column {ts_col!r}: not ISO 8601 or epoch seconds ({exc})"
+        ) from None
     points = point_map["points"]
     missing = [n for n, q in QUANTITIES.items() if q.required and n not in points]
     if missing:
         raise TrendLogError(missing[0], f"missing from the point map: {QUANTITIES[missing[0]].description}")
     if "outdoor_wet_bulb" not in points and "outdoor_relative_humidity" not in points:
-        raise TrendLogError("outdoor_wet_bulb", "missing from the point map (give it or outdoor_relative_humidity)")
+        raise TrendLogError(
+            "outdoor_wet_bulb", "missing from the point map (give it or outdoor_relative_humidity)"
+        )
     order = np.argsort(t, kind="stable")
     t = t[order]
     keep = np.concatenate([[True], np.diff(t) > 0])

@@ -87,6 +87,10 @@ class Zone(Base):
     mu_estimate: Mapped[float | None] = mapped_column(Float, nullable=True)
     mu_estimate_time: Mapped[float | None] = mapped_column(Float, nullable=True)
     mu_pending_since: Mapped[float | None] = mapped_column(Float, nullable=True)
+    mu_estimate_stderr: Mapped[float | None] = mapped_column(Float, nullable=True)
+    # ok | uncertain | outside_envelope | ratio_model (service.telemetry.service.STATUSES)
+    mu_estimate_status: Mapped[str | None] = mapped_column(String(32), nullable=True)
+    mu_regenerated_at: Mapped[float | None] = mapped_column(Float, nullable=True)  # last telemetry revision
 
 
 class Policy(Base):

@@ -1,24 +1,49 @@
-"""The mu estimator: installed server units from IT power and utilisation (ratio-of-sums).
+"""The mu estimator: the zone's IT design load (-> installed server units) from IT power telemetry.
 
-The artefact's ``mu_estimator`` (``kind: linear_power``) states the server power model
-``P_IT = n (P_idle + (P_peak - P_idle) u)``. Over a sliding window of sample time the service estimates
+Real servers do not follow the artefact's power model exactly: a site may have no idle floor (power nearly
+proportional to utilisation) and power that rises with the inlet (zone air) temperature. A ratio of power to
+the modelled per-unit power then swings with the utilisation (98..144 around a true 120 was measured). This
+estimator instead fits, over a window of stored buckets, the line
 
-    n_hat = sum_i P_IT,i / sum_i (P_idle + (P_peak - P_idle) u_i)
+    P_IT = a + b u + c (T_zone - mean T_zone)          (weighted least squares on bucket means)
 
-the least-squares-optimal ratio estimator for multiplicative noise, exact for noise-free samples and
-computable from per-bucket sums (which is all the registry stores). The window is
-``DCOPILOT_MU_WINDOW_MINUTES``.
+and reports the design load D = a + b (the power at full utilisation at the window's inlet temperature), so
+the idle floor and the inlet slope are identified rather than assumed. ``server_units = D / peak kW per unit``
+(the artefact's ``mu_estimator.peak_kw_per_unit``), which is exact for plants that do follow the model.
+
+Confidence: the standard error of D from the fit's residuals, inflated for serially correlated buckets (one
+independent bucket per `INDEPENDENT_S` of sample time). Windows: three nested windows ending now (1/24, 1/4
+and all of ``DCOPILOT_MU_WINDOW_MINUTES``); the estimate is the longest window that agrees with every
+shorter one, so a stationary plant gets the long, quiet window and a real change (servers installed) is
+seen within the short one. Without enough utilisation spread in any window, the artefact's ratio model is
+used and the status says so. Pure numpy: the service imports neither plant nor offline.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
+
+INDEPENDENT_S = 3600.0  # one statistically independent bucket per hour of sample time
+MIN_BUCKETS = 8
+MIN_UTIL_STD = 0.03  # below this spread the line through (u, P) cannot be extrapolated to u = 1
+WINDOW_FRACTIONS = (1.0 / 24.0, 0.25, 1.0)
+AGREE_Z = 3.0
+# The ratio model cannot see its own misfit (a proportional plant at night reads ~65 % of its size), so a
+# change it reports must persist a whole day before it regenerates; by then the regression usually has it.
+RATIO_SUSTAIN_S = 86400.0
 
 
 class PowerModel:
+    """The artefact's per-unit server power model (``mu_estimator`` section, ``kind: linear_power``)."""
+
     def __init__(self, idle_kw_per_unit: float, peak_kw_per_unit: float) -> None:
-        self.idle, self.delta = float(idle_kw_per_unit), float(peak_kw_per_unit) - float(idle_kw_per_unit)
+        self.idle, self.peak = float(idle_kw_per_unit), float(peak_kw_per_unit)
+        self.delta = self.peak - self.idle
 
     @classmethod
     def from_manifest(cls, section: Mapping[str, Any] | None) -> PowerModel | None:
@@ -30,14 +55,150 @@ class PowerModel:
         return self.idle + self.delta * utilisation
 
 
-def window_estimate(
-    buckets: Iterable[tuple[float, float, float]], t_end: float, window_s: float
-) -> float | None:
-    """``buckets``: (bucket_start, it_power_sum, per_unit_power_sum); buckets starting in
-    [t_end - window, t_end) count."""
-    p = d = 0.0
-    for start, p_sum, d_sum in buckets:
-        if t_end - window_s <= start < t_end:
-            p += p_sum
-            d += d_sum
-    return p / d if d > 1e-9 else None
+@dataclass(frozen=True)
+class Bucket:
+    """Sums of one stored telemetry bucket."""
+
+    start: float
+    n: int
+    it_power_sum: float
+    utilisation_sum: float
+    per_unit_power_sum: float
+    zone_temperature_sum: float | None  # None: the bucket's samples did not all carry a zone temperature
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Server units with a standard error; `status` says how it was obtained."""
+
+    server_units: float
+    stderr: float
+    method: str  # "regression" (idle floor and inlet slope fitted) or "ratio" (the artefact's model)
+    window_s: float
+    n_buckets: int
+    idle_fraction: float | None  # a / (a + b) of the fit
+
+
+def _regression(b: list[Bucket], peak: float) -> Estimate | None:
+    n = np.array([x.n for x in b], dtype=np.float64)
+    p = np.array([x.it_power_sum for x in b]) / n
+    u = np.array([x.utilisation_sum for x in b]) / n
+    if len(b) < MIN_BUCKETS or float(np.sqrt(np.cov(u, aweights=n))) < MIN_UTIL_STD:
+        return None
+    cols = [np.ones_like(u), u]
+    if all(x.zone_temperature_sum is not None for x in b):
+        t = np.array([x.zone_temperature_sum for x in b]) / n
+        if float(np.std(t)) > 0.05:
+            cols.append(t - float(np.average(t, weights=n)))
+    x = np.stack(cols, axis=1)
+    w = n / n.sum()
+    xtwx = x.T @ (x * w[:, None])
+    try:
+        inv = np.linalg.inv(xtwx)
+    except np.linalg.LinAlgError:
+        return None
+    coef = inv @ (x.T @ (w * p))
+    resid = p - x @ coef
+    dof = max(1, len(b) - x.shape[1])
+    s2 = float(np.sum(w * resid**2)) * len(b) / dof
+    span = max(x_.start for x_ in b) - min(x_.start for x_ in b)
+    n_eff = max(2.0, min(float(len(b)), span / INDEPENDENT_S + 1.0))
+    g = np.zeros(x.shape[1])
+    g[:2] = 1.0
+    var = float(g @ inv @ g) * s2 / len(b) * (len(b) / n_eff)
+    design = float(coef[0] + coef[1])
+    if design <= 0:
+        return None
+    return Estimate(
+        server_units=design / peak,
+        stderr=math.sqrt(max(var, 0.0)) / peak,
+        method="regression",
+        window_s=span,
+        n_buckets=len(b),
+        idle_fraction=float(coef[0] / design),
+    )
+
+
+def _ratio(b: list[Bucket]) -> Estimate | None:
+    """The artefact's model: sum of power over sum of modelled per-unit power (needs MIN_BUCKETS too)."""
+    used = [x for x in b if x.per_unit_power_sum > 0]
+    if len(used) < MIN_BUCKETS:
+        return None
+    ratios = np.array([x.it_power_sum / x.per_unit_power_sum for x in used])
+    est = sum(x.it_power_sum for x in used) / sum(x.per_unit_power_sum for x in used)
+    span = max(x.start for x in used) - min(x.start for x in used)
+    n_eff = max(2.0, min(float(len(used)), span / INDEPENDENT_S + 1.0))
+    return Estimate(est, float(np.std(ratios) / math.sqrt(n_eff)), "ratio", span, len(used), None)
+
+
+def estimate(buckets: Iterable[Bucket], t_end: float, window_s: float, model: PowerModel) -> Estimate | None:
+    """The estimate at `t_end` from the buckets starting in [t_end - window, t_end) (None: no data)."""
+    inside = sorted(
+        (x for x in buckets if t_end - window_s <= x.start < t_end and x.n > 0), key=lambda x: x.start
+    )
+    if not inside:
+        return None
+    fits: list[Estimate] = []
+    for frac in WINDOW_FRACTIONS:
+        sel = [x for x in inside if x.start >= t_end - frac * window_s]
+        e = _regression(sel, model.peak)
+        if e is not None:
+            fits.append(e)
+    best: Estimate | None = None
+    for i, e in enumerate(fits):
+        # a longer window must agree with every shorter one and be at least as sure (a change inside it
+        # shows up as a misfit that inflates its error)
+        if all(abs(e.server_units - f.server_units) <= AGREE_Z * math.hypot(e.stderr, f.stderr) + 1.0
+               and e.stderr <= 1.5 * f.stderr + 0.05 for f in fits[:i]):  # fmt: skip
+            best = e
+        else:
+            break
+    return best if best is not None else _ratio(inside)
+
+
+@dataclass(frozen=True)
+class Policy:
+    """When an estimate may replace the active mu (settings ``mu_*``)."""
+
+    threshold: float  # server units
+    z: float  # standard errors
+    sustain_s: float
+    dwell_s: float
+
+
+@dataclass(frozen=True)
+class Decision:
+    status: str  # ok | uncertain | outside_envelope | ratio_model
+    pending_since: float | None
+    regenerate_to: float | None  # the new server_units, or None
+
+
+def decide(
+    est: Estimate,
+    active: float,
+    low: float,
+    high: float,
+    t: float,
+    pending_since: float | None,
+    last_regenerated: float | None,
+    policy: Policy,
+) -> Decision:
+    """Hysteresis and dwell: regenerate only for a change beyond max(threshold, z x stderr) that lasted
+    `sustain_s` (a day for the ratio model) and came at least `dwell_s` after the previous telemetry
+    regeneration. An estimate outside
+    the trained envelope is flagged ``outside_envelope`` and, if sustained, used only as the envelope edge."""
+    x = est.server_units
+    outside = x < low - policy.threshold or x > high + policy.threshold
+    status = "outside_envelope" if outside else ("ratio_model" if est.method == "ratio" else "ok")
+    target = min(max(x, low), high)
+    margin = max(policy.threshold, policy.z * est.stderr)
+    if abs(target - active) <= margin:
+        if status == "ok" and abs(x - active) > policy.threshold:
+            status = "uncertain"  # a difference the estimate is not sure of
+        return Decision(status, None, None)
+    since = t if pending_since is None else pending_since
+    dwell_ok = last_regenerated is None or t - last_regenerated >= policy.dwell_s
+    sustain = policy.sustain_s if est.method == "regression" else max(policy.sustain_s, RATIO_SUSTAIN_S)
+    if t - since >= sustain and dwell_ok:
+        return Decision(status, None, target)
+    return Decision(status, since, None)

@@ -25,6 +25,11 @@ class TelemetryOut(BaseModel):
     zone_id: str
     accepted: int
     mu_estimate: float | None = Field(description="server_units estimated over the window")
+    mu_estimate_stderr: float | None = Field(None, description="standard error of that estimate (units)")
+    mu_estimate_status: str | None = Field(
+        None,
+        description="ok | uncertain | outside_envelope (flagged; only the envelope edge is used) | ratio_model",
+    )
     mu_active: float | None = Field(description="server_units of the active spec")
     pending_since: float | None = Field(description="sample time a sustained change began (epoch s)")
     regenerated: bool = Field(description="a telemetry-driven revision was activated by this post")

@@ -19,7 +19,8 @@ from service.settings import Settings
 from service.specs import repository as specs_repo
 from service.specs import service as specs
 from service.telemetry import repository as repo
-from service.telemetry.estimator import PowerModel, window_estimate
+from service.telemetry.estimator import Bucket, PowerModel, decide, estimate
+from service.telemetry.estimator import Policy as ChangePolicy
 from service.zones import repository as zones_repo
 
 MU = specs.ESTIMATED_MU
@@ -120,7 +121,7 @@ def ingest(
             "pending_since": None,
             "note": f"family {art.family!r} has no mu estimator; samples stored only",
         }
-    revs = _track(session, zone, art, rows, metrics, settings, body.samples, actor)
+    revs = _track(session, zone, art, rows, metrics, settings, body.samples, actor, model)
     session.commit()
     active = specs_repo.by_id(session, zone.active_spec_id)
     if zone.mu_estimate is not None:
@@ -132,9 +133,19 @@ def ingest(
     return {
         **out,
         "mu_estimate": zone.mu_estimate,
+        "mu_estimate_stderr": zone.mu_estimate_stderr,
+        "mu_estimate_status": zone.mu_estimate_status,
         "mu_active": float(active.mu[MU]) if active is not None else None,
         "pending_since": zone.mu_pending_since,
     }
+
+
+def _buckets(rows: dict[float, TelemetryAggregate]) -> list[Bucket]:
+    out = []
+    for r in rows.values():
+        tz = (r.extra_sums or {}).get("zone_air_temperature")
+        out.append(Bucket(r.bucket_start, r.n, r.it_power_sum, r.utilisation_sum, r.per_unit_power_sum, tz))
+    return out
 
 
 def _track(
@@ -146,50 +157,62 @@ def _track(
     settings: Settings,
     samples: list[Any],
     actor: str,
+    model: PowerModel,
 ) -> list[tuple[Any, Any]]:
-    """Walk the bucket ends this post touched in time order; update the estimate and the pending change;
-    activate a telemetry revision once a change has lasted ``mu_sustain_minutes``."""
+    """Walk the bucket ends this post touched in time order; update the estimate (service.telemetry.
+    estimator) and the pending change; activate a telemetry revision when `decide` says so."""
     width, window = settings.telemetry_bucket_s, settings.mu_window_minutes * 60.0
-    sums = [(r.bucket_start, r.it_power_sum, r.per_unit_power_sum) for r in rows.values()]
+    buckets = _buckets(rows)
     t_last = max(s.timestamp for s in samples)
     ends = sorted({math.floor(s.timestamp / width) * width + width for s in samples})
     lo, hi = float(art.mu_low[0]), float(art.mu_high[0])
+    policy = ChangePolicy(settings.mu_change_threshold, settings.mu_change_z, settings.mu_sustain_minutes * 60.0,
+                          settings.mu_min_dwell_minutes * 60.0)  # fmt: skip
     results = []
     for end in ends:
-        est, t = window_estimate(sums, end, window), min(end, t_last)
+        est, t = estimate(buckets, end, window, model), min(end, t_last)
         if est is None:
             continue
         if zone.mu_estimate_time is not None and t < zone.mu_estimate_time:
             continue  # late samples do not roll the estimate back in time
-        zone.mu_estimate, zone.mu_estimate_time = est, t
+        zone.mu_estimate, zone.mu_estimate_time = est.server_units, t
+        zone.mu_estimate_stderr = est.stderr
         active = specs_repo.by_id(session, zone.active_spec_id)
-        if active is None or not (zone.auto_mu and settings.telemetry_auto_regenerate):
+        if active is None:
+            zone.mu_estimate_status, zone.mu_pending_since = None, None
+            continue
+        d = decide(
+            est, float(active.mu[MU]), lo, hi, t, zone.mu_pending_since, zone.mu_regenerated_at, policy
+        )
+        zone.mu_estimate_status = d.status
+        if not (zone.auto_mu and settings.telemetry_auto_regenerate):
             zone.mu_pending_since = None
             continue
-        target = min(max(est, lo), hi)
-        if abs(target - float(active.mu[MU])) <= settings.mu_change_threshold:
-            zone.mu_pending_since = None
+        zone.mu_pending_since = d.pending_since
+        if d.regenerate_to is None:
             continue
-        if zone.mu_pending_since is None:
-            zone.mu_pending_since = t
-        if t - zone.mu_pending_since >= settings.mu_sustain_minutes * 60.0:
-            clipped = "" if target == est else f" (clipped to the trained envelope [{lo:g}, {hi:g}])"
-            reason = (
-                f"telemetry: {MU} estimate {est:.1f}{clipped} differs from the active "
-                f"{float(active.mu[MU]):g} by more than {settings.mu_change_threshold:g} for "
-                f"{(t - zone.mu_pending_since) / 60:.0f} min"
+        clipped = (
+            ""
+            if d.status != "outside_envelope"
+            else f" (outside the trained envelope [{lo:g}, {hi:g}]: its edge is used)"
+        )
+        reason = (
+            f"telemetry: {MU} estimate {est.server_units:.1f} +- {est.stderr:.1f}{clipped} differs from the "
+            f"active {float(active.mu[MU]):g} by more than max({settings.mu_change_threshold:g}, "
+            f"{settings.mu_change_z:g} standard errors), sustained"
+        )
+        zone.mu_regenerated_at = t
+        results.append(
+            specs.activate(
+                session,
+                zone,
+                art,
+                metrics,
+                mu={**active.mu, MU: round(d.regenerate_to, 2)},
+                psi=dict(active.psi),
+                source="telemetry",
+                actor=actor,
+                reason=reason,
             )
-            results.append(
-                specs.activate(
-                    session,
-                    zone,
-                    art,
-                    metrics,
-                    mu={**active.mu, MU: round(target, 2)},
-                    psi=dict(active.psi),
-                    source="telemetry",
-                    actor=actor,
-                    reason=reason,
-                )
-            )
+        )
     return results

@@ -37,6 +37,14 @@ class ZoneOut(BaseModel):
     active_policy_id: str | None
     sla: SlaState
     mu_estimate: float | None = Field(None, description="latest telemetry estimate of server_units")
+    mu_estimate_stderr: float | None = Field(
+        None, description="standard error of the estimate (server units)"
+    )
+    mu_estimate_status: str | None = Field(
+        None,
+        description="ok | uncertain (a difference within its error) | outside_envelope (flagged: only the "
+        "envelope edge is used) | ratio_model (too little utilisation spread: the artefact's power model)",
+    )
     mu_estimate_at: datetime | None = Field(None, description="sample time of that estimate")
     mu_pending_since: datetime | None = Field(None, description="sample time a sustained mu change began")
 

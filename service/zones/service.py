@@ -50,6 +50,8 @@ def zone_view(zone: Zone, active: SpecRevision | None, step: ActionStep | None) 
         "active_policy_id": active.policy_id if active is not None else None,
         "sla": sla_view(step),
         "mu_estimate": zone.mu_estimate,
+        "mu_estimate_stderr": zone.mu_estimate_stderr,
+        "mu_estimate_status": zone.mu_estimate_status,
         "mu_estimate_at": _ts(zone.mu_estimate_time),
         "mu_pending_since": _ts(zone.mu_pending_since),
     }

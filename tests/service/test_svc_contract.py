@@ -159,10 +159,11 @@ def test_telemetry_sustained_change_regenerates(shared_service):
     body = r.json()
     assert r.status_code == 200 and body["accepted"] == 60 and not body["regenerated"]
     assert abs(body["mu_estimate"] - 121.0) < 1e-6  # within the threshold of the active 120
-    # a sustained change: 140 units for 20 min (not yet sustained), then 40 more minutes
+    # a sustained change: 140 units for 20 min (not yet sustained, and mixed with the old hour in every
+    # estimator window, so not yet sure either), then 90 more minutes: sure after 40, sustained 30 later
     r = ic.post("/v1/zones/cz5/telemetry", json={"samples": samples(140.0, t0 + 3600, 20)})
-    assert not r.json()["regenerated"] and r.json()["pending_since"] is not None
-    r = ic.post("/v1/zones/cz5/telemetry", json={"samples": samples(140.0, t0 + 4800, 60)})
+    assert not r.json()["regenerated"]
+    r = ic.post("/v1/zones/cz5/telemetry", json={"samples": samples(140.0, t0 + 4800, 90)})
     body = r.json()
     assert body["regenerated"], body
     spec = body["spec"]
@@ -170,6 +171,7 @@ def test_telemetry_sustained_change_regenerates(shared_service):
     assert spec["psi"] == {"temperature_setpoint": 24.0} and "telemetry" in spec["reason"]
     z = c.get("/v1/zones/cz5").json()
     assert z["active_spec"]["source"] == "telemetry" and abs(z["mu_estimate"] - 140.0) < 1
+    assert z["mu_estimate_status"] == "ok" and 0 <= z["mu_estimate_stderr"] < 1
     # mu omitted in a spec post -> the telemetry estimate
     r = c.post("/v1/zones/cz5/specs", json={"psi": {"temperature_setpoint": 25.0}, "reason": "warmer"})
     assert r.status_code == 201 and abs(r.json()["mu"]["server_units"] - 140.0) < 1

@@ -1,0 +1,122 @@
+"""The telemetry mu estimator and its change policy on plants that do not follow the artefact's model.
+
+The plant of issue 11: server power nearly proportional to utilisation (no idle floor) and rising 6.7 %/K
+with the inlet (zone) temperature, which made the old ratio estimator swing 98..144 around a true 120 and
+regenerate 279 times in 30 days. Samples every 15 minutes, as a BMS posts them, through the same bucket
+sums the service stores.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from service.telemetry.estimator import Bucket, Estimate, Policy, PowerModel, decide, estimate
+
+MODEL = PowerModel(0.5, 1.0)  # the committed artefacts' model: 0.5 kW idle, 1.0 kW peak per unit
+POLICY = Policy(threshold=3.0, z=3.0, sustain_s=1800.0, dwell_s=6 * 3600.0)
+STEP = 900.0
+BUCKET = 300.0
+
+
+def plant_samples(
+    days: float, seed: int, units: float, install_at_day: float | None = None, extra: float = 35.0
+):
+    """(t, it_power kW, utilisation, zone temperature C): diurnal + bursty load, PI-held zone with noise."""
+    rng = np.random.default_rng(seed)
+    n = int(days * 86400 / STEP)
+    t = 1.7e9 + STEP * np.arange(n)
+    hours = (t - t[0]) / 3600.0
+    u = 0.62 + 0.2 * np.cos(2 * np.pi * (hours % 24 - 15) / 24) + rng.normal(0, 0.03, n)
+    u += 0.12 * (rng.random(n) < 0.1)
+    u = np.clip(u, 0.35, 0.95)
+    tz = 24.5 + 0.3 * np.sin(2 * np.pi * hours / 24) + rng.normal(0, 0.1, n)
+    n_units = np.full(n, units)
+    if install_at_day is not None:
+        n_units[hours >= 24 * install_at_day] += extra
+    p = n_units * 1.0 * u * (1 + 0.067 * (tz - 20.0)) / (1 + 0.067 * 4.5)  # 1 kW per unit at 24.5 C
+    p *= 1 + rng.normal(0, 0.005, n)
+    return t, p, u, tz
+
+
+def run(t, p, u, tz, active: float, low: float = 100.0, high: float = 150.0):
+    """Feed the samples bucket by bucket; returns (estimates, regeneration times, final active)."""
+    buckets: dict[float, list[float]] = {}
+    pending, last, regen, ests = None, None, [], []
+    for ti, pi, ui, zi in zip(t, p, u, tz, strict=True):
+        b = math.floor(ti / BUCKET) * BUCKET
+        acc = buckets.setdefault(b, [0, 0.0, 0.0, 0.0, 0.0])
+        acc[0] += 1
+        acc[1] += pi
+        acc[2] += ui
+        acc[3] += MODEL.per_unit_kw(ui)
+        acc[4] += zi
+        rows = [Bucket(k, int(v[0]), v[1], v[2], v[3], v[4]) for k, v in buckets.items() if k > b - 86400]
+        est = estimate(rows, b + BUCKET, 86400.0, MODEL)
+        if est is None:
+            continue
+        ests.append(est)
+        d = decide(est, active, low, high, ti, pending, last, POLICY)
+        pending = d.pending_since
+        if d.regenerate_to is not None:
+            active, last = d.regenerate_to, ti
+            regen.append(ti)
+    return ests, regen, active
+
+
+def test_stationary_proportional_plant_regenerates_rarely():  # 10 days; 30 days measured: 0
+    t, p, u, tz = plant_samples(days=10, seed=1, units=120.0)
+    ests, regen, active = run(t, p, u, tz, active=120.0)
+    late = np.array([e.server_units for e in ests[96:]])  # after the first day's window has filled
+    assert abs(np.mean(late) - 120.0) < 2.0, np.mean(late)
+    assert late.max() - late.min() < 8.0, (late.min(), late.max())  # the ratio estimator swung 98..144
+    assert len(regen) <= 2, len(regen)  # 10 days; the bar is a few per day, this plant needs none
+    assert abs(active - 120.0) <= 3.0
+
+
+def test_old_ratio_estimator_swings_on_that_plant():
+    """The failure this replaces, measured on the same samples: the ratio to the artefact's model."""
+    t, p, u, _ = plant_samples(days=3, seed=1, units=120.0)
+    hourly = [
+        p[i : i + 4].sum() / sum(MODEL.per_unit_kw(x) for x in u[i : i + 4]) for i in range(96, len(t) - 4, 4)
+    ]
+    assert max(hourly) - min(hourly) > 30.0
+
+
+def test_a_real_installation_of_35_servers_is_picked_up():
+    t, p, u, tz = plant_samples(days=4, seed=2, units=110.0, install_at_day=2.0, extra=35.0)
+    _, regen, active = run(t, p, u, tz, active=110.0)
+    assert abs(active - 145.0) <= 4.0, active
+    assert 1 <= len(regen) <= 3, len(regen)
+    first = (regen[0] - t[0]) / 3600.0 - 48.0
+    assert first < 12.0, f"picked up {first:.1f} h after the installation"
+
+
+def test_outside_envelope_is_flagged_and_only_the_edge_used():
+    est = Estimate(190.0, 1.0, "regression", 86400.0, 288, 0.1)
+    d = decide(est, 150.0, 100.0, 150.0, 1e6, None, None, POLICY)
+    assert d.status == "outside_envelope" and d.regenerate_to is None  # already at the edge: nothing to do
+    d = decide(est, 120.0, 100.0, 150.0, 1e6, 1e6 - 3600, None, POLICY)
+    assert d.status == "outside_envelope" and d.regenerate_to == 150.0
+
+
+def test_hysteresis_and_dwell():
+    est = Estimate(130.0, 1.0, "regression", 86400.0, 288, 0.3)
+    d = decide(est, 120.0, 100.0, 150.0, 1000.0, None, None, POLICY)
+    assert d.regenerate_to is None and d.pending_since == 1000.0  # not yet sustained
+    d = decide(est, 120.0, 100.0, 150.0, 1000.0 + 1800, 1000.0, 0.0, POLICY)
+    assert d.regenerate_to is None  # sustained, but within the dwell of a regeneration at t=0
+    d = decide(est, 120.0, 100.0, 150.0, 6 * 3600.0, 1000.0, 0.0, POLICY)
+    assert d.regenerate_to == 130.0
+    unsure = Estimate(130.0, 5.0, "regression", 3600.0, 12, 0.3)  # 10 units off but 3 x 5 = 15 of doubt
+    d = decide(unsure, 120.0, 100.0, 150.0, 1e5, 0.0, None, POLICY)
+    assert d.regenerate_to is None and d.status == "uncertain" and d.pending_since is None
+
+
+def test_model_following_plant_is_exact():
+    rows = [Bucket(300.0 * i, 3, 3 * 130 * (0.5 + 0.5 * u), 3 * u, 3 * MODEL.per_unit_kw(u), None)
+            for i, u in enumerate(np.linspace(0.3, 0.9, 40))]  # fmt: skip
+    est = estimate(rows, 300.0 * 40, 86400.0, MODEL)
+    assert est is not None and est.method == "regression"
+    assert abs(est.server_units - 130.0) < 1e-6 and abs(est.idle_fraction - 0.5) < 1e-6
