@@ -1,8 +1,10 @@
 # DCoPilot images, multi-stage. Two final targets:
-#   service  - the online service only (fastapi, sqlalchemy, torch CPU; no gymnasium, no stable-baselines3)
-#   emulator - the simulated plant as a BMS client (numba physics, httpx)
+#   service  - the online service only (fastapi, sqlalchemy, numpy + safetensors; no torch, no gymnasium,
+#              no stable-baselines3): serving runs the artefacts with the numpy runtime of policy_artefact
+#   emulator - the simulated plant as a BMS client (numba physics, httpx; no torch)
+# Training (torch) does not run in these images: scripts/bootstrap.sh installs the CPU torch wheel first.
 # Wheels are installed in builder stages; runtimes hold a venv, the code, the committed artefacts and run as a
-# non-root user. torch comes from PyTorch's CPU index, never a CUDA build.
+# non-root user.
 # Reproducible: the Python packages are the locked, tested versions (docker/requirements-<image>.lock, written
 # by scripts/lock_deps.py), installed with --no-deps and checked with `pip check`; the base image is pinned
 # to a patch release (docs/operations.md says why not by digest and how to pin one). Needs Compose v2.
@@ -14,11 +16,11 @@ ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1
 RUN python -m venv /opt/venv
 ENV PATH=/opt/venv/bin:$PATH
 WORKDIR /src
-RUN pip install --index-url https://download.pytorch.org/whl/cpu "torch==2.13.0"
 COPY pyproject.toml README.md ./
 COPY plant ./plant
 COPY offline ./offline
 COPY service ./service
+COPY policy_artefact ./policy_artefact
 
 FROM base-builder AS service-builder
 COPY docker/requirements-service.lock ./

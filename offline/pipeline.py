@@ -1,5 +1,5 @@
 """The offline build of one task family: grid -> reward evolution -> experts -> rollouts -> distillation
--> held-out evaluation -> artefact (written atomically through ``service.policy_model.write_artefact``)."""
+-> held-out evaluation -> artefact (written atomically through ``policy_artefact.write_artefact``)."""
 
 from __future__ import annotations
 
@@ -233,7 +233,7 @@ def build_family(
             if (work / "pool.npz").stat().st_size <= max_pool:  # small pools travel with the artefact
                 extra["pool.npz"] = work / "pool.npz"
                 extra["pool_specs.json"] = work / "pool_specs.json"
-            from service.policy_model import write_artefact
+            from policy_artefact import write_artefact
 
             art = write_artefact(
                 out_dir, manifest, {"hypernet": hyp[0]["state"], "cpn": cpn[0]["state"]}, extra_files=extra

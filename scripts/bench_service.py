@@ -42,14 +42,16 @@ def models(tmp: Path) -> Path:
     if (ROOT / "models" / "a" / "manifest.json").exists():
         return ROOT / "models"
     from plant.spec import get_family  # only the benchmark's artefact builder needs the plant's spec
-    from service.policy_model import make_test_artefact
+
+    sys.path.insert(0, str(ROOT / "tests"))  # the untrained-artefact fixture (builds with torch)
+    from artefact_fixtures import make_test_artefact
 
     make_test_artefact(tmp / "models" / "a", get_family("a").as_dict(), seed=0)
     return tmp / "models"
 
 
 def bench_generation(models_dir: Path, n: int) -> None:
-    from service.policy_model import load_artefact
+    from policy_artefact import load_artefact
 
     art = load_artefact(models_dir / "a")
     rng = np.random.default_rng(0)

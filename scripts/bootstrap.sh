@@ -10,8 +10,11 @@ fi
 stamp=".venv/.dcopilot-installed-$(cat pyproject.toml | sha256sum | cut -c1-16)-${extras//,/_}"
 if [ ! -f "$stamp" ]; then
   .venv/bin/python -m pip install -q --upgrade pip
-  # torch first, pinned: pip takes the local CPU wheel and never a CUDA build.
-  .venv/bin/python -m pip install -q "torch==2.13.0"
+  # torch (offline/all extras only; serving needs none) first, pinned: pip takes the local CPU wheel and
+  # never a CUDA build.
+  case ",${extras}," in
+    *,offline,* | *,all,*) .venv/bin/python -m pip install -q "torch==2.13.0" ;;
+  esac
   .venv/bin/python -m pip install -q -e ".[${extras}]"
   touch "$stamp"
 fi

@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from service.policy_model.architecture import MainPolicySpec
+from policy_artefact.architecture import MainPolicySpec
 
 
 def sb3_actor_theta(model, spec: MainPolicySpec) -> np.ndarray:

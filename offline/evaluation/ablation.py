@@ -121,7 +121,7 @@ def small_build(ctx: Context, source: str, tag: str) -> dict[str, Any]:
 
 
 def _method(ctx: Context, scoring: str, key: str, label: str) -> Method:
-    from service.policy_model import load_artefact
+    from policy_artefact import load_artefact
 
     seed = int(ctx.cfg["reward"]["seed"])
     evo = evolve_form(ctx, scoring, seed)

@@ -19,7 +19,7 @@ from offline.common.types import Spec
 from offline.evaluation.budgets import Budget
 from plant.core import DCManager
 from plant.spec import FamilySpec
-from service.policy_model.architecture import MainPolicySpec
+from policy_artefact.architecture import MainPolicySpec
 
 
 @dataclass
@@ -31,7 +31,7 @@ class Context:
     cfg: dict[str, Any]  # offline build configuration (the artefact's resolved config when present)
     specs: list[Spec]  # held-out specs
     cache: Path
-    artefact: Any = None  # service.policy_model.Artefact or None
+    artefact: Any = None  # policy_artefact.Artefact or None
     reward_source: str = ""  # the artefact's selected reward form (experts of the DRL baselines use it)
     log: Callable[[str], None] = print
     methods: dict[str, Method] = field(default_factory=dict)  # prepared methods (ablation reuses them)

@@ -53,7 +53,7 @@ def make_context(family: str, budget: Budget, models: Path, cache: Path, log=pri
     adir = models / fam.name
     work = Path("runs") / f"build_{fam.name}"
     if (adir / "manifest.json").exists():
-        from service.policy_model import load_artefact
+        from policy_artefact import load_artefact
 
         art = load_artefact(adir)
     cfg_file = next(

@@ -21,7 +21,7 @@ from offline.stages import distill as distill_stage
 from offline.stages.evaluate import cpn_policy, hyper_thetas
 from offline.stages.rollouts import collect_pool, merge_pools
 from plant.spec import FamilySpec
-from service.policy_model.architecture import MainPolicySpec
+from policy_artefact.architecture import MainPolicySpec
 
 
 def _executing(fam: FamilySpec, r: Mapping[str, Any], mspec: MainPolicySpec, e_n: np.ndarray):

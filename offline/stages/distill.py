@@ -46,11 +46,11 @@ def train_item(
 
 def dense_forward(theta, obs, mspec):
     """Main-policy forward of ONE flat theta (P,) on rows ``obs`` (B, obs_dim) with dense layers; the same
-    layout and maths as ``service.policy_model.hypernet.main_policy_forward`` (a test checks they agree)."""
+    layout and maths as ``offline.common.hypernet.main_policy_forward`` (a test checks they agree)."""
     import torch
     import torch.nn.functional as nnf
 
-    from service.policy_model.hypernet import LOG_STD_MAX, LOG_STD_MIN
+    from offline.common.hypernet import LOG_STD_MAX, LOG_STD_MIN
 
     p = {name: theta[a:b].reshape(shape) for name, a, b, shape in mspec.param_slices()}
     act = torch.tanh if mspec.activation == "tanh" else torch.relu
@@ -80,12 +80,12 @@ def train_model(item: dict[str, Any]) -> dict[str, Any]:
     ``item["val_pool"]``. Returns the best-validation state dict (numpy), the curves and timings."""
     import torch
 
-    from service.policy_model.architecture import MainPolicySpec
-    from service.policy_model.hypernet import (
+    from offline.common.hypernet import (
         ConditionalPolicyNetwork,
         HyperNetwork,
         gaussian_nll,
     )
+    from policy_artefact.architecture import MainPolicySpec
 
     torch.set_num_threads(int(item.get("threads", 1)))
     dc = item["distill"]

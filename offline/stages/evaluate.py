@@ -13,7 +13,7 @@ from offline.common.policy import theta_policy
 from offline.common.types import Spec
 from offline.stages.simulate import EpisodeResult, run_episodes
 from plant.spec import FamilySpec
-from service.policy_model.architecture import MainPolicySpec
+from policy_artefact.architecture import MainPolicySpec
 
 
 def hyper_thetas(
@@ -21,7 +21,7 @@ def hyper_thetas(
 ) -> np.ndarray:
     import torch
 
-    from service.policy_model.hypernet import HyperNetwork
+    from offline.common.hypernet import HyperNetwork
 
     net = HyperNetwork(n_mu, n_psi, mspec, embed_dim=int(cfg_h["embed_dim"]), hidden=tuple(cfg_h["hidden"]))
     net.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in state.items()})
@@ -33,7 +33,7 @@ def hyper_thetas(
 def cpn_policy(state, cfg_c, n_mu, n_psi, obs_dim, act_dim, e_n_per_env):
     import torch
 
-    from service.policy_model.hypernet import ConditionalPolicyNetwork
+    from offline.common.hypernet import ConditionalPolicyNetwork
 
     net = ConditionalPolicyNetwork(n_mu, n_psi, obs_dim, act_dim, hidden=tuple(cfg_c["hidden"]))
     net.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in state.items()})

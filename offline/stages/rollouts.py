@@ -29,7 +29,7 @@ from offline.common.policy import theta_policy
 from offline.common.types import Spec
 from offline.stages.simulate import run_episodes
 from plant.spec import FamilySpec
-from service.policy_model.architecture import MainPolicySpec
+from policy_artefact.architecture import MainPolicySpec
 
 
 def collect_pool(

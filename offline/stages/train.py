@@ -20,7 +20,7 @@ from offline.common.types import Spec
 from offline.reward.compiler import CompiledReward
 from offline.stages.simulate import make_vec, run_episodes, sla_met
 from plant.spec import get_family
-from service.policy_model.architecture import MainPolicySpec
+from policy_artefact.architecture import MainPolicySpec
 
 
 def main_spec(family, hidden) -> MainPolicySpec:

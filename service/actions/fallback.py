@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from service.policy_model import Artefact
+from policy_artefact import Artefact
 
 SUPPLY = "supply_air_temperature_setpoint"
 AIRFLOW = "airflow_fraction"

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from policy_artefact import Artefact
 from service.errors import InvalidInputError
-from service.policy_model import Artefact
 
 FALLBACK_REASONS = ("missing", "non_finite", "out_of_range", "stale", "sla_violation", "no_policy")
 

@@ -13,13 +13,13 @@ from typing import Any
 
 import numpy as np
 
+from policy_artefact import Artefact
 from service.actions.fallback import FallbackGains, fallback_action
 from service.actions.recorder import StepRecorder
 from service.actions.safety import check_observation, clamp_and_limit, sla_violation
 from service.errors import InvalidInputError, UnavailableError
 from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache
-from service.policy_model import Artefact
 from service.settings import Settings
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from service.policy_model import Artefact, ArtefactError, load_artefact
+from policy_artefact import Artefact, ArtefactError, load_artefact
 
 log = logging.getLogger("dcopilot.families")
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from policy_artefact import Artefact
 from service.errors import NotFoundError, UnavailableError
 from service.families.repository import discover
-from service.policy_model import Artefact
 
 
 class ArtefactRegistry:

@@ -16,12 +16,12 @@ from dataclasses import dataclass
 from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
+from policy_artefact import Artefact, GeneratedPolicy
 from service.db.models import SpecRevision, Zone
 from service.errors import NotFoundError, UnavailableError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
 from service.policies import repository as repo
-from service.policy_model import Artefact, GeneratedPolicy
 
 log = logging.getLogger("dcopilot.policies")
 

@@ -12,11 +12,11 @@ import numpy as np
 import safetensors.numpy
 from sqlalchemy.orm import Session
 
+from policy_artefact import Artefact, GeneratedPolicy
 from service.db.models import Policy
 from service.errors import ConflictError, NotFoundError
 from service.families.service import ArtefactRegistry
 from service.policies import repository as repo
-from service.policy_model import Artefact, GeneratedPolicy
 
 WEIGHTS_FORMAT = "dcopilot-main-policy-v1"
 ACTION_MAPPING = "a = clip(mean, -1, 1); physical = low + (a + 1) / 2 * (high - low)"

@@ -7,13 +7,13 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
+from policy_artefact import Artefact, GeneratedPolicy, SpecInputError
 from service.db.models import SpecRevision, Zone, utcnow
 from service.errors import InvalidInputError, NotFoundError, OutsideEnvelopeError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache
 from service.policies.service import record_policy
-from service.policy_model import Artefact, GeneratedPolicy, SpecInputError
 from service.specs import repository as repo
 from service.zones import repository as zones_repo
 

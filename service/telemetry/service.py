@@ -9,12 +9,12 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
+from policy_artefact import Artefact
 from service.db.models import TelemetryAggregate, Zone
 from service.errors import InvalidInputError, NotFoundError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache
-from service.policy_model import Artefact
 from service.settings import Settings
 from service.specs import repository as specs_repo
 from service.specs import service as specs

@@ -67,7 +67,7 @@ def test_build_contexts_targets_and_copied_paths_exist() -> None:
         for part in src.split():
             assert (ROOT / part).exists(), f"Dockerfile copies {part}, which is not in the repository"
     assert "USER dcopilot" in dockerfile_text and "HEALTHCHECK" in dockerfile_text
-    assert "download.pytorch.org/whl/cpu" in dockerfile_text  # CPU-only torch
+    assert "COPY policy_artefact ./policy_artefact" in dockerfile_text
 
 
 def test_mounted_files_exist() -> None:
@@ -191,13 +191,15 @@ def test_images_install_the_lock_which_satisfies_pyproject(image: str, extra: st
     for spec in project["dependencies"] + project["optional-dependencies"][extra]:
         req = Requirement(spec)
         name = canonicalize_name(req.name)
-        if name in ("torch", "dcopilot"):  # torch: PyTorch's CPU index, pinned in the Dockerfile
+        if name == "dcopilot":
             continue
         assert name in pins, f"{lock_name} lacks {req.name} (python scripts/lock_deps.py)"
         assert req.specifier.contains(pins[name], prereleases=True), (
             f"{lock_name}: {name}=={pins[name]} vs {req}"
         )
     assert re.search(r"^ARG PYTHON_IMAGE=python:\d+\.\d+\.\d+-slim-\w+", text, flags=re.M)  # a patch release
+    # Neither image carries torch: the service serves with the numpy runtime of policy_artefact.
+    assert "torch" not in pins and not re.search(r"^RUN .*torch", text, flags=re.M)
 
 
 def test_docs_say_compose_v2_is_required() -> None:

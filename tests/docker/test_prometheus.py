@@ -35,8 +35,9 @@ def _models(tmp: Path) -> Path:
     """The committed family-a artefact, or an untrained test artefact when it has not been built yet."""
     if (ROOT / "models" / "a" / "manifest.json").is_file():
         return ROOT / "models"
+    from artefact_fixtures import make_test_artefact
+
     from plant.spec import get_family
-    from service.policy_model import make_test_artefact
 
     make_test_artefact(tmp / "models" / "a", get_family("a").as_dict(), seed=1, hidden=(32, 32), hyper_hidden=(64, 64),
                        mu_estimator={"kind": "linear_power", "idle_kw_per_unit": 0.5, "peak_kw_per_unit": 1.0})  # fmt: skip

@@ -14,7 +14,7 @@ from offline.common.config import load_config
 from offline.common.timing import PAPER_STAGES
 from offline.pipeline import build_family
 from plant.spec import get_family
-from service.policy_model import ArtefactError, load_artefact
+from policy_artefact import ArtefactError, load_artefact
 
 
 def _violation(fam, gen_action, mu, psi, seed: int) -> float:

@@ -34,7 +34,7 @@ def test_local_pool_keeps_order_and_reraises():
 def test_small_build_on_local_ray(tmp_path):
     from offline.common.config import load_config
     from offline.pipeline import build_family
-    from service.policy_model import load_artefact
+    from policy_artefact import load_artefact
 
     overrides = [
         "executor.kind=ray",

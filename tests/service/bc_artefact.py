@@ -35,11 +35,12 @@ def _rollout(family: str, mu: dict, psi: dict, seed: int, act) -> tuple[list, li
 
 def build_bc_artefact(dest: Path, family: str = "a", steps: int = 400):
     import torch
+    from artefact_fixtures import make_test_artefact
 
+    from offline.common.hypernet import HyperNetwork, gaussian_nll, main_policy_forward
     from plant.controllers import PIController
     from plant.spec import get_family
-    from service.policy_model import load_artefact, make_test_artefact, normalise_spec, write_artefact
-    from service.policy_model.hypernet import HyperNetwork, gaussian_nll, main_policy_forward
+    from policy_artefact import load_artefact, normalise_spec, write_artefact
 
     fam = get_family(family).as_dict()
     base = make_test_artefact(

@@ -95,9 +95,8 @@ class ServiceProcess:
 @pytest.fixture(scope="session")
 def models_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Untrained test artefacts for families a and c (fast, deterministic)."""
+    from artefact_fixtures import make_test_artefact
     from svc_testlib import family_dict
-
-    from service.policy_model import make_test_artefact
 
     root = tmp_path_factory.mktemp("models")
     for fam in ("a", "c"):

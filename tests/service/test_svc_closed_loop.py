@@ -33,7 +33,7 @@ def artefact_models(tmp_path_factory) -> Path:
 
 def test_one_day_closed_loop(start_service, sqlite_url, artefact_models):
     from plant import get_family, make_env
-    from service.policy_model import load_artefact
+    from policy_artefact import load_artefact
 
     manifest = load_artefact(artefact_models / "a").manifest
     mean_fig, worst_fig = _figure(manifest)

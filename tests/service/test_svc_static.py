@@ -1,4 +1,4 @@
-"""Static properties: no plant/offline/RL imports in the service, openapi.yaml up to date, CLI migrate."""
+"""Static properties: no plant/offline/RL imports in the service or the artefact contract, openapi.yaml up to date, CLI migrate."""
 
 from __future__ import annotations
 
@@ -22,6 +22,19 @@ def test_service_imports_no_plant_offline_or_rl():
         "from service.app import create_app\n"
         "create_app()\n"
         f"print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in {FORBIDDEN!r})))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == []
+
+
+def test_policy_artefact_imports_no_torch_plant_offline_or_service():
+    """The artefact contract sits below both its writer (offline) and its reader (service)."""
+    forbidden = ("torch", "plant", "offline", "service", "gymnasium", "stable_baselines3")
+    code = (
+        "import json, sys\n"
+        "import policy_artefact, policy_artefact.artefact, policy_artefact.numpy_runtime\n"
+        "import policy_artefact.architecture\n"
+        f"print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in {forbidden!r})))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert json.loads(out.stdout.strip().splitlines()[-1]) == []

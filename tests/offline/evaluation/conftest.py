@@ -9,10 +9,11 @@ import pytest
 
 def tiny_artefact(dest: Path, family: str = "a") -> Path:
     import safetensors.numpy
+    from artefact_fixtures import make_test_artefact
 
+    from offline.common.hypernet import ConditionalPolicyNetwork
     from plant.spec import get_family
-    from service.policy_model import make_test_artefact, write_artefact
-    from service.policy_model.hypernet import ConditionalPolicyNetwork
+    from policy_artefact import write_artefact
 
     fam = get_family(family)
     art = make_test_artefact(dest, fam.as_dict(), seed=0, hidden=(16, 16), hyper_hidden=(32,), embed_dim=8)

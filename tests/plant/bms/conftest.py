@@ -12,8 +12,9 @@ ROOT = Path(__file__).resolve().parents[3]
 @pytest.fixture(scope="session")
 def demo_models(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Untrained test artefacts for every family (the emulator's behaviour does not depend on quality)."""
+    from artefact_fixtures import make_test_artefact
+
     from plant.spec import get_family
-    from service.policy_model import make_test_artefact
 
     root = tmp_path_factory.mktemp("models")
     for fam in "abcde":

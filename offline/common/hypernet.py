@@ -2,7 +2,7 @@
 the Gaussian NLL used for distillation, and the conditional policy network (CPN) baseline.
 
 Tensor names of :class:`HyperNetwork` ``state_dict()`` are the artefact's ``hypernet.safetensors`` keys
-(see FORMAT.md); :mod:`service.policy_model.numpy_runtime` reads the same names.
+(see FORMAT.md); :mod:`policy_artefact.numpy_runtime` reads the same names.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from service.policy_model.architecture import MainPolicySpec
-from service.policy_model.numpy_runtime import LOG_STD_MAX, LOG_STD_MIN, normalise_spec
+from policy_artefact.architecture import MainPolicySpec
+from policy_artefact.numpy_runtime import LOG_STD_MAX, LOG_STD_MIN, normalise_spec
 
 __all__ = [
     "LOG_STD_MAX",

@@ -1,8 +1,8 @@
 """Main-policy architecture: the fixed network whose parameters the hypernetwork generates.
 
 The layout of the flat parameter vector ``theta`` is defined here once and shared by the torch training
-code (:mod:`service.policy_model.hypernet`) and the numpy serving runtime
-(:mod:`service.policy_model.numpy_runtime`).
+code (:mod:`offline.common.hypernet`) and the numpy serving runtime
+(:mod:`policy_artefact.numpy_runtime`).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""service.policy_model: layout, numpy/torch parity, artefact roundtrip, tamper refusal, atomic writes."""
+"""policy_artefact: layout, numpy/torch parity, artefact roundtrip, tamper refusal, atomic writes."""
 
 from __future__ import annotations
 
@@ -8,27 +8,31 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from svc_testlib import family_dict
+from artefact_fixtures import make_test_artefact
 
-from service.policy_model import (
-    ArtefactError,
-    MainPolicy,
-    MainPolicySpec,
-    NumpyHyperNetwork,
-    SpecInputError,
-    load_artefact,
-    make_test_artefact,
-    normalise_spec,
-    write_artefact,
-)
-from service.policy_model import artefact as artefact_mod
-from service.policy_model.hypernet import (
+from offline.common.hypernet import (
     ConditionalPolicyNetwork,
     HyperNetwork,
     gaussian_nll,
     init_main_policy_theta,
     main_policy_forward,
 )
+from plant.spec import get_family
+from policy_artefact import (
+    ArtefactError,
+    MainPolicy,
+    MainPolicySpec,
+    NumpyHyperNetwork,
+    SpecInputError,
+    load_artefact,
+    normalise_spec,
+    write_artefact,
+)
+from policy_artefact import artefact as artefact_mod
+
+
+def family_dict(name: str) -> dict:
+    return get_family(name).as_dict()
 
 
 def test_param_layout_and_count():

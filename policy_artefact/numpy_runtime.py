@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from service.policy_model.architecture import MainPolicySpec
+from policy_artefact.architecture import MainPolicySpec
 
 LOG_STD_MIN = -7.0
 LOG_STD_MAX = 2.0
@@ -41,7 +41,7 @@ def _f32(a: Any) -> np.ndarray:
 
 
 class NumpyHyperNetwork:
-    """numpy twin of :class:`service.policy_model.hypernet.HyperNetwork` (same tensor names)."""
+    """numpy twin of :class:`offline.common.hypernet.HyperNetwork` (same tensor names)."""
 
     def __init__(
         self,

@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 import safetensors.numpy
 
-from service.policy_model.architecture import MainPolicySpec
-from service.policy_model.numpy_runtime import MainPolicy, NumpyHyperNetwork, normalise_spec
+from policy_artefact.architecture import MainPolicySpec
+from policy_artefact.numpy_runtime import MainPolicy, NumpyHyperNetwork, normalise_spec
 
 SCHEMA_VERSION = 1
 MANIFEST = "manifest.json"
@@ -54,16 +54,6 @@ REQUIRED_FIELDS = (
 )
 # Fields the writer fills in when the caller leaves them out.
 _WRITER_DEFAULTS: dict[str, Any] = {"reward_form": {}, "seeds": {}, "timings": {}, "evaluation": {}}
-
-# Safe-side actuator values used by make_test_artefact when a family dict carries none (the offline
-# pipeline writes real ones): maximum cooling, humidity unit off.
-DEFAULT_CONSERVATIVE: dict[str, float] = {
-    "supply_air_temperature_setpoint": 18.0,
-    "airflow_fraction": 1.0,
-    "dehumidifier_command": 0.0,
-    "chilled_water_setpoint": 7.0,
-    "tower_fan_speed": 1.0,
-}
 
 
 class ArtefactError(Exception):
@@ -519,75 +509,3 @@ def write_artefact(
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return load_artefact(dest)
-
-
-# ---------------------------------------------------------------------------------------------------------
-# test helper
-
-
-def make_test_artefact(
-    dest: str | os.PathLike[str],
-    family_spec_dict: Mapping[str, Any],
-    seed: int = 0,
-    *,
-    hidden: tuple[int, ...] = (64, 64),
-    hyper_hidden: tuple[int, ...] = (256, 256),
-    embed_dim: int = 32,
-    head_scale: float = 0.05,
-    mu_estimator: Mapping[str, Any] | None = None,
-) -> Artefact:
-    """A randomly initialised (untrained) artefact for tests and demos before real artefacts exist.
-
-    ``family_spec_dict`` is shaped like ``plant.spec.FamilySpec.as_dict()`` (name, observations, actions,
-    mu, psi, sla). Observation normalisation comes from the bounds (mean = mid-point, std = half-range);
-    action ``conservative`` values default to :data:`DEFAULT_CONSERVATIVE` (else the mid-point). The head
-    weights are drawn uniformly in ``+-head_scale`` so different specs give visibly different policies.
-    """
-    import torch
-
-    from service.policy_model.hypernet import HyperNetwork
-
-    fam = family_spec_dict
-
-    def strip(v: Mapping[str, Any]) -> dict[str, Any]:
-        return {k: v[k] for k in ("name", "unit", "low", "high")}
-
-    obs = [strip(v) for v in fam["observations"]]
-    acts = []
-    for v in fam["actions"]:
-        d = strip(v)
-        d["conservative"] = float(
-            v.get("conservative", DEFAULT_CONSERVATIVE.get(v["name"], 0.5 * (v["low"] + v["high"])))
-        )
-        d["conservative"] = min(max(d["conservative"], d["low"]), d["high"])
-        acts.append(d)
-    spec = MainPolicySpec(len(obs), len(acts), tuple(hidden))
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        net = HyperNetwork(len(fam["mu"]), len(fam["psi"]), spec, embed_dim=embed_dim, hidden=hyper_hidden)
-        with torch.no_grad():
-            torch.nn.init.uniform_(net.head.weight, -head_scale, head_scale)
-    manifest = {
-        "family": fam["name"],
-        "artefact_version": f"test-{seed}",
-        "title": fam.get("title", ""),
-        "observations": obs,
-        "actions": acts,
-        "mu": [strip(v) for v in fam["mu"]],
-        "psi": [strip(v) for v in fam["psi"]],
-        "sla": dict(fam.get("sla") or {"temperature_band": 1.0}),
-        "normalisation": {
-            "obs_mean": [0.5 * (v["low"] + v["high"]) for v in obs],
-            "obs_std": [0.5 * (v["high"] - v["low"]) for v in obs],
-        },
-        "main_policy": spec.to_manifest(),
-        "hypernetwork": net.config(),
-        "mu_estimator": dict(
-            mu_estimator or {"kind": "linear_power", "idle_kw_per_unit": 0.6, "peak_kw_per_unit": 1.5}
-        ),
-        "reward_form": {"source": None, "scores": {}},
-        "seeds": {"init": int(seed)},
-        "timings": {},
-        "evaluation": {"note": "untrained test artefact"},
-    }
-    return write_artefact(dest, manifest, {"hypernet": net.state_dict()})

@@ -1,0 +1,32 @@
+"""The artefact contract between ``offline`` (writer) and ``service`` (reader): format, verification and the
+numpy runtime that generates and runs main policies. See FORMAT.md.
+
+It needs numpy and safetensors only, never torch: the service installs and serves without it. The torch
+training modules that produce the weights live in :mod:`offline.common.hypernet`.
+"""
+
+from policy_artefact.architecture import MainPolicySpec
+from policy_artefact.artefact import (
+    SCHEMA_VERSION,
+    Artefact,
+    ArtefactError,
+    GeneratedPolicy,
+    SpecInputError,
+    load_artefact,
+    write_artefact,
+)
+from policy_artefact.numpy_runtime import MainPolicy, NumpyHyperNetwork, normalise_spec
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "Artefact",
+    "ArtefactError",
+    "GeneratedPolicy",
+    "MainPolicy",
+    "MainPolicySpec",
+    "NumpyHyperNetwork",
+    "SpecInputError",
+    "load_artefact",
+    "normalise_spec",
+    "write_artefact",
+]
