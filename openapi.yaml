@@ -1316,6 +1316,127 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+  /v1/me:
+    get:
+      tags:
+      - keys
+      summary: The caller's name, role and permissions
+      description: What the presented key is recorded as and may do (the console signs in with it).
+      operationId: get_me_v1_me_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Me'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+  /v1/keys:
+    get:
+      tags:
+      - keys
+      summary: 'Every API key: name, role, prefix, created, revoked (admin)'
+      description: Keys from DCOPILOT_API_KEYS (by name) and keys made with `python -m service create-key`
+        (by prefix). Secrets and hashes are never returned.
+      operationId: list_keys_v1_keys_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/KeyList'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
 components:
   schemas:
     ActionOut:
@@ -1557,6 +1678,89 @@ components:
       - main_policy
       - evaluation
       title: FamilyOut
+    KeyList:
+      properties:
+        keys:
+          items:
+            $ref: '#/components/schemas/KeyOut'
+          type: array
+          title: Keys
+      type: object
+      required:
+      - keys
+      title: KeyList
+    KeyOut:
+      properties:
+        id:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Id
+          description: database id (revoke-key takes it or the prefix); null for env keys
+        name:
+          type: string
+          title: Name
+        role:
+          type: string
+          title: Role
+        source:
+          type: string
+          enum:
+          - database
+          - environment
+          title: Source
+        key_prefix:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Key Prefix
+          description: first characters of a database key; env keys show none
+        created_at:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Created At
+        revoked_at:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Revoked At
+        active:
+          type: boolean
+          title: Active
+      type: object
+      required:
+      - id
+      - name
+      - role
+      - source
+      - key_prefix
+      - created_at
+      - revoked_at
+      - active
+      title: KeyOut
+    Me:
+      properties:
+        name:
+          type: string
+          title: Name
+          description: the actor recorded with what this key does
+        role:
+          type: string
+          title: Role
+        permissions:
+          items:
+            $ref: '#/components/schemas/Permission'
+          type: array
+          title: Permissions
+      type: object
+      required:
+      - name
+      - role
+      - permissions
+      title: Me
     Meters:
       properties:
         hvac_power:
@@ -1600,6 +1804,15 @@ components:
       - requested
       - applied
       title: Override
+    Permission:
+      type: string
+      enum:
+      - read
+      - control
+      - specs
+      - weights
+      - keys
+      title: Permission
     PolicyOut:
       properties:
         policy_id:

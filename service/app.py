@@ -24,6 +24,7 @@ from service.errors import install_error_handler
 from service.families.routes import router as families_router
 from service.families.service import ArtefactRegistry
 from service.health.routes import router as health_router
+from service.keys.routes import router as keys_router
 from service.metrics import ServiceMetrics
 from service.middleware import RequestGuard
 from service.policies.cache import PolicyCache
@@ -137,6 +138,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         actions_router,
         history_router,
         policies_router,
+        keys_router,
     ):
         app.include_router(router)
     install_console(app)

@@ -7,6 +7,7 @@ Roles and what they may do:
 | read (families, zones, specs, history) | yes | yes | yes | yes |
 | control (telemetry, actions, weights download) | | yes | | yes |
 | specs (create zones, post specs, weights download) | | | yes | yes |
+| keys (list API keys) | | | | yes |
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ class Permission(StrEnum):
     CONTROL = "control"
     SPECS = "specs"
     WEIGHTS = "weights"
+    KEYS = "keys"
 
 
 GRANTS: dict[str, frozenset[Permission]] = {

@@ -126,3 +126,18 @@ def test_swagger_ui_is_served_from_the_package(svc):
     )
     assert css.status_code == 200 and css.headers["content-type"].startswith("text/css")
     assert anon.get("/redoc").status_code == 404  # ReDoc would load from a CDN: not offered
+
+
+def test_me_and_key_list(svc):
+    from conftest import KEYS
+
+    me = svc.client("viewer").get("/v1/me").json()
+    assert me["role"] == "viewer" and me["permissions"] == ["read"] and me["name"].startswith("env:")
+    assert svc.client("operator").get("/v1/me").json()["permissions"] == ["read", "specs", "weights"]
+    r = svc.client("operator").get("/v1/keys")
+    assert r.status_code == 403 and "roles allowed: ['admin']" in r.json()["error"]["message"]
+    r = svc.client("admin").get("/v1/keys")
+    keys = r.json()["keys"]
+    assert r.status_code == 200 and sorted(k["role"] for k in keys) == sorted(KEYS)
+    assert all(k["source"] == "environment" and k["key_prefix"] is None for k in keys)
+    assert not any(secret in r.text for secret in KEYS.values())
