@@ -1,4 +1,8 @@
-"""``python -m service`` / ``dcopilot-service``: serve, migrate, create-key, revoke-key, openapi."""
+"""``python -m service`` / ``dcopilot-service``: serve, migrate, create-key, revoke-key, openapi, and ``ctl``
+(the operator CLI over HTTP, also installed as ``dcopilot``).
+
+The admin commands are quiet: they print their result, not the migrations' INFO lines (``-v`` shows them).
+"""
 
 from __future__ import annotations
 
@@ -7,12 +11,14 @@ import logging
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 # Policy forwards are tiny matmuls: BLAS thread pools only add latency jitter on a busy host.
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from service.settings import ROLES, Settings  # noqa: E402 - after the BLAS thread defaults
+if TYPE_CHECKING:
+    from service.settings import Settings
 
 
 def _serve(args: argparse.Namespace, settings: Settings) -> int:
@@ -37,8 +43,13 @@ def _migrate(args: argparse.Namespace, settings: Settings) -> int:
     from service.db.migrate import current, upgrade
 
     engine = make_engine(settings.database_url)
+    before = current(engine)
     upgrade(engine, args.revision)
-    print(f"database at revision {current(engine)}")
+    after = current(engine)
+    print(
+        f"database at revision {after}"
+        + (f" (was {before or 'empty'})" if after != before else " (up to date)")
+    )
     return 0
 
 
@@ -79,6 +90,13 @@ def _openapi(args: argparse.Namespace, settings: Settings) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["ctl"]:  # the HTTP CLI: no settings, no database, nothing heavy imported
+        from service.ctl.commands import main as ctl_main
+
+        return ctl_main(argv[1:])
+    from service.settings import ROLES, Settings
+
     parser = argparse.ArgumentParser(prog="dcopilot-service", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("serve", help="run the HTTP service (uvicorn, one worker)")
@@ -99,9 +117,24 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_revoke_key)
     p = sub.add_parser("openapi", help="print the OpenAPI document (YAML)")
     p.set_defaults(func=_openapi)
+    p = sub.add_parser(
+        "ctl", help="the operator CLI over HTTP (same as `dcopilot`; `ctl --help`)", add_help=False
+    )
+    p.set_defaults(func=None)
+    parser.add_argument("-v", "--verbose", action="store_true", help="log the migrations and start-up (INFO)")
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    _configure_logging(args)
     return int(args.func(args, Settings()))
+
+
+def _configure_logging(args: argparse.Namespace) -> None:
+    """serve logs at INFO (its own lines); admin commands at WARNING; alembic's per-step INFO lines only
+    with -v or --log-level debug."""
+    verbose = args.verbose or getattr(args, "log_level", "") == "debug"
+    level = logging.INFO if verbose or args.command == "serve" else logging.WARNING
+    logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    if not verbose:
+        logging.getLogger("alembic").setLevel(logging.WARNING)
 
 
 if __name__ == "__main__":

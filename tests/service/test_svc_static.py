@@ -52,7 +52,8 @@ def test_migrate_and_create_key_commands(tmp_path):
     r = subprocess.run(
         [sys.executable, "-m", "service", "migrate"], cwd=ROOT, env=env, capture_output=True, text=True
     )
-    assert r.returncode == 0 and f"revision {HEAD}" in r.stdout, r.stderr
+    assert r.returncode == 0 and f"revision {HEAD} (was empty)" in r.stdout, r.stderr
+    assert "INFO" not in r.stdout + r.stderr  # quiet: no migration log lines on an admin command
     tables = set(inspect(create_engine(url)).get_table_names())
     assert {
         "zones",
@@ -70,3 +71,4 @@ def test_migrate_and_create_key_commands(tmp_path):
         text=True,
     )
     assert r.returncode == 0 and r.stdout.strip().startswith("dcp_"), r.stderr
+    assert "INFO" not in r.stderr and "shown only once" in r.stderr

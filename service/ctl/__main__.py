@@ -1,0 +1,3 @@
+from service.ctl.commands import main
+
+raise SystemExit(main())

@@ -1,0 +1,299 @@
+"""``dcopilot`` (also ``python -m service ctl``): the operator CLI over the REST API.
+
+  dcopilot zones list | zones show ZONE
+  dcopilot specs list ZONE | specs preview ZONE ... | specs post ZONE ... --reason WHY
+  dcopilot specs rollback ZONE REVISION --reason WHY
+  dcopilot keys list
+
+The service URL and key come from --url/--key or DCOPILOT_URL/DCOPILOT_API_KEY. Exit codes: 0 done, 1 the
+service refused (its error is printed), 2 bad usage, 3 service unreachable or failing (5xx).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+from service.ctl.client import ApiError, Client, UnreachableError
+from service.ctl.tables import block, fmt, pairs, table, when
+
+EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_UNAVAILABLE = 0, 1, 2, 3
+DEFAULT_URL = "http://127.0.0.1:8000"
+
+
+def _zone_row(z: dict[str, Any]) -> list[Any]:
+    sla, spec, trust = z.get("sla") or {}, z.get("active_spec"), z.get("policy_trust")
+    state = sla.get("state", "unknown")
+    if state == "violating":
+        state += f" {fmt(sla.get('temperature_violation'))} C"
+    return [
+        z["id"],
+        z["family"],
+        state,
+        sla.get("mode") or "-",
+        trust["state"] if trust else "-",
+        f"r{spec['revision']}" if spec else "-",
+        pairs(spec["psi"]) if spec else "-",
+        fmt(z.get("mu_estimate")),
+        when(sla.get("last_step_at")),
+    ]
+
+
+def zones_list(c: Client, args: argparse.Namespace) -> Any:
+    zones = c.get("/v1/zones")["zones"]
+    if args.json:
+        return zones
+    heads = (
+        "zone",
+        "family",
+        "sla",
+        "controller",
+        "trust",
+        "rev",
+        "active sla",
+        "mu est.",
+        "last step (UTC)",
+    )
+    return table(heads, [_zone_row(z) for z in zones]) if zones else "no zones"
+
+
+def zones_show(c: Client, args: argparse.Namespace) -> Any:
+    z = c.get(f"/v1/zones/{args.zone}")
+    if args.json:
+        return z
+    sla, spec, trust = z.get("sla") or {}, z.get("active_spec"), z.get("policy_trust")
+    items: list[tuple[str, Any]] = [
+        ("zone", z["id"]),
+        ("title", z.get("title") or "-"),
+        ("family", z["family"]),
+        ("sla", sla.get("state", "unknown")),
+        ("temperature violation C", sla.get("temperature_violation")),
+        ("humidity violation %RH", sla.get("humidity_violation")),
+        ("controller at last step", sla.get("mode") or "-"),
+        ("last step (UTC)", when(sla.get("last_step_at"))),
+        (
+            "active revision",
+            f"r{spec['revision']} by {spec['actor']} at {when(spec['created_at'])}" if spec else "-",
+        ),
+        ("active psi", pairs(spec["psi"]) if spec else "-"),
+        ("active mu", pairs(spec["mu"]) if spec else "-"),
+        ("reason", spec["reason"] if spec else "-"),
+        ("extrapolated", spec["extrapolated"] if spec else "-"),
+        ("policy", z.get("active_policy_id") or "-"),
+        ("mu estimate", z.get("mu_estimate")),
+        ("mu estimate at", when(z.get("mu_estimate_at"))),
+        ("mu change pending since", when(z.get("mu_pending_since"))),
+        ("auto mu", z.get("auto_mu")),
+    ]
+    if trust:
+        items.append(
+            (
+                "policy trust",
+                trust["state"] + (f" since {when(trust['since'])}" if trust.get("since") else ""),
+            )
+        )
+    return block(items)
+
+
+def specs_list(c: Client, args: argparse.Namespace) -> Any:
+    specs = c.get(f"/v1/zones/{args.zone}/specs", limit=args.limit)["specs"]
+    if args.json:
+        return specs
+    rows = []
+    for s in specs:
+        flags = [f for f, on in (("active", s["active"]), ("extrapolated", s["extrapolated"])) if on]
+        if s.get("rollback_of") is not None:
+            flags.append(f"rollback of r{s['rollback_of']}")
+        rows.append(
+            [f"r{s['revision']}", when(s["created_at"]), s["actor"], s["source"], pairs(s["psi"]), pairs(s["mu"]),
+             ", ".join(flags) or "-", s["reason"] or "-"]
+        )  # fmt: skip
+    return (
+        table(("rev", "when (UTC)", "who", "source", "psi", "mu", "flags", "why"), rows)
+        if rows
+        else "no revisions"
+    )
+
+
+def _parse_pairs(items: list[str] | None, option: str) -> dict[str, float] | None:
+    if not items:
+        return None
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep or not name:
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise UsageError(f"{option} expects NAME=NUMBER, got {item!r}") from None
+    return out
+
+
+class UsageError(Exception):
+    pass
+
+
+def _draft(args: argparse.Namespace) -> dict[str, Any]:
+    body: dict[str, Any] = {"allow_extrapolation": args.allow_extrapolation}
+    psi, mu = _parse_pairs(args.psi, "--psi"), _parse_pairs(args.mu, "--mu")
+    if psi is not None:
+        body["psi"] = psi
+    if mu is not None:
+        body["mu"] = mu
+    return body
+
+
+def _preview_text(p: dict[str, Any]) -> str:
+    verdict = (
+        ("inside the trained envelope: a post would be accepted" if p["inside_envelope"]
+         else "outside the trained envelope: accepted as extrapolated (flagged)")
+        if p["accepted"] else f"REFUSED: {p['refusal']}"
+    )  # fmt: skip
+    base = f"r{p['active_revision']}" if p["active_revision"] is not None else "none"
+    lines = [
+        f"preview for zone {p['zone_id']} against {base}: {verdict}",
+        f"mu from the {p['mu_source'].replace('_', ' ')}",
+    ]
+    if p["changes"]:
+        rows = [
+            [f"{ch['section']}.{ch['name']}", ch["unit"], fmt(ch["active"]), fmt(ch["proposed"])]
+            for ch in p["changes"]
+        ]
+        lines.append(table(("value", "unit", "active", "proposed"), rows))
+    else:
+        lines.append("no change against the active revision")
+    return "\n".join(lines)
+
+
+def specs_preview(c: Client, args: argparse.Namespace) -> Any:
+    p = c.post(f"/v1/zones/{args.zone}/specs/preview", _draft(args))
+    if args.json:
+        return p
+    if not p["accepted"]:
+        raise RefusedError(_preview_text(p))
+    return _preview_text(p)
+
+
+class RefusedError(Exception):
+    """A preview that a post would not pass: printed, exit code 1."""
+
+
+def _revision_text(s: dict[str, Any], what: str) -> str:
+    return (
+        f"{what}: zone {s['zone_id']} r{s['revision']} is active (psi {pairs(s['psi'])}; mu {pairs(s['mu'])}; "
+        f"policy {s['policy_id']}, generated in {s['generation_us'] / 1000:.2f} ms)"
+    )
+
+
+def specs_post(c: Client, args: argparse.Namespace) -> Any:
+    draft = _draft(args)
+    p = c.post(f"/v1/zones/{args.zone}/specs/preview", draft)
+    if not p["accepted"]:
+        raise RefusedError(_preview_text(p))
+    if args.dry_run:
+        return p if args.json else _preview_text(p)
+    s = c.post(f"/v1/zones/{args.zone}/specs", {**draft, "reason": args.reason})
+    return s if args.json else _preview_text(p) + "\n" + _revision_text(s, "posted")
+
+
+def specs_rollback(c: Client, args: argparse.Namespace) -> Any:
+    body = {"reason": args.reason, "allow_extrapolation": args.allow_extrapolation}
+    s = c.post(f"/v1/zones/{args.zone}/specs/{args.revision}/rollback", body)
+    return s if args.json else _revision_text(s, f"rolled back to r{s['rollback_of']}")
+
+
+def keys_list(c: Client, args: argparse.Namespace) -> Any:
+    keys = c.get("/v1/keys")["keys"]
+    if args.json:
+        return keys
+    rows = [
+        [k["name"], k["role"], k["source"], k["key_prefix"] or "-", when(k["created_at"]), when(k["revoked_at"]),
+         "active" if k["active"] else "revoked"]
+        for k in keys
+    ]  # fmt: skip
+    return table(("name", "role", "source", "prefix", "created (UTC)", "revoked (UTC)", "state"), rows)
+
+
+def _spec_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("zone")
+    p.add_argument("--psi", action="append", metavar="NAME=VALUE", help="SLA value (repeat); omitted: keep")
+    p.add_argument("--mu", action="append", metavar="NAME=VALUE", help="dynamics value; omitted: estimate")
+    p.add_argument("--allow-extrapolation", action="store_true", help="accept outside the trained envelope")
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(
+        prog="dcopilot", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    top.add_argument(
+        "--url", default=os.environ.get("DCOPILOT_URL", DEFAULT_URL), help="default DCOPILOT_URL"
+    )
+    top.add_argument("--key", default=os.environ.get("DCOPILOT_API_KEY"), help="default DCOPILOT_API_KEY")
+    top.add_argument("--timeout", type=float, default=30.0, help="seconds per request")
+    top.add_argument("--json", action="store_true", help="print the service's JSON instead of a table")
+    groups = top.add_subparsers(dest="group", required=True)
+
+    zones = groups.add_parser("zones", help="zones and their state").add_subparsers(dest="cmd", required=True)
+    zones.add_parser("list", help="every zone: SLA, controller, trust, active SLA").set_defaults(
+        func=zones_list
+    )
+    p = zones.add_parser("show", help="one zone in detail")
+    p.add_argument("zone")
+    p.set_defaults(func=zones_show)
+
+    specs = groups.add_parser("specs", help="spec revisions").add_subparsers(dest="cmd", required=True)
+    p = specs.add_parser("list", help="a zone's revisions, newest first")
+    p.add_argument("zone")
+    p.add_argument("--limit", type=int, default=20)
+    p.set_defaults(func=specs_list)
+    p = specs.add_parser("preview", help="validate a spec and show what it would change (writes nothing)")
+    _spec_options(p)
+    p.set_defaults(func=specs_preview)
+    p = specs.add_parser("post", help="preview, then post and activate a spec")
+    _spec_options(p)
+    p.add_argument("--reason", required=True, help="why (recorded with who and when)")
+    p.add_argument("--dry-run", action="store_true", help="stop after the preview")
+    p.set_defaults(func=specs_post)
+    p = specs.add_parser("rollback", help="re-activate an earlier revision as a new revision")
+    p.add_argument("zone")
+    p.add_argument("revision", type=int)
+    p.add_argument("--reason", required=True)
+    p.add_argument("--allow-extrapolation", action="store_true")
+    p.set_defaults(func=specs_rollback)
+
+    keys = groups.add_parser("keys", help="API keys (admin)").add_subparsers(dest="cmd", required=True)
+    keys.add_parser("list", help="names, roles, prefixes; never secrets").set_defaults(func=keys_list)
+    return top
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    func: Callable[[Client, argparse.Namespace], Any] = args.func
+    client = Client(args.url, args.key, args.timeout)
+    try:
+        out = func(client, args)
+    except UsageError as exc:
+        print(f"dcopilot: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except RefusedError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_REFUSED
+    except ApiError as exc:
+        print(f"dcopilot: {exc}", file=sys.stderr)
+        if exc.status == 401 and not args.key:
+            print("dcopilot: set DCOPILOT_API_KEY or pass --key", file=sys.stderr)
+        return EXIT_UNAVAILABLE if exc.status >= 500 else EXIT_REFUSED
+    except UnreachableError as exc:
+        print(f"dcopilot: {exc}", file=sys.stderr)
+        return EXIT_UNAVAILABLE
+    print(json.dumps(out, indent=2) if args.json else out)
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

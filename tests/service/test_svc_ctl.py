@@ -1,0 +1,113 @@
+"""The operator CLI (`python -m service ctl`, installed as `dcopilot`) against a live service: tables, the
+preview before a post, rollback, exit codes and the service's error messages."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from conftest import KEYS, ROOT
+from svc_testlib import make_zone
+
+
+def ctl(svc, role: str | None, *args: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("DCOPILOT_")}
+    env["DCOPILOT_URL"] = svc.url
+    if role:
+        env["DCOPILOT_API_KEY"] = KEYS[role]
+    return subprocess.run(
+        [sys.executable, "-m", "service", "ctl", *args], cwd=ROOT, env=env, capture_output=True, text=True
+    )
+
+
+@pytest.fixture(scope="module")
+def svc(shared_service):
+    make_zone(shared_service.client("operator"), "cli1")
+    return shared_service
+
+
+def test_zones_list_and_show(svc):
+    r = ctl(svc, "viewer", "zones", "list")
+    assert r.returncode == 0, r.stderr
+    header, rule, *rows = r.stdout.splitlines()
+    assert header.split()[:4] == ["zone", "family", "sla", "controller"] and set(rule) <= {"-", " "}
+    row = next(x for x in rows if x.startswith("cli1 "))
+    assert row.split()[:6] == ["cli1", "a", "unknown", "-", "-", "r1"] and "temperature_setpoint=24" in row
+    r = ctl(svc, "viewer", "zones", "show", "cli1")
+    assert r.returncode == 0 and "active psi               temperature_setpoint=24" in r.stdout
+    assert r.stderr == ""  # quiet: nothing but the answer
+    r = ctl(svc, "viewer", "zones", "show", "nosuch")
+    assert r.returncode == 1 and r.stderr.startswith("dcopilot: 404 not_found: zone 'nosuch' does not exist")
+
+
+def test_post_previews_then_activates_and_rollback(svc):
+    r = ctl(
+        svc,
+        "operator",
+        "specs",
+        "post",
+        "cli1",
+        "--psi",
+        "temperature_setpoint=25.5",
+        "--reason",
+        "cli: warmer",
+    )
+    assert r.returncode == 0, r.stderr
+    assert "against r1: inside the trained envelope" in r.stdout
+    assert (
+        "psi.temperature_setpoint  C     24      25.5" in r.stdout
+        and "posted: zone cli1 r2 is active" in r.stdout
+    )
+    # a refused preview posts nothing: exit 1, the envelope in the message
+    r = ctl(
+        svc, "operator", "specs", "post", "cli1", "--psi", "temperature_setpoint=30", "--reason", "too warm"
+    )
+    assert r.returncode == 1 and "REFUSED" in r.stderr and "[22, 27]" in r.stderr
+    r = ctl(
+        svc,
+        "operator",
+        "specs",
+        "post",
+        "cli1",
+        "--psi",
+        "temperature_setpoint=23",
+        "--reason",
+        "x",
+        "--dry-run",
+    )
+    assert r.returncode == 0 and "posted" not in r.stdout
+    specs = svc.client("viewer").get("/v1/zones/cli1/specs").json()["specs"]
+    assert [s["revision"] for s in specs] == [2, 1] and specs[0]["reason"] == "cli: warmer"
+    assert specs[0]["actor"] == "env:operator" and specs[0]["psi"] == {"temperature_setpoint": 25.5}
+    r = ctl(svc, "operator", "specs", "rollback", "cli1", "1", "--reason", "cli: back")
+    assert r.returncode == 0 and r.stdout.startswith("rolled back to r1: zone cli1 r3 is active"), r.stderr
+    r = ctl(svc, "viewer", "--json", "specs", "list", "cli1")
+    listed = json.loads(r.stdout)
+    assert [(s["revision"], s["rollback_of"], s["active"]) for s in listed] == [
+        (3, 1, True),
+        (2, None, False),
+        (1, None, False),
+    ]
+    r = ctl(svc, "viewer", "specs", "list", "cli1")
+    assert "rollback of r1" in r.stdout and "cli: back" in r.stdout
+
+
+def test_roles_usage_and_unreachable(svc):
+    r = ctl(svc, "viewer", "specs", "post", "cli1", "--psi", "temperature_setpoint=24", "--reason", "x")
+    assert r.returncode == 1 and "403 forbidden" in r.stderr and "viewer" in r.stderr
+    r = ctl(svc, None, "zones", "list")
+    assert r.returncode == 1 and "401 unauthorized" in r.stderr and "DCOPILOT_API_KEY" in r.stderr
+    r = ctl(svc, "operator", "specs", "post", "cli1", "--psi", "temperature_setpoint=24")
+    assert r.returncode == 2 and "--reason" in r.stderr
+    r = ctl(svc, "operator", "specs", "post", "cli1", "--psi", "temperature_setpoint=warm", "--reason", "x")
+    assert r.returncode == 2 and "NAME=NUMBER" in r.stderr
+    r = ctl(svc, "operator", "keys", "list")
+    assert r.returncode == 1 and "403 forbidden" in r.stderr
+    r = ctl(svc, "admin", "keys", "list")
+    assert r.returncode == 0 and all(f"env:{role}" in r.stdout for role in KEYS)
+    assert not any(k in r.stdout for k in KEYS.values())
+    r = ctl(svc, "viewer", "--url", "http://127.0.0.1:9", "zones", "list")
+    assert r.returncode == 3 and "cannot reach the service at http://127.0.0.1:9" in r.stderr
