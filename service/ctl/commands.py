@@ -25,6 +25,15 @@ EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_UNAVAILABLE = 0, 1, 2, 3
 DEFAULT_URL = "http://127.0.0.1:8000"
 
 
+def _mu(z: dict[str, Any]) -> str:
+    """The mu estimate with its standard error and status where the zone view has them."""
+    if z.get("mu_estimate") is None:
+        return "-"
+    err = f"±{fmt(z['mu_estimate_stderr'])}" if z.get("mu_estimate_stderr") is not None else ""
+    status = z.get("mu_estimate_status")
+    return f"{fmt(z['mu_estimate'])}{err}" + (f" ({status})" if status and status != "ok" else "")
+
+
 def _zone_row(z: dict[str, Any]) -> list[Any]:
     sla, spec, trust = z.get("sla") or {}, z.get("active_spec"), z.get("policy_trust")
     state = sla.get("state", "unknown")
@@ -38,7 +47,7 @@ def _zone_row(z: dict[str, Any]) -> list[Any]:
         trust["state"] if trust else "-",
         f"r{spec['revision']}" if spec else "-",
         pairs(spec["psi"]) if spec else "-",
-        fmt(z.get("mu_estimate")),
+        _mu(z),
         when(sla.get("last_step_at")),
     ]
 
@@ -84,7 +93,8 @@ def zones_show(c: Client, args: argparse.Namespace) -> Any:
         ("reason", spec["reason"] if spec else "-"),
         ("extrapolated", spec["extrapolated"] if spec else "-"),
         ("policy", z.get("active_policy_id") or "-"),
-        ("mu estimate", z.get("mu_estimate")),
+        ("mu estimate", _mu(z)),
+        ("mu estimate status", z.get("mu_estimate_status") or "-"),
         ("mu estimate at", when(z.get("mu_estimate_at"))),
         ("mu change pending since", when(z.get("mu_pending_since"))),
         ("auto mu", z.get("auto_mu")),

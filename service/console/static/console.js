@@ -111,14 +111,15 @@
     if (!t) return h("span", { class: "muted" }, "—");
     return t.state === "distrusted" ? badge("distrusted", "bad") : badge(t.state, "ok");
   }
+  const MU_STATUS = { ok: "ok", uncertain: "warn", outside_envelope: "bad", ratio_model: "unknown" };
+  /* The telemetry estimate of mu with its confidence: standard error and status where the zone view has them. */
   function muText(z) {
     if (z.mu_estimate == null) return h("span", { class: "muted" }, "no telemetry yet");
-    const extra = Object.entries(z)
-      .filter(([k, v]) => k.startsWith("mu_") && !["mu_estimate", "mu_estimate_at", "mu_pending_since"].includes(k) && v != null)
-      .map(([k, v]) => `${k.slice(3).replace(/_/g, " ")} ${typeof v === "number" ? num(v) : v}`);
-    return h("span", {}, `${num(z.mu_estimate, 1)} servers`,
-      z.mu_pending_since ? h("span", { class: "badge warn" }, "change pending") : null,
-      extra.length ? h("span", { class: "muted" }, " (" + extra.join(", ") + ")") : null);
+    const err = z.mu_estimate_stderr != null ? ` ± ${num(z.mu_estimate_stderr, 1)}` : "";
+    const st = z.mu_estimate_status;
+    return h("span", { class: "mu-estimate" }, `${num(z.mu_estimate, 1)}${err} servers `,
+      st ? badge(st.replace(/_/g, " "), MU_STATUS[st] || "unknown") : null,
+      z.mu_pending_since ? badge("change pending", "warn") : null);
   }
 
   async function loadZones(quiet) {
