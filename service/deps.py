@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session
 
 from service.actions.service import ActionService
 from service.auth import ANONYMOUS_VIEWER, DEV_ADMIN, GRANTS, Authenticator, Permission, Principal
+from service.db.unit_of_work import unit_of_work
 from service.errors import ForbiddenError, UnauthorizedError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
@@ -27,16 +28,9 @@ async def get_settings(request: Request) -> Settings:
 
 
 def get_session(request: Request) -> Iterator[Session]:
-    """One session per request: committed when the handler returns, rolled back when it raises."""
-    session: Session = request.app.state.sessions()
-    try:
-        yield session
-        session.commit()
-    except BaseException:
-        session.rollback()
-        raise
-    finally:
-        session.close()
+    """One session per request, the request's only commit point: committed when the handler returns,
+    rolled back when it raises (:func:`service.db.unit_of_work.unit_of_work`)."""
+    yield from unit_of_work(request.app.state.sessions)
 
 
 async def get_registry(request: Request) -> ArtefactRegistry:

@@ -110,6 +110,5 @@ def rollback(
         raise OutsideEnvelopeError(
             f"revision {revision} is outside the current artefact's envelope: {exc.message}", exc.field
         ) from None
-    session.commit()
-    specs.committed(cache, metrics, zone, rev, generated)
+    specs.on_commit(session, cache, metrics, zone, rev, generated)
     return specs.revision_view(rev, zone.active_spec_id)

@@ -9,6 +9,7 @@ from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact, GeneratedPolicy, SpecInputError
 from service.db.models import SpecRevision, Zone, utcnow
+from service.db.unit_of_work import after_commit
 from service.errors import InvalidInputError, NotFoundError, OutsideEnvelopeError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
@@ -169,14 +170,23 @@ def activate(
     return rev, generated
 
 
-def committed(
-    cache: PolicyCache, metrics: ServiceMetrics, zone: Zone, rev: SpecRevision, generated: GeneratedPolicy
+def on_commit(
+    session: Session,
+    cache: PolicyCache,
+    metrics: ServiceMetrics,
+    zone: Zone,
+    rev: SpecRevision,
+    generated: GeneratedPolicy,
 ) -> None:
-    """Bookkeeping once a revision is committed: serve it here at once, count it."""
-    cache.install(zone, rev, generated)
-    metrics.spec_revisions.labels(rev.family, rev.source).inc()
-    if rev.extrapolated:
-        metrics.extrapolations.labels(rev.family).inc()
+    """Once the request's session commits the revision: serve it in this process at once, count it."""
+
+    def serve_and_count() -> None:
+        cache.install(zone, rev, generated)
+        metrics.spec_revisions.labels(rev.family, rev.source).inc()
+        if rev.extrapolated:
+            metrics.extrapolations.labels(rev.family).inc()
+
+    after_commit(session, serve_and_count)
 
 
 def post_spec(
@@ -211,8 +221,7 @@ def post_spec(
         reason=body.reason,
         allow_extrapolation=body.allow_extrapolation,
     )
-    session.commit()
-    committed(cache, metrics, zone, rev, generated)
+    on_commit(session, cache, metrics, zone, rev, generated)
     return revision_view(rev, zone.active_spec_id)
 
 

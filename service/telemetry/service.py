@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact
 from service.db.models import TelemetryAggregate, Zone
+from service.db.unit_of_work import after_commit
 from service.errors import InvalidInputError, NotFoundError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
@@ -113,7 +114,6 @@ def ingest(
     metrics.telemetry_samples.labels(art.family).inc(len(body.samples))
     out: dict[str, Any] = {"zone_id": zone_id, "accepted": len(body.samples), "regenerated": False}
     if model is None or MU not in art.mu_names:
-        session.commit()
         return {
             **out,
             "mu_estimate": None,
@@ -122,12 +122,14 @@ def ingest(
             "note": f"family {art.family!r} has no mu estimator; samples stored only",
         }
     revs = _track(session, zone, art, rows, metrics, settings, body.samples, actor, model)
-    session.commit()
     active = specs_repo.by_id(session, zone.active_spec_id)
     if zone.mu_estimate is not None:
-        metrics.zone_mu_estimate.labels(metrics.zone(zone_id)).set(zone.mu_estimate)
+        estimate_now = zone.mu_estimate
+        after_commit(
+            session, lambda: metrics.zone_mu_estimate.labels(metrics.zone(zone_id)).set(estimate_now)
+        )
     for rev, generated in revs:
-        specs.committed(cache, metrics, zone, rev, generated)
+        specs.on_commit(session, cache, metrics, zone, rev, generated)
     if revs:
         out.update(regenerated=True, spec=specs.revision_view(revs[-1][0], zone.active_spec_id))
     return {

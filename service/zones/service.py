@@ -9,6 +9,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from service.db.models import ActionStep, SpecRevision, Zone, utcnow
+from service.db.unit_of_work import after_commit
 from service.errors import ConflictError, InvalidInputError, NotFoundError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
@@ -118,11 +119,10 @@ def put_zone(
         )
     else:
         rev = specs_repo.by_id(session, zone.active_spec_id)
-    session.commit()
     if generated is not None and rev is not None:
-        specs.committed(cache, metrics, zone, rev, generated)
+        specs.on_commit(session, cache, metrics, zone, rev, generated)
     elif created:
-        cache.install(zone, None, None)
+        after_commit(session, lambda: cache.install(zone, None, None))
     return zone_view(zone, rev, repo.latest_step(session, zone_id)), created
 
 
