@@ -60,8 +60,8 @@
   }
   function showError(err) {
     if (err instanceof ApiError) {
+      if (err.status === 401) signOut();
       banner(`${err.status} ${err.code}: ${err.message}`);
-      if (err.status === 401) signOut(err.message);
     } else banner(String(err));
   }
 

@@ -1,0 +1,211 @@
+"""The operator console and Swagger UI in a real headless Chromium (Debian's, driven by playwright).
+
+A live service gets one day of recorded steps; the browser signs in, finds the zone, reads the chart back
+(every drawn sample against what was served), posts an SLA through its preview, rolls back, and meets the
+service's 403 as a viewer. Swagger /docs must render with every request answered by the service itself.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import time
+from collections.abc import Iterator
+
+import pytest
+from conftest import KEYS
+from svc_testlib import make_zone, obs_a
+
+pytestmark = pytest.mark.slow  # a browser and a service: ~10 s on an idle 2-core machine, < 60 s loaded
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+T0 = 1_750_000_500.0  # a replayed day (the service measures staleness on the zone's clock)
+STEPS = 96
+
+
+def _need_browser() -> None:
+    if not os.path.exists(CHROMIUM):
+        msg = f"no Chromium at {CHROMIUM}: run scripts/install_chromium.sh (Debian's chromium package)"
+        if os.environ.get("CI"):
+            pytest.fail("CI must install Chromium for the console test; " + msg)
+        pytest.skip(msg)
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        if os.environ.get("CI"):
+            pytest.fail("playwright is missing (dev extra)")
+        pytest.skip("playwright is not installed (pip install -e '.[dev]')")
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator:
+    _need_browser()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", "--disable-gpu"])
+        yield b
+        b.close()
+
+
+def _temperature(i: int) -> float:
+    """In band (24 +- 1) with a slow swing, and a 1-hour excursion to 25.9 C that trips the fallback."""
+    return 25.9 if 40 <= i < 44 else round(24.0 + 0.6 * math.sin(i / 96 * 2 * math.pi), 3)
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory, models_dir):
+    from conftest import ServiceProcess
+
+    d = tmp_path_factory.mktemp("console")
+    svc = ServiceProcess(
+        f"sqlite:///{d / 'registry.db'}", models_dir, d / "service.log", DCOPILOT_STALENESS_CLOCK="zone"
+    ).start()
+    make_zone(svc.client("operator"), "hall-a1")
+    ic = svc.client("integrator")
+    served = []
+    for i in range(STEPS):
+        body = {"timestamp": T0 + 900 * i, "observation": obs_a(zone_air_temperature=_temperature(i))}
+        r = ic.post("/v1/zones/hall-a1/actions", json=body)
+        assert r.status_code == 200, r.text
+        served.append(r.json())
+    viewer = svc.client("viewer")
+    for _ in range(100):  # step records are written in batches
+        if len(viewer.get("/v1/zones/hall-a1/history").json()["steps"]) == STEPS:
+            break
+        time.sleep(0.05)
+    yield svc, served
+    svc.stop()
+
+
+def _sign_in(page, url: str, role: str) -> None:
+    page.goto(url + "/console")
+    page.fill("#key", KEYS[role])
+    page.click("#signin-form button")
+    page.wait_for_selector(f"#who:has-text('({role})')")
+
+
+def test_console_sign_in_zone_chart_post_with_preview_and_rollback(browser, live):
+    svc, served = live
+    page = browser.new_page(viewport={"width": 1400, "height": 1200})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    _sign_in(page, svc.url, "operator")
+    assert page.evaluate("sessionStorage.getItem('dcopilot.apiKey')") == KEYS["operator"]
+
+    # the zone list: active SLA and the controller of the last step
+    row = page.locator("#zones tr[data-zone='hall-a1']")
+    row.wait_for()
+    assert row.locator("td.psi").inner_text() == "temperature 24 C (r1)"
+    assert row.locator("td.mode").inner_text() == served[-1]["mode"]
+
+    # the chart: every sample drawn is a served step, the controller strip matches the modes served
+    row.click()
+    page.wait_for_selector("svg[data-panel='temperature'] .series-value circle.pt")
+    pts = page.eval_on_selector_all(
+        "svg[data-panel='temperature'] .series-value .pt", "els => els.map(e => [+e.dataset.t, +e.dataset.v])"
+    )
+    assert pts == [[T0 + 900 * i, _temperature(i)] for i in range(STEPS)]
+    outside = page.eval_on_selector_all(
+        "svg[data-panel='temperature'] .pt.outside", "els => els.map(e => +e.dataset.v)"
+    )
+    assert outside == [25.9] * 4  # drawn as outside the 23-25 C band
+    strip = page.eval_on_selector_all(
+        "svg[data-panel='temperature'] .series-controller rect",
+        "els => els.map(e => [e.dataset.mode, +e.dataset.steps, +e.dataset.from])",
+    )
+    modes = [s["mode"] for s in served]
+    n_fallback = modes.count("fallback")
+    assert 4 <= n_fallback < STEPS and sum(n for m, n, _ in strip if m == "fallback") == n_fallback
+    assert sum(n for _, n, _ in strip) == STEPS
+    assert next(f for m, _, f in strip if m == "fallback") == T0 + 900 * modes.index("fallback")
+    setpoints = page.eval_on_selector_all(
+        "svg[data-panel='temperature'] .series-setpoint .sp", "els => els.map(e => +e.dataset.v)"
+    )
+    assert setpoints == pytest.approx([s["setpoints"]["supply_air_temperature_setpoint"] for s in served])
+    assert page.locator("svg[data-panel='temperature'] .series-band polygon").count() == 1
+    summary = page.inner_text("#chart-summary")
+    assert f"{STEPS} steps" in summary and f"fallback on {n_fallback} " in summary
+    assert "outside the band on 4 steps (worst 0.9 C" in summary
+
+    # post an SLA: Activate stays disabled until a preview of exactly this form
+    page.fill("#psi-fields input[name='temperature_setpoint']", "25.5")
+    assert page.is_disabled("#activate-btn")
+    page.click("#preview-btn")
+    page.wait_for_selector("#preview.accepted")
+    assert "Inside the trained envelope" in page.inner_text("#preview h3")
+    change = page.locator("#preview tr[data-change='temperature_setpoint'] td").all_inner_texts()
+    assert change == ["temperature_setpoint (C)", "24", "25.5", "+1.5"]
+    page.fill("#reason", "browser test: warmer for the efficiency campaign")
+    page.click("#activate-btn")
+    page.wait_for_selector("#banner.info:has-text('Revision r2 is active')")
+    page.wait_for_selector("#revisions tr.active[data-revision='2']")
+    z = svc.client("viewer").get("/v1/zones/hall-a1").json()["active_spec"]
+    assert z["revision"] == 2 and z["psi"] == {"temperature_setpoint": 25.5}
+    assert z["reason"] == "browser test: warmer for the efficiency campaign" and z["actor"] == "env:operator"
+
+    # a refused preview: the envelope is named and nothing can be activated
+    page.fill("#psi-fields input[name='temperature_setpoint']", "30")
+    page.click("#preview-btn")
+    page.wait_for_selector("#preview.refused")
+    assert "[22, 27]" in page.inner_text("#preview") and page.is_disabled("#activate-btn")
+
+    # roll back to r1: a new revision r3 that says so
+    page.click("#revisions tr[data-revision='1'] button.rollback")
+    page.fill("#rollback-reason", "browser test: back to commissioning")
+    page.click("#rollback-confirm")
+    page.wait_for_selector("#banner.info:has-text('r3 re-activates r1')")
+    page.wait_for_selector("#revisions tr.active[data-revision='3']:has-text('rollback of r1')")
+    z = svc.client("viewer").get("/v1/zones/hall-a1").json()["active_spec"]
+    assert (z["revision"], z["rollback_of"], z["psi"]) == (3, 1, {"temperature_setpoint": 24.0})
+    assert errors == []
+    page.close()
+
+
+def test_console_viewer_sees_the_services_403(browser, live):
+    svc, _ = live
+    page = browser.new_page(viewport={"width": 1400, "height": 1200})
+    _sign_in(page, svc.url, "viewer")
+    page.click("#zones tr[data-zone='hall-a1']")
+    page.wait_for_selector("svg[data-panel='temperature']")
+    page.fill("#psi-fields input[name='temperature_setpoint']", "25")
+    page.click("#preview-btn")
+    page.wait_for_selector("#banner:not(.info):has-text('403 forbidden')")
+    assert "viewer" in page.inner_text("#banner") and page.is_disabled("#activate-btn")
+    before = len(svc.client("viewer").get("/v1/zones/hall-a1/specs").json()["specs"])
+    page.locator("#revisions button.rollback").first.click()
+    page.fill("#rollback-reason", "not allowed")
+    page.click("#rollback-confirm")
+    page.wait_for_selector("#banner:has-text('403 forbidden')")
+    assert len(svc.client("viewer").get("/v1/zones/hall-a1/specs").json()["specs"]) == before
+    # a wrong key is refused at sign-in with the service's message
+    page.click("#signout")
+    page.fill("#key", "not-a-key-0123456789")
+    page.click("#signin-form button")
+    page.wait_for_selector("#banner:has-text('401 unauthorized')")
+    assert page.is_visible("#signin") and page.evaluate("sessionStorage.getItem('dcopilot.apiKey')") is None
+    page.close()
+
+
+def test_swagger_ui_renders_offline(browser, live):
+    svc, _ = live
+    context = browser.new_context()
+    foreign: list[str] = []
+
+    def only_the_service(route) -> None:
+        if route.request.url.startswith(svc.url):
+            route.continue_()
+        else:
+            foreign.append(route.request.url)
+            route.abort()
+
+    context.route("**/*", only_the_service)
+    page = context.new_page()
+    page.goto(svc.url + "/docs")
+    page.wait_for_selector(".swagger-ui .info .title")
+    assert "DCoPilot service" in page.inner_text(".swagger-ui .info .title")
+    page.wait_for_selector(".opblock-summary-path[data-path='/v1/zones/{zone_id}/specs/preview']")
+    assert page.locator(".opblock").count() >= 20
+    assert foreign == []  # nothing asked of a CDN or any other host
+    context.close()
