@@ -1244,10 +1244,35 @@ paths:
                     title: Actions
                     type: array
                   normalisation:
-                    additionalProperties:
-                      items:
-                        type: number
-                      type: array
+                    additionalProperties: true
+                    description: 'The artefact''s normalisation: observation statistics (arrays) and how
+                      spec and action scale.'
+                    properties:
+                      obs_mean:
+                        description: per observation, manifest order
+                        items:
+                          type: number
+                        title: Obs Mean
+                        type: array
+                      obs_std:
+                        description: per observation, manifest order
+                        items:
+                          type: number
+                        title: Obs Std
+                        type: array
+                      spec:
+                        default: ''
+                        description: how mu/psi are scaled for the hypernetwork (text)
+                        title: Spec
+                        type: string
+                      action:
+                        default: ''
+                        description: how the main-policy mean maps to physical actions (text)
+                        title: Action
+                        type: string
+                    required:
+                    - obs_mean
+                    - obs_std
                     title: Normalisation
                     type: object
                   action_mapping:
@@ -1497,11 +1522,17 @@ components:
     ActionRequest:
       properties:
         timestamp:
-          type: number
+          anyOf:
+          - type: number
+            maximum: 4102444800.0
+            minimum: 946684800.0
+          - type: string
+            format: date-time
           title: Timestamp
-          description: observation time, epoch seconds (UTC)
+          description: observation time
           examples:
           - 1700000000.0
+          - '2026-12-16T02:00:00Z'
         observation:
           patternProperties:
             ^[A-Za-z][A-Za-z0-9_]*$:
@@ -1951,11 +1982,17 @@ components:
     Sample:
       properties:
         timestamp:
-          type: number
+          anyOf:
+          - type: number
+            maximum: 4102444800.0
+            minimum: 946684800.0
+          - type: string
+            format: date-time
           title: Timestamp
-          description: sample time, epoch seconds (UTC)
+          description: sample time
           examples:
           - 1700000000.0
+          - '2026-12-16T02:00:00Z'
         it_power:
           type: number
           minimum: 0.0

@@ -100,6 +100,13 @@ class Settings(BaseSettings):
     mu_min_dwell_minutes: float = Field(
         360.0, ge=0, description="sample time between two telemetry regenerations (at most 4 a day)"
     )
+    mu_sustain_arrival_minutes: float | None = Field(
+        None,
+        ge=0,
+        description="and of arrival time (wall clock; the zone's newest sample time with "
+        "staleness_clock=zone), so one post spanning the window cannot regenerate at once; "
+        "default: mu_sustain_minutes",
+    )
     mu_window_minutes: float = Field(
         1440.0, gt=0, description="longest sliding window (sample time) of the design-load estimator"
     )

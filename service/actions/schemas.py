@@ -4,7 +4,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
-from service.schemas import FiniteFloat, NonNegativeFloat, StrictModel, VarName
+from service.schemas import NonNegativeFloat, StrictModel, VarName
+from service.timestamps import Timestamp
 
 # Observation values may be null (sensor fault) or non-finite; the safety layer decides what that means.
 Reading = Annotated[float, Field(strict=True, allow_inf_nan=True)] | None
@@ -16,7 +17,7 @@ class Meters(StrictModel):
 
 
 class ActionRequest(StrictModel):
-    timestamp: FiniteFloat = Field(description="observation time, epoch seconds (UTC)", examples=[1.7e9])
+    timestamp: Timestamp = Field(description="observation time")
     observation: dict[VarName, Reading] = Field(
         description="every observation of the family by name, physical units (see /v1/families/{family}); "
         "null marks a failed sensor",

@@ -22,6 +22,8 @@ from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache
 from service.settings import Settings
 
+REANCHOR_STEPS = 3  # zone clock: consecutive agreeing steps behind it that re-anchor it
+
 
 @dataclass
 class ZoneState:
@@ -31,6 +33,8 @@ class ZoneState:
     last_t: float | None = None
     integral: float = 0.0
     sla_latched: bool = False
+    behind_t: float | None = None  # zone clock: the last step that was behind the zone's newest time
+    behind_n: int = 0  # how many consecutive such steps agree with each other
 
 
 class ActionService:
@@ -62,20 +66,10 @@ class ActionService:
         messages = [p[2] for p in check.problems]
         now = time.time()
         state = self._state.setdefault(zone_id, ZoneState())
-        if self._s.staleness_clock == "server":
-            age = now - req.timestamp
-            if age > self._s.stale_after_s or -age > self._s.max_clock_skew_s:
-                reasons.append("stale")
-                messages.append(
-                    f"timestamp is {age:+.0f} s from the server clock (stale after "
-                    f"{self._s.stale_after_s:g} s, future skew {self._s.max_clock_skew_s:g} s)"
-                )
-        elif state.last_t is not None and state.last_t - req.timestamp > self._s.stale_after_s:
+        stale = self._staleness(state, req.timestamp, now)
+        if stale is not None:
             reasons.append("stale")
-            messages.append(
-                f"timestamp is {state.last_t - req.timestamp:.0f} s older than the zone's newest observation "
-                f"(stale after {self._s.stale_after_s:g} s)"
-            )
+            messages.append(stale)
         active = entry.active
         psi = active.psi if active is not None else {}
         t_v, h_v = sla_violation(art, check.usable, psi)
@@ -143,6 +137,37 @@ class ActionService:
             "sla": {"temperature_violation": t_v, "humidity_violation": h_v, "ok": ok},
             "compute_us": compute_s * 1e6,
         }
+
+    def _staleness(self, state: ZoneState, ts: float, now: float) -> str | None:
+        """Why the observation is stale, or None. ``server`` clock: its age against the wall clock.
+        ``zone`` clock: its age against the zone's newest timestamp; when the zone clock was pushed ahead
+        by one bad timestamp, :data:`REANCHOR_STEPS` consecutive steps that agree with each other (in
+        order, less than ``stale_after_s`` apart) re-anchor it instead of pinning the zone in fallback."""
+        s = self._s
+        if s.staleness_clock == "server":
+            age = now - ts
+            if age > s.stale_after_s or -age > s.max_clock_skew_s:
+                return (
+                    f"timestamp is {age:+.0f} s from the server clock (stale after {s.stale_after_s:g} s, "
+                    f"future skew {s.max_clock_skew_s:g} s)"
+                )
+            return None
+        if state.last_t is None or state.last_t - ts <= s.stale_after_s:
+            state.behind_t, state.behind_n = None, 0
+            return None
+        if state.behind_t is not None and 0 <= ts - state.behind_t <= s.stale_after_s:
+            state.behind_n += 1
+        else:
+            state.behind_n = 1
+        state.behind_t = ts
+        if state.behind_n >= REANCHOR_STEPS:
+            state.last_t, state.behind_t, state.behind_n = ts, None, 0
+            return None
+        return (
+            f"timestamp is {state.last_t - ts:.0f} s older than the zone's newest observation (stale "
+            f"after {s.stale_after_s:g} s; {REANCHOR_STEPS - state.behind_n} more consecutive steps like "
+            "this re-anchor the zone clock)"
+        )
 
     def _sla_fallback(self, state: ZoneState, t_v: float | None, h_v: float | None) -> bool:
         """Enter when a band is exceeded by more than its margin; stay until the zone is back in band."""

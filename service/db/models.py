@@ -91,6 +91,9 @@ class Zone(Base):
     # ok | uncertain | outside_envelope | ratio_model (service.telemetry.service.STATUSES)
     mu_estimate_status: Mapped[str | None] = mapped_column(String(32), nullable=True)
     mu_regenerated_at: Mapped[float | None] = mapped_column(Float, nullable=True)  # last telemetry revision
+    # arrival clock (wall time, or the zone's newest sample time with staleness_clock=zone) when the
+    # pending change was first seen: a change must last in both clocks before it regenerates
+    mu_pending_arrival: Mapped[float | None] = mapped_column(Float, nullable=True)
 
 
 class Policy(Base):

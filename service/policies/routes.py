@@ -8,12 +8,13 @@ from fastapi.responses import Response
 from service.auth import Permission
 from service.deps import PrincipalFor, RegistryDep, SessionDep, WeightsDep
 from service.policies import service
-from service.policies.schemas import PolicyOut, PolicyWeightsJson
+from service.policies.schemas import Normalisation, PolicyOut, PolicyWeightsJson
 from service.schemas import ERROR_RESPONSES
 
 router = APIRouter(prefix="/v1/policies", tags=["policies"], responses=ERROR_RESPONSES)
 _JSON_SCHEMA = PolicyWeightsJson.model_json_schema(ref_template="#/components/schemas/{model}")
 _JSON_SCHEMA.pop("$defs", None)
+_JSON_SCHEMA["properties"]["normalisation"] = Normalisation.model_json_schema()  # inline: not a component
 PolicyId = Annotated[str, Path(min_length=1, max_length=32, pattern=r"^pol_[0-9a-f]{24}$")]
 
 

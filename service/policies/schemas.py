@@ -3,7 +3,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
 
 
 class PolicyOut(BaseModel):
@@ -24,12 +24,22 @@ class PolicyOut(BaseModel):
     weights_url: str
 
 
+class Normalisation(BaseModel):
+    """The artefact's normalisation: observation statistics (arrays) and how spec and action scale."""
+
+    model_config = ConfigDict(extra="allow")
+    obs_mean: list[float] = Field(description="per observation, manifest order")
+    obs_std: list[float] = Field(description="per observation, manifest order")
+    spec: str = Field("", description="how mu/psi are scaled for the hypernetwork (text)")
+    action: str = Field("", description="how the main-policy mean maps to physical actions (text)")
+
+
 class PolicyWeightsJson(BaseModel):
     format: str = Field(description="dcopilot-main-policy-v1")
     policy: PolicyOut
     layout: list[dict[str, Any]] = Field(description="[{name, offset, shape}] slices of theta")
     observations: list[dict[str, Any]]
     actions: list[dict[str, Any]]
-    normalisation: dict[str, list[float]]
+    normalisation: Normalisation
     action_mapping: str
     theta: list[float]

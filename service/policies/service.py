@@ -17,6 +17,7 @@ from service.db.models import Policy
 from service.errors import ConflictError, NotFoundError
 from service.families.service import ArtefactRegistry
 from service.policies import repository as repo
+from service.policies.schemas import PolicyOut, PolicyWeightsJson
 
 WEIGHTS_FORMAT = "dcopilot-main-policy-v1"
 ACTION_MAPPING = "a = clip(mean, -1, 1); physical = low + (a + 1) / 2 * (high - low)"
@@ -145,10 +146,11 @@ def export_weights(
     if fmt == "json":
         layout = [{"name": n, "offset": s, "shape": list(sh)} for n, s, _e, sh in art.spec.param_slices()]
         body = {**meta, "policy": view, "layout": layout, "theta": theta.tolist()}
-        return json.dumps(body, default=str).encode(), "application/json"
+        # through the response schema: what is served is what openapi.yaml says (RFC 3339 times, ...)
+        return PolicyWeightsJson.model_validate(body).model_dump_json().encode(), "application/json"
     tensors = {
         name: np.ascontiguousarray(theta[s:e].reshape(shape)) for name, s, e, shape in art.spec.param_slices()
     }
     header = {k: json.dumps(v) if not isinstance(v, str) else v for k, v in meta.items()}
-    header["policy"] = json.dumps(view, default=str)
+    header["policy"] = PolicyOut.model_validate(view).model_dump_json()
     return safetensors.numpy.save(tensors, metadata=header), "application/octet-stream"

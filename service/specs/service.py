@@ -16,6 +16,7 @@ from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache
 from service.policies.service import record_policy
 from service.specs import repository as repo
+from service.specs.limits import check_hard_limits
 from service.zones import repository as zones_repo
 
 ESTIMATED_MU = "server_units"
@@ -104,6 +105,7 @@ def validate(
         mu_v, psi_v, violations = art.check_spec(mu, psi)
     except SpecInputError as exc:
         raise InvalidInputError(str(exc), exc.field) from None
+    check_hard_limits(art.manifest, mu, psi)  # whatever allow_extrapolation will say
     mu = dict(zip(art.mu_names, mu_v.tolist(), strict=True))
     psi = dict(zip(art.psi_names, psi_v.tolist(), strict=True))
     return mu, psi, violations
@@ -165,7 +167,7 @@ def activate(
     zone.active_spec_id = rev.id
     zone.version += 1
     zone.updated_at = utcnow()
-    zone.mu_pending_since = None
+    zone.mu_pending_since = zone.mu_pending_arrival = None
     session.flush()
     return rev, generated
 

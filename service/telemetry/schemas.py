@@ -4,12 +4,13 @@ from pydantic import BaseModel, Field
 
 from service.schemas import FiniteFloat, NonNegativeFloat, StrictModel, VarName
 from service.specs.schemas import SpecOut
+from service.timestamps import Timestamp
 
 MAX_SAMPLES = 10_000
 
 
 class Sample(StrictModel):
-    timestamp: FiniteFloat = Field(description="sample time, epoch seconds (UTC)", examples=[1.7e9])
+    timestamp: Timestamp = Field(description="sample time")
     it_power: NonNegativeFloat = Field(description="IT electrical power of the zone, kW")
     workload_utilisation: FiniteFloat = Field(ge=0, le=1, description="server utilisation 0..1")
     extra: dict[VarName, FiniteFloat] | None = Field(

@@ -22,6 +22,7 @@ from service.specs import service as specs
 from service.telemetry import repository as repo
 from service.telemetry.estimator import Bucket, PowerModel, decide, estimate
 from service.telemetry.estimator import Policy as ChangePolicy
+from service.timestamps import valid_time
 from service.zones import repository as zones_repo
 
 MU = specs.ESTIMATED_MU
@@ -138,7 +139,7 @@ def ingest(
         "mu_estimate_stderr": zone.mu_estimate_stderr,
         "mu_estimate_status": zone.mu_estimate_status,
         "mu_active": float(active.mu[MU]) if active is not None else None,
-        "pending_since": zone.mu_pending_since,
+        "pending_since": valid_time(zone.mu_pending_since),
     }
 
 
@@ -170,6 +171,19 @@ def _track(
     lo, hi = float(art.mu_low[0]), float(art.mu_high[0])
     policy = ChangePolicy(settings.mu_change_threshold, settings.mu_change_z, settings.mu_sustain_minutes * 60.0,
                           settings.mu_min_dwell_minutes * 60.0)  # fmt: skip
+    # what an older version may have stored (e.g. a millisecond time) must not make every sample "late"
+    zone.mu_estimate_time = valid_time(zone.mu_estimate_time)
+    zone.mu_pending_since = valid_time(zone.mu_pending_since)
+    zone.mu_regenerated_at = valid_time(zone.mu_regenerated_at)
+    if zone.mu_pending_since is None:
+        zone.mu_pending_arrival = None
+    # the arrival clock: this post's wall time, or with a simulated plant's clock its newest sample
+    arrival = t_last if settings.staleness_clock == "zone" else time.time()
+    arrival_s = 60.0 * (
+        settings.mu_sustain_minutes
+        if settings.mu_sustain_arrival_minutes is None
+        else settings.mu_sustain_arrival_minutes
+    )
     results = []
     for end in ends:
         est, t = estimate(buckets, end, window, model), min(end, t_last)
@@ -181,18 +195,29 @@ def _track(
         zone.mu_estimate_stderr = est.stderr
         active = specs_repo.by_id(session, zone.active_spec_id)
         if active is None:
-            zone.mu_estimate_status, zone.mu_pending_since = None, None
+            zone.mu_estimate_status, zone.mu_pending_since, zone.mu_pending_arrival = None, None, None
             continue
         d = decide(
             est, float(active.mu[MU]), lo, hi, t, zone.mu_pending_since, zone.mu_regenerated_at, policy
         )
         zone.mu_estimate_status = d.status
         if not (zone.auto_mu and settings.telemetry_auto_regenerate):
-            zone.mu_pending_since = None
+            zone.mu_pending_since = zone.mu_pending_arrival = None
             continue
+        seen_since, seen_arrival = zone.mu_pending_since, zone.mu_pending_arrival
         zone.mu_pending_since = d.pending_since
         if d.regenerate_to is None:
+            if d.pending_since is None:
+                zone.mu_pending_arrival = None
+            elif seen_arrival is None:
+                zone.mu_pending_arrival = arrival
             continue
+        started = seen_arrival if seen_arrival is not None else arrival
+        if arrival - started < arrival_s:  # sustained in sample time, not yet in arrival time (a backfill)
+            zone.mu_pending_since = seen_since if seen_since is not None else t
+            zone.mu_pending_arrival = started
+            continue
+        zone.mu_pending_arrival = None
         clipped = (
             ""
             if d.status != "outside_envelope"

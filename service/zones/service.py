@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from datetime import UTC, datetime
 from typing import Any
 
 from sqlalchemy.exc import IntegrityError
@@ -16,11 +15,8 @@ from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache
 from service.specs import repository as specs_repo
 from service.specs import service as specs
+from service.timestamps import to_datetime
 from service.zones import repository as repo
-
-
-def _ts(t: float | None) -> datetime | None:
-    return datetime.fromtimestamp(t, UTC) if t is not None else None
 
 
 def sla_view(step: ActionStep | None) -> dict[str, Any]:
@@ -33,7 +29,7 @@ def sla_view(step: ActionStep | None) -> dict[str, Any]:
         "temperature_violation": t_v,
         "humidity_violation": h_v,
         "mode": step.mode,
-        "last_step_at": _ts(step.t),
+        "last_step_at": to_datetime(step.t),
     }
 
 
@@ -53,8 +49,8 @@ def zone_view(zone: Zone, active: SpecRevision | None, step: ActionStep | None) 
         "mu_estimate": zone.mu_estimate,
         "mu_estimate_stderr": zone.mu_estimate_stderr,
         "mu_estimate_status": zone.mu_estimate_status,
-        "mu_estimate_at": _ts(zone.mu_estimate_time),
-        "mu_pending_since": _ts(zone.mu_pending_since),
+        "mu_estimate_at": to_datetime(zone.mu_estimate_time),
+        "mu_pending_since": to_datetime(zone.mu_pending_since),
     }
 
 

@@ -140,10 +140,12 @@ def test_action_policy_mode_and_weights_roundtrip(shared_service):
     assert c.get("/v1/policies/pol_000000000000000000000000").status_code == 404
 
 
-def test_telemetry_sustained_change_regenerates(shared_service):
-    c = shared_service.client("operator")
+def test_telemetry_sustained_change_regenerates(start_service, sqlite_url, models_dir):
+    # samples replayed faster than the wall clock: the arrival clock is the zone's (as for simulations)
+    svc = start_service(sqlite_url, models_dir, DCOPILOT_STALENESS_CLOCK="zone")
+    c = svc.client("operator")
     make_zone(c, "cz5")
-    ic = shared_service.client("integrator")
+    ic = svc.client("integrator")
     t0 = 1.7e9
 
     def samples(n: float, start: float, count: int) -> list[dict]:
@@ -164,6 +166,11 @@ def test_telemetry_sustained_change_regenerates(shared_service):
     r = ic.post("/v1/zones/cz5/telemetry", json={"samples": samples(140.0, t0 + 3600, 20)})
     assert not r.json()["regenerated"]
     r = ic.post("/v1/zones/cz5/telemetry", json={"samples": samples(140.0, t0 + 4800, 90)})
+    body = r.json()
+    # sure and sustained in sample time within this one post, but the change was first seen in it: it
+    # must also last in arrival time (the zone's clock here), so the next post regenerates
+    assert not body["regenerated"] and body["pending_since"] is not None, body
+    r = ic.post("/v1/zones/cz5/telemetry", json={"samples": samples(140.0, t0 + 10200, 35)})
     body = r.json()
     assert body["regenerated"], body
     spec = body["spec"]
