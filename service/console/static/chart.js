@@ -8,6 +8,7 @@
   "use strict";
   const NS = "http://www.w3.org/2000/svg";
   const W = 960, H = 300, M = { l: 52, r: 14, t: 28, b: 48 }, STRIP = 10;
+  const SETPOINT_COLORS = ["#1f5fa8", "#8a4fb0", "#b07a1f"];
   const COLORS = { value: "#17324d", setpoint: "#1f5fa8", band: "rgba(31,122,61,0.16)", bandEdge: "#1f7a3d",
                    policy: "#5aa469", fallback: "#c0392b" };
 
@@ -63,13 +64,14 @@
     }
     const t0 = panel.from != null ? Math.min(panel.from, panel.t[0]) : panel.t[0];
     const t1 = panel.to != null ? Math.max(panel.to, panel.t[n - 1]) : panel.t[n - 1];
-    // y range: the band, the setpoints and the bulk of the readings (1st-99th percentile); a reading far
-    // outside (a faulty sensor) is drawn at the edge as an off-scale marker instead of squashing the chart
+    // y range: the band, the setpoints and the bulk of the readings (5th-95th percentile widened by their
+    // spread); a reading far outside (a faulty sensor) is drawn at the edge as an off-scale marker instead
+    // of squashing the chart
     const ys = [], vals = panel.value.filter((v) => v != null).sort((a, b) => a - b);
     const q = (p) => vals[Math.min(vals.length - 1, Math.max(0, Math.round(p * (vals.length - 1))))];
     if (vals.length) {
-      const q1 = q(0.01), q99 = q(0.99), spread = Math.max(1, q99 - q1);
-      vals.forEach((v) => v >= q1 - spread && v <= q99 + spread && ys.push(v));
+      const q05 = q(0.05), q95 = q(0.95), spread = Math.max(2, q95 - q05);
+      vals.forEach((v) => v >= q05 - spread && v <= q95 + spread && ys.push(v));
     }
     panel.band.forEach((b) => b && ys.push(b.lo, b.hi));
     (panel.setpoints || []).forEach((s) => s.values.forEach((v) => v != null && ys.push(v)));
@@ -111,11 +113,12 @@
     // setpoints (dashed) and the measured value (solid, one circle per sample)
     (panel.setpoints || []).forEach((s, k) => {
       const g = el("g", { class: "series-setpoint", "data-name": s.name }, svg);
+      s.color = SETPOINT_COLORS[k % SETPOINT_COLORS.length];
       for (const r of runs(n, (i) => s.values[i])) {
         el("polyline", { points: r.map((i) => `${x(panel.t[i])},${y(s.values[i])}`).join(" "), fill: "none",
-                         stroke: COLORS.setpoint, "stroke-width": 1.2, "stroke-dasharray": k ? "2 2" : "5 3" }, g);
+                         stroke: s.color, "stroke-width": 1.2, "stroke-dasharray": "5 3" }, g);
       }
-      r2pts(g, s.values, "sp");
+      r2pts(g, s.values, "sp", s.color);
     });
     const vg = el("g", { class: "series-value", "data-name": panel.key || "value" }, svg);
     for (const r of runs(n, (i) => panel.value[i])) {
@@ -124,7 +127,7 @@
     }
     r2pts(vg, panel.value, "pt");
 
-    function r2pts(g, values, cls) {
+    function r2pts(g, values, cls, color) {
       if (n > 4000) return;
       values.forEach((v, i) => {
         if (v == null) return;
@@ -138,7 +141,7 @@
         }
         el("circle", { class: cls + (outside ? " outside" : ""), cx: x(panel.t[i]), cy: y(v),
                        r: cls === "pt" ? (outside ? 2.6 : 1.6) : 0.9,
-                       fill: outside ? COLORS.fallback : (cls === "pt" ? COLORS.value : COLORS.setpoint),
+                       fill: outside ? COLORS.fallback : (cls === "pt" ? COLORS.value : color),
                        "data-t": panel.t[i], "data-v": v }, g);
       });
     }
@@ -160,7 +163,7 @@
     // legend
     const lg = el("g", { class: "legend" }, svg);
     const items = [["line", COLORS.value, panel.title], ["band", COLORS.band, "SLA band"]]
-      .concat((panel.setpoints || []).map((s) => ["dash", COLORS.setpoint, s.label || s.name]))
+      .concat((panel.setpoints || []).map((s) => ["dash", s.color, s.label || s.name]))
       .concat([["box", COLORS.policy, "policy acted"], ["box", COLORS.fallback, "fallback acted"]]);
     let lx = M.l;
     for (const [kind, color, label] of items) {

@@ -50,8 +50,9 @@
     const v = state.family && (state.family[section] || []).find((x) => x.name === name);
     return v ? v.unit : "";
   };
+  const short = (name) => name.replace(/_setpoint$/, "");
   const kv = (obj, section) =>
-    Object.entries(obj || {}).map(([k, v]) => `${k} ${num(v)}${section ? " " + unitOf(section, k) : ""}`).join(", ");
+    Object.entries(obj || {}).map(([k, v]) => `${short(k)} ${num(v)}${section ? " " + unitOf(section, k) : ""}`).join(", ");
 
   function banner(message, kind) {
     const b = $("#banner");
