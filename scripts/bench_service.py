@@ -188,6 +188,7 @@ def main() -> int:
                 body = {
                     "mu": {"server_units": 100 + (i % 50)},
                     "psi": {"temperature_setpoint": 22 + (i % 50) / 10},
+                    "reason": f"benchmark post {i}",
                 }
                 t0 = time.perf_counter()
                 c.post(f"/v1/zones/bench{i % 4}/specs", json=body).raise_for_status()
