@@ -72,3 +72,20 @@ def test_migrate_and_create_key_commands(tmp_path):
     )
     assert r.returncode == 0 and r.stdout.strip().startswith("dcp_"), r.stderr
     assert "INFO" not in r.stderr and "shown only once" in r.stderr
+
+
+def test_console_assets_are_package_data():
+    """Every file the console and /docs serve is in the wheel (pyproject package-data globs)."""
+    import fnmatch
+    import tomllib
+
+    globs = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"][
+        "service"
+    ]
+    static = ROOT / "service" / "console" / "static"
+    files = [p.relative_to(ROOT / "service").as_posix() for p in static.rglob("*") if p.is_file()]
+    assert len(files) >= 10 and "console/static/vendor/swagger-ui/swagger-ui-bundle.js" in files
+    missing = [
+        f for f in files if not any(fnmatch.fnmatchcase(f, g) and f.count("/") == g.count("/") for g in globs)
+    ]
+    assert missing == []
