@@ -4,6 +4,7 @@ Public API::
 
     from plant import make_env, make_vec_env, get_family, FAMILIES
     env = make_env("a", mu={"server_units": 120}, psi={"temperature_setpoint": 24.0}, seed=0)
+    env = make_env("a", seed=0, variant="z1-airflow-low")     # a plant variant (plant.variants())
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from plant.envs import ENV_IDS, DataCenterEnv, family_doc, register_envs
 from plant.rewards import RewardFn, reference_reward
 from plant.scene import Scene, SceneError, load_scene
 from plant.spec import FAMILIES, METRICS, FamilySpec, SpecError, Var, get_family
+from plant.variants import Variant, get_variant, variant_scene, variants
 
 __all__ = [
     "ENV_IDS",
@@ -29,12 +31,16 @@ __all__ = [
     "SceneError",
     "SpecError",
     "Var",
+    "Variant",
     "family_doc",
     "get_family",
+    "get_variant",
     "load_scene",
     "make_env",
     "make_vec_env",
     "reference_reward",
+    "variant_scene",
+    "variants",
 ]
 
 
@@ -45,14 +51,25 @@ def make_env(
     seed: int | None = None,
     days: float = 1.0,
     reward_fn: RewardFn | None = None,
+    variant: str | None = None,
     **kwargs: Any,
 ) -> DataCenterEnv:
-    """One scene of `family` under (mu, psi) as a gymnasium Env (15-minute steps, `days` per episode)."""
+    """One scene of `family` under (mu, psi) as a gymnasium Env (15-minute steps, `days` per episode).
+
+    `variant` names a shipped plant variant (`plant.variants()`) to run instead of the family's scene.
+    """
+    if variant is not None:
+        if kwargs.get("scene") is not None:
+            raise SpecError("give a scene or a variant, not both")
+        kwargs["scene"] = variant_scene(variant, family)
     return DataCenterEnv(family=family, mu=mu, psi=psi, seed=seed, days=days, reward_fn=reward_fn, **kwargs)
 
 
 def make_vec_env(family: str, mus: Any, psis: Any, seed: int | None = 0, **kwargs: Any):
-    """Batched stable-baselines3 VecEnv (imports SB3 lazily so the plant core does not need it)."""
+    """Batched stable-baselines3 VecEnv (imports SB3 lazily so the plant core does not need it).
+
+    `variant=<name>` (passed on to `DCManager`) runs every scene of the batch on that plant variant.
+    """
     from plant.vec_env import make_vec_env as _make
 
     return _make(family, mus, psis, seed=seed, **kwargs)

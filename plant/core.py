@@ -43,6 +43,7 @@ class DCManager:
         scene: Scene | str | None = None,
         workload: WorkloadConfig | None = None,
         start_day: int | None = None,
+        variant: str | None = None,
     ) -> None:
         self.spec = family if isinstance(family, FamilySpec) else get_family(family)
         if len(mus) != len(psis) or len(mus) == 0:
@@ -58,6 +59,12 @@ class DCManager:
         if n_sub < 1 or abs(n_sub * substep_seconds - STEP_SECONDS) > 1e-6:
             raise SpecError(f"substep_seconds must divide {STEP_SECONDS:g} s, got {substep_seconds!r}")
         self.n_sub = n_sub
+        if variant is not None:
+            if scene is not None:
+                raise SpecError("give a scene or a variant, not both")
+            from plant.variants import variant_scene
+
+            scene = variant_scene(variant, self.spec.name)
         if scene is None:
             scene = self.spec.scene
         self.scene = load_scene(scene) if isinstance(scene, str) else scene
@@ -87,6 +94,14 @@ class DCManager:
         ]
         self.metrics: dict[str, np.ndarray] = {}
         self._accum: dict[str, np.ndarray] = {}
+        # zone sensors the controller reads: true value `lag` steps old plus white noise (scene.sensors)
+        sn = self.scene.sensors
+        self.sensor_noise = np.array([sn["zone_temperature_noise"], sn["zone_humidity_noise"]])
+        self.sensor_lag = int(sn["measurement_lag"])
+        self.ideal_sensors = self.sensor_lag == 0 and not self.sensor_noise.any()
+        self._true_history = np.zeros((self.n, self.sensor_lag + 1, 2))
+        self.measured = np.zeros((self.n, 2))  # [zone air temperature C, zone RH %] as the controller sees
+        self._noise_rngs: list[np.random.Generator | None] = [None] * self.n
 
     # --- spec changes (server installation, SLA change) ---------------------------------------------------
     def set_mu(self, i: int, mu: Any) -> None:
@@ -108,10 +123,10 @@ class DCManager:
         sp = self.psi[i]["temperature_setpoint"]
         ta = sp + rng.uniform(-0.5, 0.5)
         p = self.params
-        p_it = self.servers[i] * (
-            p[physics.P_IDLE] + (p[physics.P_PEAK] - p[physics.P_IDLE]) * self.schedule[i, 0]
-        )
-        tm = ta + (1.0 - p[physics.P_F_AIR]) * p_it / p[physics.P_K_MASS]
+        p_base = physics.rack_it_power(p, self.servers[i], self.schedule[i, 0])
+        p_chip, p_sfan, v_sfan = physics.server_inlet_power(p, self.servers[i], p_base, ta)
+        p_it = p_chip + p_sfan
+        tm = ta + (1.0 - p[physics.P_F_AIR]) * p_chip / physics.mass_air_conductance(p, v_sfan)
         rh = self.psi[i].get("humidity_setpoint", 50.0) / 100.0 + rng.uniform(-0.03, 0.03)
         w = float(psychro.humidity_ratio_from_rh(ta, rh, psychro.P_STD))
         _db, _, _, wb = (float(v) for v in self.wx[int(day * 24) % self.wx.shape[0]])
@@ -124,9 +139,23 @@ class DCManager:
         self.out[i, physics.OUT["it_power"]] = p_it
         self.out[i, physics.OUT["chilled_water_temperature"]] = 10.0
         self.out[i, physics.OUT["condenser_water_temperature"]] = wb + 4.0
+        self.out[i, physics.OUT["server_fan_power"]] = p_sfan
         self._set_outdoor(i)
         for acc in self._accum.values():
             acc[i] = 0.0
+        if self.sensor_noise.any():  # drawn only for noisy sensors: ideal scenes keep their random stream
+            self._noise_rngs[i] = np.random.default_rng(rng.integers(2**63))
+        self._true_history[i] = (ta, 100.0 * rh)
+        self._measure(np.array([i]))
+
+    def _measure(self, rows: np.ndarray) -> None:
+        """Sensor readings of `rows` from the true-value history: lagged, plus seeded white noise."""
+        self.measured[rows] = self._true_history[rows, self.sensor_lag]
+        if self.sensor_noise.any():
+            for i in rows:
+                rng = self._noise_rngs[i]
+                assert rng is not None
+                self.measured[i] += rng.normal(0.0, 1.0, 2) * self.sensor_noise
 
     def _set_outdoor(self, i: int) -> None:
         db, w, pres, wb = self.wx[int(self.minute[i] // 60) % self.wx.shape[0]]
@@ -172,6 +201,12 @@ class DCManager:
         )
         self.minute += STEP_SECONDS / 60.0
         self.step_idx += 1
+        if not self.ideal_sensors:
+            h = self._true_history
+            h[:, 1:] = h[:, :-1].copy()
+            h[:, 0, 0] = self.out[:, physics.OUT["zone_air_temperature"]]
+            h[:, 0, 1] = self.out[:, physics.OUT["zone_relative_humidity"]]
+            self._measure(rows)
         self.metrics = self._metrics()
         return self.metrics
 
@@ -209,14 +244,20 @@ class DCManager:
 
     # --- observations --------------------------------------------------------------------------------------
     def physical_obs(self) -> np.ndarray:
-        """(n, obs_dim) observation in physical units, family order."""
+        """(n, obs_dim) observation in physical units, family order.
+
+        Zone air temperature and RH are what the sensors read (`measured`: lagged and noisy on variants with
+        non-ideal sensors); metrics and violations use the true values.
+        """
         rows = np.arange(self.n)
         idx = np.minimum(self.step_idx, self.schedule.shape[1] - 2)
         hour = (self.minute / 60.0) % 24.0
         o = self.out
         ix = physics.OUT
+        zone_t = o[:, ix["zone_air_temperature"]] if self.ideal_sensors else self.measured[:, 0]
+        zone_rh = o[:, ix["zone_relative_humidity"]] if self.ideal_sensors else self.measured[:, 1]
         values = {
-            "zone_air_temperature": o[:, ix["zone_air_temperature"]],
+            "zone_air_temperature": zone_t,
             "supply_air_temperature": o[:, ix["supply_air_temperature"]],
             "it_power": o[:, ix["it_power"]],
             "workload_utilisation": self.schedule[rows, idx],
@@ -225,7 +266,7 @@ class DCManager:
             "outdoor_wet_bulb": o[:, ix["outdoor_wet_bulb"]],
             "time_of_day_sin": np.sin(2.0 * np.pi * hour / 24.0),
             "time_of_day_cos": np.cos(2.0 * np.pi * hour / 24.0),
-            "zone_relative_humidity": o[:, ix["zone_relative_humidity"]],
+            "zone_relative_humidity": zone_rh,
             "outdoor_relative_humidity": o[:, ix["outdoor_relative_humidity"]],
             "chilled_water_temperature": o[:, ix["chilled_water_temperature"]],
             "condenser_water_temperature": o[:, ix["condenser_water_temperature"]],

@@ -77,7 +77,14 @@ P_TW_NAT = 39
 P_TW_DRIFT = 40
 P_TW_COC = 41
 P_TW_DEFAULT = 42
-N_PARAMS = 43
+# IT power model beyond the linear idle-to-peak curve (0 = off, the nominal scenes)
+P_IT_SENS = 43  # 1/K, server power rise per K of server inlet above the reference (leakage)
+P_IT_TREF = 44  # C, inlet temperature above which leakage power rises
+P_SFAN_POWER = 45  # kW per server, server fans at full speed (0 = fans not modelled)
+P_SFAN_MIN = 46  # 1, server fan minimum speed
+P_SFAN_T0 = 47  # C, inlet temperature where the fans leave their minimum speed
+P_SFAN_RAMP = 48  # 1/K, fan speed increase per K of inlet above P_SFAN_T0
+N_PARAMS = 49
 
 # --- state layout -----------------------------------------------------------------------------------------
 S_TA = 0  # room air temperature
@@ -123,9 +130,38 @@ OUT_NAMES = (
     "outdoor_wet_bulb",
     "outdoor_relative_humidity",
     "mass_temperature",
+    "server_fan_power",  # the server fans' share of it_power
 )
 OUT = {n: i for i, n in enumerate(OUT_NAMES)}
 N_OUT = len(OUT_NAMES)
+# index constants for the kernel (numba reads module-level ints as compile-time constants)
+O_TA = OUT["zone_air_temperature"]
+O_RH = OUT["zone_relative_humidity"]
+O_TSA = OUT["supply_air_temperature"]
+O_IT = OUT["it_power"]
+O_FAN = OUT["crac_fan_power"]
+O_CH = OUT["chiller_power"]
+O_CHWP = OUT["chw_pump_power"]
+O_CWP = OUT["cw_pump_power"]
+O_TF = OUT["tower_fan_power"]
+O_DH = OUT["dehumidifier_power"]
+O_COIL = OUT["coil_load"]
+O_REJ = OUT["heat_rejected"]
+O_TCHW = OUT["chilled_water_temperature"]
+O_TCW = OUT["condenser_water_temperature"]
+O_EVAP = OUT["evaporation"]
+O_DRIFT = OUT["drift"]
+O_BLOW = OUT["blowdown"]
+O_IT_E = OUT["it_energy"]
+O_STORED = OUT["room_stored_heat"]
+O_HEAT_IN = OUT["room_heat_in"]
+O_SUP_REM = OUT["supply_heat_removed"]
+O_ENV_IN = OUT["envelope_heat_in"]
+O_DB = OUT["outdoor_dry_bulb"]
+O_WB = OUT["outdoor_wet_bulb"]
+O_ORH = OUT["outdoor_relative_humidity"]
+O_TM = OUT["mass_temperature"]
+O_SFAN = OUT["server_fan_power"]
 
 
 def params_from_scene(scene) -> np.ndarray:
@@ -151,6 +187,12 @@ def params_from_scene(scene) -> np.ndarray:
     p[P_M_OA] = r["outdoor_air_flow"]
     p[P_IDLE] = k["server_idle_power"]
     p[P_PEAK] = k["server_peak_power"]
+    p[P_IT_SENS] = k["inlet_power_sensitivity"]
+    p[P_IT_TREF] = k["inlet_reference_temperature"]
+    p[P_SFAN_POWER] = k["fan_power"]
+    p[P_SFAN_MIN] = k["fan_min_speed"]
+    p[P_SFAN_T0] = k["fan_ramp_start"]
+    p[P_SFAN_RAMP] = k["fan_ramp"]
     p[P_M_CRAC] = a["design_airflow"]
     p[P_FAN] = a["design_fan_power"]
     p[P_FMIN] = a["min_airflow_fraction"]
@@ -193,8 +235,41 @@ def params_from_scene(scene) -> np.ndarray:
 # === assets ===============================================================================================
 @njit(cache=True)
 def rack_it_power(p: np.ndarray, servers: float, util: float) -> float:
-    """IT power (kW) of `servers` units at utilisation `util` (linear idle-to-peak server power model)."""
+    """Electronics power (kW) of `servers` units at utilisation `util` at or below the reference inlet.
+
+    Linear idle-to-peak model P = n (P_idle + (P_peak - P_idle) u); the idle floor P_idle / P_peak is a
+    scene parameter (0-60 % across the variants, 50 % in the nominal scenes).
+    """
     return servers * (p[P_IDLE] + (p[P_PEAK] - p[P_IDLE]) * util)
+
+
+@njit(cache=True)
+def server_inlet_power(
+    p: np.ndarray, servers: float, p_base: float, t_in: float
+) -> tuple[float, float, float]:
+    """IT power at server inlet temperature `t_in` (C): (electronics kW, server-fan kW, fan speed 0-1).
+
+    Electronics: p_base (1 + s max(0, t_in - T_ref)), s the leakage sensitivity in 1/K. Server fans: speed
+    v = clip(v_min + ramp (t_in - T_0), v_min, 1), power n P_fan v^3 by the affinity laws; both are part of
+    the metered IT power. The room is well mixed, so the servers breathe the room air: t_in is the zone air
+    temperature. With s = 0 and P_fan = 0 (nominal scenes) this returns (p_base, 0, 0) exactly.
+    """
+    p_chip = p_base * (1.0 + p[P_IT_SENS] * max(0.0, t_in - p[P_IT_TREF]))
+    if p[P_SFAN_POWER] <= 0.0:
+        return p_chip, 0.0, 0.0
+    v = min(1.0, max(p[P_SFAN_MIN], p[P_SFAN_MIN] + p[P_SFAN_RAMP] * (t_in - p[P_SFAN_T0])))
+    return p_chip, servers * p[P_SFAN_POWER] * v * v * v, v
+
+
+@njit(cache=True)
+def mass_air_conductance(p: np.ndarray, fan_speed: float) -> float:
+    """Equipment-to-air conductance (kW/K): forced convection by the server fans, ~ (airflow)^0.8.
+
+    The scene's value holds at full server-fan speed; without modelled fans it is the constant value.
+    """
+    if p[P_SFAN_POWER] <= 0.0:
+        return p[P_K_MASS]
+    return p[P_K_MASS] * fan_speed**0.8
 
 
 @njit(cache=True)
@@ -371,12 +446,17 @@ def air_loop_substep(
     vapour_add: float,
     p_dh: float,
     p_it: float,
+    p_sfan: float,
+    k: float,
     p_fan: float,
     t_out: float,
     w_out: float,
     h: float,
 ) -> tuple[float, float, float, float, float, float, float, float, float]:
     """AirLoopManager: exact solution of the room's linear moisture and two-node heat balances over h.
+
+    p_it is the servers' electronics heat (split between air and equipment node), p_sfan the server fans'
+    heat (straight into the air stream), k the equipment-to-air conductance.
 
     Returns (ta, tm, w, mean ta, mean w, coil condensate kg/s, dehumidifier condensate kg/s,
     heat added by the humidity unit kW, envelope conductance kW/K).
@@ -398,14 +478,13 @@ def air_loop_substep(
     # heat: two linear nodes
     cp = CP_AIR + CP_VAP * w
     g_env = p[P_UA] + m_oa * cp
-    k = p[P_K_MASS]
     ca = p[P_C_AIR]
     cm = p[P_C_MASS]
     a11 = -(k + g_sup + g_env) / ca
     a12 = k / ca
     a21 = k / cm
     a22 = -k / cm
-    b1 = (g_sup * t_sa + g_env * t_out + p_fan + q_dh + p[P_F_AIR] * p_it) / ca
+    b1 = (g_sup * t_sa + g_env * t_out + p_fan + q_dh + p[P_F_AIR] * p_it + p_sfan) / ca
     b2 = (1.0 - p[P_F_AIR]) * p_it / cm
     det = a11 * a22 - a12 * a21
     # x* = -A^-1 b
@@ -474,9 +553,9 @@ def dc_step(
         else:
             t_chw = min(p[P_CHW_MAX], max(p[P_CHW_MIN], act[i, A_CHW]))
             tower_fan = min(1.0, max(0.0, act[i, A_TOWER]))
-        p_it = rack_it_power(p, servers[i], util[i])
+        p_base = rack_it_power(p, servers[i], util[i])
         p_tf = p[P_TW_FAN] * tower_fan * tower_fan * tower_fan
-        e_fan = e_ch = e_chwp = e_tf = e_dh = e_it = q_coil_sum = q_rej_sum = 0.0
+        e_fan = e_ch = e_chwp = e_tf = e_dh = e_it = e_sfan = q_coil_sum = q_rej_sum = 0.0
         tsa_sum = tcw_sum = evap = drift = blow = 0.0
         stored0 = p[P_C_AIR] * ta + p[P_C_MASS] * tm
         heat_in = sup_removed = env_in = 0.0
@@ -485,11 +564,15 @@ def dc_step(
             t_db, w_out, pres, t_wb = _weather_at(wx, minute[i] + (k + 0.5) * h / 60.0)
             t_sa, cool_on, coil_wet, w_adp = crac_coil(p, ta, w, t_sa_set, t_chw, pres)
             g_dh, w_dh, vapour, p_dh = humidity_unit(p, act[i, A_DH], w, pres)
+            # servers breathe the room air: inlet-dependent power frozen at the sub-step start
+            p_chip, p_sfan, v_sfan = server_inlet_power(p, servers[i], p_base, ta)
+            k_mass = mass_air_conductance(p, v_sfan)
+            p_it = p_chip + p_sfan
             cp = CP_AIR + CP_VAP * w
             g_sup = cool_on * m_sup * cp
             ta, tm, w, ta_mean, w_mean, cond_coil, _cond_dh, q_dh, g_env = air_loop_substep(
-                p, ta, tm, w, t_sa, g_sup, coil_wet, m_sup * cool_on, w_adp, g_dh, w_dh, vapour, p_dh, p_it,
-                p_fan, t_db, w_out, h,
+                p, ta, tm, w, t_sa, g_sup, coil_wet, m_sup * cool_on, w_adp, g_dh, w_dh, vapour, p_dh, p_chip,
+                p_sfan, k_mass, p_fan, t_db, w_out, h,
             )  # fmt: skip
             # coil load from the air-side enthalpy change (supply leaves at t_sa with the condensate removed)
             if cool_on > 0.0:
@@ -509,6 +592,7 @@ def dc_step(
             e_tf += p_tf * h
             e_dh += p_dh * h
             e_it += p_it * h
+            e_sfan += p_sfan * h
             q_coil_sum += q_coil * h
             q_rej_sum += q_rej * h
             tsa_sum += t_sa * h
@@ -524,29 +608,30 @@ def dc_step(
         state[i, S_W] = w
         state[i, S_TCW] = t_cw
         T = dt_step
-        out[i, 0] = ta
-        out[i, 1] = 100.0 * relative_humidity(ta, w, pres)
-        out[i, 2] = tsa_sum / T
-        out[i, 3] = e_it / T
-        out[i, 4] = e_fan / T
-        out[i, 5] = e_ch / T
-        out[i, 6] = e_chwp / T
-        out[i, 7] = p[P_CWP_POWER]
-        out[i, 8] = e_tf / T
-        out[i, 9] = e_dh / T
-        out[i, 10] = q_coil_sum / T
-        out[i, 11] = q_rej_sum / T
-        out[i, 12] = t_chw
-        out[i, 13] = tcw_sum / T
-        out[i, 14] = evap
-        out[i, 15] = drift
-        out[i, 16] = blow
-        out[i, 17] = e_it / 3600.0
-        out[i, 18] = p[P_C_AIR] * ta + p[P_C_MASS] * tm - stored0
-        out[i, 19] = heat_in
-        out[i, 20] = sup_removed
-        out[i, 21] = env_in
-        out[i, 22] = t_db
-        out[i, 23] = t_wb
-        out[i, 24] = 100.0 * relative_humidity(t_db, w_out, pres)
-        out[i, 25] = tm
+        out[i, O_TA] = ta
+        out[i, O_RH] = 100.0 * relative_humidity(ta, w, pres)
+        out[i, O_TSA] = tsa_sum / T
+        out[i, O_IT] = e_it / T
+        out[i, O_FAN] = e_fan / T
+        out[i, O_CH] = e_ch / T
+        out[i, O_CHWP] = e_chwp / T
+        out[i, O_CWP] = p[P_CWP_POWER]
+        out[i, O_TF] = e_tf / T
+        out[i, O_DH] = e_dh / T
+        out[i, O_COIL] = q_coil_sum / T
+        out[i, O_REJ] = q_rej_sum / T
+        out[i, O_TCHW] = t_chw
+        out[i, O_TCW] = tcw_sum / T
+        out[i, O_EVAP] = evap
+        out[i, O_DRIFT] = drift
+        out[i, O_BLOW] = blow
+        out[i, O_IT_E] = e_it / 3600.0
+        out[i, O_STORED] = p[P_C_AIR] * ta + p[P_C_MASS] * tm - stored0
+        out[i, O_HEAT_IN] = heat_in
+        out[i, O_SUP_REM] = sup_removed
+        out[i, O_ENV_IN] = env_in
+        out[i, O_DB] = t_db
+        out[i, O_WB] = t_wb
+        out[i, O_ORH] = 100.0 * relative_humidity(t_db, w_out, pres)
+        out[i, O_TM] = tm
+        out[i, O_SFAN] = e_sfan / T

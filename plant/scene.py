@@ -8,7 +8,8 @@ the float64 vector the simulator kernel reads (indices in `plant.physics`). Scen
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import copy
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +38,30 @@ RACK_SCHEMA = {
     "servers_per_rack": ("servers", 0.0, 100.0),
     "server_idle_power": ("kW", 0.0, 20.0),
     "server_peak_power": ("kW", 0.01, 40.0),
+    # IT power model beyond idle-to-peak (optional; the defaults below switch it off)
+    "inlet_power_sensitivity": ("1/K", 0.0, 0.2),
+    "inlet_reference_temperature": ("C", 0.0, 40.0),
+    "fan_power": ("kW", 0.0, 5.0),
+    "fan_min_speed": ("1", 0.05, 1.0),
+    "fan_ramp_start": ("C", 0.0, 45.0),
+    "fan_ramp": ("1/K", 0.0, 1.0),
 }
+# Optional fields and their defaults: no inlet sensitivity, no modelled server fans (today's scenes).
+RACK_DEFAULTS = {
+    "inlet_power_sensitivity": 0.0,
+    "inlet_reference_temperature": 20.0,
+    "fan_power": 0.0,
+    "fan_min_speed": 0.3,
+    "fan_ramp_start": 24.0,
+    "fan_ramp": 0.07,
+}
+# Zone sensors the controller reads (optional; default ideal): white noise and a lag in control steps.
+SENSOR_SCHEMA = {
+    "zone_temperature_noise": ("K", 0.0, 2.0),
+    "zone_humidity_noise": ("%RH", 0.0, 10.0),
+    "measurement_lag": ("steps", 0.0, 4.0),
+}
+SENSOR_DEFAULTS = {"zone_temperature_noise": 0.0, "zone_humidity_noise": 0.0, "measurement_lag": 0.0}
 ACU_SCHEMA = {
     "design_airflow": ("kg/s", 0.5, 500.0),
     "design_fan_power": ("kW", 0.1, 500.0),
@@ -103,13 +127,16 @@ def _field(node: Any, key: str, path: str, schema: dict) -> Any:
     return x
 
 
-def _asset(node: Any, path: str, schema: dict) -> dict[str, Any]:
+def _asset(node: Any, path: str, schema: dict, defaults: dict[str, float] | None = None) -> dict[str, Any]:
     if not isinstance(node, dict):
         raise SceneError(f"{path}: expected a mapping of parameters, got {type(node).__name__}")
     unknown = sorted(set(node) - set(schema) - {"name"})
     if unknown:
         raise SceneError(f"{path}: unknown field(s) {unknown}; valid fields are {sorted(schema)}")
-    out = {k: _field(node, k, path, schema) for k in schema}
+    defaults = defaults or {}
+    out = {
+        k: defaults[k] if k in defaults and k not in node else _field(node, k, path, schema) for k in schema
+    }
     out["name"] = str(node.get("name", path))
     return out
 
@@ -140,6 +167,7 @@ class Scene:
     chw_pump: dict[str, Any]
     cw_pump: dict[str, Any]
     tower: dict[str, Any]
+    sensors: dict[str, float] = field(default_factory=lambda: dict(SENSOR_DEFAULTS))
 
     @property
     def server_units(self) -> float:
@@ -171,13 +199,17 @@ def parse_scene(doc: Any, source: str = "<scene>") -> Scene:
     rp = f"{p}.rooms[0]"
     room_node = rooms[0]
     room = _asset({k: v for k, v in room_node.items() if k in ROOM_SCHEMA or k == "name"}, rp, ROOM_SCHEMA)
-    extra = sorted(set(room_node) - set(ROOM_SCHEMA) - {"name", "racks", "acus", "dehumidifiers"})
+    extra = sorted(set(room_node) - set(ROOM_SCHEMA) - {"name", "racks", "acus", "dehumidifiers", "sensors"})
     if extra:
         raise SceneError(f"{rp}: unknown field(s) {extra}")
     racks = _list(room_node, "racks", rp, 1, 1)
-    rack = _asset(racks[0], f"{rp}.racks[0]", RACK_SCHEMA)
+    rack = _asset(racks[0], f"{rp}.racks[0]", RACK_SCHEMA, RACK_DEFAULTS)
     if rack["server_peak_power"] < rack["server_idle_power"]:
         raise SceneError(f"{rp}.racks[0].server_peak_power: must be >= server_idle_power")
+    sensors = _asset(room_node.get("sensors") or {}, f"{rp}.sensors", SENSOR_SCHEMA, SENSOR_DEFAULTS)
+    sensors.pop("name")
+    if sensors["measurement_lag"] != int(sensors["measurement_lag"]):
+        raise SceneError(f"{rp}.sensors.measurement_lag: expected a whole number of control steps")
     acus = _list(room_node, "acus", rp, 1, 1)
     acu = _asset(acus[0], f"{rp}.acus[0]", ACU_SCHEMA)
     dehums = _list(room_node, "dehumidifiers", rp, 0, 1)
@@ -208,19 +240,125 @@ def parse_scene(doc: Any, source: str = "<scene>") -> Scene:
         chw_pump=loops["chilled"],
         cw_pump=loops["condenser"],
         tower=tower,
+        sensors=sensors,
     )
 
 
+# Overlay groups -> where the asset sits in a full scene document.
+OVERLAY_GROUPS = ("building", "room", "sensors", "rack", "acu", "dehumidifier", "plant", "chiller", "chw_pump",
+                  "cw_pump", "tower")  # fmt: skip
+
+
+def _overlay_target(doc: dict, group: str, where: str) -> dict:
+    b = doc["building"]
+    room = b["rooms"][0]
+    if group == "building":
+        return b
+    if group == "room":
+        return room
+    if group == "sensors":
+        return room.setdefault("sensors", {})
+    if group in ("rack", "acu", "dehumidifier"):
+        items = room.get(f"{group}s") or []
+        if not items:
+            raise SceneError(f"{where}: the base scene has no {group}")
+        return items[0]
+    pl = b["plant"]
+    if group == "plant":
+        return pl
+    if group in ("chw_pump", "cw_pump"):
+        loop = "chilled" if group == "chw_pump" else "condenser"
+        return next(x for x in pl["pumps"] if x["loop"]["value"] == loop)
+    return pl[f"{group}s"][0]
+
+
+def _base_value(target: dict, key: str, group: str, where: str) -> tuple[float, str]:
+    item = target.get(key)
+    if isinstance(item, dict) and "value" in item:
+        return float(item["value"]), str(item["unit"])
+    schema, defaults = {
+        "rack": (RACK_SCHEMA, RACK_DEFAULTS),
+        "sensors": (SENSOR_SCHEMA, SENSOR_DEFAULTS),
+    }.get(group, ({}, {}))
+    if key in defaults:
+        return defaults[key], schema[key][0]
+    raise SceneError(f"{where}: 'scale' needs a value of {key!r} in the base scene")
+
+
+def apply_overlay(doc: Any, source: str) -> dict:
+    """A full scene document from an overlay `{base: zone1, overrides: {group: {field: ...}}}`.
+
+    Groups are `OVERLAY_GROUPS` (room, rack, acu, ...: the asset, not its list position); a field is
+    `{value, unit}` (replaces the base value) or `{scale: x}` (x times the base value, unit kept), so a
+    variant states "0.6 x nominal airflow" once and follows the nominal scene if that is re-sized.
+    """
+    if not isinstance(doc, dict) or not isinstance(doc.get("base"), str):
+        raise SceneError(f"{source}: an overlay needs 'base: <scene name or path>'")
+    unknown = sorted(set(doc) - {"base", "overrides", "variant"})
+    if unknown:
+        raise SceneError(f"{source}: unknown top-level field(s) {unknown}; expected base, overrides, variant")
+    base_name = doc["base"]
+    base_path = Path(base_name)
+    if not base_path.suffix:
+        base_path = SCENE_DIR / f"{base_name}.yaml"
+    elif not base_path.is_absolute():
+        base_path = Path(source).parent / base_path
+    if not base_path.is_file():
+        raise SceneError(f"{source}.base: scene {base_name!r} not found")
+    base = yaml.safe_load(base_path.read_text())
+    if "base" in base:
+        raise SceneError(f"{source}.base: {base_name!r} is itself an overlay; point at a full scene")
+    out = copy.deepcopy(base)
+    overrides = doc.get("overrides") or {}
+    if not isinstance(overrides, dict):
+        raise SceneError(f"{source}.overrides: expected a mapping of asset groups {list(OVERLAY_GROUPS)}")
+    for group, fields in overrides.items():
+        where = f"{source}.overrides.{group}"
+        if group not in OVERLAY_GROUPS:
+            raise SceneError(f"{where}: unknown group; expected one of {list(OVERLAY_GROUPS)}")
+        if not isinstance(fields, dict):
+            raise SceneError(f"{where}: expected a mapping of fields")
+        target = _overlay_target(out, group, where)
+        for key, item in fields.items():
+            if key == "name":
+                target["name"] = str(item)
+                continue
+            if isinstance(item, dict) and set(item) == {"scale"}:
+                try:
+                    factor = float(item["scale"])
+                except (TypeError, ValueError):
+                    raise SceneError(f"{where}.{key}.scale: {item['scale']!r} is not a number") from None
+                value, unit = _base_value(target, key, group, f"{where}.{key}")
+                target[key] = {"value": value * factor, "unit": unit}
+            elif isinstance(item, dict) and "value" in item and "unit" in item:
+                target[key] = dict(item)
+            else:
+                raise SceneError(
+                    f"{where}.{key}: expected {{value, unit}} or {{scale: factor}}, got {item!r}"
+                )
+    return out
+
+
+def load_scene_doc(path: Path) -> dict:
+    """The full scene document of a scene or overlay file (overlays resolved)."""
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise SceneError(f"{path}: invalid YAML: {exc}") from None
+    if isinstance(doc, dict) and "base" in doc:
+        doc = apply_overlay(doc, str(path))
+    return doc
+
+
 def load_scene(name_or_path: str | Path) -> Scene:
-    """Load a shipped scene by name (`zone1`, `zone2`) or a YAML file by path."""
+    """Load a shipped scene by name (`zone1`, `zone2`, `variants/z1-lowflow`) or a YAML file by path.
+
+    A file with `base:` is an overlay on a full scene (see `apply_overlay`).
+    """
     path = Path(name_or_path)
     if not path.suffix:
         path = SCENE_DIR / f"{name_or_path}.yaml"
     if not path.is_file():
         shipped = sorted(p.stem for p in SCENE_DIR.glob("*.yaml"))
         raise SceneError(f"scene {name_or_path!r} not found (shipped scenes: {shipped})")
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise SceneError(f"{path}: invalid YAML: {exc}") from None
-    return parse_scene(doc, str(path))
+    return parse_scene(load_scene_doc(path), str(path))

@@ -110,7 +110,8 @@ class Emulator:
     def _commission(self) -> None:
         rng = np.random.default_rng(self.sc.seed)
         for z in self.sc.zones:
-            sim = DCManager(z.family, [z.mu], [z.psi], days=self.sc.days + 1, start_day=self.sc.start_day)
+            sim = DCManager(z.family, [z.mu], [z.psi], days=self.sc.days + 1, start_day=self.sc.start_day,
+                            variant=z.variant)  # fmt: skip
             sim.reset_one(0, np.random.default_rng(rng.integers(2**32)))
             zid = zone_id_for(z, self.mode)
             out = self.client.put_zone(zid, z.family, z.mu, z.psi, auto_mu=self.mode == "dcopilot")

@@ -7,13 +7,15 @@ seed: 0                       # workload seed (weather starts on `start_day`)
 start_day: 160                # day of the year of the first step
 zones:
   - {id: dc1-zone1, family: a, mu: {server_units: 110}, psi: {temperature_setpoint: 23.0}}
+  - {id: dc1-zone2, family: a, variant: z1-airflow-low, mu: {server_units: 120}, psi: {temperature_setpoint: 24}}
 events:
   - {day: 14, type: sla_change, zone: dc1-zone1, psi: {temperature_setpoint: 25.0}, reason: "..."}
   - {day: 28, type: server_installation, zone: dc1-zone1, mu: {server_units: 140}}
   - {day: 20, type: sensor_fault, zone: dc1-zone1, hours: 3, field: zone_air_temperature, mode: missing}
   - {day: 30, type: service_restart}
 ```
-Event types: `sla_change` (an operator posts a new psi through the specs endpoint), `server_installation`
+A zone's optional `variant` runs it on a shipped plant variant (`plant.variants()`) instead of the
+family's nominal scene. Event types: `sla_change` (an operator posts a new psi through the specs endpoint), `server_installation`
 (mu changes in the plant only; the service must notice it from telemetry), `sensor_fault` (a reading goes
 `missing`, `stuck` at its last value or `implausible` for `hours`, or the gateway sends `stale` readings two
 hours old), `service_restart` (the runner restarts
@@ -29,6 +31,7 @@ from typing import Any, Literal
 import yaml
 
 from plant.spec import SpecError, get_family
+from plant.variants import variant_scene
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 EVENT_TYPES = ("sla_change", "server_installation", "sensor_fault", "service_restart")
@@ -46,6 +49,7 @@ class ZoneScenario:
     family: str
     mu: dict[str, float]
     psi: dict[str, float]
+    variant: str | None = None  # a plant variant (plant.variants()); None = the family's nominal scene
 
 
 @dataclass(frozen=True)
@@ -144,9 +148,12 @@ def parse_scenario(doc: Any, source: str = "<scenario>") -> Scenario:
             fs = get_family(family)
             mu = fs.parse_mu(_params(_req(z, "mu", where, dict), f"{where}.mu"))
             psi = fs.parse_psi(_params(_req(z, "psi", where, dict), f"{where}.psi"))
+            variant = None if z.get("variant") is None else str(_req(z, "variant", where, str))
+            if variant is not None:
+                variant_scene(variant, fs.name)  # SpecError: unknown variant or not for this family
         except SpecError as exc:
             raise ScenarioError(f"{where}: {exc}") from exc
-        zones.append(ZoneScenario(zid, family, mu, psi))
+        zones.append(ZoneScenario(zid, family, mu, psi, variant))
     ids = [z.id for z in zones]
     if len(set(ids)) != len(ids):
         raise ScenarioError(f"{source}.zones: zone ids must be unique, got {ids}")

@@ -1,11 +1,16 @@
-"""Every envelope corner is feasible with some constant action, and the cheapest one lives near the SLA edge."""
+"""Every envelope corner is feasible with some constant action, and the cheapest one lives near the SLA edge.
+
+The same holds on every plant variant (plant.variants(), training and held-out alike)."""
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import pytest
 
 from plant.baselines import best_constant_action
 from plant.spec import get_family
+from plant.variants import get_variant, variants
 
 CORNERS = [(m, t) for m in (100.0, 150.0) for t in (22.0, 27.0)]
 
@@ -46,3 +51,26 @@ def test_cheaper_action_near_edge_than_far_from_it() -> None:
     ])  # fmt: skip
     assert edge.mean_temperature > cold.mean_temperature + 1.0
     assert edge.hvac_energy < cold.hvac_energy * 0.97
+
+
+def _variant_cases() -> list[tuple[str, str]]:
+    """Each variant on the family that tests its plant hardest: (c) for zone 2 (both SLAs; what (c) can
+    hold, (b) can), (a) for zone 1 (its feasible set is also (d)'s and (e)'s, whose chilled-water setpoint
+    and tower fan add freedom), plus (d) for the variant that changes the water side."""
+    cases = [(v.name, "c" if v.base == "zone2" else "a") for v in variants()]
+    return [*cases, ("z1-weak-coil", "d")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("variant", "family"), _variant_cases())
+def test_variant_corners_feasible(variant: str, family: str) -> None:
+    """Every plant variant (training and held-out) keeps a constant action that holds the SLA at every
+    envelope corner on both seeded days, so a violation on a variant is the controller's fault."""
+    fs = replace(get_family(family), scene=str(get_variant(variant).path))
+    scale = 1.5 if len(fs.actions) > 2 else 1.0  # coarser grid keeps 3- and 4-d searches short
+    humidities = (50.0, 60.0) if family == "c" else (None,)
+    for mu, setpoint in CORNERS:
+        for hum in humidities:
+            psi = setpoint if hum is None else {"temperature_setpoint": setpoint, "humidity_setpoint": hum}
+            best = best_constant_action(fs, mu, psi, seeds=(0, 1), scale=scale)
+            assert best is not None, f"variant {variant}: no constant action holds {psi} at {mu} servers"

@@ -1,0 +1,110 @@
+"""Plant variants: scenes that differ from the nominal ones in what real sites differ in.
+
+Each variant is an overlay file in `plant/scenes/variants/` (`base: zone1` + `overrides`, see
+`plant.scene.apply_overlay`) with a `variant:` header:
+
+```yaml
+variant:
+  description: what differs from the nominal scene and why it matters
+  families: [a, d, e]     # task families it is meant for (their scene must be the base)
+  heldout: false          # true: held out -- no training, tuning or selection may use it
+base: zone1
+overrides: {acu: {design_airflow: {scale: 0.6}}}
+```
+
+`variants("train" | "heldout" | "all")` lists them; `variant_scene(name, family)` loads one for a family;
+`plant.make_env(..., variant=name)`, `make_vec_env(..., variant=name)`, `DCManager(..., variant=name)` and
+a scenario zone's `variant:` run on it. The held-out split is the transfer bench: nothing in this repository
+may train, tune or select on it (`assert_not_heldout` guards the offline entry points that take variants).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Literal
+
+import yaml
+
+from plant.scene import SCENE_DIR, Scene, SceneError, load_scene
+from plant.spec import FAMILIES, SpecError, get_family
+
+VARIANT_DIR = SCENE_DIR / "variants"
+Split = Literal["train", "heldout", "all"]
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One shipped plant variant (metadata; `scene()` loads and validates the physics)."""
+
+    name: str
+    description: str
+    base: str
+    families: tuple[str, ...]
+    heldout: bool
+    path: Path
+
+    def scene(self) -> Scene:
+        return load_scene(self.path)
+
+
+def _parse(path: Path) -> Variant:
+    doc = yaml.safe_load(path.read_text())
+    head = doc.get("variant") if isinstance(doc, dict) else None
+    if not isinstance(head, dict):
+        raise SceneError(f"{path}: a variant file needs a 'variant:' header (description, families, heldout)")
+    base = str(doc.get("base", ""))
+    families = tuple(str(f) for f in head.get("families") or ())
+    for f in families:
+        if f not in FAMILIES or FAMILIES[f].scene != base:
+            raise SceneError(
+                f"{path}.variant.families: {f!r} is not a family on scene {base!r} "
+                f"(valid: {sorted(k for k, v in FAMILIES.items() if v.scene == base)})"
+            )
+    if not families:
+        raise SceneError(f"{path}.variant.families: at least one family is needed")
+    heldout = head.get("heldout", False)
+    if not isinstance(heldout, bool):
+        raise SceneError(f"{path}.variant.heldout: expected true or false, got {heldout!r}")
+    return Variant(path.stem, str(head.get("description", "")).strip(), base, families, heldout, path)
+
+
+@cache
+def _registry() -> dict[str, Variant]:
+    return {p.stem: _parse(p) for p in sorted(VARIANT_DIR.glob("*.yaml"))}
+
+
+def variants(split: Split = "all", family: str | None = None) -> list[Variant]:
+    """Shipped variants of a split (`train`, `heldout` or `all`), optionally only those for `family`."""
+    if split not in ("train", "heldout", "all"):
+        raise SpecError(f"split must be 'train', 'heldout' or 'all', got {split!r}")
+    out = [v for v in _registry().values() if split == "all" or v.heldout == (split == "heldout")]
+    if family is not None:
+        fam = get_family(family).name
+        out = [v for v in out if fam in v.families]
+    return out
+
+
+def get_variant(name: str) -> Variant:
+    """The shipped variant `name`, or SpecError listing the valid names."""
+    try:
+        return _registry()[name]
+    except KeyError:
+        raise SpecError(f"unknown plant variant {name!r}; shipped variants: {sorted(_registry())}") from None
+
+
+def variant_scene(name: str, family: str) -> Scene:
+    """The scene of variant `name` for `family` (SpecError if the variant is not meant for that family)."""
+    v = get_variant(name)
+    fam = get_family(family).name
+    if fam not in v.families:
+        raise SpecError(f"plant variant {name!r} is for families {list(v.families)}, not {fam!r}")
+    return v.scene()
+
+
+def assert_not_heldout(names: list[str] | tuple[str, ...], purpose: str) -> None:
+    """Refuse held-out variants for training, tuning or selection (`purpose` names the caller)."""
+    bad = [n for n in names if get_variant(n).heldout]
+    if bad:
+        raise SpecError(f"{purpose} may not use held-out plant variants {bad}; use variants('train')")

@@ -1,0 +1,237 @@
+"""Plant variants: registry and held-out split, overlay loading, the IT power model, sensors, the env API."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+import plant
+from plant import SpecError, make_env, make_vec_env
+from plant import physics as ph
+from plant.bms.scenario import ScenarioError, parse_scenario
+from plant.core import DCManager
+from plant.scene import SceneError, apply_overlay, load_scene, parse_scene
+from plant.variants import assert_not_heldout, get_variant, variants
+
+from .test_physics import run_constant
+
+
+# --- registry --------------------------------------------------------------------------------------------
+def test_registry_splits_are_disjoint_and_cover_every_family() -> None:
+    every, train, held = variants("all"), variants("train"), variants("heldout")
+    assert 10 <= len(every) <= 14
+    assert {v.name for v in train} | {v.name for v in held} == {v.name for v in every}
+    assert not {v.name for v in train} & {v.name for v in held}
+    assert all(v.heldout for v in held) and not any(v.heldout for v in train)
+    for f in "abcde":
+        assert variants("train", family=f) and variants("heldout", family=f), f
+    for v in every:
+        scene = v.scene()
+        assert scene.params().shape == (ph.N_PARAMS,)
+        assert v.description, v.name
+    with pytest.raises(SpecError, match="split must be"):
+        variants("test")  # type: ignore[arg-type]
+    with pytest.raises(SpecError, match="shipped variants"):
+        get_variant("nowhere")
+    with pytest.raises(SpecError, match="held-out"):
+        assert_not_heldout([held[0].name], "training")
+    assert_not_heldout([v.name for v in train], "training")
+
+
+def test_overlay_scales_and_replaces_base_values() -> None:
+    nominal = load_scene("zone1")
+    low = get_variant("z1-airflow-low").scene()
+    assert low.acu["design_airflow"] == pytest.approx(0.65 * nominal.acu["design_airflow"])
+    assert low.acu["design_fan_power"] == pytest.approx(0.65 * nominal.acu["design_fan_power"])
+    assert low.room == nominal.room and low.rack == nominal.rack  # only the overridden group changes
+    ind = get_variant("z1-independent").scene()
+    per_server = ind.acu["design_airflow"] / nominal.server_units
+    assert per_server == pytest.approx(0.13)  # the issue's outside plant; nominal 0.21 kg/s per server
+    assert nominal.acu["design_airflow"] / nominal.server_units == pytest.approx(0.208, abs=1e-3)
+    assert ind.rack["server_idle_power"] == 0.0 and ind.rack["inlet_power_sensitivity"] == 0.067
+
+
+@pytest.mark.parametrize(
+    ("overrides", "fragment"),
+    [
+        ({"crac": {"design_airflow": {"scale": 2}}}, "overrides.crac: unknown group"),
+        ({"acu": {"design_airflow": {"scale": "big"}}}, "design_airflow.scale: 'big' is not a number"),
+        ({"acu": {"design_airflow": 30}}, "expected {value, unit} or {scale: factor}"),
+        ({"acu": {"design_airflow": {"scale": 100.0}}}, "design_airflow: value 2500 kg/s outside the physical"),
+        ({"dehumidifier": {"airflow": {"scale": 2}}}, "the base scene has no dehumidifier"),
+        ({"rack": {"fan_power": {"value": 0.1, "unit": "W"}}}, "fan_power: unit 'W' is not the expected 'kW'"),
+        ({"sensors": {"measurement_lag": {"value": 0.5, "unit": "steps"}}}, "whole number of control steps"),
+    ],
+)  # fmt: skip
+def test_bad_overlay_names_the_field(overrides: dict, fragment: str) -> None:
+    with pytest.raises(SceneError) as err:
+        parse_scene(apply_overlay({"base": "zone1", "overrides": overrides}, "v.yaml"), "v.yaml")
+    assert fragment in str(err.value)
+
+
+def test_variant_file_header_is_checked(tmp_path) -> None:
+    from plant.variants import _parse
+
+    p = tmp_path / "v.yaml"
+    p.write_text(yaml.safe_dump({"variant": {"families": ["b"], "description": "x"}, "base": "zone1"}))
+    with pytest.raises(SceneError, match="'b' is not a family on scene 'zone1'"):
+        _parse(p)
+    p.write_text(yaml.safe_dump({"base": "zone1"}))
+    with pytest.raises(SceneError, match="needs a 'variant:' header"):
+        _parse(p)
+
+
+def test_nominal_scenes_have_the_new_physics_off() -> None:
+    for name in ("zone1", "zone2"):
+        p = load_scene(name).params()
+        assert p[ph.P_IT_SENS] == 0.0 and p[ph.P_SFAN_POWER] == 0.0
+        assert load_scene(name).sensors == {
+            "zone_temperature_noise": 0.0,
+            "zone_humidity_noise": 0.0,
+            "measurement_lag": 0.0,
+        }
+    sim = DCManager("a", [120], [24.0])
+    assert sim.ideal_sensors
+
+
+# --- IT power model ---------------------------------------------------------------------------------------
+def test_leakage_steady_state_matches_analytic_fixed_point(flat_workload) -> None:
+    """P = P0 (1 + s (T - T_ref)) feeds back through the zone: T = (m cp T_sa + P0 (1 - s T_ref) + P_fan)
+    / (m cp - s P0) with no envelope and the equipment node at equilibrium."""
+    scene = get_variant("z1-independent").scene()
+    room = dict(scene.room, envelope_ua=0.0, outdoor_air_flow=1e-3)
+    scene = type(scene)(**{**scene.__dict__, "room": room})
+    h, sim = run_constant("a", [120], [24.0], [20.0, 0.8], days=2, scene=scene, workload=flat_workload)
+    p = sim.params
+    m = 0.8 * p[ph.P_M_CRAC]
+    cp = 1.006 + 1.86 * sim.state[0, ph.S_W]
+    p0 = 120 * (p[ph.P_IDLE] + 0.6 * (p[ph.P_PEAK] - p[ph.P_IDLE]))
+    s, tref = p[ph.P_IT_SENS], p[ph.P_IT_TREF]
+    p_fan = p[ph.P_FAN] * 0.8**3
+    g = m * cp + 1e-3 * cp
+    t_out = h["outdoor_dry_bulb"][-1, 0]
+    ta = (m * cp * 20.0 + 1e-3 * cp * t_out + p0 * (1 - s * tref) + p_fan) / (g - s * p0)
+    assert h["zone_air_temperature"][-1, 0] == pytest.approx(ta, abs=0.02)
+    assert h["it_power"][-1, 0] == pytest.approx(p0 * (1 + s * (ta - tref)), rel=1e-3)
+    assert h["it_power"][-1, 0] > 1.1 * p0  # 6.7 %/K at ~22.3 C: leakage is a real share of the load
+
+
+@pytest.mark.parametrize("name", ["z1-independent", "z1-server-fans", "z2-fans"])
+def test_it_power_and_server_fans_rise_with_zone_temperature(name: str, flat_workload) -> None:
+    v = get_variant(name)
+    fam = v.families[0]
+    fs = plant.get_family(fam)
+    acts = np.array([[t, 0.7, 0.0][: len(fs.actions)] for t in (20.0, 22.0, 24.0)])
+    psi = fs.parse_psi([24.0, 55.0][: len(fs.psi)])
+    h, _ = run_constant(fam, [120] * 3, [psi] * 3, acts, variant=name, workload=flat_workload)
+    t = h["zone_air_temperature"][-24:].mean(axis=0)
+    it = h["it_power"][-24:].mean(axis=0)
+    fan = h["server_fan_power"][-24:].mean(axis=0)
+    assert np.all(np.diff(t) > 1.0)
+    assert np.all(np.diff(it) > 0.5)  # same utilisation, warmer inlet -> more IT power
+    if get_variant(name).scene().rack["fan_power"] > 0:
+        assert np.all(np.diff(fan) > 0.0) and np.all(fan > 0.0) and np.all(fan < 0.2 * it)
+    else:
+        assert np.all(fan == 0.0)
+
+
+@pytest.mark.parametrize("name", ["z1-server-fans", "z1-independent", "z2-fans", "z1-combined"])
+def test_energy_balance_closes_on_variants(name: str) -> None:
+    v = get_variant(name)
+    fam = v.families[0]
+    fs = plant.get_family(fam)
+    psi = fs.parse_psi([24.0, 55.0][: len(fs.psi)])
+    h, _ = run_constant(fam, [140], [psi], [17.0, 0.8, 0.3][: len(fs.actions)], days=2, variant=name)
+    stored = h["room_stored_heat"].sum()
+    net = (h["room_heat_in"] - h["supply_heat_removed"] + h["envelope_heat_in"]).sum()
+    assert abs(stored - net) < 0.01 * h["it_energy"].sum() * 3600.0
+    # the metered IT power includes the server fans, and every kJ of it heats the room
+    assert np.all(h["server_fan_power"] <= h["it_power"])
+
+
+def test_leakage_variant_converges_under_substep_halving() -> None:
+    means = []
+    for sub in (60.0, 30.0, 15.0):
+        h, _ = run_constant("a", [150], [22.0], [15.0, 0.9], substep_seconds=sub, variant="z1-independent")
+        means.append(h["zone_air_temperature"].mean())
+    assert abs(means[0] - means[1]) < 0.02 and abs(means[1] - means[2]) < 0.02
+
+
+# --- sensors: noise and lag on what the controller sees, metrics on the truth ------------------------------
+def _obs_and_truth(variant: str, seed: int, steps: int = 96) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    env = make_env("a", mu=130, psi=24.0, seed=seed, variant=variant)
+    env.reset()
+    seen, true, viol = [env.last_physical_obs[0]], [env.sim.out[0, ph.OUT["zone_air_temperature"]]], []
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        _, _, _, _, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+        seen.append(env.last_physical_obs[0])
+        true.append(info["zone_air_temperature"])
+        viol.append(info["temperature_violation"])
+    return np.array(seen), np.array(true), np.array(viol)
+
+
+def test_sensor_noise_and_lag_reach_the_observation_only() -> None:
+    seen, true, viol = _obs_and_truth("z1-sensors", seed=4)
+    err = seen[1:] - true[:-1]  # one-step lag: the reading at step k is the truth of step k-1 plus noise
+    assert abs(err.mean()) < 0.05
+    assert 0.12 < err.std() < 0.18  # 0.15 K white noise
+    assert np.abs(seen[1:] - true[1:]).mean() > np.abs(err).mean()  # lagged, not current
+    sp, band = 24.0, 1.0
+    np.testing.assert_allclose(viol, np.maximum(0, np.maximum(true[1:] - sp - band, sp - band - true[1:])))
+    # seeded: the same seed reproduces the noise, another seed draws other noise
+    again, _, _ = _obs_and_truth("z1-sensors", seed=4)
+    other, _, _ = _obs_and_truth("z1-sensors", seed=5)
+    np.testing.assert_array_equal(seen, again)
+    assert not np.allclose(seen, other)
+
+
+def test_lag_without_noise_is_exactly_one_step() -> None:
+    sim = DCManager("b", [120], [24.0], variant="z2-fans")
+    sim.reset_one(0, np.random.default_rng(0))
+    prev = sim.out[0, [ph.OUT["zone_air_temperature"], ph.OUT["zone_relative_humidity"]]].copy()
+    j_t, j_rh = (
+        sim.spec.obs_names.index("zone_air_temperature"),
+        sim.spec.obs_names.index("zone_relative_humidity"),
+    )
+    for _ in range(8):
+        sim.set_actions(np.array([[15.0, 0.9, 0.5]]))
+        sim.step()
+        obs = sim.physical_obs()[0]
+        assert obs[j_t] == prev[0] and obs[j_rh] == prev[1]
+        prev = sim.out[0, [ph.OUT["zone_air_temperature"], ph.OUT["zone_relative_humidity"]]].copy()
+
+
+# --- API: env, vec env, scenario --------------------------------------------------------------------------
+def test_env_apis_run_on_a_variant_and_refuse_a_wrong_family() -> None:
+    env = make_env("d", mu=120, psi=24.0, seed=0, variant="z1-weak-coil")
+    assert env.sim.scene.acu["coil_max_contact_factor"] == 0.8
+    env.reset()
+    env.step(np.zeros(4, np.float32))
+    venv = make_vec_env("c", [110, 140], [{"temperature_setpoint": 24, "humidity_setpoint": 55}] * 2,
+                        variant="z2-heavy-humid")  # fmt: skip
+    venv.reset()
+    venv.step(np.zeros((2, 3), np.float32))
+    assert venv.sim.scene.room["envelope_ua"] == pytest.approx(3 * load_scene("zone2").room["envelope_ua"])
+    with pytest.raises(SpecError, match=r"is for families \['b', 'c'\], not 'a'"):
+        make_env("a", variant="z2-heavy-humid")
+    with pytest.raises(SpecError, match="not both"):
+        make_env("a", variant="z1-light", scene="zone1")
+
+
+def test_scenario_zone_runs_a_variant() -> None:
+    doc = {
+        "days": 1,
+        "zones": [
+            {"id": "z", "family": "a", "variant": "z1-light", "mu": {"server_units": 120},
+             "psi": {"temperature_setpoint": 24}},
+        ],
+    }  # fmt: skip
+    assert parse_scenario(doc).zones[0].variant == "z1-light"
+    doc["zones"][0]["variant"] = "z2-fans"
+    with pytest.raises(ScenarioError, match=r"zones\[0\]: plant variant 'z2-fans' is for families"):
+        parse_scenario(doc)
+    doc["zones"][0]["variant"] = "z9"
+    with pytest.raises(ScenarioError, match="unknown plant variant 'z9'"):
+        parse_scenario(doc)
