@@ -187,7 +187,7 @@ def params_from_scene(scene) -> np.ndarray:
     p[P_M_OA] = r["outdoor_air_flow"]
     p[P_IDLE] = k["server_idle_power"]
     p[P_PEAK] = k["server_peak_power"]
-    p[P_IT_SENS] = k["inlet_power_sensitivity"]
+    p[P_IT_SENS] = k["inlet_sensitivity"]
     p[P_IT_TREF] = k["inlet_reference_temperature"]
     p[P_SFAN_POWER] = k["fan_power"]
     p[P_SFAN_MIN] = k["fan_min_speed"]

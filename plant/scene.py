@@ -39,7 +39,7 @@ RACK_SCHEMA = {
     "server_idle_power": ("kW", 0.0, 20.0),
     "server_peak_power": ("kW", 0.01, 40.0),
     # IT power model beyond idle-to-peak (optional; the defaults below switch it off)
-    "inlet_power_sensitivity": ("1/K", 0.0, 0.2),
+    "inlet_sensitivity": ("1/K", 0.0, 0.2),
     "inlet_reference_temperature": ("C", 0.0, 40.0),
     "fan_power": ("kW", 0.0, 5.0),
     "fan_min_speed": ("1", 0.05, 1.0),
@@ -48,8 +48,8 @@ RACK_SCHEMA = {
 }
 # Optional fields and their defaults: no inlet sensitivity, no modelled server fans (today's scenes).
 RACK_DEFAULTS = {
-    "inlet_power_sensitivity": 0.0,
-    "inlet_reference_temperature": 20.0,
+    "inlet_sensitivity": 0.0,
+    "inlet_reference_temperature": 24.0,
     "fan_power": 0.0,
     "fan_min_speed": 0.3,
     "fan_ramp_start": 24.0,

@@ -19,6 +19,13 @@ building:
           servers_per_rack: {value: 12, unit: servers}         # design; mu rescales this
           server_idle_power: {value: 0.5, unit: kW}
           server_peak_power: {value: 1.0, unit: kW}
+          inlet_sensitivity: {value: 0.0, unit: 1/K}            # leakage: power x (1 + s max(0, T_inlet - T_ref))
+          inlet_reference_temperature: {value: 24.0, unit: C}
+          fan_power: {value: 0.0, unit: kW}                     # server fans at full speed (0: not modelled)
+      sensors:                                                  # what the controller reads (ideal here)
+        zone_temperature_noise: {value: 0.0, unit: K}
+        zone_humidity_noise: {value: 0.0, unit: "%RH"}
+        measurement_lag: {value: 0, unit: steps}
       acus:
         - name: crac-1
           design_airflow: {value: 25, unit: kg/s}

@@ -49,7 +49,7 @@ def test_overlay_scales_and_replaces_base_values() -> None:
     per_server = ind.acu["design_airflow"] / nominal.server_units
     assert per_server == pytest.approx(0.13)  # the outside plant; nominal 0.21 kg/s per server
     assert nominal.acu["design_airflow"] / nominal.server_units == pytest.approx(0.208, abs=1e-3)
-    assert ind.rack["server_idle_power"] == 0.0 and ind.rack["inlet_power_sensitivity"] == 0.067
+    assert ind.rack["server_idle_power"] == 0.0 and ind.rack["inlet_sensitivity"] == 0.067
 
 
 @pytest.mark.parametrize(

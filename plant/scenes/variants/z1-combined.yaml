@@ -14,7 +14,7 @@ overrides:
     air_capacity_multiplier: {scale: 2.0}
     mass_heat_capacity: {scale: 2.0}
   rack:
-    inlet_power_sensitivity: {value: 0.05, unit: 1/K}
+    inlet_sensitivity: {value: 0.05, unit: 1/K}
     inlet_reference_temperature: {value: 22.0, unit: C}
   sensors:
     zone_temperature_noise: {value: 0.1, unit: K}

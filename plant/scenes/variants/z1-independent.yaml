@@ -16,5 +16,5 @@ overrides:
   rack:
     server_idle_power: {value: 0.0, unit: kW}
     server_peak_power: {value: 0.3, unit: kW}
-    inlet_power_sensitivity: {value: 0.067, unit: 1/K}
+    inlet_sensitivity: {value: 0.067, unit: 1/K}
     inlet_reference_temperature: {value: 20.0, unit: C}

@@ -9,7 +9,7 @@ base: zone1
 overrides:
   rack:
     server_idle_power: {value: 0.6, unit: kW}
-    inlet_power_sensitivity: {value: 0.02, unit: 1/K}
+    inlet_sensitivity: {value: 0.02, unit: 1/K}
     inlet_reference_temperature: {value: 22.0, unit: C}
     fan_power: {value: 0.1, unit: kW}
     fan_min_speed: {value: 0.3, unit: "1"}

@@ -15,7 +15,7 @@ overrides:
     design_fan_power: {scale: 1.3}
   rack:
     server_idle_power: {value: 0.4, unit: kW}
-    inlet_power_sensitivity: {value: 0.08, unit: 1/K}
+    inlet_sensitivity: {value: 0.08, unit: 1/K}
     inlet_reference_temperature: {value: 24.0, unit: C}
     fan_power: {value: 0.1, unit: kW}
     fan_ramp_start: {value: 24.0, unit: C}
