@@ -20,9 +20,21 @@ SWAGGER_UI = f"{STATIC_URL}/vendor/swagger-ui"
 router = APIRouter(include_in_schema=False)
 
 
+# The console loads nothing but its own files and talks to nothing but this service.
+CONSOLE_CSP = (
+    "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; connect-src 'self'; "
+    "frame-ancestors 'none'; base-uri 'none'; form-action 'none'"
+)
+
+
 @router.get("/console")
 async def console_page() -> FileResponse:
-    return FileResponse(STATIC / "index.html", media_type="text/html", headers={"Cache-Control": "no-cache"})
+    headers = {
+        "Cache-Control": "no-cache",
+        "Content-Security-Policy": CONSOLE_CSP,
+        "Referrer-Policy": "no-referrer",
+    }
+    return FileResponse(STATIC / "index.html", media_type="text/html", headers=headers)
 
 
 @router.get("/console/")

@@ -91,8 +91,12 @@ def test_console_sign_in_zone_chart_post_with_preview_and_rollback(browser, live
     page = browser.new_page(viewport={"width": 1400, "height": 1200})
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("console", lambda m: m.type == "error" and errors.append(m.text))  # CSP violations land here
+    response = page.goto(svc.url + "/console")
+    assert "default-src 'self'" in response.headers["content-security-policy"]  # nothing from elsewhere
     _sign_in(page, svc.url, "operator")
     assert page.evaluate("sessionStorage.getItem('dcopilot.apiKey')") == KEYS["operator"]
+    assert not page.is_visible("#readonly-note")
 
     # the zone list: active SLA and the controller of the last step
     row = page.locator("#zones tr[data-zone='hall-a1']")
@@ -169,6 +173,7 @@ def test_console_viewer_sees_the_services_403(browser, live):
     _sign_in(page, svc.url, "viewer")
     page.click("#zones tr[data-zone='hall-a1']")
     page.wait_for_selector("svg[data-panel='temperature']")
+    assert "need an operator key" in page.inner_text("#readonly-note")
     page.fill("#psi-fields input[name='temperature_setpoint']", "25")
     page.click("#preview-btn")
     page.wait_for_selector("#banner:not(.info):has-text('403 forbidden')")

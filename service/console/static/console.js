@@ -78,6 +78,10 @@
     }
     $("#signin").hidden = true; $("#app").hidden = false; $("#whoami").hidden = false;
     $("#who").textContent = `${state.me.name} (${state.me.role})`;
+    const canPost = (state.me.permissions || []).includes("specs");
+    $("#readonly-note").hidden = canPost;
+    $("#readonly-note").textContent = canPost ? "" :
+      `This ${state.me.role} key can read; previewing, posting and rolling back need an operator key (the service refuses them).`;
     banner("");
     await loadZones();
     clearInterval(state.poll);
