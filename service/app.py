@@ -33,8 +33,11 @@ from service.policies.service import WeightsStore
 from service.settings import Settings
 from service.specs.revision_routes import router as spec_revisions_router
 from service.specs.routes import router as specs_router
+from service.specs.service import SpecService
 from service.telemetry.routes import router as telemetry_router
+from service.telemetry.service import TelemetryService
 from service.zones.routes import router as zones_router
+from service.zones.service import ZoneService
 
 log = logging.getLogger("dcopilot.service")
 VERSION = "0.1.0"
@@ -86,6 +89,9 @@ def _startup(app: FastAPI, settings: Settings) -> None:
     app.state.registry, app.state.cache, app.state.recorder = registry, cache, recorder
     app.state.weights = WeightsStore()
     app.state.actions = ActionService(cache, settings, metrics, recorder)
+    app.state.specs = specs = SpecService(registry, cache, metrics)
+    app.state.zones = ZoneService(specs, cache)
+    app.state.telemetry = TelemetryService(specs, metrics, settings)
     app.state.authenticator = Authenticator(sessions, settings.env_keys, settings.auth_cache_ttl_s)
     log.info("ready: families %s, %d zones restored", sorted(registry.artefacts), restored)
 

@@ -18,6 +18,9 @@ from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache
 from service.policies.service import WeightsStore
 from service.settings import Settings
+from service.specs.service import SpecService
+from service.telemetry.service import TelemetryService
+from service.zones.service import ZoneService
 
 _bearer = HTTPBearer(auto_error=False, description="API key as a bearer token")
 _api_key = APIKeyHeader(name="X-API-Key", auto_error=False, description="API key")
@@ -53,6 +56,18 @@ async def get_weights(request: Request) -> WeightsStore:
     return request.app.state.weights
 
 
+async def get_specs(request: Request) -> SpecService:
+    return request.app.state.specs
+
+
+async def get_zones(request: Request) -> ZoneService:
+    return request.app.state.zones
+
+
+async def get_telemetry(request: Request) -> TelemetryService:
+    return request.app.state.telemetry
+
+
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 RegistryDep = Annotated[ArtefactRegistry, Depends(get_registry)]
@@ -60,6 +75,9 @@ CacheDep = Annotated[PolicyCache, Depends(get_cache)]
 MetricsDep = Annotated[ServiceMetrics, Depends(get_metrics)]
 ActionsDep = Annotated[ActionService, Depends(get_actions)]
 WeightsDep = Annotated[WeightsStore, Depends(get_weights)]
+SpecsDep = Annotated[SpecService, Depends(get_specs)]
+ZonesDep = Annotated[ZoneService, Depends(get_zones)]
+TelemetryDep = Annotated[TelemetryService, Depends(get_telemetry)]
 
 
 async def get_principal_optional(

@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Path
 
 from service.auth import Permission
-from service.deps import CacheDep, MetricsDep, PrincipalFor, RegistryDep, SessionDep
+from service.deps import PrincipalFor, RegistryDep, SessionDep, SpecsDep
 from service.schemas import ERROR_RESPONSES, ErrorResponse, ZoneId
 from service.specs import revisions
 from service.specs.schemas import RollbackCreate, SpecDraft, SpecOut, SpecPreview
@@ -32,7 +32,7 @@ def preview_spec(
     session: SessionDep,
     registry: RegistryDep,
     _: PrincipalFor(Permission.SPECS),
-) -> dict:
+) -> SpecPreview:
     return revisions.preview(session, registry, zone_id, body)
 
 
@@ -52,9 +52,7 @@ def rollback_spec(
     revision: Annotated[int, Path(ge=1, description="per-zone revision number to re-activate")],
     body: RollbackCreate,
     session: SessionDep,
-    registry: RegistryDep,
-    cache: CacheDep,
-    metrics: MetricsDep,
+    specs: SpecsDep,
     principal: PrincipalFor(Permission.SPECS),
-) -> dict:
-    return revisions.rollback(session, registry, cache, metrics, zone_id, revision, body, principal.name)
+) -> SpecOut:
+    return revisions.rollback(session, specs, zone_id, revision, body, principal.name)

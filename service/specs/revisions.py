@@ -3,23 +3,20 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from sqlalchemy.orm import Session
 
-from service.errors import ConflictError, InvalidInputError, NotFoundError, OutsideEnvelopeError
+from policy_artefact import Artefact
+from service.errors import ConflictError, NotFoundError, OutsideEnvelopeError
 from service.families.service import ArtefactRegistry
-from service.metrics import ServiceMetrics
-from service.policies.cache import PolicyCache
 from service.specs import repository as repo
 from service.specs import service as specs
-from service.specs.schemas import RollbackCreate, SpecDraft
+from service.specs.schemas import RollbackCreate, SpecChange, SpecDraft, SpecOut, SpecPreview
 from service.zones import repository as zones_repo
 
 
 def _changes(
-    art: Any, active: dict[str, dict[str, float]] | None, proposed: dict[str, dict[str, float]]
-) -> list[dict[str, Any]]:
+    art: Artefact, active: dict[str, dict[str, float]] | None, proposed: dict[str, dict[str, float]]
+) -> list[SpecChange]:
     out = []
     for section in ("mu", "psi"):
         units = {v["name"]: v["unit"] for v in art.manifest[section]}
@@ -27,59 +24,51 @@ def _changes(
             before = active[section].get(name) if active is not None else None
             if before is None or abs(float(before) - value) > 1e-9:
                 out.append(
-                    {
-                        "section": section,
-                        "name": name,
-                        "unit": units.get(name, ""),
-                        "active": before,
-                        "proposed": value,
-                    }
+                    SpecChange(
+                        section=section,
+                        name=name,
+                        unit=units.get(name, ""),
+                        active=before,
+                        proposed=value,
+                    )
                 )
     return out
 
 
-def preview(session: Session, registry: ArtefactRegistry, zone_id: str, body: SpecDraft) -> dict[str, Any]:
+def preview(session: Session, registry: ArtefactRegistry, zone_id: str, body: SpecDraft) -> SpecPreview:
     """Validate a draft as a post would, and say what it would change; reads only."""
     zone = zones_repo.get(session, zone_id)
     if zone is None:
         raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
-    if body.family is not None and body.family != zone.family:
-        raise InvalidInputError(
-            f"family: this spec is for family {body.family!r} but zone {zone_id!r} is bound to family "
-            f"{zone.family!r}",
-            "family",
-        )
     art = registry.for_zone(zone.family)
-    specs.check_units(body.units, art, ("mu", "psi"))
+    specs.check_draft(zone, art, body)
     current = repo.by_id(session, zone.active_spec_id)
     mu, psi, violations = specs.validate(zone, art, current, body.mu, body.psi)
     accepted = not violations or body.allow_extrapolation
     active = {"mu": dict(current.mu), "psi": dict(current.psi)} if current is not None else None
-    return {
-        "zone_id": zone.id,
-        "family": zone.family,
-        "active_revision": current.revision if current is not None else None,
-        "mu": mu,
-        "mu_source": specs.mu_source(zone, art, current, body.mu),
-        "psi": psi,
-        "inside_envelope": not violations,
-        "envelope_violations": violations,
-        "accepted": accepted,
-        "refusal": None if accepted else specs.refusal(violations),
-        "changes": _changes(art, active, {"mu": mu, "psi": psi}),
-    }
+    return SpecPreview(
+        zone_id=zone.id,
+        family=zone.family,
+        active_revision=current.revision if current is not None else None,
+        mu=mu,
+        mu_source=specs.mu_source(zone, art, current, body.mu),
+        psi=psi,
+        inside_envelope=not violations,
+        envelope_violations=violations,
+        accepted=accepted,
+        refusal=None if accepted else specs.refusal(violations),
+        changes=_changes(art, active, {"mu": mu, "psi": psi}),
+    )
 
 
 def rollback(
     session: Session,
-    registry: ArtefactRegistry,
-    cache: PolicyCache,
-    metrics: ServiceMetrics,
+    spec_service: specs.SpecService,
     zone_id: str,
     revision: int,
     body: RollbackCreate,
     actor: str,
-) -> dict[str, Any]:
+) -> SpecOut:
     """Re-activate revision ``revision``'s (mu, psi) as a new revision that records the rollback."""
     zone = zones_repo.lock(session, zone_id)
     if zone is None:
@@ -91,24 +80,20 @@ def rollback(
         raise ConflictError(
             f"revision {revision} is already the active revision of zone {zone_id!r}", "revision"
         )
-    art = registry.for_zone(zone.family)
+    art = spec_service.registry.for_zone(zone.family)
+    change = specs.Activation(
+        mu=dict(target.mu),
+        psi=dict(target.psi),
+        source="operator",
+        actor=actor,
+        reason=body.reason,
+        allow_extrapolation=body.allow_extrapolation or target.extrapolated,
+        rollback_of=target.revision,
+    )
     try:
-        rev, generated = specs.activate(
-            session,
-            zone,
-            art,
-            metrics,
-            mu=dict(target.mu),
-            psi=dict(target.psi),
-            source="operator",
-            actor=actor,
-            reason=body.reason,
-            allow_extrapolation=body.allow_extrapolation or target.extrapolated,
-            rollback_of=target.revision,
-        )
+        rev = spec_service.activate(session, zone, art, change)
     except OutsideEnvelopeError as exc:
         raise OutsideEnvelopeError(
             f"revision {revision} is outside the current artefact's envelope: {exc.message}", exc.field
         ) from None
-    specs.on_commit(session, cache, metrics, zone, rev, generated)
     return specs.revision_view(rev, zone.active_spec_id)

@@ -5,7 +5,7 @@ from typing import Annotated
 from fastapi import APIRouter, Path, Query
 
 from service.auth import Permission
-from service.deps import CacheDep, MetricsDep, PrincipalFor, RegistryDep, SessionDep
+from service.deps import PrincipalFor, SessionDep, SpecsDep
 from service.schemas import ERROR_RESPONSES, MAX_DB_INT, ZoneId
 from service.specs import service
 from service.specs.schemas import SpecCreate, SpecList, SpecOut
@@ -28,12 +28,10 @@ def post_spec(
     zone_id: ZonePath,
     body: SpecCreate,
     session: SessionDep,
-    registry: RegistryDep,
-    cache: CacheDep,
-    metrics: MetricsDep,
+    specs: SpecsDep,
     principal: PrincipalFor(Permission.SPECS),
-) -> dict:
-    return service.post_spec(session, registry, cache, metrics, zone_id, body, principal.name)
+) -> SpecOut:
+    return specs.post(session, zone_id, body, principal.name)
 
 
 @router.get("/v1/zones/{zone_id}/specs", response_model=SpecList, summary="Revisions, newest first")
@@ -45,12 +43,12 @@ def list_specs(
     before: Annotated[
         int | None, Query(ge=1, le=MAX_DB_INT, description="revisions older than this revision")
     ] = None,
-) -> dict:
+) -> SpecList:
     return service.list_specs(session, zone_id, limit, before)
 
 
 @router.get("/v1/specs/{spec_id}", response_model=SpecOut, summary="One spec revision by id")
 def get_spec(
     spec_id: Annotated[int, Path(ge=1, le=MAX_DB_INT)], session: SessionDep, _: PrincipalFor(Permission.READ)
-) -> dict:
+) -> SpecOut:
     return service.get_spec(session, spec_id)

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import time
-from typing import Any
+from dataclasses import dataclass
+from typing import Literal
 
 from sqlalchemy.orm import Session
 
@@ -17,6 +18,7 @@ from service.policies.cache import PolicyCache
 from service.policies.service import record_policy
 from service.specs import repository as repo
 from service.specs.limits import check_hard_limits
+from service.specs.schemas import SpecCreate, SpecDraft, SpecList, SpecOut
 from service.zones import repository as zones_repo
 
 ESTIMATED_MU = "server_units"
@@ -40,26 +42,26 @@ def check_units(units: dict[str, str] | None, art: Artefact, sections: tuple[str
             )
 
 
-def revision_view(rev: SpecRevision, active_id: int | None) -> dict[str, Any]:
-    return {
-        "spec_id": rev.id,
-        "zone_id": rev.zone_id,
-        "revision": rev.revision,
-        "family": rev.family,
-        "mu": rev.mu,
-        "psi": rev.psi,
-        "source": rev.source,
-        "actor": rev.actor,
-        "reason": rev.reason,
-        "created_at": rev.created_at,
-        "inside_envelope": not rev.extrapolated,
-        "extrapolated": rev.extrapolated,
-        "envelope_violations": rev.envelope_violations,
-        "policy_id": rev.policy_id,
-        "generation_us": rev.generation_us,
-        "rollback_of": rev.rollback_of,
-        "active": rev.id == active_id,
-    }
+def revision_view(rev: SpecRevision, active_id: int | None) -> SpecOut:
+    return SpecOut(
+        spec_id=rev.id,
+        zone_id=rev.zone_id,
+        revision=rev.revision,
+        family=rev.family,
+        mu=rev.mu,
+        psi=rev.psi,
+        source=rev.source,
+        actor=rev.actor,
+        reason=rev.reason,
+        created_at=rev.created_at,
+        inside_envelope=not rev.extrapolated,
+        extrapolated=rev.extrapolated,
+        envelope_violations=rev.envelope_violations,
+        policy_id=rev.policy_id,
+        generation_us=rev.generation_us,
+        rollback_of=rev.rollback_of,
+        active=rev.id == active_id,
+    )
 
 
 def mu_source(zone: Zone, art: Artefact, current: SpecRevision | None, mu: dict | None) -> str:
@@ -119,115 +121,102 @@ def refusal(violations: list[str]) -> str:
     )
 
 
-def activate(
-    session: Session,
-    zone: Zone,
-    art: Artefact,
-    metrics: ServiceMetrics,
-    *,
-    mu: dict[str, float] | None,
-    psi: dict[str, float] | None,
-    source: str,
-    actor: str,
-    reason: str,
-    allow_extrapolation: bool = False,
-    rollback_of: int | None = None,
-) -> tuple[SpecRevision, GeneratedPolicy]:
-    """Validate, generate and record a revision and make it the zone's active one (no commit).
-
-    ``zone`` must be locked (:func:`service.zones.repository.lock`).
-    """
-    current = repo.by_id(session, zone.active_spec_id)
-    mu, psi, violations = validate(zone, art, current, mu, psi)
-    if violations and not allow_extrapolation:
-        raise OutsideEnvelopeError(refusal(violations), violations[0].split("=", 1)[0])
-    t0 = time.perf_counter()
-    generated = art.generate(mu, psi)
-    gen_s = time.perf_counter() - t0
-    metrics.generation_latency.labels(art.family).observe(gen_s)
-    policy = record_policy(session, art, generated, gen_s * 1e6)
-    zone.revision_seq += 1
-    rev = SpecRevision(
-        zone_id=zone.id,
-        revision=zone.revision_seq,
-        family=art.family,
-        mu=generated.mu,
-        psi=generated.psi,
-        source=source,
-        actor=actor,
-        reason=reason,
-        created_at=utcnow(),
-        extrapolated=bool(violations),
-        envelope_violations=violations,
-        policy_id=policy.id,
-        generation_us=gen_s * 1e6,
-        rollback_of=rollback_of,
-    )
-    repo.add(session, rev)
-    zone.active_spec_id = rev.id
-    zone.version += 1
-    zone.updated_at = utcnow()
-    zone.mu_pending_since = zone.mu_pending_arrival = None
-    session.flush()
-    return rev, generated
-
-
-def on_commit(
-    session: Session,
-    cache: PolicyCache,
-    metrics: ServiceMetrics,
-    zone: Zone,
-    rev: SpecRevision,
-    generated: GeneratedPolicy,
-) -> None:
-    """Once the request's session commits the revision: serve it in this process at once, count it."""
-
-    def serve_and_count() -> None:
-        cache.install(zone, rev, generated)
-        metrics.spec_revisions.labels(rev.family, rev.source).inc()
-        if rev.extrapolated:
-            metrics.extrapolations.labels(rev.family).inc()
-
-    after_commit(session, serve_and_count)
-
-
-def post_spec(
-    session: Session,
-    registry: ArtefactRegistry,
-    cache: PolicyCache,
-    metrics: ServiceMetrics,
-    zone_id: str,
-    body: Any,
-    actor: str,
-) -> dict[str, Any]:
-    zone = zones_repo.lock(session, zone_id)
-    if zone is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
-    if body.family is not None and body.family != zone.family:
+def check_draft(zone: Zone, art: Artefact, draft: SpecDraft, where: str = "") -> None:
+    """The checks of a drafted spec before its values: the optional family guard and declared units.
+    ``where`` prefixes the field names (``"spec."`` when the spec is nested in a zone PUT)."""
+    if draft.family is not None and draft.family != zone.family:
         raise InvalidInputError(
-            f"family: this spec is for family {body.family!r} but zone {zone_id!r} is bound to family "
-            f"{zone.family!r}",
-            "family",
+            f"{where}family: this spec is for family {draft.family!r} but zone {zone.id!r} is bound to "
+            f"family {zone.family!r}",
+            f"{where}family",
         )
-    art = registry.for_zone(zone.family)
-    check_units(body.units, art, ("mu", "psi"))
-    rev, generated = activate(
-        session,
-        zone,
-        art,
-        metrics,
-        mu=body.mu,
-        psi=body.psi,
-        source="operator",
-        actor=actor,
-        reason=body.reason,
-        allow_extrapolation=body.allow_extrapolation,
-    )
-    on_commit(session, cache, metrics, zone, rev, generated)
-    return revision_view(rev, zone.active_spec_id)
+    check_units(draft.units, art, ("mu", "psi"))
 
 
-def get_spec(session: Session, spec_id: int) -> dict[str, Any]:
+@dataclass(frozen=True)
+class Activation:
+    """A revision to record and activate: the (possibly partial) spec and who/why."""
+
+    mu: dict[str, float] | None
+    psi: dict[str, float] | None
+    source: Literal["operator", "telemetry"]
+    actor: str
+    reason: str
+    allow_extrapolation: bool = False
+    rollback_of: int | None = None
+
+
+class SpecService:
+    """Spec revisions: validate against the family, generate the policy, record and activate it."""
+
+    def __init__(self, registry: ArtefactRegistry, cache: PolicyCache, metrics: ServiceMetrics) -> None:
+        self.registry, self._cache, self._metrics = registry, cache, metrics
+
+    def activate(self, session: Session, zone: Zone, art: Artefact, change: Activation) -> SpecRevision:
+        """Validate, generate and record a revision and make it the zone's active one; once the request
+        commits it is served in this process at once. ``zone`` must be locked
+        (:func:`service.zones.repository.lock`)."""
+        current = repo.by_id(session, zone.active_spec_id)
+        mu, psi, violations = validate(zone, art, current, change.mu, change.psi)
+        if violations and not change.allow_extrapolation:
+            raise OutsideEnvelopeError(refusal(violations), violations[0].split("=", 1)[0])
+        t0 = time.perf_counter()
+        generated = art.generate(mu, psi)
+        gen_s = time.perf_counter() - t0
+        self._metrics.generation_latency.labels(art.family).observe(gen_s)
+        policy = record_policy(session, art, generated, gen_s * 1e6)
+        zone.revision_seq += 1
+        rev = SpecRevision(
+            zone_id=zone.id,
+            revision=zone.revision_seq,
+            family=art.family,
+            mu=generated.mu,
+            psi=generated.psi,
+            source=change.source,
+            actor=change.actor,
+            reason=change.reason,
+            created_at=utcnow(),
+            extrapolated=bool(violations),
+            envelope_violations=violations,
+            policy_id=policy.id,
+            generation_us=gen_s * 1e6,
+            rollback_of=change.rollback_of,
+        )
+        repo.add(session, rev)
+        zone.active_spec_id = rev.id
+        zone.version += 1
+        zone.updated_at = utcnow()
+        zone.mu_pending_since = zone.mu_pending_arrival = None
+        session.flush()
+        after_commit(session, lambda: self._serve_and_count(zone, rev, generated))
+        return rev
+
+    def _serve_and_count(self, zone: Zone, rev: SpecRevision, generated: GeneratedPolicy) -> None:
+        self._cache.install(zone, rev, generated)
+        self._metrics.spec_revisions.labels(rev.family, rev.source).inc()
+        if rev.extrapolated:
+            self._metrics.extrapolations.labels(rev.family).inc()
+
+    def post_operator_spec(
+        self, session: Session, zone: Zone, spec: SpecCreate, actor: str, where: str = ""
+    ) -> SpecRevision:
+        """An operator's spec for a locked zone (a spec post, or the spec inside a zone PUT)."""
+        art = self.registry.for_zone(zone.family)
+        check_draft(zone, art, spec, where)
+        change = Activation(
+            spec.mu, spec.psi, "operator", actor, spec.reason, allow_extrapolation=spec.allow_extrapolation
+        )
+        return self.activate(session, zone, art, change)
+
+    def post(self, session: Session, zone_id: str, body: SpecCreate, actor: str) -> SpecOut:
+        zone = zones_repo.lock(session, zone_id)
+        if zone is None:
+            raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+        rev = self.post_operator_spec(session, zone, body, actor)
+        return revision_view(rev, zone.active_spec_id)
+
+
+def get_spec(session: Session, spec_id: int) -> SpecOut:
     rev = repo.by_id(session, spec_id)
     if rev is None:
         raise NotFoundError(f"spec {spec_id} does not exist", "spec_id")
@@ -235,13 +224,13 @@ def get_spec(session: Session, spec_id: int) -> dict[str, Any]:
     return revision_view(rev, zone.active_spec_id if zone is not None else None)
 
 
-def list_specs(session: Session, zone_id: str, limit: int, before: int | None) -> dict[str, Any]:
+def list_specs(session: Session, zone_id: str, limit: int, before: int | None) -> SpecList:
     zone = zones_repo.get(session, zone_id)
     if zone is None:
         raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
     revs = repo.history(session, zone_id, limit, before)
     more = len(revs) == limit and revs[-1].revision > 1
-    return {
-        "specs": [revision_view(r, zone.active_spec_id) for r in revs],
-        "next_before": revs[-1].revision if more else None,
-    }
+    return SpecList(
+        specs=[revision_view(r, zone.active_spec_id) for r in revs],
+        next_before=revs[-1].revision if more else None,
+    )

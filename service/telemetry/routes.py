@@ -5,9 +5,8 @@ from typing import Annotated
 from fastapi import APIRouter, Path
 
 from service.auth import Permission
-from service.deps import CacheDep, MetricsDep, PrincipalFor, RegistryDep, SessionDep, SettingsDep
+from service.deps import PrincipalFor, SessionDep, TelemetryDep
 from service.schemas import ERROR_RESPONSES, ZoneId
-from service.telemetry import service
 from service.telemetry.schemas import TelemetryOut, TelemetryPost
 
 router = APIRouter(tags=["telemetry"], responses=ERROR_RESPONSES)
@@ -27,10 +26,7 @@ def post_telemetry(
     zone_id: Annotated[ZoneId, Path()],
     body: TelemetryPost,
     session: SessionDep,
-    registry: RegistryDep,
-    cache: CacheDep,
-    metrics: MetricsDep,
-    settings: SettingsDep,
+    telemetry: TelemetryDep,
     principal: PrincipalFor(Permission.CONTROL),
-) -> dict:
-    return service.ingest(session, registry, cache, metrics, settings, zone_id, body, principal.name)
+) -> TelemetryOut:
+    return telemetry.ingest(session, zone_id, body, principal.name)

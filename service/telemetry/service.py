@@ -5,30 +5,28 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
 
 from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact
-from service.db.models import TelemetryAggregate, Zone
+from service.db.models import SpecRevision, TelemetryAggregate, Zone
 from service.db.unit_of_work import after_commit
 from service.errors import InvalidInputError, NotFoundError
-from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
-from service.policies.cache import PolicyCache
 from service.settings import Settings
 from service.specs import repository as specs_repo
 from service.specs import service as specs
 from service.telemetry import repository as repo
 from service.telemetry.estimator import Bucket, PowerModel, decide, estimate
 from service.telemetry.estimator import Policy as ChangePolicy
+from service.telemetry.schemas import Sample, TelemetryOut, TelemetryPost
 from service.timestamps import valid_time
 from service.zones import repository as zones_repo
 
 MU = specs.ESTIMATED_MU
 
 
-def _check_samples(art: Artefact, samples: list[Any]) -> None:
+def _check_samples(art: Artefact, samples: list[Sample]) -> None:
     bounds = {v["name"]: (float(v["low"]), float(v["high"])) for v in art.manifest["observations"]}
     for i, s in enumerate(samples):
         lo, hi = bounds.get("it_power", (0.0, math.inf))
@@ -52,7 +50,7 @@ def _check_samples(art: Artefact, samples: list[Any]) -> None:
 
 
 def _aggregate(
-    session: Session, zone_id: str, samples: list[Any], model: PowerModel | None, settings: Settings
+    session: Session, zone_id: str, samples: list[Sample], model: PowerModel | None, settings: Settings
 ) -> dict[float, TelemetryAggregate]:
     width = settings.telemetry_bucket_s
     window = settings.mu_window_minutes * 60.0
@@ -94,55 +92,6 @@ def _aggregate(
     return rows
 
 
-def ingest(
-    session: Session,
-    registry: ArtefactRegistry,
-    cache: PolicyCache,
-    metrics: ServiceMetrics,
-    settings: Settings,
-    zone_id: str,
-    body: Any,
-    actor: str,
-) -> dict[str, Any]:
-    zone = zones_repo.lock(session, zone_id)
-    if zone is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
-    art = registry.for_zone(zone.family)
-    _check_samples(art, body.samples)
-    model = PowerModel.from_manifest(art.manifest.get("mu_estimator"))
-    rows = _aggregate(session, zone_id, body.samples, model, settings)
-    session.flush()
-    metrics.telemetry_samples.labels(art.family).inc(len(body.samples))
-    out: dict[str, Any] = {"zone_id": zone_id, "accepted": len(body.samples), "regenerated": False}
-    if model is None or MU not in art.mu_names:
-        return {
-            **out,
-            "mu_estimate": None,
-            "mu_active": None,
-            "pending_since": None,
-            "note": f"family {art.family!r} has no mu estimator; samples stored only",
-        }
-    revs = _track(session, zone, art, rows, metrics, settings, body.samples, actor, model)
-    active = specs_repo.by_id(session, zone.active_spec_id)
-    if zone.mu_estimate is not None:
-        estimate_now = zone.mu_estimate
-        after_commit(
-            session, lambda: metrics.zone_mu_estimate.labels(metrics.zone(zone_id)).set(estimate_now)
-        )
-    for rev, generated in revs:
-        specs.on_commit(session, cache, metrics, zone, rev, generated)
-    if revs:
-        out.update(regenerated=True, spec=specs.revision_view(revs[-1][0], zone.active_spec_id))
-    return {
-        **out,
-        "mu_estimate": zone.mu_estimate,
-        "mu_estimate_stderr": zone.mu_estimate_stderr,
-        "mu_estimate_status": zone.mu_estimate_status,
-        "mu_active": float(active.mu[MU]) if active is not None else None,
-        "pending_since": valid_time(zone.mu_pending_since),
-    }
-
-
 def _buckets(rows: dict[float, TelemetryAggregate]) -> list[Bucket]:
     out = []
     for r in rows.values():
@@ -151,95 +100,132 @@ def _buckets(rows: dict[float, TelemetryAggregate]) -> list[Bucket]:
     return out
 
 
-def _track(
-    session: Session,
-    zone: Zone,
-    art: Artefact,
-    rows: dict[float, TelemetryAggregate],
-    metrics: ServiceMetrics,
-    settings: Settings,
-    samples: list[Any],
-    actor: str,
-    model: PowerModel,
-) -> list[tuple[Any, Any]]:
-    """Walk the bucket ends this post touched in time order; update the estimate (service.telemetry.
-    estimator) and the pending change; activate a telemetry revision when `decide` says so."""
-    width, window = settings.telemetry_bucket_s, settings.mu_window_minutes * 60.0
-    buckets = _buckets(rows)
-    t_last = max(s.timestamp for s in samples)
-    ends = sorted({math.floor(s.timestamp / width) * width + width for s in samples})
-    lo, hi = float(art.mu_low[0]), float(art.mu_high[0])
-    policy = ChangePolicy(settings.mu_change_threshold, settings.mu_change_z, settings.mu_sustain_minutes * 60.0,
-                          settings.mu_min_dwell_minutes * 60.0)  # fmt: skip
-    # what an older version may have stored (e.g. a millisecond time) must not make every sample "late"
-    zone.mu_estimate_time = valid_time(zone.mu_estimate_time)
-    zone.mu_pending_since = valid_time(zone.mu_pending_since)
-    zone.mu_regenerated_at = valid_time(zone.mu_regenerated_at)
-    if zone.mu_pending_since is None:
-        zone.mu_pending_arrival = None
-    # the arrival clock: this post's wall time, or with a simulated plant's clock its newest sample
-    arrival = t_last if settings.staleness_clock == "zone" else time.time()
-    arrival_s = 60.0 * (
-        settings.mu_sustain_minutes
-        if settings.mu_sustain_arrival_minutes is None
-        else settings.mu_sustain_arrival_minutes
-    )
-    results = []
-    for end in ends:
-        est, t = estimate(buckets, end, window, model), min(end, t_last)
-        if est is None:
-            continue
-        if zone.mu_estimate_time is not None and t < zone.mu_estimate_time:
-            continue  # late samples do not roll the estimate back in time
-        zone.mu_estimate, zone.mu_estimate_time = est.server_units, t
-        zone.mu_estimate_stderr = est.stderr
-        active = specs_repo.by_id(session, zone.active_spec_id)
-        if active is None:
-            zone.mu_estimate_status, zone.mu_pending_since, zone.mu_pending_arrival = None, None, None
-            continue
-        d = decide(
-            est, float(active.mu[MU]), lo, hi, t, zone.mu_pending_since, zone.mu_regenerated_at, policy
-        )
-        zone.mu_estimate_status = d.status
-        if not (zone.auto_mu and settings.telemetry_auto_regenerate):
-            zone.mu_pending_since = zone.mu_pending_arrival = None
-            continue
-        seen_since, seen_arrival = zone.mu_pending_since, zone.mu_pending_arrival
-        zone.mu_pending_since = d.pending_since
-        if d.regenerate_to is None:
-            if d.pending_since is None:
-                zone.mu_pending_arrival = None
-            elif seen_arrival is None:
-                zone.mu_pending_arrival = arrival
-            continue
-        started = seen_arrival if seen_arrival is not None else arrival
-        if arrival - started < arrival_s:  # sustained in sample time, not yet in arrival time (a backfill)
-            zone.mu_pending_since = seen_since if seen_since is not None else t
-            zone.mu_pending_arrival = started
-            continue
-        zone.mu_pending_arrival = None
-        clipped = (
-            ""
-            if d.status != "outside_envelope"
-            else f" (outside the trained envelope [{lo:g}, {hi:g}]: its edge is used)"
-        )
-        reason = (
-            f"telemetry: {MU} estimate {est.server_units:.1f} +- {est.stderr:.1f}{clipped} differs from the "
-            f"active {float(active.mu[MU]):g} by more than max({settings.mu_change_threshold:g}, "
-            f"{settings.mu_change_z:g} standard errors), sustained"
-        )
-        zone.mu_regenerated_at = t
-        results.append(
-            specs.activate(
-                session,
-                zone,
-                art,
-                metrics,
-                mu={**active.mu, MU: round(d.regenerate_to, 2)},
-                psi=dict(active.psi),
-                source="telemetry",
-                actor=actor,
-                reason=reason,
+class TelemetryService:
+    """Telemetry posts: aggregate, re-estimate mu, and regenerate the policy on a sustained change."""
+
+    def __init__(self, spec_service: specs.SpecService, metrics: ServiceMetrics, settings: Settings) -> None:
+        self._specs, self._metrics, self._settings = spec_service, metrics, settings
+
+    def ingest(self, session: Session, zone_id: str, body: TelemetryPost, actor: str) -> TelemetryOut:
+        metrics, settings = self._metrics, self._settings
+        zone = zones_repo.lock(session, zone_id)
+        if zone is None:
+            raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+        art = self._specs.registry.for_zone(zone.family)
+        _check_samples(art, body.samples)
+        model = PowerModel.from_manifest(art.manifest.get("mu_estimator"))
+        rows = _aggregate(session, zone_id, body.samples, model, settings)
+        session.flush()
+        metrics.telemetry_samples.labels(art.family).inc(len(body.samples))
+        if model is None or MU not in art.mu_names:
+            return TelemetryOut(
+                zone_id=zone_id,
+                accepted=len(body.samples),
+                regenerated=False,
+                mu_estimate=None,
+                mu_active=None,
+                pending_since=None,
+                note=f"family {art.family!r} has no mu estimator; samples stored only",
             )
+        revs = self._track(session, zone, art, rows, body.samples, actor, model)
+        active = specs_repo.by_id(session, zone.active_spec_id)
+        if zone.mu_estimate is not None:
+            gauge, value = metrics.zone_mu_estimate.labels(metrics.zone(zone_id)), zone.mu_estimate
+            after_commit(session, lambda: gauge.set(value))
+        return TelemetryOut(
+            zone_id=zone_id,
+            accepted=len(body.samples),
+            regenerated=bool(revs),
+            spec=specs.revision_view(revs[-1], zone.active_spec_id) if revs else None,
+            mu_estimate=zone.mu_estimate,
+            mu_estimate_stderr=zone.mu_estimate_stderr,
+            mu_estimate_status=zone.mu_estimate_status,
+            mu_active=float(active.mu[MU]) if active is not None else None,
+            pending_since=valid_time(zone.mu_pending_since),
         )
-    return results
+
+    def _track(
+        self,
+        session: Session,
+        zone: Zone,
+        art: Artefact,
+        rows: dict[float, TelemetryAggregate],
+        samples: list[Sample],
+        actor: str,
+        model: PowerModel,
+    ) -> list[SpecRevision]:
+        """Walk the bucket ends this post touched in time order; update the estimate (service.telemetry.
+        estimator) and the pending change; activate a telemetry revision when `decide` says so."""
+        settings = self._settings
+        width, window = settings.telemetry_bucket_s, settings.mu_window_minutes * 60.0
+        buckets = _buckets(rows)
+        t_last = max(s.timestamp for s in samples)
+        ends = sorted({math.floor(s.timestamp / width) * width + width for s in samples})
+        lo, hi = float(art.mu_low[0]), float(art.mu_high[0])
+        policy = ChangePolicy(settings.mu_change_threshold, settings.mu_change_z, settings.mu_sustain_minutes * 60.0,
+                              settings.mu_min_dwell_minutes * 60.0)  # fmt: skip
+        # what an older version may have stored (e.g. a millisecond time) must not make every sample "late"
+        zone.mu_estimate_time = valid_time(zone.mu_estimate_time)
+        zone.mu_pending_since = valid_time(zone.mu_pending_since)
+        zone.mu_regenerated_at = valid_time(zone.mu_regenerated_at)
+        if zone.mu_pending_since is None:
+            zone.mu_pending_arrival = None
+        # the arrival clock: this post's wall time, or with a simulated plant's clock its newest sample
+        arrival = t_last if settings.staleness_clock == "zone" else time.time()
+        arrival_s = 60.0 * (
+            settings.mu_sustain_minutes
+            if settings.mu_sustain_arrival_minutes is None
+            else settings.mu_sustain_arrival_minutes
+        )
+        results = []
+        for end in ends:
+            est, t = estimate(buckets, end, window, model), min(end, t_last)
+            if est is None:
+                continue
+            if zone.mu_estimate_time is not None and t < zone.mu_estimate_time:
+                continue  # late samples do not roll the estimate back in time
+            zone.mu_estimate, zone.mu_estimate_time = est.server_units, t
+            zone.mu_estimate_stderr = est.stderr
+            active = specs_repo.by_id(session, zone.active_spec_id)
+            if active is None:
+                zone.mu_estimate_status, zone.mu_pending_since, zone.mu_pending_arrival = None, None, None
+                continue
+            d = decide(
+                est, float(active.mu[MU]), lo, hi, t, zone.mu_pending_since, zone.mu_regenerated_at, policy
+            )
+            zone.mu_estimate_status = d.status
+            if not (zone.auto_mu and settings.telemetry_auto_regenerate):
+                zone.mu_pending_since = zone.mu_pending_arrival = None
+                continue
+            seen_since, seen_arrival = zone.mu_pending_since, zone.mu_pending_arrival
+            zone.mu_pending_since = d.pending_since
+            if d.regenerate_to is None:
+                if d.pending_since is None:
+                    zone.mu_pending_arrival = None
+                elif seen_arrival is None:
+                    zone.mu_pending_arrival = arrival
+                continue
+            started = seen_arrival if seen_arrival is not None else arrival
+            if (
+                arrival - started < arrival_s
+            ):  # sustained in sample time, not yet in arrival time (a backfill)
+                zone.mu_pending_since = seen_since if seen_since is not None else t
+                zone.mu_pending_arrival = started
+                continue
+            zone.mu_pending_arrival = None
+            clipped = (
+                ""
+                if d.status != "outside_envelope"
+                else f" (outside the trained envelope [{lo:g}, {hi:g}]: its edge is used)"
+            )
+            reason = (
+                f"telemetry: {MU} estimate {est.server_units:.1f} +- {est.stderr:.1f}{clipped} differs from the "
+                f"active {float(active.mu[MU]):g} by more than max({settings.mu_change_threshold:g}, "
+                f"{settings.mu_change_z:g} standard errors), sustained"
+            )
+            zone.mu_regenerated_at = t
+            change = specs.Activation(
+                {**active.mu, MU: round(d.regenerate_to, 2)}, dict(active.psi), "telemetry", actor, reason
+            )
+            results.append(self._specs.activate(session, zone, art, change))
+        return results

@@ -5,7 +5,7 @@ from typing import Annotated
 from fastapi import APIRouter, Path, Response
 
 from service.auth import Permission
-from service.deps import CacheDep, MetricsDep, PrincipalFor, RegistryDep, SessionDep
+from service.deps import PrincipalFor, SessionDep, ZonesDep
 from service.schemas import ERROR_RESPONSES, ZoneId
 from service.zones import service
 from service.zones.schemas import ZoneList, ZoneOut, ZonePut
@@ -25,23 +25,21 @@ def put_zone(
     body: ZonePut,
     response: Response,
     session: SessionDep,
-    registry: RegistryDep,
-    cache: CacheDep,
-    metrics: MetricsDep,
+    zones: ZonesDep,
     principal: PrincipalFor(Permission.SPECS),
-) -> dict:
-    view, created = service.put_zone(session, registry, cache, metrics, zone_id, body, principal.name)
+) -> ZoneOut:
+    view, created = zones.put(session, zone_id, body, principal.name)
     response.status_code = 201 if created else 200
     return view
 
 
 @router.get("", response_model=ZoneList, summary="Every zone with its active spec")
-def list_zones(session: SessionDep, _: PrincipalFor(Permission.READ)) -> dict:
+def list_zones(session: SessionDep, _: PrincipalFor(Permission.READ)) -> ZoneList:
     return service.list_zones(session)
 
 
 @router.get(
     "/{zone_id}", response_model=ZoneOut, summary="One zone: active spec and policy, SLA, mu estimate"
 )
-def get_zone(zone_id: ZonePath, session: SessionDep, _: PrincipalFor(Permission.READ)) -> dict:
+def get_zone(zone_id: ZonePath, session: SessionDep, _: PrincipalFor(Permission.READ)) -> ZoneOut:
     return service.get_zone(session, zone_id)
