@@ -72,7 +72,9 @@ INPUTS = ("supply_air_temperature", "airflow", "it_power", "outdoor_dry_bulb")
 FILL_S = 3600.0  # input cells missing for up to an hour are interpolated
 
 
-def _chunks(log: TrendLog, days: np.ndarray, use: set[int]) -> tuple[Inputs, np.ndarray]:
+def _chunks(
+    log: TrendLog, days: np.ndarray, use: set[int]
+) -> tuple[Inputs, np.ndarray, list[tuple[int, int]]]:
     """Contiguous runs of rows within each day in `use`, padded into an Inputs batch, and the day of each
     run. Short input blanks are interpolated; a missing zone temperature only drops that residual."""
     names = INPUTS + (("crac_fan_power",) if "crac_fan_power" in log.values else ())
@@ -122,7 +124,7 @@ def _chunks(log: TrendLog, days: np.ndarray, use: set[int]) -> tuple[Inputs, np.
         valid=valid,
         absolute=log.airflow_absolute,
     )
-    return inputs, np.array([days[a] for a, _ in runs])
+    return inputs, np.array([days[a] for a, _ in runs]), runs
 
 
 def _day_index(log: TrendLog) -> np.ndarray:
@@ -135,20 +137,28 @@ ROOM_FIELDS = ("m_design", "c_mass", "k_mass", "g_env", "fan_kw")
 
 
 def _room_fit(x: Inputs, p0: RoomParams, free: tuple[str, ...]) -> RoomParams:
-    z0 = np.log([max(getattr(p0, f), 1e-3) for f in free])
-    lo = z0 - np.log(20.0)
-    hi = z0 + np.log(20.0)
+    """Output-error least squares over the chunks; each chunk's initial mass temperature is fitted too
+    (a noisy first zone reading would otherwise bias the slow parameters)."""
+    n_chunks = x.dt.shape[0]
+    z0 = np.concatenate([np.log([max(getattr(p0, f), 1e-3) for f in free]), np.zeros(n_chunks)])
+    lo = np.concatenate([z0[: len(free)] - np.log(20.0), np.full(n_chunks, -5.0)])
+    hi = np.concatenate([z0[: len(free)] + np.log(20.0), np.full(n_chunks, 5.0)])
 
     def params(z: np.ndarray) -> RoomParams:
-        return replace(p0, **{f: float(np.exp(v)) for f, v in zip(free, z, strict=True)})
+        return replace(p0, **{f: float(np.exp(v)) for f, v in zip(free, z[: len(free)], strict=True)})
 
     def resid(z: np.ndarray) -> np.ndarray:
-        sim = simulate(params(z), x)
+        sim = simulate(params(z), x, z[len(free) :])
         r = (sim - x.t_zone)[:, 1:][x.valid[:, 1:] & np.isfinite(x.t_zone[:, 1:])]
         return np.nan_to_num(r, nan=10.0)
 
     sol = least_squares(resid, z0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-4, max_nfev=200)
     return params(sol.x)
+
+
+def _room_cost(x: Inputs, p: RoomParams) -> float:
+    r = (simulate(p, x) - x.t_zone)[:, 1:][x.valid[:, 1:] & np.isfinite(x.t_zone[:, 1:])]
+    return float(np.sqrt(np.mean(r**2)))
 
 
 def _shifted(log: TrendLog, lag: int) -> TrendLog:
@@ -163,10 +173,8 @@ def _sensor_lag(log: TrendLog, days: np.ndarray, train: set[int], p0: RoomParams
     """The zone-sensor lag (samples) whose room fit explains the training days best."""
     costs = []
     for lag in range(max_lag + 1):
-        x, _ = _chunks(_shifted(log, lag) if lag else log, days, train)
-        p = _room_fit(x, p0, free)
-        r = (simulate(p, x) - x.t_zone)[:, 1:][x.valid[:, 1:] & np.isfinite(x.t_zone[:, 1:])]
-        costs.append(float(np.sqrt(np.mean(r**2))))
+        x, _, _ = _chunks(_shifted(log, lag) if lag else log, days, train)
+        costs.append(_room_cost(x, _room_fit(x, p0, free)))
     return int(np.argmin(costs))
 
 
@@ -270,8 +278,8 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
     if lag:
         notes.append(f"zone temperature sensor lags the inputs by {lag} sample(s): fitted with that lag")
         log = _shifted(log, lag)
-    x_train, _ = _chunks(log, days, set(train))
-    x_hold, _ = _chunks(log, days, set(hold))
+    x_train, _, runs_train = _chunks(log, days, set(train))
+    x_hold, _, runs_hold = _chunks(log, days, set(hold))
 
     def it_fit(sel: np.ndarray) -> np.ndarray:
         ok = sel & np.isfinite(log.values["it_power"]) & np.isfinite(t_inlet)
@@ -281,9 +289,16 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         d0 = float(scene.server_units * scene.rack["server_peak_power"])
         return _it_fit(log.values["it_power"][ok], None if u is None else u[ok], t_inlet[ok], d0)
 
-    t_inlet = log.values["zone_air_temperature"]
-    it = it_fit(mask_train)
     room = _room_fit(x_train, p0, tuple(free))
+    # the servers' inlet over each interval: the fitted room model's (noise-free) mean zone temperature, so
+    # sensor noise does not flatten the inlet slope (errors in variables); the reading where not simulated
+    t_inlet = log.values["zone_air_temperature"].copy()
+    for x_, runs_ in ((x_train, runs_train), (x_hold, runs_hold)):
+        sim_ = simulate(room, x_)
+        for r, (a, b) in enumerate(runs_):
+            seg = sim_[r, : b - a]
+            t_inlet[a + 1 : b] = 0.5 * (seg[:-1] + seg[1:])
+    it = it_fit(mask_train)
     mu = _mu(room, it)
     # bootstrap over training days
     rng = np.random.default_rng(opts.seed)
@@ -293,7 +308,7 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         pick = rng.choice(train_arr, size=train_arr.size, replace=True)
         sel = np.zeros(days.size, dtype=bool)
         counts = {int(d): int((pick == d).sum()) for d in set(pick.tolist())}
-        x_b, chunk_days = _chunks(log, days, set(counts))
+        x_b, chunk_days, _ = _chunks(log, days, set(counts))
         x_b = _repeat(x_b, np.array([counts[int(d)] for d in chunk_days]))
         for d in counts:
             sel |= days == d

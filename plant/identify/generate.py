@@ -104,9 +104,13 @@ def simulate_log(
         rec["supply_air_temperature_setpoint"].append(applied["supply_air_temperature_setpoint"])
         rec["airflow"].append(applied["airflow_fraction"])
         rec["workload_utilisation"].append(util)
-        for q in ("zone_air_temperature", "supply_air_temperature", "it_power", "outdoor_dry_bulb",
-                  "outdoor_wet_bulb", "hvac_power", "crac_fan_power", "temperature_violation"):  # fmt: skip
+        for q in ("supply_air_temperature", "it_power", "outdoor_dry_bulb", "outdoor_wet_bulb", "hvac_power",
+                  "crac_fan_power", "temperature_violation"):  # fmt: skip
             rec[q].append(float(m[q][0]))
+        # the zone sensor as the BMS reads it (lagged and noisy on variants with real sensors)
+        rec["zone_air_temperature"].append(
+            float(sim.physical_obs()[0][fs.obs_names.index("zone_air_temperature")])
+        )
     return {k: np.array(v) for k, v in rec.items()}
 
 

@@ -23,9 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plant.identify.parameters import CP_SUPPLY_AIR
-
-INLET_REFERENCE_C = 24.0  # C: the server inlet at which mu's IT design load, idle floor and slope are stated
+from plant.identify.parameters import CP_SUPPLY_AIR, INLET_REFERENCE_C
 
 
 @dataclass(frozen=True)
@@ -90,12 +88,13 @@ def mass_temperature(p: RoomParams, x: Inputs, j: int, t_air: np.ndarray) -> np.
     return t_air + net / p.k_mass
 
 
-def simulate(p: RoomParams, x: Inputs) -> np.ndarray:
-    """Free-run zone air temperature at every interval end (n x T), from the measured first value."""
+def simulate(p: RoomParams, x: Inputs, tm_offset: np.ndarray | None = None) -> np.ndarray:
+    """Free-run zone air temperature at every interval end (n x T), from the measured first value; the
+    mass node starts where the air node is quasi-steady, plus `tm_offset` (K, per chunk) when fitted."""
     n, steps = x.dt.shape
     out = np.full((n, steps), np.nan)
     ta = x.t_zone[:, 0].copy()
-    tm = mass_temperature(p, x, 0, ta)
+    tm = mass_temperature(p, x, 0, ta) + (0.0 if tm_offset is None else tm_offset)
     out[:, 0] = ta
     ca, cm, k, f = p.c_air, p.c_mass, p.k_mass, p.f_air
     for j in range(1, steps):

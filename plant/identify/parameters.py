@@ -22,6 +22,7 @@ from plant.spec import Var
 # varies with humidity ratio (1.006 + 1.86 W), W ~ 0.01 in a cooled room.
 CP_SUPPLY_AIR = 1.025
 AIR_DENSITY = 1.18  # kg/m3, as in plant.physics.params_from_scene
+INLET_REFERENCE_C = 24.0  # C: the server inlet at which mu's IT design load, idle floor and slope are stated
 
 MU_PARAMETERS: tuple[Var, ...] = (
     Var("it_design_load", "kW", 20.0, 2000.0, "IT power at full utilisation (server_units x peak kW)"),
@@ -51,24 +52,44 @@ class PlantMu:
         return self.it_design_load / peak_kw_per_server
 
 
-def inlet_sensitivity_of(scene: Scene) -> float:
-    """The scene's IT-power inlet sensitivity in %/K (0 for scenes without that physics)."""
-    return 100.0 * float(scene.rack.get("inlet_sensitivity", 0.0))
+def _it_power(rack: Mapping[str, float], n: float, util: float, t_in: float) -> tuple[float, float]:
+    """IT power (kW) and its slope (kW/K, right derivative) at inlet `t_in`, as plant.physics models it:
+    leakage p_base (1 + s max(0, t_in - T_ref)) plus server fans n P_fan v^3 (v ramps with the inlet)."""
+    base = n * (rack["server_idle_power"] + (rack["server_peak_power"] - rack["server_idle_power"]) * util)
+    s = float(rack.get("inlet_sensitivity", rack.get("inlet_power_sensitivity", 0.0)))
+    t_ref = float(rack.get("inlet_reference_temperature", 20.0))
+    power = base * (1.0 + s * max(0.0, t_in - t_ref))
+    slope = base * s if t_in >= t_ref else 0.0
+    fan_kw = float(rack.get("fan_power", 0.0))
+    if fan_kw > 0.0:
+        v_min, ramp = float(rack.get("fan_min_speed", 0.3)), float(rack.get("fan_ramp", 0.07))
+        raw = v_min + ramp * (t_in - float(rack.get("fan_ramp_start", 24.0)))
+        v = min(1.0, max(v_min, raw))
+        power += n * fan_kw * v**3
+        if v_min <= raw < 1.0:
+            slope += n * fan_kw * 3.0 * v * v * ramp
+    return power, slope
 
 
 def mu_of_scene(scene: Scene, server_units: float | None = None) -> PlantMu:
-    """The true mu of a scene with `server_units` installed (default: the scene's own count)."""
+    """The true mu of a scene with `server_units` installed (default: the scene's own count).
+
+    The IT terms are stated at the reference inlet `INLET_REFERENCE_C` (see plant.identify.greybox): design
+    load = IT power at full utilisation there, idle fraction = power at zero over full utilisation there,
+    inlet sensitivity = the slope there relative to the design load. Without inlet physics (today's nominal
+    scenes) design load = server_units x server_peak_power, the documented server_units mapping.
+    """
     n = scene.server_units if server_units is None else float(server_units)
-    peak = float(scene.rack["server_peak_power"])
-    load = n * peak
+    load, slope = _it_power(scene.rack, n, 1.0, INLET_REFERENCE_C)
+    idle, _ = _it_power(scene.rack, n, 0.0, INLET_REFERENCE_C)
     r = scene.room
     c_air = r["air_volume"] * AIR_DENSITY * 1.006 * r["air_capacity_multiplier"] / 1000.0
     return PlantMu(
         it_design_load=load,
         airflow_per_it_kw=float(scene.acu["design_airflow"]) / load,
         thermal_capacity=c_air + float(r["mass_heat_capacity"]),
-        inlet_sensitivity=inlet_sensitivity_of(scene),
-        idle_fraction=float(scene.rack["server_idle_power"]) / peak,
+        inlet_sensitivity=100.0 * slope / load,
+        idle_fraction=idle / load,
     )
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import yaml
 
 from plant.identify.fit import Identification
-from plant.identify.parameters import MU_PARAMETERS, PlantMu
+from plant.identify.parameters import INLET_REFERENCE_C, MU_PARAMETERS, PlantMu
 from plant.scene import SCENE_DIR, Scene, parse_scene
 
 
@@ -63,8 +63,10 @@ def calibrated_doc(ident: Identification, template: str, source: str) -> dict[st
     _set(rack, "servers_per_rack", mu.it_design_load / (peak * count))
     if math.isfinite(mu.idle_fraction):
         _set(rack, "server_idle_power", mu.idle_fraction * peak)
-    if "inlet_sensitivity" in rack and math.isfinite(mu.inlet_sensitivity):
-        _set(rack, "inlet_sensitivity", mu.inlet_sensitivity / 100.0)
+    if math.isfinite(mu.inlet_sensitivity) and mu.inlet_sensitivity > 0.05:
+        # the scene's leakage model, anchored at the reference inlet where mu is stated
+        rack["inlet_power_sensitivity"] = {"value": round(mu.inlet_sensitivity / 100.0, 6), "unit": "1/K"}
+        rack["inlet_reference_temperature"] = {"value": INLET_REFERENCE_C, "unit": "C"}
     _set(acu, "design_airflow", r.m_design)
     _set(acu, "design_fan_power", max(r.fan_kw, 0.1))
     _set(room, "mass_heat_capacity", r.c_mass / 1000.0)
