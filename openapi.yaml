@@ -1925,6 +1925,41 @@ components:
       - created_at
       - weights_url
       title: PolicyOut
+    PolicyOutputPreview:
+      properties:
+        t:
+          type: number
+          title: T
+          description: time of that recorded step, epoch seconds
+        time:
+          type: string
+          format: date-time
+          title: Time
+        active:
+          anyOf:
+          - additionalProperties:
+              type: number
+            type: object
+          - type: 'null'
+          title: Active
+          description: 'the active revision''s policy (null: no active spec)'
+        proposed:
+          additionalProperties:
+            type: number
+          type: object
+          title: Proposed
+          description: the policy this draft would generate
+      type: object
+      required:
+      - t
+      - time
+      - active
+      - proposed
+      title: PolicyOutputPreview
+      description: 'The policies'' setpoints at the zone''s last recorded observation (clamped to the
+        actuator bounds;
+
+        before rate limits and the fallback, which depend on the step they are served at).'
     RollbackCreate:
       properties:
         reason:
@@ -2382,6 +2417,12 @@ components:
           type: array
           title: Changes
           description: values that differ from the active revision
+        policy_output:
+          anyOf:
+          - $ref: '#/components/schemas/PolicyOutputPreview'
+          - type: 'null'
+          description: setpoints of the active and the proposed policy at the last recorded observation;
+            null when the zone has no recorded step with every reading present and plausible
       type: object
       required:
       - zone_id

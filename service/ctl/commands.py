@@ -177,6 +177,13 @@ def _preview_text(p: dict[str, Any]) -> str:
         lines.append(table(("value", "unit", "active", "proposed"), rows))
     else:
         lines.append("no change against the active revision")
+    out = p.get("policy_output")
+    if out:
+        lines.append(
+            f"setpoints at the last recorded step ({when(out['time'])} UTC), before rate limits and the safety layer:"
+        )
+        rows = [[name, fmt((out["active"] or {}).get(name)), fmt(v)] for name, v in out["proposed"].items()]
+        lines.append(table(("setpoint", "active policy", "proposed"), rows))
     return "\n".join(lines)
 
 

@@ -3,14 +3,26 @@
 
 from __future__ import annotations
 
+import math
+from datetime import UTC, datetime
+
+import numpy as np
 from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact
+from service.db.models import ActionStep, SpecRevision
 from service.errors import ConflictError, NotFoundError, OutsideEnvelopeError
 from service.families.service import ArtefactRegistry
 from service.specs import repository as repo
 from service.specs import service as specs
-from service.specs.schemas import RollbackCreate, SpecChange, SpecDraft, SpecOut, SpecPreview
+from service.specs.schemas import (
+    PolicyOutputPreview,
+    RollbackCreate,
+    SpecChange,
+    SpecDraft,
+    SpecOut,
+    SpecPreview,
+)
 from service.zones import repository as zones_repo
 
 
@@ -58,6 +70,37 @@ def preview(session: Session, registry: ArtefactRegistry, zone_id: str, body: Sp
         accepted=accepted,
         refusal=None if accepted else specs.refusal(violations),
         changes=_changes(art, active, {"mu": mu, "psi": psi}),
+        policy_output=_policy_output(art, zones_repo.latest_step(session, zone.id), current, mu, psi),
+    )
+
+
+def _policy_output(
+    art: Artefact,
+    step: ActionStep | None,
+    current: SpecRevision | None,
+    mu: dict[str, float],
+    psi: dict[str, float],
+) -> PolicyOutputPreview | None:
+    """Both policies on the last recorded observation (every reading present and in its plausible range,
+    else None: a guessed reading would make the comparison meaningless)."""
+    if step is None:
+        return None
+    vec = np.empty(len(art.obs_names))
+    for i, name in enumerate(art.obs_names):
+        x = step.observation.get(name)
+        if x is None or not math.isfinite(x) or not art.obs_low[i] <= x <= art.obs_high[i]:
+            return None
+        vec[i] = float(x)
+
+    def setpoints(m: dict[str, float], p: dict[str, float]) -> dict[str, float]:
+        out = np.clip(art.generate(m, p).action(vec), art.act_low, art.act_high)
+        return dict(zip(art.action_names, out.tolist(), strict=True))
+
+    return PolicyOutputPreview(
+        t=step.t,
+        time=datetime.fromtimestamp(step.t, UTC),
+        active=setpoints(dict(current.mu), dict(current.psi)) if current is not None else None,
+        proposed=setpoints(mu, psi),
     )
 
 

@@ -90,6 +90,16 @@ class SpecChange(BaseModel):
     proposed: float
 
 
+class PolicyOutputPreview(BaseModel):
+    """The policies' setpoints at the zone's last recorded observation (clamped to the actuator bounds;
+    before rate limits and the fallback, which depend on the step they are served at)."""
+
+    t: float = Field(description="time of that recorded step, epoch seconds")
+    time: datetime
+    active: dict[str, float] | None = Field(description="the active revision's policy (null: no active spec)")
+    proposed: dict[str, float] = Field(description="the policy this draft would generate")
+
+
 class SpecPreview(BaseModel):
     """What posting the draft would do; nothing is written."""
 
@@ -106,6 +116,11 @@ class SpecPreview(BaseModel):
     )
     refusal: str | None = Field(None, description="why a post would be refused (422 outside_envelope)")
     changes: list[SpecChange] = Field(description="values that differ from the active revision")
+    policy_output: PolicyOutputPreview | None = Field(
+        None,
+        description="setpoints of the active and the proposed policy at the last recorded observation; "
+        "null when the zone has no recorded step with every reading present and plausible",
+    )
 
 
 class RollbackCreate(StrictModel):

@@ -79,6 +79,12 @@ def live(tmp_path_factory, models_dir):
     svc.stop()
 
 
+def _num(v: float) -> str:
+    """The console's number format (Math.round(v * 100) / 100, then JavaScript's String)."""
+    r = math.floor(v * 100 + 0.5) / 100
+    return str(int(r)) if r == int(r) else repr(r)
+
+
 def _sign_in(page, url: str, role: str) -> None:
     page.goto(url + "/console")
     page.fill("#key", KEYS[role])
@@ -141,6 +147,15 @@ def test_console_sign_in_zone_chart_post_with_preview_and_rollback(browser, live
     assert "Inside the trained envelope" in page.inner_text("#preview h3")
     change = page.locator("#preview tr[data-change='temperature_setpoint'] td").all_inner_texts()
     assert change == ["temperature_setpoint (C)", "24", "25.5", "+1.5"]
+    # the policies' setpoints at the last recorded step, as the service computed them
+    api = svc.client("operator").post(
+        "/v1/zones/hall-a1/specs/preview", json={"psi": {"temperature_setpoint": 25.5}}
+    )
+    out = api.json()["policy_output"]
+    assert out["t"] == T0 + 900 * (STEPS - 1)
+    for name, proposed in out["proposed"].items():
+        cells = page.locator(f"#preview tr[data-action='{name}'] td").all_inner_texts()
+        assert cells[1:3] == [_num(out["active"][name]), _num(proposed)], (name, cells)
     page.fill("#reason", "browser test: warmer for the efficiency campaign")
     page.click("#activate-btn")
     page.wait_for_selector("#banner.info:has-text('Revision r2 is active')")

@@ -36,6 +36,25 @@ def test_preview_validates_diffs_and_writes_nothing(svc):
     assert p["changes"] == [
         {"section": "psi", "name": "temperature_setpoint", "unit": "C", "active": 26.0, "proposed": 23.5}
     ]
+    assert p["policy_output"] is None  # no recorded step yet
+    # after a served step: both policies on that observation; the active one's is what was served
+    ic = svc.client("integrator")
+    served = ic.post(
+        "/v1/zones/opz/actions",
+        json={"timestamp": time.time(), "observation": obs_a(zone_air_temperature=26.0)},
+    ).json()
+    assert served["mode"] == "policy" and not served["safety"]["overrides"], served
+    deadline = time.monotonic() + 5
+    while not svc.client("viewer").get("/v1/zones/opz/history").json()["steps"]:
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    out = op.post("/v1/zones/opz/specs/preview", json={"psi": {"temperature_setpoint": 23.5}}).json()[
+        "policy_output"
+    ]
+    assert out["t"] == served["timestamp"] and out["active"] == pytest.approx(served["setpoints"], abs=1e-9)
+    assert set(out["proposed"]) == set(served["setpoints"]) and out["proposed"] != out["active"]
+    same = op.post("/v1/zones/opz/specs/preview", json={"psi": {"temperature_setpoint": 26.0}}).json()
+    assert same["changes"] == [] and same["policy_output"]["proposed"] == same["policy_output"]["active"]
     # outside the envelope: the verdict a post would get, still nothing written
     r = op.post("/v1/zones/opz/specs/preview", json={"mu": {"server_units": 170}})
     p = r.json()

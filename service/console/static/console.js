@@ -250,6 +250,19 @@
           h("td", {}, `${c.name} (${c.unit})`), h("td", {}, num(c.active)), h("td", {}, num(c.proposed)),
           h("td", {}, c.active == null ? "new" : (c.proposed - c.active > 0 ? "+" : "") + num(c.proposed - c.active)))))));
     } else box.append(h("p", {}, "No change against the active revision."));
+    const out = p.policy_output;
+    if (out) {
+      const unitA = (name) => (state.family.actions.find((a) => a.name === name) || {}).unit || "";
+      box.append(h("p", { class: "muted" }, `Setpoints at the last recorded step (${window.DCChart.fmtTime(out.t)} UTC), ` +
+                  "before rate limits and the safety layer:"));
+      box.append(h("table", { class: "policy-output" },
+        h("thead", {}, h("tr", {}, h("th", {}, "setpoint"), h("th", {}, "active policy"), h("th", {}, "proposed"), h("th", {}, "change"))),
+        h("tbody", {}, Object.entries(out.proposed).map(([name, v]) => {
+          const a = out.active ? out.active[name] : null;
+          return h("tr", { "data-action": name }, h("td", {}, `${name} (${unitA(name)})`), h("td", {}, num(a)), h("td", {}, num(v)),
+                   h("td", {}, a == null ? "new" : (v - a > 0 ? "+" : "") + num(v - a)));
+        }))));
+    }
     box.hidden = false;
     $("#activate-btn").disabled = !p.accepted;
     $("#activate-btn").title = p.accepted ? "post this spec and make it active" : "the preview was refused";
