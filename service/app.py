@@ -20,6 +20,7 @@ from service.auth import Authenticator, Principal
 from service.console.routes import install_console
 from service.db.engine import make_engine, make_session_factory
 from service.db.migrate import upgrade
+from service.db.monitor import DatabaseMonitor
 from service.errors import install_error_handler
 from service.families.routes import router as families_router
 from service.families.service import ArtefactRegistry
@@ -72,9 +73,13 @@ class HttpMetrics:
 
 
 def _startup(app: FastAPI, settings: Settings) -> None:
-    engine = make_engine(settings.database_url)
-    if settings.migrate_on_startup:
-        upgrade(engine)
+    if settings.migrate_on_startup:  # its own engine: a migration may outlast the statement timeout
+        migration_engine = make_engine(settings.database_url, settings.db_connect_timeout_s, 600.0)
+        upgrade(migration_engine)
+        migration_engine.dispose()
+    engine = make_engine(
+        settings.database_url, settings.db_connect_timeout_s, settings.db_statement_timeout_s
+    )
     sessions = make_session_factory(engine)
     metrics = ServiceMetrics(settings.max_zone_labels)
     registry = ArtefactRegistry.from_dir(settings.models_dir)
@@ -85,6 +90,16 @@ def _startup(app: FastAPI, settings: Settings) -> None:
     restored = cache.warm()
     recorder = StepRecorder(engine, metrics, settings.step_flush_interval_s, settings.step_queue_max)
     recorder.start()
+    monitor = DatabaseMonitor(
+        engine, metrics, min(settings.db_probe_interval_s, settings.policy_cache_ttl_s or 1.0),
+        settings.db_hung_after_s,
+    )  # fmt: skip
+    monitor.add_job(cache.refresh_versions)
+    monitor.probe_once()
+    monitor.start()
+    metrics.db_up.set_function(lambda: 1.0 if monitor.ok else 0.0)
+    cache.db_ok = lambda: monitor.ok
+    app.state.db_monitor = monitor
     app.state.engine, app.state.sessions, app.state.metrics = engine, sessions, metrics
     app.state.registry, app.state.cache, app.state.recorder = registry, cache, recorder
     app.state.weights = WeightsStore()
@@ -93,6 +108,7 @@ def _startup(app: FastAPI, settings: Settings) -> None:
     app.state.zones = ZoneService(specs, cache)
     app.state.telemetry = TelemetryService(specs, metrics, settings)
     app.state.authenticator = Authenticator(sessions, settings.env_keys, settings.auth_cache_ttl_s)
+    app.state.authenticator.db_ok = lambda: monitor.ok
     log.info("ready: families %s, %d zones restored", sorted(registry.artefacts), restored)
 
 
@@ -113,6 +129,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
+            app.state.db_monitor.stop()
             app.state.recorder.stop()
             app.state.engine.dispose()
 

@@ -16,6 +16,7 @@ import hashlib
 import secrets
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -23,6 +24,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
 
 from service.db.models import ApiKey, utcnow
+from service.errors import UnavailableError
 from service.settings import ROLES
 
 
@@ -97,6 +99,7 @@ class Authenticator:
         self._env = {hash_key(k): Principal(f"env:{name}", role) for role, name, k in env_keys}
         self._cache: dict[str, tuple[float, Principal | None]] = {}
         self._lock = threading.Lock()
+        self.db_ok: Callable[[], bool] = lambda: True  # set to the database monitor's view by the app
 
     def cached(self, key: str) -> Principal | None:
         """The principal of an environment key or of a fresh cache entry; None when a lookup is needed
@@ -119,6 +122,10 @@ class Authenticator:
         hit = self._cache.get(h)
         if hit is not None and now - hit[0] < self._ttl:
             return hit[1]
+        if not self.db_ok():
+            if hit is not None:
+                return hit[1]  # the database is unreachable: the last answer keeps serving
+            raise UnavailableError("the database is unavailable: this API key cannot be checked now")
         with self._sessions() as s:
             row = s.scalar(select(ApiKey).where(ApiKey.key_hash == h))
         p = Principal(row.name, row.role) if row is not None and row.revoked_at is None else None

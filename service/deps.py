@@ -8,11 +8,12 @@ from typing import Annotated, Any
 from fastapi import Depends, Request, Security
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
 
 from service.actions.service import ActionService
 from service.auth import ANONYMOUS_VIEWER, DEV_ADMIN, GRANTS, Authenticator, Permission, Principal
 from service.db.unit_of_work import unit_of_work
-from service.errors import ForbiddenError, UnauthorizedError
+from service.errors import ForbiddenError, UnauthorizedError, UnavailableError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache
@@ -32,7 +33,11 @@ async def get_settings(request: Request) -> Settings:
 
 def get_session(request: Request) -> Iterator[Session]:
     """One session per request, the request's only commit point: committed when the handler returns,
-    rolled back when it raises (:func:`service.db.unit_of_work.unit_of_work`)."""
+    rolled back when it raises (:func:`service.db.unit_of_work.unit_of_work`). While the database monitor
+    says the database is unreachable or hung: 503 ``unavailable`` at once, with no waiting."""
+    state = request.app.state.db_monitor.state()
+    if not state.ok:
+        raise UnavailableError(f"the database is unavailable ({state.detail}); retry later")
     yield from unit_of_work(request.app.state.sessions)
 
 
@@ -92,7 +97,9 @@ async def get_principal_optional(
     if not key:
         return None
     authenticator: Authenticator = request.app.state.authenticator
-    principal = authenticator.authenticate(key)
+    principal = authenticator.cached(key)  # memory; a database lookup runs in a thread
+    if principal is None:
+        principal = await run_in_threadpool(authenticator.authenticate, key)
     if principal is None:
         raise UnauthorizedError("the API key is unknown or revoked")
     return principal

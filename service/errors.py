@@ -12,6 +12,8 @@ from typing import Any
 import orjson
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from sqlalchemy.exc import InterfaceError, OperationalError
+from sqlalchemy.exc import TimeoutError as SATimeoutError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import Response
 
@@ -95,6 +97,11 @@ def _validation_message(first: dict[str, Any]) -> str:
     return str(first.get("msg", "invalid request"))
 
 
+def _retry_after(request: Request) -> int:
+    settings = getattr(request.app.state, "settings", None)
+    return int(getattr(settings, "retry_after_s", 5))
+
+
 def _cause(exc: BaseException) -> str:
     cause = exc.__cause__
     if isinstance(cause, UnicodeDecodeError):
@@ -108,7 +115,19 @@ async def handle_error(request: Request, exc: Exception) -> Response:
     """The one error handler: map any exception to the JSON error shape."""
     if isinstance(exc, DomainError):
         headers = {"WWW-Authenticate": "Bearer"} if exc.status_code == 401 else None
+        if exc.status_code == 503:
+            headers = {"Retry-After": str(_retry_after(request))}
         return error_response(exc.status_code, exc.code, exc.message, exc.field, headers)
+    if isinstance(exc, OperationalError | InterfaceError | SATimeoutError):
+        # the database refused, dropped or timed out: nothing was applied (the session rolled back)
+        log.error("database error on %s %s: %s", request.method, request.url.path, type(exc).__name__)
+        return error_response(
+            503,
+            "unavailable",
+            f"the database is unavailable ({type(exc).__name__}); retry later",
+            None,
+            {"Retry-After": str(_retry_after(request))},
+        )
     if isinstance(exc, RequestValidationError):
         errs = exc.errors()
         first = errs[0] if errs else {"loc": (), "msg": "invalid request"}
@@ -133,5 +152,13 @@ async def handle_error(request: Request, exc: Exception) -> Response:
 
 
 def install_error_handler(app: FastAPI) -> None:
-    for exc_type in (DomainError, RequestValidationError, StarletteHTTPException, Exception):
+    for exc_type in (
+        DomainError,
+        RequestValidationError,
+        StarletteHTTPException,
+        OperationalError,
+        InterfaceError,
+        SATimeoutError,
+        Exception,
+    ):
         app.add_exception_handler(exc_type, handle_error)

@@ -95,6 +95,20 @@ class ServiceMetrics:
         self.step_queue = Gauge(
             "dcopilot_step_record_queue", "step records waiting to be written", registry=r
         )
+        self.step_write_failures = Counter(
+            "dcopilot_step_record_write_failures",
+            "failed batch writes of step records (the batch stays buffered and is retried)",
+            registry=r,
+        )
+        self.db_up = Gauge(
+            "dcopilot_database_up", "1 when the last database probe answered in time, else 0", registry=r
+        )
+        self.version_checks = Counter(
+            "dcopilot_policy_version_checks",
+            "cross-process zone version checks: done, or skipped while the database is unreachable",
+            ["result"],
+            registry=r,
+        )
         self.policy_reloads = Counter(
             "dcopilot_policy_cache_reloads",
             "zone policies (re)loaded into this process",
@@ -106,6 +120,12 @@ class ServiceMetrics:
         )
         self.artefact_errors = Gauge(
             "dcopilot_artefact_load_errors", "artefact folders that failed to load", registry=r
+        )
+        self.artefact_refused = Gauge(
+            "dcopilot_artefact_refused",
+            "1 per refused artefact folder, by reason (malformed | unsigned | tampered | misnamed | duplicate)",
+            ["folder", "reason"],
+            registry=r,
         )
         # per zone
         self.zone_violation = Gauge(

@@ -23,6 +23,19 @@ class Settings(BaseSettings):
     )
     models_dir: Path = Field(Path("models"), description="folder with one artefact folder per family")
     migrate_on_startup: bool = Field(True, description="run the Alembic migrations when the app starts")
+    db_connect_timeout_s: float = Field(
+        2.0, gt=0, description="database connect timeout (PostgreSQL connect_timeout, pool wait)"
+    )
+    db_statement_timeout_s: float = Field(
+        5.0, gt=0, description="PostgreSQL statement_timeout; SQLite busy timeout"
+    )
+    db_probe_interval_s: float = Field(
+        1.0, gt=0, description="how often a background thread checks that the database answers"
+    )
+    db_hung_after_s: float = Field(
+        2.0, gt=0, description="a database probe or write in flight this long marks the database hung"
+    )
+    retry_after_s: int = Field(5, ge=1, description="Retry-After of a 503 while the database is unreachable")
 
     # serving ---------------------------------------------------------------------------------------------
     host: str = Field("127.0.0.1", description="serve --host default")

@@ -1,7 +1,12 @@
-"""Step records are written off the hot path: queued in memory, inserted in batches by a thread.
+"""Step records are written off the hot path: buffered in memory, inserted in batches by a thread.
 
-A crash loses at most ``step_flush_interval_s`` of records; a full queue drops (and counts) records
-rather than slowing the control step down. Stopping the recorder flushes what is queued.
+The buffer is bounded (``DCOPILOT_STEP_QUEUE_MAX`` records, 100,000 by default: ~28 hours of one step per
+15 minutes for 1,000 zones). A batch that cannot be written (database stopped, hung, failing) stays at
+the head of the buffer and is retried every ``step_flush_interval_s`` (doubling up to 5 s) until the
+database answers again: an outage loses nothing while the buffer has room. Past the bound, new records are
+dropped and counted (``dcopilot_step_records_dropped_total``) rather than slowing the control step down.
+A crash loses what is buffered (at most ``step_flush_interval_s`` of records while the database is up).
+Stopping the recorder flushes what it can.
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ from service.actions import repository as repo
 from service.metrics import ServiceMetrics
 
 log = logging.getLogger("dcopilot.actions")
+BATCH = 5000
+MAX_BACKOFF_S = 5.0
 
 
 class StepRecorder:
@@ -27,6 +34,7 @@ class StepRecorder:
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._thread: threading.Thread | None = None
+        self._failing = False
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self._run, name="dcopilot-step-recorder", daemon=True)
@@ -38,30 +46,53 @@ class StepRecorder:
             return
         self._queue.append(row)
 
+    @property
+    def buffered(self) -> int:
+        return len(self._queue)
+
     def flush(self) -> int:
+        """Write one batch; on failure put it back at the head of the buffer. Returns rows written."""
         rows = []
-        while self._queue and len(rows) < 5000:
+        while self._queue and len(rows) < BATCH:
             rows.append(self._queue.popleft())
+        written = 0
         if rows:
             try:
                 repo.insert_steps(self._engine, rows)
-            except Exception:
-                log.exception("could not store %d step records", len(rows))
-                self._metrics.step_records_dropped.inc(len(rows))
+                written = len(rows)
+                if self._failing:
+                    log.warning("step records are being written again")
+                self._failing = False
+            except Exception as exc:
+                self._queue.extendleft(reversed(rows))  # oldest first again, ahead of newer records
+                self._metrics.step_write_failures.inc()
+                if not self._failing:
+                    log.error(
+                        "could not store %d step records (%s); they stay buffered and are retried",
+                        len(rows),
+                        type(exc).__name__,
+                    )
+                self._failing = True
+                over = len(self._queue) - self._max
+                for _ in range(max(0, over)):  # records appended meanwhile may overshoot the bound
+                    self._queue.pop()
+                    self._metrics.step_records_dropped.inc()
         self._metrics.step_queue.set(len(self._queue))
-        return len(rows)
+        return written
 
     def _run(self) -> None:
+        wait = self._interval
         while not self._stop.is_set():
-            self._wake.wait(self._interval)
+            self._wake.wait(wait)
             self._wake.clear()
-            while self.flush() >= 5000:
+            while self.flush() >= BATCH:
                 pass
+            wait = min(wait * 2, MAX_BACKOFF_S) if self._failing else self._interval
 
     def stop(self) -> None:
         self._stop.set()
         self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout=10)
-        while self.flush():
+        while self._queue and self.flush():
             pass

@@ -30,4 +30,4 @@ async def post_action(
     actions: ActionsDep,
     _: PrincipalFor(Permission.CONTROL),
 ) -> Response:
-    return Response(orjson.dumps(actions.act(zone_id, body)), media_type="application/json")
+    return Response(orjson.dumps(await actions.serve(zone_id, body)), media_type="application/json")

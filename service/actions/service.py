@@ -1,7 +1,7 @@
 """The control step: cached policy forward, the safety layer, metrics and the (queued) step record.
 
-Nothing here touches the database except :class:`PolicyCache` (a version probe at most every
-``policy_cache_ttl_s`` per zone) and the step record, which is queued for the background writer.
+Nothing here touches the database: the policy comes from :class:`PolicyCache` (kept current by a
+background job) and the step record is queued for the background writer.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from starlette.concurrency import run_in_threadpool
 
 from policy_artefact import Artefact
 from service.actions.fallback import FallbackGains, fallback_action
@@ -19,7 +20,7 @@ from service.actions.recorder import StepRecorder
 from service.actions.safety import check_observation, clamp_and_limit, sla_violation
 from service.errors import InvalidInputError, UnavailableError
 from service.metrics import ServiceMetrics
-from service.policies.cache import PolicyCache
+from service.policies.cache import PolicyCache, ZoneNotCachedError
 from service.settings import Settings
 
 REANCHOR_STEPS = 3  # zone clock: consecutive agreeing steps behind it that re-anchor it
@@ -49,6 +50,20 @@ class ActionService:
             settings.fallback_target_offset_c,
             settings.fallback_humidity_gain,
         )
+
+    async def serve(self, zone_id: str, req: Any) -> dict[str, Any]:
+        """The control step from memory; only a zone this process has never seen is loaded (in a
+        thread, and refused with 503 at once while the database is unreachable)."""
+        try:
+            return self.act(zone_id, req)
+        except ZoneNotCachedError:
+            if not self._cache.db_ok():
+                raise UnavailableError(
+                    f"zone {zone_id!r} is not loaded in this process and the database is unreachable",
+                    "zone_id",
+                ) from None
+            await run_in_threadpool(self._cache.load, zone_id)
+            return self.act(zone_id, req)
 
     def act(self, zone_id: str, req: Any) -> dict[str, Any]:
         t0 = time.perf_counter()

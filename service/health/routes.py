@@ -37,7 +37,7 @@ async def healthz() -> dict:
     summary="Artefacts loaded and database reachable (503 otherwise)",
     dependencies=[_open_or(Permission.READ, "open_health")],
 )
-def readyz(request: Request) -> JSONResponse:
+async def readyz(request: Request) -> JSONResponse:
     body = readiness(request.app)
     return JSONResponse(body, status_code=200 if body["ready"] else 503)
 
@@ -49,5 +49,5 @@ def readyz(request: Request) -> JSONResponse:
     responses={200: {"content": {"text/plain": {}}}},
     dependencies=[_open_or(Permission.READ, "open_metrics")],
 )
-def metrics(request: Request) -> Response:
+async def metrics(request: Request) -> Response:
     return Response(generate_latest(request.app.state.metrics.registry), media_type=CONTENT_TYPE_LATEST)

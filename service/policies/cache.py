@@ -1,9 +1,13 @@
 """The per-process cache of active zone policies (the actions fast path reads only this).
 
-Each entry remembers the zone row's ``version`` (bumped on every activation). A lookup older than
-``ttl`` seconds re-reads that one integer; when it changed — a spec posted to another process sharing
-the database — the active revision is loaded and its policy regenerated (deterministic, ~0.1 ms). So
-every process serves a new spec within ``ttl`` (default 0.5 s) without a query per request.
+Each entry remembers the zone row's ``version`` (bumped on every activation). A background job (run by
+:class:`service.db.monitor.DatabaseMonitor` every ``policy_cache_ttl_s``) reads the versions of every
+cached zone in one query; when one changed — a spec posted to another process sharing the database —
+the active revision is loaded and its policy regenerated (deterministic, ~0.1 ms). So every process
+serves a new spec within ~``ttl`` (default 0.5 s), and a control step never waits for the database: while
+it is unreachable the check is skipped (``dcopilot_policy_version_checks_total{result="skipped"}`` counts
+the steps served without a fresh check) and the last known policy keeps serving. Only a zone this
+process has never seen needs the database (:meth:`PolicyCache.load`, off the event loop).
 """
 
 from __future__ import annotations
@@ -11,9 +15,10 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
-from sqlalchemy import Engine
+from sqlalchemy import Connection, Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from policy_artefact import Artefact, GeneratedPolicy
@@ -24,6 +29,10 @@ from service.metrics import ServiceMetrics
 from service.policies import repository as repo
 
 log = logging.getLogger("dcopilot.policies")
+
+
+class ZoneNotCachedError(Exception):
+    """Internal: the zone must be loaded from the database (off the event loop) first."""
 
 
 @dataclass(frozen=True)
@@ -70,7 +79,10 @@ class PolicyCache:
     ) -> None:
         self._engine, self._sessions, self._registry = engine, sessions, registry
         self._metrics, self._ttl = metrics, ttl
+        # a step served from an entry not checked for this long was served without a fresh version check
+        self._overdue = 2.0 * ttl + 1.0
         self._zones: dict[str, CachedZone] = {}
+        self.db_ok: Callable[[], bool] = lambda: True  # set to the database monitor's view by the app
         self._lock = threading.Lock()
 
     def warm(self) -> int:
@@ -85,19 +97,41 @@ class PolicyCache:
         return len(ids)
 
     def get(self, zone_id: str) -> CachedZone:
+        """The cached zone (memory only); :class:`ZoneNotCachedError` when this process has not loaded it."""
         entry = self._zones.get(zone_id)
+        if entry is None:
+            raise ZoneNotCachedError(zone_id)
+        if time.monotonic() - entry.checked_at > self._overdue:
+            self._metrics.version_checks.labels("skipped").inc()
+        return entry
+
+    def load(self, zone_id: str) -> CachedZone:
+        """Load a zone this process has not seen (blocking: call it off the event loop)."""
+        entry = self._zones.get(zone_id)
+        return entry if entry is not None else self._load(zone_id, "miss")
+
+    def refresh_versions(self, conn: Connection) -> None:
+        """The cross-process check: reload every cached zone whose version moved (monitor job)."""
+        ids = list(self._zones)
+        if not ids:
+            return
+        versions = repo.zone_versions(conn, ids)
         now = time.monotonic()
-        if entry is not None and now - entry.checked_at < self._ttl:
-            return entry
-        with self._engine.connect() as conn:
-            version = repo.zone_version(conn, zone_id)
-        if version is None:
-            self._zones.pop(zone_id, None)
-            raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
-        if entry is not None and entry.version == version:
-            entry.checked_at = now
-            return entry
-        return self._load(zone_id, "changed" if entry is not None else "miss")
+        for zid in ids:
+            entry = self._zones.get(zid)
+            if entry is None:
+                continue
+            version = versions.get(zid)
+            if version is None:
+                self._zones.pop(zid, None)
+            elif version != entry.version:
+                try:
+                    self._load(zid, "changed")
+                except (UnavailableError, NotFoundError) as exc:
+                    log.error("zone %s not reloaded: %s", zid, exc.message)
+            else:
+                entry.checked_at = now
+        self._metrics.version_checks.labels("done").inc(len(ids))
 
     def _load(self, zone_id: str, reason: str) -> CachedZone:
         with self._sessions() as s:

@@ -29,6 +29,17 @@ def zone_version(conn: Connection, zone_id: str) -> int | None:
     return conn.execute(select(_zones.c.version).where(_zones.c.id == zone_id)).scalar()
 
 
+def zone_versions(conn: Connection, zone_ids: list[str]) -> dict[str, int]:
+    """Activation counters of these zones (one indexed read; absent ids are missing from the result)."""
+    out: dict[str, int] = {}
+    for i in range(0, len(zone_ids), 500):
+        rows = conn.execute(
+            select(_zones.c.id, _zones.c.version).where(_zones.c.id.in_(zone_ids[i : i + 500]))
+        )
+        out.update({zid: int(v) for zid, v in rows})
+    return out
+
+
 def zone_with_active(session: Session, zone_id: str) -> tuple[Zone, SpecRevision | None] | None:
     zone = session.get(Zone, zone_id, populate_existing=True)
     if zone is None:
