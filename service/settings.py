@@ -30,7 +30,10 @@ class Settings(BaseSettings):
         5.0, gt=0, description="PostgreSQL statement_timeout; SQLite busy timeout"
     )
     db_probe_interval_s: float = Field(
-        1.0, gt=0, description="how often a background thread checks that the database answers"
+        1.0,
+        gt=0,
+        description="how often a background thread checks that the database answers (at least every "
+        "POLICY_CACHE_TTL_S)",
     )
     db_hung_after_s: float = Field(
         2.0, gt=0, description="a database probe or write in flight this long marks the database hung"
@@ -127,7 +130,12 @@ class Settings(BaseSettings):
 
     # step records ----------------------------------------------------------------------------------------
     step_flush_interval_s: float = Field(0.2, gt=0, description="step-record batch interval (s)")
-    step_queue_max: int = Field(100_000, ge=1, description="queued step records before dropping")
+    step_queue_max: int = Field(
+        100_000,
+        ge=1,
+        description="buffered step records (kept and retried through a database outage) before new ones "
+        "are dropped",
+    )
 
     # metrics ---------------------------------------------------------------------------------------------
     max_zone_labels: int = Field(200, ge=1, description="per-zone metric series; further zones -> '_other'")
