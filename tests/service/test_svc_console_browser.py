@@ -49,8 +49,14 @@ def browser() -> Iterator:
         b.close()
 
 
+FAULTY = 70  # a faulty sensor: 60 C, outside the plausible range (served by the fallback, still recorded)
+
+
 def _temperature(i: int) -> float:
-    """In band (24 +- 1) with a slow swing, and a 1-hour excursion to 25.9 C that trips the fallback."""
+    """In band (24 +- 1) with a slow swing, a 1-hour excursion to 25.9 C that trips the fallback, and one
+    implausible reading."""
+    if i == FAULTY:
+        return 60.0
     return 25.9 if 40 <= i < 44 else round(24.0 + 0.6 * math.sin(i / 96 * 2 * math.pi), 3)
 
 
@@ -67,6 +73,8 @@ def live(tmp_path_factory, models_dir):
     served = []
     for i in range(STEPS):
         body = {"timestamp": T0 + 900 * i, "observation": obs_a(zone_air_temperature=_temperature(i))}
+        if i == FAULTY:
+            body["on_invalid"] = "fallback"
         r = ic.post("/v1/zones/hall-a1/actions", json=body)
         assert r.status_code == 200, r.text
         served.append(r.json())
@@ -121,6 +129,15 @@ def test_console_sign_in_zone_chart_post_with_preview_and_rollback(browser, live
         "svg[data-panel='temperature'] .pt.outside", "els => els.map(e => +e.dataset.v)"
     )
     assert outside == [25.9] * 4  # drawn as outside the 23-25 C band
+    # the implausible reading is an off-scale marker; it does not stretch the axis
+    offscale = page.eval_on_selector_all(
+        "svg[data-panel='temperature'] .pt.offscale", "els => els.map(e => [+e.dataset.t, +e.dataset.v])"
+    )
+    assert offscale == [[T0 + 900 * FAULTY, 60.0]] and served[FAULTY]["mode"] == "fallback"
+    ticks = page.eval_on_selector_all(
+        "svg[data-panel='temperature'] .axis text", "els => els.map(e => e.textContent)"
+    )
+    assert max(float(t) for t in ticks if t.replace(".", "").isdigit()) < 30
     strip = page.eval_on_selector_all(
         "svg[data-panel='temperature'] .series-controller rect",
         "els => els.map(e => [e.dataset.mode, +e.dataset.steps, +e.dataset.from])",
