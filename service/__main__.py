@@ -92,7 +92,7 @@ def _openapi(args: argparse.Namespace, settings: Settings) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["ctl"]:  # the HTTP CLI: no settings, no database, nothing heavy imported
-        from service.ctl.commands import main as ctl_main
+        from service.ctl.cli import main as ctl_main
 
         return ctl_main(argv[1:])
     from service.settings import ROLES, Settings

@@ -1,3 +1,3 @@
-from service.ctl.commands import main
+from service.ctl.cli import main
 
 raise SystemExit(main())
