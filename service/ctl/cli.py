@@ -107,7 +107,10 @@ def main(argv: list[str] | None = None) -> int:
     except UnreachableError as exc:
         print(f"dcopilot: {exc}", file=sys.stderr)
         return EXIT_UNAVAILABLE
-    print(json.dumps(out, indent=2) if args.json else out)
+    try:
+        print(json.dumps(out, indent=2) if args.json else out, flush=True)
+    except BrokenPipeError:  # `dcopilot zones list | head`: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return EXIT_OK
 
 
