@@ -178,6 +178,88 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+  /v1/families/{family}/points:
+    get:
+      tags:
+      - families
+      summary: The family's BMS point list (JSON or CSV)
+      description: 'Every point a BMS maps for this family: observations to read and send, setpoints to
+        write, optional meters; with unit, min, max, whether the action request needs it, a description
+        and a suggested BACnet object type and engineering units.'
+      operationId: get_points_v1_families__family__points_get
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+      parameters:
+      - name: family
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Family
+      - name: format
+        in: query
+        required: false
+        schema:
+          enum:
+          - json
+          - csv
+          type: string
+          default: json
+          title: Format
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/PointList'
+            text/csv:
+              schema:
+                type: string
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
   /v1/zones/{zone_id}:
     put:
       tags:
@@ -195,12 +277,13 @@ paths:
           type: string
           minLength: 1
           maxLength: 64
-          pattern: ^[a-z0-9][a-z0-9_-]*$
-          description: lower-case letters, digits, '-' and '_'
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
           examples:
-          - zone1
+          - dc1-zone1
           title: Zone Id
-        description: lower-case letters, digits, '-' and '_'
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
       requestBody:
         required: true
         content:
@@ -263,6 +346,93 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ZoneOut'
+    delete:
+      tags:
+      - zones
+      summary: Archive a zone and purge its telemetry (recorded)
+      description: 'The zone stops serving (actions, telemetry, reads: 404 that says it was archived),
+        its telemetry aggregates and step records are deleted, and a zone event records who, when, why
+        and how many rows were purged. Its spec revisions stay in the registry (GET /v1/specs/{spec_id},
+        GET /v1/zones/{zone_id}/specs); the id is not reused.'
+      operationId: archive_zone_v1_zones__zone_id__delete
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+      parameters:
+      - name: zone_id
+        in: path
+        required: true
+        schema:
+          type: string
+          minLength: 1
+          maxLength: 64
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
+          examples:
+          - dc1-zone1
+          title: Zone Id
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
+      - name: reason
+        in: query
+        required: true
+        schema:
+          type: string
+          minLength: 1
+          maxLength: 500
+          description: why (kept with who and when)
+          title: Reason
+        description: why (kept with who and when)
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ZoneArchived'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
     get:
       tags:
       - zones
@@ -279,12 +449,13 @@ paths:
           type: string
           minLength: 1
           maxLength: 64
-          pattern: ^[a-z0-9][a-z0-9_-]*$
-          description: lower-case letters, digits, '-' and '_'
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
           examples:
-          - zone1
+          - dc1-zone1
           title: Zone Id
-        description: lower-case letters, digits, '-' and '_'
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
       responses:
         '200':
           description: Successful Response
@@ -415,12 +586,13 @@ paths:
           type: string
           minLength: 1
           maxLength: 64
-          pattern: ^[a-z0-9][a-z0-9_-]*$
-          description: lower-case letters, digits, '-' and '_'
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
           examples:
-          - zone1
+          - dc1-zone1
           title: Zone Id
-        description: lower-case letters, digits, '-' and '_'
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
       requestBody:
         required: true
         content:
@@ -493,12 +665,13 @@ paths:
           type: string
           minLength: 1
           maxLength: 64
-          pattern: ^[a-z0-9][a-z0-9_-]*$
-          description: lower-case letters, digits, '-' and '_'
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
           examples:
-          - zone1
+          - dc1-zone1
           title: Zone Id
-        description: lower-case letters, digits, '-' and '_'
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
       - name: limit
         in: query
         required: false
@@ -660,12 +833,13 @@ paths:
           type: string
           minLength: 1
           maxLength: 64
-          pattern: ^[a-z0-9][a-z0-9_-]*$
-          description: lower-case letters, digits, '-' and '_'
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
           examples:
-          - zone1
+          - dc1-zone1
           title: Zone Id
-        description: lower-case letters, digits, '-' and '_'
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
       requestBody:
         required: true
         content:
@@ -744,12 +918,13 @@ paths:
           type: string
           minLength: 1
           maxLength: 64
-          pattern: ^[a-z0-9][a-z0-9_-]*$
-          description: lower-case letters, digits, '-' and '_'
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
           examples:
-          - zone1
+          - dc1-zone1
           title: Zone Id
-        description: lower-case letters, digits, '-' and '_'
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
       - name: revision
         in: path
         required: true
@@ -843,12 +1018,13 @@ paths:
           type: string
           minLength: 1
           maxLength: 64
-          pattern: ^[a-z0-9][a-z0-9_-]*$
-          description: lower-case letters, digits, '-' and '_'
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
           examples:
-          - zone1
+          - dc1-zone1
           title: Zone Id
-        description: lower-case letters, digits, '-' and '_'
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
       requestBody:
         required: true
         content:
@@ -927,12 +1103,13 @@ paths:
           type: string
           minLength: 1
           maxLength: 64
-          pattern: ^[a-z0-9][a-z0-9_-]*$
-          description: lower-case letters, digits, '-' and '_'
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
           examples:
-          - zone1
+          - dc1-zone1
           title: Zone Id
-        description: lower-case letters, digits, '-' and '_'
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
       requestBody:
         required: true
         content:
@@ -997,7 +1174,8 @@ paths:
       description: 'Each served control step: time, which controller acted (policy or fallback, and why),
         the active spec, the SLA violation, the readings and the setpoints. Filter by step time with from/to
         (ISO 8601 or epoch seconds); page with after=next_after. Records are written in batches (~0.2
-        s late).'
+        s late). format=csv gives the same page as CSV (readings obs_<name>, setpoints sp_<name>, meters
+        meter_<name>; the next page''s cursor in the X-Next-After header).'
       operationId: get_history_v1_zones__zone_id__history_get
       security:
       - HTTPBearer: []
@@ -1010,12 +1188,13 @@ paths:
           type: string
           minLength: 1
           maxLength: 64
-          pattern: ^[a-z0-9][a-z0-9_-]*$
-          description: lower-case letters, digits, '-' and '_'
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
           examples:
-          - zone1
+          - dc1-zone1
           title: Zone Id
-        description: lower-case letters, digits, '-' and '_'
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
       - name: from
         in: query
         required: false
@@ -1058,6 +1237,18 @@ paths:
           minimum: 1
           default: 1000
           title: Limit
+      - name: format
+        in: query
+        required: false
+        schema:
+          enum:
+          - json
+          - csv
+          type: string
+          description: 'csv: one row per step'
+          default: json
+          title: Format
+        description: 'csv: one row per step'
       responses:
         '200':
           description: Successful Response
@@ -1065,6 +1256,109 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/StepHistory'
+            text/csv:
+              schema:
+                type: string
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+  /v1/zones/{zone_id}/kpi:
+    get:
+      tags:
+      - actions
+      summary: The zone's KPIs over a window, from its step records
+      description: 'Violation C·h and %RH·h, share of steps out of band, HVAC energy, water, PUE, WUE
+        and the fallback share over the steps with from <= time <= to (ISO 8601 or epoch seconds; omitted:
+        open). Each record counts one nominal control step; the numbers are the sums over the records
+        that GET /v1/zones/{zone_id}/history returns for the same window.'
+      operationId: get_kpi_v1_zones__zone_id__kpi_get
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+      parameters:
+      - name: zone_id
+        in: path
+        required: true
+        schema:
+          type: string
+          minLength: 1
+          maxLength: 64
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
+          examples:
+          - dc1-zone1
+          title: Zone Id
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
+      - name: from
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          description: steps at or after this time (ISO 8601 or epoch s)
+          title: From
+        description: steps at or after this time (ISO 8601 or epoch s)
+      - name: to
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          description: steps at or before this time
+          title: To
+        description: steps at or before this time
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ZoneKpi'
         '401':
           description: missing or unknown API key
           content:
@@ -1506,6 +1800,18 @@ components:
           type: number
           title: Compute Us
           description: time inside the service for this step (µs)
+        valid_until:
+          type: number
+          title: Valid Until
+          description: 'epoch seconds (timestamp + DCOPILOT_SETPOINT_VALIDITY_S): hold these setpoints
+            until then if the service cannot be reached; after it, run the local fallback law'
+        derived:
+          additionalProperties:
+            type: number
+          type: object
+          title: Derived
+          description: observations the service filled in (time of day from timestamp and the zone's time
+            zone; workload_next from workload_utilisation)
       type: object
       required:
       - zone_id
@@ -1518,6 +1824,7 @@ components:
       - safety
       - sla
       - compute_us
+      - valid_until
       title: ActionOut
     ActionRequest:
       properties:
@@ -1544,16 +1851,35 @@ components:
             minLength: 1
           type: object
           title: Observation
-          description: every observation of the family by name, physical units (see /v1/families/{family});
-            null marks a failed sensor
+          description: 'the family''s observations by name, physical units (see /v1/families/{family});
+            null marks a failed sensor. time_of_day_sin/cos may be left out (derived from timestamp in
+            the zone''s time_zone; sent values win) and so may workload_next (default: workload_utilisation)'
           examples:
           - it_power: 96.0
             zone_air_temperature: 24.1
+        units:
+          anyOf:
+          - patternProperties:
+              ^[A-Za-z][A-Za-z0-9_]*$:
+                type: string
+                maxLength: 16
+            propertyNames:
+              maxLength: 64
+              minLength: 1
+            type: object
+          - type: 'null'
+          title: Units
+          description: 'optional name -> unit of the values sent; common spellings are accepted (C, °C,
+            degC; F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit
+            that is neither the family''s nor convertible to it is refused'
+          examples:
+          - it_power: W
+            zone_air_temperature: degF
         meters:
           anyOf:
           - $ref: '#/components/schemas/Meters'
           - type: 'null'
-          description: optional meters for the PUE/WUE metrics
+          description: optional meters for the PUE/WUE metrics and KPIs
         on_invalid:
           anyOf:
           - type: string
@@ -1584,6 +1910,11 @@ components:
         high:
           type: number
           title: High
+        description:
+          type: string
+          title: Description
+          description: what the variable is (from the artefact's manifest)
+          default: ''
         conservative:
           type: number
           title: Conservative
@@ -1646,6 +1977,11 @@ components:
         title:
           type: string
           title: Title
+        objective:
+          type: string
+          title: Objective
+          description: what the family's policies minimise (operator objective)
+          default: ''
         artefact_version:
           type: string
           title: Artefact Version
@@ -1660,6 +1996,8 @@ components:
             $ref: '#/components/schemas/VarOut'
           type: array
           title: Observations
+          description: 'in the policy''s input order (the downloaded weights'' metadata lists the same
+            order): a client that runs the weights itself builds its input vector in this order'
         actions:
           items:
             $ref: '#/components/schemas/ActionVarOut'
@@ -1844,6 +2182,95 @@ components:
       - weights
       - keys
       title: Permission
+    Point:
+      properties:
+        name:
+          type: string
+          title: Name
+          description: the name in the REST contract (observation, setpoint or meter)
+        section:
+          type: string
+          enum:
+          - observation
+          - setpoint
+          - meter
+          title: Section
+        direction:
+          type: string
+          enum:
+          - read
+          - write
+          title: Direction
+          description: 'read: the BMS reads it from the plant and sends it; write: the BMS writes the
+            service''s value to the plant'
+        unit:
+          type: string
+          title: Unit
+        min:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Min
+        max:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Max
+        required:
+          type: boolean
+          title: Required
+          description: the action request must carry it (else derived or optional)
+        description:
+          type: string
+          title: Description
+        bacnet_object_type:
+          type: string
+          title: Bacnet Object Type
+          description: suggested BACnet object type
+        bacnet_units:
+          type: string
+          title: Bacnet Units
+          description: suggested BACnet engineering units
+        conservative:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Conservative
+          description: 'setpoints: the fallback''s safe value'
+      type: object
+      required:
+      - name
+      - section
+      - direction
+      - unit
+      - min
+      - max
+      - required
+      - description
+      - bacnet_object_type
+      - bacnet_units
+      title: Point
+      description: 'One BMS point of a family: what a BMS integrator maps to a BACnet (or Modbus, OPC
+        UA) object.'
+    PointList:
+      properties:
+        family:
+          type: string
+          title: Family
+        artefact_version:
+          type: string
+          title: Artefact Version
+        points:
+          items:
+            $ref: '#/components/schemas/Point'
+          type: array
+          title: Points
+      type: object
+      required:
+      - family
+      - artefact_version
+      - points
+      title: PointList
     PolicyOut:
       properties:
         policy_id:
@@ -2176,7 +2603,12 @@ components:
             type: object
           - type: 'null'
           title: Units
-          description: optional name -> unit; a unit that differs from the family's is refused
+          description: 'optional name -> unit of the values sent; common spellings are accepted (C, °C,
+            degC; F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit
+            that is neither the family''s nor convertible to it is refused'
+          examples:
+          - it_power: W
+            zone_air_temperature: degF
         allow_extrapolation:
           type: boolean
           title: Allow Extrapolation
@@ -2246,7 +2678,12 @@ components:
             type: object
           - type: 'null'
           title: Units
-          description: optional name -> unit; a unit that differs from the family's is refused
+          description: 'optional name -> unit of the values sent; common spellings are accepted (C, °C,
+            degC; F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit
+            that is neither the family''s nor convertible to it is refused'
+          examples:
+          - it_power: W
+            zone_air_temperature: degF
         allow_extrapolation:
           type: boolean
           title: Allow Extrapolation
@@ -2526,6 +2963,20 @@ components:
         compute_us:
           type: number
           title: Compute Us
+        meters:
+          anyOf:
+          - additionalProperties:
+              type: number
+            type: object
+          - type: 'null'
+          title: Meters
+          description: 'the request''s meters: hvac_power (kW), water (L over the step)'
+        valid_until:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Valid Until
+          description: the setpoints' expiry, epoch seconds
       type: object
       required:
       - id
@@ -2653,6 +3104,11 @@ components:
         high:
           type: number
           title: High
+        description:
+          type: string
+          title: Description
+          description: what the variable is (from the artefact's manifest)
+          default: ''
       type: object
       required:
       - name
@@ -2660,6 +3116,158 @@ components:
       - low
       - high
       title: VarOut
+    ZoneArchived:
+      properties:
+        zone_id:
+          type: string
+          title: Zone Id
+        archived_at:
+          type: string
+          format: date-time
+          title: Archived At
+        archived_by:
+          type: string
+          title: Archived By
+        reason:
+          type: string
+          title: Reason
+        purged:
+          additionalProperties:
+            type: integer
+          type: object
+          title: Purged
+          description: 'rows deleted: telemetry_aggregates, step_records'
+        revisions_kept:
+          type: integer
+          title: Revisions Kept
+          description: spec revisions that stay in the registry (GET /v1/specs/{id})
+      type: object
+      required:
+      - zone_id
+      - archived_at
+      - archived_by
+      - reason
+      - purged
+      - revisions_kept
+      title: ZoneArchived
+      description: 'A zone was archived: it serves nothing more, its telemetry is purged, its registry
+        stays.'
+    ZoneKpi:
+      properties:
+        zone_id:
+          type: string
+          title: Zone Id
+        from:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: From
+          description: 'window start as asked (null: open)'
+        to:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: To
+          description: 'window end as asked (null: open)'
+        first_step:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: First Step
+          description: the first step record in the window
+        last_step:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Last Step
+          description: the last step record in the window
+        steps:
+          type: integer
+          title: Steps
+          description: step records in the window
+        step_s:
+          type: number
+          title: Step S
+          description: the nominal control step each record counts for (s)
+        temperature_violation_ch:
+          type: number
+          title: Temperature Violation Ch
+          description: sum of temperature violation x step length, C·h
+        humidity_violation_rh_h:
+          type: number
+          title: Humidity Violation Rh H
+          description: sum of humidity violation x step length, %RH·h
+        out_of_band_share:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Out Of Band Share
+          description: share of steps outside a band, of the steps whose violation is known
+        fallback_share:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Fallback Share
+          description: share of steps served by the fallback controller
+        it_energy_kwh:
+          type: number
+          title: It Energy Kwh
+          description: sum of observation.it_power x step length, kWh
+        hvac_energy_kwh:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Hvac Energy Kwh
+          description: sum of meters.hvac_power x step length, kWh
+        water_l:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Water L
+          description: sum of meters.water, L
+        pue:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Pue
+          description: (IT + HVAC energy) / IT energy over the steps with an HVAC meter
+        wue_l_per_kwh:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Wue L Per Kwh
+          description: water / IT energy over the steps with a water meter
+        hvac_metered_steps:
+          type: integer
+          title: Hvac Metered Steps
+        water_metered_steps:
+          type: integer
+          title: Water Metered Steps
+      type: object
+      required:
+      - zone_id
+      - first_step
+      - last_step
+      - steps
+      - step_s
+      - temperature_violation_ch
+      - humidity_violation_rh_h
+      - out_of_band_share
+      - fallback_share
+      - it_energy_kwh
+      - hvac_energy_kwh
+      - water_l
+      - pue
+      - wue_l_per_kwh
+      - hvac_metered_steps
+      - water_metered_steps
+      title: ZoneKpi
+      description: KPIs of a zone over a window, from its step records (each counts one nominal control
+        step).
     ZoneList:
       properties:
         zones:
@@ -2685,6 +3293,10 @@ components:
         auto_mu:
           type: boolean
           title: Auto Mu
+        time_zone:
+          type: string
+          title: Time Zone
+          description: IANA time zone of the time-of-day observations
         created_at:
           type: string
           format: date-time
@@ -2751,6 +3363,7 @@ components:
       - family
       - title
       - auto_mu
+      - time_zone
       - created_at
       - created_by
       - updated_at
@@ -2778,6 +3391,16 @@ components:
           title: Auto Mu
           description: let telemetry re-estimate mu and regenerate the policy
           default: true
+        time_zone:
+          type: string
+          maxLength: 64
+          minLength: 1
+          title: Time Zone
+          description: 'IANA time zone of the site (e.g. Europe/Berlin): the service derives the time-of-day
+            observations from each step''s timestamp in it'
+          default: UTC
+          examples:
+          - UTC
         spec:
           anyOf:
           - $ref: '#/components/schemas/SpecCreate'

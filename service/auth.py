@@ -36,6 +36,41 @@ class Permission(StrEnum):
     KEYS = "keys"
 
 
+# what each permission lets a key do, as the 403 message says it
+PERMISSION_TEXT = {
+    Permission.READ: "read zones, specs and families",
+    Permission.CONTROL: "post telemetry or ask for actions",
+    Permission.SPECS: "create, change or archive zones and post specs",
+    Permission.WEIGHTS: "download policy weights",
+    Permission.KEYS: "list or manage API keys",
+}
+HOW_TO_SEND = (
+    "send 'Authorization: Bearer <key>' (the word Bearer, a space, then the key) or 'X-API-Key: <key>'"
+)
+
+
+def missing_key_message(authorization: str | None) -> str:
+    """The 401 message of a request that presented no usable key, given its Authorization header."""
+    header = (authorization or "").strip()
+    if not header:
+        return f"Missing API key: {HOW_TO_SEND}."
+    scheme = header.split(" ", 1)[0]
+    if scheme.lower() == "bearer":
+        return f"The Authorization header says Bearer but carries no key: {HOW_TO_SEND}."
+    return f"The Authorization header has no 'Bearer' scheme (it looks like a bare key): {HOW_TO_SEND}."
+
+
+def forbidden_message(role: str, permission: Permission) -> str:
+    """The 403 message: which role the key has, what it tried, and which roles may."""
+    allowed = sorted(r for r, g in GRANTS.items() if permission in g)
+    roles = (
+        f"the role {allowed[0]}"
+        if len(allowed) == 1
+        else f"the roles {', '.join(allowed[:-1])} and {allowed[-1]}"
+    )
+    return f"This API key has the role {role!r}, which may not {PERMISSION_TEXT[permission]}; a key with {roles} may."
+
+
 GRANTS: dict[str, frozenset[Permission]] = {
     "viewer": frozenset({Permission.READ}),
     "integrator": frozenset({Permission.READ, Permission.CONTROL, Permission.WEIGHTS}),

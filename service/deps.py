@@ -11,7 +11,15 @@ from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
 from service.actions.service import ActionService
-from service.auth import ANONYMOUS_VIEWER, DEV_ADMIN, GRANTS, Authenticator, Permission, Principal
+from service.auth import (
+    ANONYMOUS_VIEWER,
+    DEV_ADMIN,
+    Authenticator,
+    Permission,
+    Principal,
+    forbidden_message,
+    missing_key_message,
+)
 from service.db.unit_of_work import unit_of_work
 from service.errors import ForbiddenError, UnauthorizedError, UnavailableError
 from service.families.service import ArtefactRegistry
@@ -112,14 +120,9 @@ def require(permission: Permission) -> Callable[..., Any]:
         if principal is None:
             if permission is Permission.READ and request.app.state.settings.open_reads:
                 return ANONYMOUS_VIEWER
-            raise UnauthorizedError(
-                "missing API key: send 'Authorization: Bearer <key>' or 'X-API-Key: <key>'"
-            )
+            raise UnauthorizedError(missing_key_message(request.headers.get("authorization")))
         if not principal.can(permission):
-            allowed = sorted(r for r, g in GRANTS.items() if permission in g)
-            raise ForbiddenError(
-                f"role {principal.role!r} may not {permission.value}; roles allowed: {allowed}"
-            )
+            raise ForbiddenError(forbidden_message(principal.role, permission))
         return principal
 
     dependency.__name__ = f"require_{permission.value}"

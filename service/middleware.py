@@ -22,6 +22,7 @@ import orjson
 from starlette.concurrency import run_in_threadpool
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from service.auth import missing_key_message
 from service.errors import error_body
 
 log = logging.getLogger("dcopilot.errors")
@@ -33,6 +34,10 @@ def _header(scope: Scope, name: bytes) -> bytes | None:
         if k == name:
             return v
     return None
+
+
+def _text(value: bytes | None) -> str | None:
+    return value.decode("latin-1") if value is not None else None
 
 
 def presented_key(scope: Scope) -> str | None:
@@ -107,7 +112,7 @@ class RequestGuard:
                 send,
                 401,
                 "unauthorized",
-                "missing API key: send 'Authorization: Bearer <key>' or 'X-API-Key: <key>'",
+                missing_key_message(_text(_header(scope, b"authorization"))),
                 close=True,
                 extra={"WWW-Authenticate": "Bearer"},
             )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 # A JSON number that is finite (NaN/Infinity refused) and really a number (no strings, no booleans).
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False, strict=True)]
@@ -12,19 +12,33 @@ NonNegativeFloat = Annotated[float, Field(allow_inf_nan=False, strict=True, ge=0
 # Row ids and revision numbers: 64-bit on every backend, so a larger number is a client error, not a 500.
 MAX_DB_INT = 2**63 - 1
 VarName = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
+
+
+def _fold_zone_id(v: object) -> object:
+    """Zone ids are case-insensitive: a BMS's `DC1-ZONE1` is the zone `dc1-zone1`."""
+    return v.lower() if isinstance(v, str) else v
+
+
 ZoneId = Annotated[
     str,
+    BeforeValidator(_fold_zone_id),
     Field(
         min_length=1,
         max_length=64,
-        pattern=r"^[a-z0-9][a-z0-9_-]*$",
-        description="lower-case letters, digits, '-' and '_'",
-        examples=["zone1"],
+        pattern=r"^[a-z0-9][a-z0-9_.-]*$",
+        description="letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive "
+        "(upper-case BMS names are accepted and stored lower-case)",
+        examples=["dc1-zone1"],
     ),
 ]
 Units = Annotated[
     dict[VarName, Annotated[str, Field(max_length=16)]] | None,
-    Field(description="optional name -> unit; a unit that differs from the family's is refused"),
+    Field(
+        description="optional name -> unit of the values sent; common spellings are accepted (C, °C, degC; "
+        "F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit that is "
+        "neither the family's nor convertible to it is refused",
+        examples=[{"zone_air_temperature": "degF", "it_power": "W"}],
+    ),
 ]
 
 

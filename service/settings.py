@@ -82,6 +82,12 @@ class Settings(BaseSettings):
         "'zone' = the newest timestamp this process has seen for the zone (simulated or replayed plants "
         "whose clock runs faster than the wall clock; no future-skew check)",
     )
+    setpoint_validity_s: float = Field(
+        1800.0,
+        gt=0,
+        description="an action response's setpoints are valid until its timestamp + this (valid_until); a "
+        "BMS holds them that long when the service is unreachable, then runs its local fallback law",
+    )
     actions_on_invalid: Literal["reject", "fallback"] = Field(
         "reject",
         description="default for a bad observation (missing, non-finite, out of range): 422, or the "

@@ -40,7 +40,7 @@ def make_test_artefact(
     fam = family_spec_dict
 
     def strip(v: Mapping[str, Any]) -> dict[str, Any]:
-        return {k: v[k] for k in ("name", "unit", "low", "high")}
+        return {k: v[k] for k in ("name", "unit", "low", "high", "description") if k in v}
 
     obs = [strip(v) for v in fam["observations"]]
     acts = []

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 from datetime import UTC, datetime
 from typing import Any
 
@@ -9,8 +11,8 @@ from sqlalchemy.orm import Session
 
 from service.actions import repository as repo
 from service.db.models import ActionStep
-from service.errors import InvalidInputError, NotFoundError
-from service.zones import repository as zones_repo
+from service.errors import InvalidInputError
+from service.zones.service import live_zone
 
 
 def step_view(step: ActionStep) -> dict[str, Any]:
@@ -27,6 +29,8 @@ def step_view(step: ActionStep) -> dict[str, Any]:
         "observation": step.observation,
         "setpoints": step.action,
         "compute_us": step.compute_us,
+        "meters": step.meters,
+        "valid_until": step.valid_until,
     }
 
 
@@ -37,6 +41,14 @@ def _epoch(t: datetime | None) -> float | None:
     return (t if t.tzinfo is not None else t.replace(tzinfo=UTC)).timestamp()
 
 
+def epoch_window(t_from: datetime | None, t_to: datetime | None) -> tuple[float | None, float | None]:
+    """The [from, to] window in epoch seconds; `to` before `from` is an error."""
+    lo, hi = _epoch(t_from), _epoch(t_to)
+    if lo is not None and hi is not None and hi < lo:
+        raise InvalidInputError("to: must not be before from", "to")
+    return lo, hi
+
+
 def history(
     session: Session,
     zone_id: str,
@@ -45,14 +57,32 @@ def history(
     after: int | None,
     limit: int,
 ) -> dict[str, Any]:
-    if zones_repo.get(session, zone_id) is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
-    lo, hi = _epoch(t_from), _epoch(t_to)
-    if lo is not None and hi is not None and hi < lo:
-        raise InvalidInputError("to: must not be before from", "to")
+    live_zone(session, zone_id)
+    lo, hi = epoch_window(t_from, t_to)
     rows = repo.steps(session, zone_id, lo, hi, after, limit)
     return {
         "zone_id": zone_id,
         "steps": [step_view(s) for s in rows],
         "next_after": rows[-1].id if len(rows) == limit else None,
     }
+
+
+def history_csv(page: dict[str, Any], obs_names: list[str], action_names: list[str]) -> str:
+    """One page of history as CSV: one row per step, readings as `obs_<name>`, setpoints as `sp_<name>`
+    (family order), meters as `meter_<name>`; the next page's cursor in the `X-Next-After` header."""
+    out = io.StringIO()
+    head = ["id", "t", "time", "mode", "fallback_reasons", "spec_id", "policy_id", "temperature_violation",
+            "humidity_violation", "valid_until", "compute_us"]  # fmt: skip
+    meters = ["hvac_power", "water"]
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(head + [f"obs_{n}" for n in obs_names] + [f"sp_{n}" for n in action_names]
+               + [f"meter_{n}" for n in meters])  # fmt: skip
+    cell = lambda v: "" if v is None else v  # noqa: E731
+    for s in page["steps"]:
+        row = [s["id"], s["t"], s["time"].isoformat(), s["mode"], ";".join(s["fallback_reasons"]), s["spec_id"],
+               s["policy_id"], s["temperature_violation"], s["humidity_violation"], s["valid_until"],
+               s["compute_us"]]  # fmt: skip
+        row += [s["observation"].get(n) for n in obs_names] + [s["setpoints"].get(n) for n in action_names]
+        row += [(s["meters"] or {}).get(n) for n in meters]
+        w.writerow([cell(v) for v in row])
+    return out.getvalue()

@@ -10,6 +10,7 @@ import numpy as np
 
 from policy_artefact import Artefact
 from service.errors import InvalidInputError
+from service.units import fahrenheit_hint
 
 FALLBACK_REASONS = ("missing", "non_finite", "out_of_range", "stale", "sla_violation", "no_policy")
 
@@ -42,8 +43,9 @@ def check_observation(art: Artefact, observation: Mapping[str, float | None]) ->
         elif not math.isfinite(x):
             out.problems.append(("non_finite", where, f"{where}={x} must be a finite number in {rng}"))
         elif not lo <= x <= hi:
+            hint = fahrenheit_hint(name, x, unit, lo, hi)
             out.problems.append(
-                ("out_of_range", where, f"{where}={x:g} is outside the plausible range {rng}")
+                ("out_of_range", where, f"{where}={x:g} is outside the plausible range {rng}{hint}")
             )
         else:
             vec[i] = x

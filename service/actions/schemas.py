@@ -4,7 +4,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
-from service.schemas import NonNegativeFloat, StrictModel, VarName
+from service.schemas import NonNegativeFloat, StrictModel, Units, VarName
 from service.timestamps import Timestamp
 
 # Observation values may be null (sensor fault) or non-finite; the safety layer decides what that means.
@@ -19,11 +19,13 @@ class Meters(StrictModel):
 class ActionRequest(StrictModel):
     timestamp: Timestamp = Field(description="observation time")
     observation: dict[VarName, Reading] = Field(
-        description="every observation of the family by name, physical units (see /v1/families/{family}); "
-        "null marks a failed sensor",
+        description="the family's observations by name, physical units (see /v1/families/{family}); null "
+        "marks a failed sensor. time_of_day_sin/cos may be left out (derived from timestamp in the zone's "
+        "time_zone; sent values win) and so may workload_next (default: workload_utilisation)",
         examples=[{"zone_air_temperature": 24.1, "it_power": 96.0}],
     )
-    meters: Meters | None = Field(None, description="optional meters for the PUE/WUE metrics")
+    units: Units = None
+    meters: Meters | None = Field(None, description="optional meters for the PUE/WUE metrics and KPIs")
     on_invalid: Literal["reject", "fallback"] | None = Field(
         None,
         description="a missing, non-finite or out-of-range reading: 'reject' -> 422 naming the field and "
@@ -65,3 +67,12 @@ class ActionOut(BaseModel):
     safety: Safety
     sla: StepSla
     compute_us: float = Field(description="time inside the service for this step (µs)")
+    valid_until: float = Field(
+        description="epoch seconds (timestamp + DCOPILOT_SETPOINT_VALIDITY_S): hold these setpoints until "
+        "then if the service cannot be reached; after it, run the local fallback law"
+    )
+    derived: dict[str, float] = Field(
+        default_factory=dict,
+        description="observations the service filled in (time of day from timestamp and the zone's time "
+        "zone; workload_next from workload_utilisation)",
+    )

@@ -16,6 +16,7 @@ from starlette.concurrency import run_in_threadpool
 
 from policy_artefact import Artefact
 from service.actions.fallback import FallbackGains, fallback_action
+from service.actions.inputs import complete
 from service.actions.recorder import StepRecorder
 from service.actions.safety import check_observation, clamp_and_limit, sla_violation
 from service.errors import InvalidInputError, UnavailableError
@@ -71,7 +72,8 @@ class ActionService:
         art = entry.artefact
         if art is None:
             raise UnavailableError(f"the artefact of family {entry.family!r} is not loaded", "family")
-        check = check_observation(art, req.observation)
+        observation, derived = complete(art, req.observation, req.units, req.timestamp, entry.time_zone)
+        check = check_observation(art, observation)
         on_invalid = req.on_invalid or self._s.actions_on_invalid
         if check.problems and on_invalid == "reject":
             _, where, message = check.problems[0]
@@ -117,6 +119,7 @@ class ActionService:
         self._observe(art, zone_id, mode, reasons, overrides, t_v, h_v, check.usable, req, compute_s)
         self._observe_band(art, zone_id, check.usable, psi)
         out_setpoints = dict(zip(art.action_names, setpoints.tolist(), strict=True))
+        valid_until = req.timestamp + self._s.setpoint_validity_s
         self._recorder.record(
             {
                 "zone_id": zone_id,
@@ -128,9 +131,11 @@ class ActionService:
                 "reasons": ",".join(reasons),
                 "temperature_violation": t_v,
                 "humidity_violation": h_v,
-                "observation": {k: v for k, v in req.observation.items() if v is None or np.isfinite(v)},
+                "observation": {k: v for k, v in observation.items() if v is None or np.isfinite(v)},
                 "action": out_setpoints,
                 "compute_us": compute_s * 1e6,
+                "meters": req.meters.model_dump(exclude_none=True) or None if req.meters else None,
+                "valid_until": valid_until,
             }
         )
         ok = None if t_v is None and h_v is None else (t_v or 0.0) <= 0 and (h_v or 0.0) <= 0
@@ -151,6 +156,8 @@ class ActionService:
             },
             "sla": {"temperature_violation": t_v, "humidity_violation": h_v, "ok": ok},
             "compute_us": compute_s * 1e6,
+            "valid_until": valid_until,
+            "derived": derived,
         }
 
     def _staleness(self, state: ZoneState, ts: float, now: float) -> str | None:

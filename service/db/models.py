@@ -94,6 +94,24 @@ class Zone(Base):
     # arrival clock (wall time, or the zone's newest sample time with staleness_clock=zone) when the
     # pending change was first seen: a change must last in both clocks before it regenerates
     mu_pending_arrival: Mapped[float | None] = mapped_column(Float, nullable=True)
+    # IANA time zone of the site: the service derives the time-of-day observations in it
+    time_zone: Mapped[str] = mapped_column(String(64), default="UTC")
+    # an archived zone serves nothing and keeps only its registry (revisions, events); its id is not reused
+    archived_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    archived_by: Mapped[str | None] = mapped_column(String(100), nullable=True)
+
+
+class ZoneEvent(Base):
+    """An audited change of a zone outside its spec revisions (e.g. archiving and its telemetry purge)."""
+
+    __tablename__ = "zone_events"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    zone_id: Mapped[str] = mapped_column(String(64), index=True)
+    kind: Mapped[str] = mapped_column(String(32))  # archived
+    actor: Mapped[str] = mapped_column(String(100))
+    reason: Mapped[str] = mapped_column(Text, default="")
+    at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    detail: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
 
 
 class Policy(Base):
@@ -171,3 +189,6 @@ class ActionStep(Base):
     observation: Mapped[dict[str, Any]] = mapped_column(JSON)
     action: Mapped[dict[str, float]] = mapped_column(JSON)
     compute_us: Mapped[float] = mapped_column(Float)
+    # the request's meters (hvac_power kW, water L over the step) for the KPIs; null when none were sent
+    meters: Mapped[dict[str, float] | None] = mapped_column(JSON, nullable=True)
+    valid_until: Mapped[float | None] = mapped_column(Float, nullable=True)  # epoch s, the setpoints' expiry

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +44,7 @@ def family_view(art: Artefact) -> dict[str, Any]:
     return {
         "family": art.family,
         "title": m.get("title", ""),
+        "objective": m.get("operator_objective", ""),
         "artefact_version": art.artefact_version,
         "artefact_hash": art.version_hash,
         "created_at": m["created_at"],
@@ -57,4 +60,76 @@ def family_view(art: Artefact) -> dict[str, Any]:
 
 
 def _var(v: dict[str, Any]) -> dict[str, Any]:
-    return {"name": v["name"], "unit": v["unit"], "low": float(v["low"]), "high": float(v["high"])}
+    return {
+        "name": v["name"],
+        "unit": v["unit"],
+        "low": float(v["low"]),
+        "high": float(v["high"]),
+        "description": v.get("description", ""),
+    }
+
+
+# observations a BMS does not measure: the service derives them, or a default stands in (actions/inputs.py)
+DERIVED = {
+    "time_of_day_sin": "optional: derived from the step timestamp in the zone's time zone",
+    "time_of_day_cos": "optional: derived from the step timestamp in the zone's time zone",
+    "workload_next": "optional: defaults to workload_utilisation (no scheduler forecast)",
+}
+METERS = (
+    ("hvac_power", "kW", "cooling electrical power (optional; PUE and HVAC energy KPIs)"),
+    ("water", "L", "water consumed over the last step (optional; WUE and water KPIs)"),
+)
+BACNET_UNITS = {"C": "degrees-celsius", "kW": "kilowatts", "%RH": "percent-relative-humidity", "L": "liters"}
+
+
+def _bacnet_units(unit: str) -> str:
+    return BACNET_UNITS.get(unit, "no-units")
+
+
+def points(art: Artefact) -> list[dict[str, Any]]:
+    """The family's BMS point list: observations to read, setpoints to write, meters to read.
+
+    Suggested BACnet types: a measured reading is an Analog Input, a derived or scheduled value an
+    Analog Value, a temperature or pressure setpoint an Analog Value (written to the controller's
+    setpoint), a direct actuator command (fan speed, airflow, dehumidifier stage) an Analog Output.
+    """
+    m = art.manifest
+    out = []
+    for v in m["observations"]:
+        name = v["name"]
+        scheduled = name in DERIVED or name.startswith("workload_")
+        out.append({
+            "name": name, "section": "observation", "direction": "read", "unit": v["unit"],
+            "min": float(v["low"]), "max": float(v["high"]), "required": name not in DERIVED,
+            "description": v.get("description", "") + (f" ({DERIVED[name]})" if name in DERIVED else ""),
+            "bacnet_object_type": "analog-value" if scheduled else "analog-input",
+            "bacnet_units": _bacnet_units(v["unit"]),
+        })  # fmt: skip
+    for v in m["actions"]:
+        name = v["name"]
+        out.append({
+            "name": name, "section": "setpoint", "direction": "write", "unit": v["unit"],
+            "min": float(v["low"]), "max": float(v["high"]), "required": True,
+            "description": v.get("description", ""),
+            "bacnet_object_type": "analog-value" if name.endswith("_setpoint") else "analog-output",
+            "bacnet_units": _bacnet_units(v["unit"]), "conservative": float(v["conservative"]),
+        })  # fmt: skip
+    for name, unit, text in METERS:
+        out.append({
+            "name": f"meters.{name}", "section": "meter", "direction": "read", "unit": unit, "min": 0.0,
+            "max": None, "required": False, "description": text, "bacnet_object_type": "analog-input",
+            "bacnet_units": _bacnet_units(unit),
+        })  # fmt: skip
+    return out
+
+
+POINT_COLUMNS = ("name", "section", "direction", "unit", "min", "max", "required", "description",
+                 "bacnet_object_type", "bacnet_units", "conservative")  # fmt: skip
+
+
+def points_csv(rows: list[dict[str, Any]]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=POINT_COLUMNS, lineterminator="\n", extrasaction="ignore")
+    w.writeheader()
+    w.writerows([{k: ("" if r.get(k) is None else r[k]) for k in POINT_COLUMNS} for r in rows])
+    return buf.getvalue()

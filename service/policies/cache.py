@@ -66,6 +66,7 @@ class CachedZone:
     version: int
     active: ActivePolicy | None
     checked_at: float
+    time_zone: str = "UTC"  # the zone's IANA time zone (time-of-day observations)
 
 
 class PolicyCache:
@@ -152,7 +153,7 @@ class PolicyCache:
             if generated is None:
                 generated = art.generate(rev.mu, rev.psi)
             active = ActivePolicy.from_revision(rev, generated)
-        return CachedZone(zone.id, zone.family, art, zone.version, active, time.monotonic())
+        return CachedZone(zone.id, zone.family, art, zone.version, active, time.monotonic(), zone.time_zone)
 
     def _store(self, entry: CachedZone) -> CachedZone:
         with self._lock:
@@ -161,6 +162,11 @@ class PolicyCache:
                 self._zones[entry.zone_id] = entry
                 return entry
             return old
+
+    def forget(self, zone_id: str) -> None:
+        """Drop a zone (archived in this process): the next lookup re-reads the database."""
+        with self._lock:
+            self._zones.pop(zone_id, None)
 
     def install(self, zone: Zone, rev: SpecRevision | None, generated: GeneratedPolicy | None) -> None:
         """After a commit in this process: serve the new state at once."""

@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from service.errors import InvalidInputError
+from service.units import fahrenheit_hint
 
 TEMPERATURE_C = (10.0, 40.0)  # a zone or supply setpoint outside this is not a data-center setpoint
 HUMIDITY_RH = (1.0, 99.0)
@@ -43,9 +44,7 @@ def check_hard_limits(manifest: Mapping[str, Any], mu: Mapping[str, float], psi:
                 continue
             where = f"{section}.{name}"
             interval = f"{'(' if open_lo else '['}{lo:g}, {hi:g}] {unit}"
-            hint = ""
-            if unit == "C" and TEMPERATURE_C[0] <= (x - 32.0) / 1.8 <= TEMPERATURE_C[1]:
-                hint = f"; {x:g} looks like Fahrenheit ({x:g} F = {(x - 32.0) / 1.8:.1f} C): send Celsius"
+            hint = fahrenheit_hint(name, x, unit, *TEMPERATURE_C)
             raise InvalidInputError(
                 f"{where}={x:g} {unit} is physically implausible: hard limit {interval}, which applies "
                 f"even with allow_extrapolation{hint}",

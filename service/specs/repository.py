@@ -1,6 +1,6 @@
 from __future__ import annotations
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from service.db.models import SpecRevision
@@ -25,3 +25,7 @@ def add(session: Session, rev: SpecRevision) -> None:
 def by_revision(session: Session, zone_id: str, revision: int) -> SpecRevision | None:
     q = select(SpecRevision).where(SpecRevision.zone_id == zone_id, SpecRevision.revision == revision)
     return session.scalar(q)
+
+
+def count(session: Session, zone_id: str) -> int:
+    return int(session.scalar(select(func.count()).where(SpecRevision.zone_id == zone_id)) or 0)

@@ -53,9 +53,9 @@ def preview(session: Session, registry: ArtefactRegistry, zone_id: str, body: Sp
     if zone is None:
         raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
     art = registry.for_zone(zone.family)
-    specs.check_draft(zone, art, body)
+    mu_in, psi_in = specs.check_draft(zone, art, body)
     current = repo.by_id(session, zone.active_spec_id)
-    mu, psi, violations = specs.validate(zone, art, current, body.mu, body.psi)
+    mu, psi, violations = specs.validate(zone, art, current, mu_in, psi_in)
     accepted = not violations or body.allow_extrapolation
     active = {"mu": dict(current.mu), "psi": dict(current.psi)} if current is not None else None
     return SpecPreview(
@@ -63,7 +63,7 @@ def preview(session: Session, registry: ArtefactRegistry, zone_id: str, body: Sp
         family=zone.family,
         active_revision=current.revision if current is not None else None,
         mu=mu,
-        mu_source=specs.mu_source(zone, art, current, body.mu),
+        mu_source=specs.mu_source(zone, art, current, mu_in),
         psi=psi,
         inside_envelope=not violations,
         envelope_violations=violations,

@@ -19,27 +19,24 @@ from service.policies.service import record_policy
 from service.specs import repository as repo
 from service.specs.limits import check_hard_limits
 from service.specs.schemas import SpecCreate, SpecDraft, SpecList, SpecOut
+from service.units import convert
 from service.zones import repository as zones_repo
 
 ESTIMATED_MU = "server_units"
 
 
-def check_units(units: dict[str, str] | None, art: Artefact, sections: tuple[str, ...]) -> None:
-    """Refuse a declared unit that is not the family's (values are never converted)."""
+def in_family_units(
+    art: Artefact, units: dict[str, str] | None, mu: dict | None, psi: dict | None
+) -> tuple[dict | None, dict | None]:
+    """mu and psi converted into the family's units where `units` declares another (`F`, `degC`, ...)."""
     if not units:
-        return
-    known = {v["name"]: v["unit"] for sec in sections for v in art.manifest[sec]}
-    for name, unit in units.items():
-        if name not in known:
-            raise InvalidInputError(
-                f"units: unknown name {name!r}; known names {sorted(known)}", f"units.{name}"
-            )
-        if unit != known[name]:
-            raise InvalidInputError(
-                f"units.{name}: {unit!r} is not the family's unit {known[name]!r}; send values in "
-                f"{known[name]}",
-                f"units.{name}",
-            )
+        return mu, psi
+    known = {v["name"]: v["unit"] for sec in ("mu", "psi") for v in art.manifest[sec]}
+    converted = convert({**(mu or {}), **(psi or {})}, units, known, "spec")
+    return (
+        None if mu is None else {k: converted[k] for k in mu},
+        None if psi is None else {k: converted[k] for k in psi},
+    )
 
 
 def revision_view(rev: SpecRevision, active_id: int | None) -> SpecOut:
@@ -121,16 +118,19 @@ def refusal(violations: list[str]) -> str:
     )
 
 
-def check_draft(zone: Zone, art: Artefact, draft: SpecDraft, where: str = "") -> None:
-    """The checks of a drafted spec before its values: the optional family guard and declared units.
-    ``where`` prefixes the field names (``"spec."`` when the spec is nested in a zone PUT)."""
+def check_draft(
+    zone: Zone, art: Artefact, draft: SpecDraft, where: str = ""
+) -> tuple[dict[str, float] | None, dict[str, float] | None]:
+    """The checks of a drafted spec before its values: the optional family guard and declared units;
+    returns (mu, psi) in the family's units. ``where`` prefixes the field names (``"spec."`` when the spec
+    is nested in a zone PUT)."""
     if draft.family is not None and draft.family != zone.family:
         raise InvalidInputError(
             f"{where}family: this spec is for family {draft.family!r} but zone {zone.id!r} is bound to "
             f"family {zone.family!r}",
             f"{where}family",
         )
-    check_units(draft.units, art, ("mu", "psi"))
+    return in_family_units(art, draft.units, draft.mu, draft.psi)
 
 
 @dataclass(frozen=True)
@@ -202,9 +202,9 @@ class SpecService:
     ) -> SpecRevision:
         """An operator's spec for a locked zone (a spec post, or the spec inside a zone PUT)."""
         art = self.registry.for_zone(zone.family)
-        check_draft(zone, art, spec, where)
+        mu, psi = check_draft(zone, art, spec, where)
         change = Activation(
-            spec.mu, spec.psi, "operator", actor, spec.reason, allow_extrapolation=spec.allow_extrapolation
+            mu, psi, "operator", actor, spec.reason, allow_extrapolation=spec.allow_extrapolation
         )
         return self.activate(session, zone, art, change)
 
@@ -225,7 +225,7 @@ def get_spec(session: Session, spec_id: int) -> SpecOut:
 
 
 def list_specs(session: Session, zone_id: str, limit: int, before: int | None) -> SpecList:
-    zone = zones_repo.get(session, zone_id)
+    zone = zones_repo.get(session, zone_id, include_archived=True)  # the registry outlives the zone
     if zone is None:
         raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
     revs = repo.history(session, zone_id, limit, before)

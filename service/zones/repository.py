@@ -1,28 +1,54 @@
 from __future__ import annotations
 
-from sqlalchemy import select, update
+from sqlalchemy import delete, select, update
 from sqlalchemy.orm import Session
 
-from service.db.models import ActionStep, SpecRevision, Zone
+from service.db.models import ActionStep, SpecRevision, TelemetryAggregate, Zone, ZoneEvent
 
 
-def get(session: Session, zone_id: str) -> Zone | None:
-    return session.get(Zone, zone_id)
+def get(session: Session, zone_id: str, include_archived: bool = False) -> Zone | None:
+    """The zone, or None if it does not exist or (unless `include_archived`) is archived."""
+    zone = session.get(Zone, zone_id)
+    if zone is not None and zone.archived_at is not None and not include_archived:
+        return None
+    return zone
 
 
 def lock(session: Session, zone_id: str) -> Zone | None:
     """Take the zone's write lock for this transaction (row lock on PostgreSQL, the write lock on SQLite)
-    and return the fresh row; serialises concurrent spec posts and telemetry for one zone."""
-    res = session.execute(update(Zone).where(Zone.id == zone_id).values(revision_seq=Zone.revision_seq))
+    and return the fresh row (None: no such zone, or archived); serialises concurrent spec posts and
+    telemetry for one zone."""
+    res = session.execute(
+        update(Zone)
+        .where(Zone.id == zone_id, Zone.archived_at.is_(None))
+        .values(revision_seq=Zone.revision_seq)
+    )
     if res.rowcount == 0:
         return None
     return session.get(Zone, zone_id, populate_existing=True)
+
+
+def purge_telemetry(session: Session, zone_id: str) -> dict[str, int]:
+    """Delete the zone's telemetry aggregates and step records; returns the row counts."""
+    aggregates = session.execute(delete(TelemetryAggregate).where(TelemetryAggregate.zone_id == zone_id))
+    steps = session.execute(delete(ActionStep).where(ActionStep.zone_id == zone_id))
+    return {"telemetry_aggregates": aggregates.rowcount, "step_records": steps.rowcount}
+
+
+def add_event(session: Session, event: ZoneEvent) -> None:
+    session.add(event)
+    session.flush()
+
+
+def events(session: Session, zone_id: str) -> list[ZoneEvent]:
+    return list(session.scalars(select(ZoneEvent).where(ZoneEvent.zone_id == zone_id).order_by(ZoneEvent.id)))
 
 
 def list_with_active(session: Session) -> list[tuple[Zone, SpecRevision | None]]:
     rows = session.execute(
         select(Zone, SpecRevision)
         .outerjoin(SpecRevision, SpecRevision.id == Zone.active_spec_id)
+        .where(Zone.archived_at.is_(None))
         .order_by(Zone.id)
     ).all()
     return [(z, r) for z, r in rows]

@@ -2,13 +2,14 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Path, Response
+from fastapi import APIRouter, Path, Query, Response
 
 from service.auth import Permission
 from service.deps import PrincipalFor, SessionDep, ZonesDep
+from service.errors import InvalidInputError
 from service.schemas import ERROR_RESPONSES, ZoneId
 from service.zones import service
-from service.zones.schemas import ZoneList, ZoneOut, ZonePut
+from service.zones.schemas import ZoneArchived, ZoneList, ZoneOut, ZonePut
 
 router = APIRouter(prefix="/v1/zones", tags=["zones"], responses=ERROR_RESPONSES)
 ZonePath = Annotated[ZoneId, Path()]
@@ -31,6 +32,27 @@ def put_zone(
     view, created = zones.put(session, zone_id, body, principal.name)
     response.status_code = 201 if created else 200
     return view
+
+
+@router.delete(
+    "/{zone_id}",
+    response_model=ZoneArchived,
+    summary="Archive a zone and purge its telemetry (recorded)",
+    description="The zone stops serving (actions, telemetry, reads: 404 that says it was archived), its "
+    "telemetry aggregates and step records are deleted, and a zone event records who, when, why and how "
+    "many rows were purged. Its spec revisions stay in the registry (GET /v1/specs/{spec_id}, "
+    "GET /v1/zones/{zone_id}/specs); the id is not reused.",
+)
+def archive_zone(
+    zone_id: ZonePath,
+    session: SessionDep,
+    zones: ZonesDep,
+    principal: PrincipalFor(Permission.SPECS),
+    reason: Annotated[str, Query(min_length=1, max_length=500, description="why (kept with who and when)")],
+) -> ZoneArchived:
+    if not reason.strip():
+        raise InvalidInputError("reason: must say why (a non-blank text)", "reason")
+    return zones.archive(session, zone_id, reason.strip(), principal.name)
 
 
 @router.get("", response_model=ZoneList, summary="Every zone with its active spec")

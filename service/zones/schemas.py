@@ -1,7 +1,7 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
@@ -13,6 +13,14 @@ class ZonePut(StrictModel):
     family: str = Field(min_length=1, max_length=32, examples=["a"])
     title: str = Field("", max_length=200)
     auto_mu: bool = Field(True, description="let telemetry re-estimate mu and regenerate the policy")
+    time_zone: str = Field(
+        "UTC",
+        min_length=1,
+        max_length=64,
+        description="IANA time zone of the site (e.g. Europe/Berlin): the service derives the time-of-day "
+        "observations from each step's timestamp in it",
+        examples=["UTC"],
+    )
     spec: SpecCreate | None = Field(None, description="optional spec, activated at once")
 
 
@@ -29,6 +37,7 @@ class ZoneOut(BaseModel):
     family: str
     title: str
     auto_mu: bool
+    time_zone: str = Field(description="IANA time zone of the time-of-day observations")
     created_at: datetime
     created_by: str
     updated_at: datetime
@@ -51,3 +60,22 @@ class ZoneOut(BaseModel):
 
 class ZoneList(BaseModel):
     zones: list[ZoneOut]
+
+
+class ZoneEventOut(BaseModel):
+    kind: str
+    actor: str
+    reason: str
+    at: datetime
+    detail: dict[str, Any]
+
+
+class ZoneArchived(BaseModel):
+    """A zone was archived: it serves nothing more, its telemetry is purged, its registry stays."""
+
+    zone_id: str
+    archived_at: datetime
+    archived_by: str
+    reason: str
+    purged: dict[str, int] = Field(description="rows deleted: telemetry_aggregates, step_records")
+    revisions_kept: int = Field(description="spec revisions that stay in the registry (GET /v1/specs/{id})")

@@ -5,7 +5,8 @@ from __future__ import annotations
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from service.db.models import ActionStep, SpecRevision, Zone, utcnow
+from service.actions.inputs import time_zone
+from service.db.models import ActionStep, SpecRevision, Zone, ZoneEvent, utcnow
 from service.db.unit_of_work import after_commit
 from service.errors import ConflictError, NotFoundError
 from service.policies.cache import PolicyCache
@@ -13,7 +14,7 @@ from service.specs import repository as specs_repo
 from service.specs import service as specs
 from service.timestamps import to_datetime
 from service.zones import repository as repo
-from service.zones.schemas import SlaState, ZoneList, ZoneOut, ZonePut
+from service.zones.schemas import SlaState, ZoneArchived, ZoneList, ZoneOut, ZonePut
 
 
 def sla_view(step: ActionStep | None) -> SlaState:
@@ -36,6 +37,7 @@ def zone_view(zone: Zone, active: SpecRevision | None, step: ActionStep | None) 
         family=zone.family,
         title=zone.title,
         auto_mu=zone.auto_mu,
+        time_zone=zone.time_zone,
         created_at=zone.created_at,
         created_by=zone.created_by,
         updated_at=zone.updated_at,
@@ -61,6 +63,15 @@ class ZoneService:
         """Create the zone or update its title/auto_mu (and optionally post a spec); returns
         (view, created)."""
         art = self._specs.registry.get(body.family)
+        time_zone(body.time_zone)  # an unknown IANA name is refused before anything changes
+        archived = repo.get(session, zone_id, include_archived=True)
+        if archived is not None and archived.archived_at is not None:
+            raise ConflictError(
+                f"zone {zone_id!r} was archived on {archived.archived_at:%Y-%m-%d %H:%M} UTC by "
+                f"{archived.archived_by}; archived ids are not reused (its revisions stay in the registry), "
+                "choose a new zone id",
+                "zone_id",
+            )
         zone = repo.lock(session, zone_id)
         created = zone is None
         now = utcnow()
@@ -70,6 +81,7 @@ class ZoneService:
                 family=art.family,
                 title=body.title,
                 auto_mu=body.auto_mu,
+                time_zone=body.time_zone,
                 created_at=now,
                 created_by=actor,
                 updated_at=now,
@@ -89,7 +101,10 @@ class ZoneService:
                     "(create a new zone instead)",
                     "family",
                 )
-            zone.title, zone.auto_mu, zone.updated_at = body.title, body.auto_mu, now
+            if zone.time_zone != body.time_zone:
+                zone.version += 1  # other processes reload the zone (time of day) within the cache TTL
+            zone.title, zone.auto_mu, zone.time_zone = body.title, body.auto_mu, body.time_zone
+            zone.updated_at = now
         if body.spec is not None:
             rev = self._specs.post_operator_spec(session, zone, body.spec, actor, where="spec.")
         else:
@@ -99,11 +114,55 @@ class ZoneService:
                 after_commit(session, lambda: self._cache.install(new_zone, None, None))
         return zone_view(zone, rev, repo.latest_step(session, zone_id)), created
 
+    def archive(self, session: Session, zone_id: str, reason: str, actor: str) -> ZoneArchived:
+        """Archive the zone: it stops serving, its telemetry aggregates and step records are deleted, and
+        a `zone_events` row records who, when, why and how much was purged. Spec revisions are kept."""
+        zone = repo.lock(session, zone_id)
+        if zone is None:
+            raise not_found(session, zone_id)
+        now = utcnow()
+        purged = repo.purge_telemetry(session, zone_id)
+        zone.archived_at, zone.archived_by, zone.updated_at = now, actor, now
+        zone.version += 1  # every process drops the zone within the cache TTL
+        revisions = specs_repo.count(session, zone_id)
+        repo.add_event(
+            session,
+            ZoneEvent(zone_id=zone_id, kind="archived", actor=actor, reason=reason, at=now,
+                      detail={**purged, "revisions_kept": revisions, "family": zone.family}),
+        )  # fmt: skip
+        after_commit(session, lambda: self._cache.forget(zone_id))
+        return ZoneArchived(
+            zone_id=zone_id,
+            archived_at=now,
+            archived_by=actor,
+            reason=reason,
+            purged=purged,
+            revisions_kept=revisions,
+        )
 
-def get_zone(session: Session, zone_id: str) -> ZoneOut:
+
+def not_found(session: Session, zone_id: str) -> NotFoundError:
+    """The 404 of a zone that is not live: it never existed, or it was archived (when, by whom)."""
+    zone = repo.get(session, zone_id, include_archived=True)
+    if zone is not None and zone.archived_at is not None:
+        return NotFoundError(
+            f"zone {zone_id!r} was archived on {zone.archived_at:%Y-%m-%d %H:%M} UTC by {zone.archived_by}; "
+            "its telemetry was purged and its spec revisions stay in the registry",
+            "zone_id",
+        )
+    return NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+
+
+def live_zone(session: Session, zone_id: str) -> Zone:
+    """The live (not archived) zone, else the 404 that says why."""
     zone = repo.get(session, zone_id)
     if zone is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+        raise not_found(session, zone_id)
+    return zone
+
+
+def get_zone(session: Session, zone_id: str) -> ZoneOut:
+    zone = live_zone(session, zone_id)
     return zone_view(zone, specs_repo.by_id(session, zone.active_spec_id), repo.latest_step(session, zone_id))
 
 

@@ -93,7 +93,7 @@ CASES = [
         "spec_wrong_unit",
         "post",
         "/v1/zones/bz/specs",
-        {"json": {**GOOD_SPEC, "units": {"temperature_setpoint": "F"}}},
+        {"json": {**GOOD_SPEC, "units": {"temperature_setpoint": "kW"}}},  # F is converted (test_svc_units)
         422,
         "units.temperature_setpoint",
         "'C'",

@@ -23,7 +23,8 @@ def test_families(shared_service):
     fams = c.get("/v1/families").json()["families"]
     assert [f["family"] for f in fams] == ["a", "c"]
     a = c.get("/v1/families/a").json()
-    assert a["observations"][0] == {"name": "zone_air_temperature", "unit": "C", "low": 10.0, "high": 45.0}
+    assert a["observations"][0] == {"name": "zone_air_temperature", "unit": "C", "low": 10.0, "high": 45.0,
+                                    "description": "zone (return) air temperature"}  # fmt: skip
     assert a["mu"][0]["name"] == "server_units" and a["psi"][0]["name"] == "temperature_setpoint"
     assert len(a["artefact_hash"]) == 64 and a["artefact_version"] == "test-1"
     assert {"name", "unit", "low", "high", "conservative"} <= set(a["actions"][0])

@@ -154,7 +154,7 @@ def test_me_and_key_list(svc):
     assert me["role"] == "viewer" and me["permissions"] == ["read"] and me["name"].startswith("env:")
     assert svc.client("operator").get("/v1/me").json()["permissions"] == ["read", "specs", "weights"]
     r = svc.client("operator").get("/v1/keys")
-    assert r.status_code == 403 and "roles allowed: ['admin']" in r.json()["error"]["message"]
+    assert r.status_code == 403 and "a key with the role admin may." in r.json()["error"]["message"]
     r = svc.client("admin").get("/v1/keys")
     keys = r.json()["keys"]
     assert r.status_code == 200 and sorted(k["role"] for k in keys) == sorted(KEYS)

@@ -102,7 +102,7 @@ def test_large_chunked_body_is_refused_while_streaming(shared_service) -> None:
 
 @pytest.mark.parametrize(
     ("headers", "message"),
-    [({}, b"missing API key"), ({"X-API-Key": "not-a-real-key-0123456789"}, b"unknown or revoked")],
+    [({}, b"Missing API key"), ({"X-API-Key": "not-a-real-key-0123456789"}, b"unknown or revoked")],
 )
 def test_unauthenticated_write_is_refused_before_the_body(shared_service, headers, message) -> None:
     with connect(shared_service.url) as s:  # announce 1 MB and send none of it: no wait for the body
