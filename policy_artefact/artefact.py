@@ -26,6 +26,7 @@ import safetensors.numpy
 
 from policy_artefact.architecture import MainPolicySpec
 from policy_artefact.numpy_runtime import MainPolicy, NumpyHyperNetwork, normalise_spec
+from policy_artefact.pins import PINS_FILE, pin
 
 SCHEMA_VERSION = 1
 MANIFEST = "manifest.json"
@@ -147,6 +148,13 @@ def validate_manifest(manifest: Any) -> None:
             raise ArtefactError(f"manifest: {sec} must be an object with 'hidden'", MANIFEST)
     if "embed_dim" not in manifest["hypernetwork"]:
         raise ArtefactError("manifest: hypernetwork.embed_dim is required", MANIFEST)
+    for sec, key in (("hypernetwork", "embed_dim"), ("hypernetwork", "hidden"), ("main_policy", "hidden")):
+        v = manifest[sec][key]
+        ints = v if isinstance(v, list) else [v]
+        if not ints or not all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in ints):
+            raise ArtefactError(
+                f"manifest: {sec}.{key} must be a positive integer (or a list of them), got {v!r}", MANIFEST
+            )
     try:
         MainPolicySpec.from_manifest(len(obs), len(manifest["actions"]), manifest["main_policy"])
     except (TypeError, ValueError) as exc:
@@ -473,7 +481,8 @@ def write_artefact(
     a ``name -> array/tensor`` dict. The writer fills ``schema_version``, ``created_at`` (if absent),
     ``library_versions`` (if absent), empty ``reward_form``/``seeds``/``timings``/``evaluation`` (if absent)
     and ``files``. The folder is built as a hidden temporary sibling, fsynced, verified with
-    :func:`load_artefact`, and only then swapped in; on any failure ``dest`` is untouched.
+    :func:`load_artefact`, and only then swapped in; on any failure ``dest`` is untouched. The new
+    manifest's hash is then pinned in ``artefact-pins.json`` beside ``dest`` (:mod:`policy_artefact.pins`).
     """
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -508,4 +517,6 @@ def write_artefact(
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return load_artefact(dest)
+    art = load_artefact(dest)
+    pin(dest.parent / PINS_FILE, {dest.name: art.version_hash})  # what we wrote is what we trust
+    return art

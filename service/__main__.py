@@ -80,6 +80,33 @@ def _revoke_key(args: argparse.Namespace, settings: Settings) -> int:
     return 0 if n else 1
 
 
+def _pin_artefacts(args: argparse.Namespace, settings: Settings) -> int:
+    """Pin (trust) artefact folders after review: their manifest hash goes into the pin file."""
+    from policy_artefact import ArtefactError, load_artefact
+    from policy_artefact.pins import PINS_FILE, pin
+
+    models = Path(args.models_dir) if args.models_dir else settings.models_dir
+    path = Path(args.pins) if args.pins else settings.artefact_pins or models / PINS_FILE
+    names = args.families or sorted(
+        p.name for p in models.iterdir() if p.is_dir() and (p / "manifest.json").is_file()
+    )
+    updates = {}
+    for name in names:
+        try:
+            art = load_artefact(models / name)
+        except ArtefactError as exc:
+            print(f"{name}: not pinned: {exc}", file=sys.stderr)
+            return 1
+        if art.family != name:
+            print(f"{name}: not pinned: the folder holds family {art.family!r}", file=sys.stderr)
+            return 1
+        updates[name] = art.version_hash
+        print(f"{name}: {art.artefact_version} manifest sha256 {art.version_hash}")
+    pin(path, updates)
+    print(f"pinned {len(updates)} artefact(s) in {path}")
+    return 0
+
+
 def _openapi(args: argparse.Namespace, settings: Settings) -> int:
     import yaml
 
@@ -115,6 +142,13 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("revoke-key", help="revoke an API key by its prefix or id")
     p.add_argument("key_prefix")
     p.set_defaults(func=_revoke_key)
+    p = sub.add_parser("pin-artefacts", help="trust artefact folders: pin their manifest hashes")
+    p.add_argument("families", nargs="*", help="folders to pin (default: every artefact folder)")
+    p.add_argument("--models-dir", default=None, help="default DCOPILOT_MODELS_DIR (models)")
+    p.add_argument(
+        "--pins", default=None, help="default DCOPILOT_ARTEFACT_PINS (<models>/artefact-pins.json)"
+    )
+    p.set_defaults(func=_pin_artefacts)
     p = sub.add_parser("openapi", help="print the OpenAPI document (YAML)")
     p.set_defaults(func=_openapi)
     p = sub.add_parser(

@@ -82,10 +82,16 @@ def _startup(app: FastAPI, settings: Settings) -> None:
     )
     sessions = make_session_factory(engine)
     metrics = ServiceMetrics(settings.max_zone_labels)
-    registry = ArtefactRegistry.from_dir(settings.models_dir)
+    registry = ArtefactRegistry.from_dir(
+        settings.models_dir, settings.artefact_pins, settings.artefact_verify == "pinned"
+    )
+    if settings.artefact_verify == "off":
+        log.warning("DCOPILOT_ARTEFACT_VERIFY=off: artefacts are served without authentication")
     for fam, art in registry.artefacts.items():
         metrics.artefacts.labels(fam, art.artefact_version, art.version_hash[:12]).set(1)
     metrics.artefact_errors.set(len(registry.errors))
+    for folder, reason in registry.reasons.items():
+        metrics.artefact_refused.labels(folder, reason).set(1)
     cache = PolicyCache(engine, sessions, registry, metrics, settings.policy_cache_ttl_s)
     restored = cache.warm()
     recorder = StepRecorder(engine, metrics, settings.step_flush_interval_s, settings.step_queue_max)

@@ -22,6 +22,14 @@ class Settings(BaseSettings):
         "sqlite:///dcopilot.db", description="SQLAlchemy URL (SQLite file or PostgreSQL)"
     )
     models_dir: Path = Field(Path("models"), description="folder with one artefact folder per family")
+    artefact_pins: Path | None = Field(
+        None,
+        description="pin file of trusted artefacts (family -> sha256 of manifest.json); default: "
+        "<models_dir>/artefact-pins.json. Keep it outside a writable models volume",
+    )
+    artefact_verify: Literal["pinned", "off"] = Field(
+        "pinned", description="serve only pinned artefacts ('off': development only, no authentication)"
+    )
     migrate_on_startup: bool = Field(True, description="run the Alembic migrations when the app starts")
     db_connect_timeout_s: float = Field(
         2.0, gt=0, description="database connect timeout (PostgreSQL connect_timeout, pool wait)"

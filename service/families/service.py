@@ -13,13 +13,20 @@ from service.families.repository import discover
 
 
 class ArtefactRegistry:
-    def __init__(self, artefacts: dict[str, Artefact], errors: dict[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        artefacts: dict[str, Artefact],
+        errors: dict[str, str] | None = None,
+        reasons: dict[str, str] | None = None,
+    ) -> None:
         self.artefacts = artefacts
-        self.errors = errors or {}
+        self.errors = errors or {}  # refused folder -> message
+        self.reasons = reasons or {}  # refused folder -> reason (service.families.repository.REFUSAL_REASONS)
 
     @classmethod
-    def from_dir(cls, models_dir: Path) -> ArtefactRegistry:
-        return cls(*discover(models_dir))
+    def from_dir(cls, models_dir: Path, pins: Path | None = None, verify: bool = True) -> ArtefactRegistry:
+        found = discover(models_dir, pins, verify)
+        return cls(found.artefacts, found.errors, found.reasons)
 
     def get(self, family: str) -> Artefact:
         art = self.artefacts.get(family)

@@ -29,6 +29,7 @@ from policy_artefact import (
     write_artefact,
 )
 from policy_artefact import artefact as artefact_mod
+from policy_artefact.pins import PINS_FILE
 
 
 def family_dict(name: str) -> dict:
@@ -284,13 +285,13 @@ def test_atomic_write_failure_keeps_old(tmp_path: Path, monkeypatch):
     assert load_artefact(tmp_path / "a").version_hash == old.version_hash
 
     # no temporary folders are left behind
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", PINS_FILE]  # no temporary leftovers
 
     # 4. a successful overwrite replaces the artefact completely
     new = make_test_artefact(tmp_path / "a", fam, 5)
     assert new.version_hash != old.version_hash
     assert load_artefact(tmp_path / "a").manifest["artefact_version"] == "test-5"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", PINS_FILE]  # no temporary leftovers
 
 
 def test_swap_fallback_without_renameat2(tmp_path: Path, monkeypatch):
@@ -299,4 +300,4 @@ def test_swap_fallback_without_renameat2(tmp_path: Path, monkeypatch):
     monkeypatch.setattr(artefact_mod, "_exchange", lambda a, b: False)
     new = make_test_artefact(tmp_path / "a", fam, 7)
     assert load_artefact(tmp_path / "a").version_hash == new.version_hash
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", PINS_FILE]  # no temporary leftovers
