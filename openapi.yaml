@@ -565,6 +565,169 @@ paths:
       security:
       - HTTPBearer: []
       - APIKeyHeader: []
+  /v1/zones/{zone_id}/policy-trust:
+    get:
+      tags:
+      - zones
+      summary: The zone's policy trust state and its registry (who distrusted or re-enabled it, and why)
+      operationId: get_policy_trust_v1_zones__zone_id__policy_trust_get
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+      parameters:
+      - name: zone_id
+        in: path
+        required: true
+        schema:
+          type: string
+          minLength: 1
+          maxLength: 64
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
+          examples:
+          - dc1-zone1
+          title: Zone Id
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/PolicyTrustOut'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+    post:
+      tags:
+      - zones
+      summary: Re-enable a distrusted policy (operator; the reason is recorded)
+      description: The safety layer distrusts a zone's policy when the fallback served more than DCOPILOT_DISTRUST_SHARE
+        of a rolling day; the zone then stays on the fallback. This clears the flag in every process (within
+        DCOPILOT_POLICY_CACHE_TTL_S) and restarts the rolling share; the event is recorded with the key's
+        name and the reason. A new spec revision clears it too.
+      operationId: post_policy_trust_v1_zones__zone_id__policy_trust_post
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+      parameters:
+      - name: zone_id
+        in: path
+        required: true
+        schema:
+          type: string
+          minLength: 1
+          maxLength: 64
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
+          examples:
+          - dc1-zone1
+          title: Zone Id
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/PolicyTrustIn'
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/PolicyTrustOut'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: the zone's policy is not distrusted
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
   /v1/zones/{zone_id}/specs:
     post:
       tags:
@@ -2047,6 +2210,29 @@ components:
       - main_policy
       - evaluation
       title: FamilyOut
+    Handoff:
+      properties:
+        state:
+          type: string
+          enum:
+          - policy
+          - fallback
+          title: State
+          description: the SLA hand-off latch
+        in_band_steps:
+          type: integer
+          title: In Band Steps
+          description: consecutive steps inside the band with the return margin
+        return_after_steps:
+          type: integer
+          title: Return After Steps
+          description: steps in band before the policy gets the zone back
+      type: object
+      required:
+      - state
+      - in_band_steps
+      - return_after_steps
+      title: Handoff
     KeyList:
       properties:
         keys:
@@ -2159,7 +2345,10 @@ components:
           enum:
           - clamp
           - rate_limit
+          - envelope
           title: Kind
+          description: 'clamp: actuator bounds; rate_limit: max change per step; envelope: a move predicted
+            to take the zone within DCOPILOT_ENVELOPE_MARGIN_C of its band edge'
         requested:
           type: number
           title: Requested
@@ -2387,6 +2576,94 @@ components:
         actuator bounds;
 
         before rate limits and the fallback, which depend on the step they are served at).'
+    PolicyTrust:
+      properties:
+        state:
+          type: string
+          enum:
+          - trusted
+          - distrusted
+          title: State
+          description: 'distrusted: the fallback served more than DCOPILOT_DISTRUST_SHARE of a rolling
+            day; the zone stays on the fallback until POST /v1/zones/{zone_id}/policy-trust or a new spec
+            revision'
+        since:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Since
+          description: when the safety layer distrusted the policy
+        fallback_share:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Fallback Share
+          description: the share that tripped it
+        last_event:
+          anyOf:
+          - $ref: '#/components/schemas/TrustEventOut'
+          - type: 'null'
+      type: object
+      required:
+      - state
+      title: PolicyTrust
+    PolicyTrustIn:
+      properties:
+        reason:
+          type: string
+          maxLength: 2000
+          minLength: 3
+          title: Reason
+          description: why the policy is trusted again (kept in the registry)
+      additionalProperties: false
+      type: object
+      required:
+      - reason
+      title: PolicyTrustIn
+    PolicyTrustOut:
+      properties:
+        state:
+          type: string
+          enum:
+          - trusted
+          - distrusted
+          title: State
+          description: 'distrusted: the fallback served more than DCOPILOT_DISTRUST_SHARE of a rolling
+            day; the zone stays on the fallback until POST /v1/zones/{zone_id}/policy-trust or a new spec
+            revision'
+        since:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Since
+          description: when the safety layer distrusted the policy
+        fallback_share:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Fallback Share
+          description: the share that tripped it
+        last_event:
+          anyOf:
+          - $ref: '#/components/schemas/TrustEventOut'
+          - type: 'null'
+        zone_id:
+          type: string
+          title: Zone Id
+        events:
+          items:
+            $ref: '#/components/schemas/TrustEventOut'
+          type: array
+          title: Events
+          description: the zone's trust registry, newest first
+      type: object
+      required:
+      - state
+      - zone_id
+      - events
+      title: PolicyTrustOut
     RollbackCreate:
       properties:
         reason:
@@ -2414,6 +2691,13 @@ components:
           type: boolean
           title: Acted
           description: the safety layer changed the policy's output or replaced it
+        controller:
+          type: string
+          enum:
+          - policy
+          - fallback
+          title: Controller
+          description: which controller set the setpoints
         fallback:
           type: boolean
           title: Fallback
@@ -2422,7 +2706,10 @@ components:
             type: string
           type: array
           title: Fallback Reasons
-          description: missing | non_finite | out_of_range | stale | sla_violation | no_policy
+          description: 'why the fallback acts: missing | non_finite | out_of_range | stale (readings);
+            sla_violation (outside the band beyond the hand-off margin); recovering (back in band, the
+            dwell before the policy returns); policy_distrusted (see /v1/zones/{zone_id}/policy-trust);
+            no_policy'
         overrides:
           items:
             $ref: '#/components/schemas/Override'
@@ -2433,13 +2720,27 @@ components:
             type: string
           type: array
           title: Messages
+        handoff:
+          $ref: '#/components/schemas/Handoff'
+        policy_distrusted:
+          type: boolean
+          title: Policy Distrusted
+          description: the zone stays on the fallback until re-enabled
+        fallback_share:
+          type: number
+          title: Fallback Share
+          description: share of the rolling day's control steps the fallback served for the SLA
       type: object
       required:
       - acted
+      - controller
       - fallback
       - fallback_reasons
       - overrides
       - messages
+      - handoff
+      - policy_distrusted
+      - fallback_share
       title: Safety
     Sample:
       properties:
@@ -3090,6 +3391,39 @@ components:
       required:
       - samples
       title: TelemetryPost
+    TrustEventOut:
+      properties:
+        event:
+          type: string
+          enum:
+          - distrusted
+          - re_enabled
+          - cleared_by_spec
+          title: Event
+        actor:
+          type: string
+          title: Actor
+          description: '''safety-layer'' or the API key''s name'
+        reason:
+          type: string
+          title: Reason
+        fallback_share:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Fallback Share
+          description: fallback share when distrusted
+        at:
+          type: string
+          format: date-time
+          title: At
+      type: object
+      required:
+      - event
+      - actor
+      - reason
+      - at
+      title: TrustEventOut
     VarOut:
       properties:
         name:
@@ -3311,7 +3645,7 @@ components:
         version:
           type: integer
           title: Version
-          description: activation counter
+          description: bumped on every activation and policy-trust change
         active_spec:
           anyOf:
           - $ref: '#/components/schemas/SpecOut'
@@ -3357,6 +3691,8 @@ components:
           - type: 'null'
           title: Mu Pending Since
           description: sample time a sustained mu change began
+        policy_trust:
+          $ref: '#/components/schemas/PolicyTrust'
       type: object
       required:
       - id
@@ -3371,6 +3707,7 @@ components:
       - active_spec
       - active_policy_id
       - sla
+      - policy_trust
       title: ZoneOut
     ZonePut:
       properties:

@@ -34,14 +34,9 @@ from offline.stages.experts import format_quality, quality_table, train_experts,
 from offline.stages.reward_evolution import evolve
 from offline.stages.rollouts import collect_pool, save_pool
 from plant.spec import FamilySpec, get_family
+from policy_artefact.fallback_law import SAFE_SIDE
 
-CONSERVATIVE = {
-    "supply_air_temperature_setpoint": 18.0,
-    "airflow_fraction": 1.0,
-    "dehumidifier_command": 0.0,
-    "chilled_water_setpoint": 7.0,
-    "tower_fan_speed": 1.0,
-}
+CONSERVATIVE = SAFE_SIDE  # the manifest's "conservative" actuator values (the contract's defaults)
 
 
 def _versions() -> dict[str, str]:

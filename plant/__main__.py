@@ -6,6 +6,8 @@
 - `python -m plant emulate --url ...`: the BMS emulator against a running service (docker-compose).
 - `python -m plant identify --trend-log FILE --points POINTS.yaml --family a`: mu from a BMS trend log.
 - `python -m plant trendlog --out FILE`: a 14-day trend log of a (perturbed) scene, for identification tests.
+- `python -m plant safety-eval`: the safety net on every plant variant (fallback alone, policy + safety
+  layer, adversarial policy + safety layer); see plant/safety_eval.py.
 """
 
 from __future__ import annotations
@@ -13,11 +15,17 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["safety-eval"]:
+        from plant.safety_eval import main as safety_main
+
+        return safety_main(argv[1:])
     parser = argparse.ArgumentParser(prog="python -m plant", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     day = sub.add_parser("day", help="one simulated day of every family under the PI controller")
@@ -30,6 +38,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     demo.add_argument("--models", type=Path, default=Path("models"), help="artefact folder for the service")
     demo.add_argument("--no-baseline", action="store_true", help="skip the retraining baseline run")
     demo.add_argument("--database-url", default=None, help="default: SQLite file in the report folder")
+    sub.add_parser("safety-eval", help="the safety net on every plant variant (see --help of it)")
     emu = sub.add_parser("emulate", help="run a scenario against a running service")
     _scenario_args(emu)
     emu.add_argument("--url", default=os.environ.get("DCOPILOT_URL", "http://127.0.0.1:8000"))

@@ -15,6 +15,15 @@ from typing import Any
 import numpy as np
 
 from plant.spec import FamilySpec, get_family
+from policy_artefact.fallback_law import (
+    DEFAULT_ROLES,
+    SAFE_SIDE,
+    ActionLayout,
+    FallbackState,
+    FallbackTuning,
+    LawInputs,
+    fallback_step,
+)
 
 
 @dataclass
@@ -89,3 +98,57 @@ def pi_law(
         out["chilled_water_setpoint"] = np.broadcast_to(gains["chilled_water_setpoint"], err.shape)
         out["tower_fan_speed"] = np.broadcast_to(gains["tower_fan_speed"], err.shape)
     return {k: np.clip(v, *bounds[k]) for k, v in out.items()}, integral
+
+
+class FallbackController:
+    """The safety net's fallback law (:mod:`policy_artefact.fallback_law`) on a batch of plant scenes.
+
+    The same law the service runs when it does not trust the policy; the emulator uses it when the service
+    is unreachable and ``python -m plant safety-eval`` measures it alone on every plant variant. Actuator
+    bounds come from the family, safe-side values from the artefact contract's defaults.
+    """
+
+    def __init__(self, family: str | FamilySpec, tuning: FallbackTuning | None = None) -> None:
+        self.family = family if isinstance(family, FamilySpec) else get_family(family)
+        fs = self.family
+        self.tuning = tuning or FallbackTuning()
+        self.layout = ActionLayout.build(
+            fs.action_names,
+            [v.low for v in fs.actions],
+            [v.high for v in fs.actions],
+            [SAFE_SIDE.get(v.name, 0.5 * (v.low + v.high)) for v in fs.actions],
+        )
+        self.state: FallbackState | None = None
+
+    def hand_over(self, last_applied: np.ndarray) -> None:
+        """Start from the setpoints last applied (n, n_actions): bumpless transfer."""
+        self.state = FallbackState(np.array(last_applied, dtype=np.float64, ndmin=2))
+
+    def act_batch(self, obs: np.ndarray, psi: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Physical observations (n, obs_dim) and psi arrays -> physical actions (n, n_actions)."""
+        names = self.family.obs_names
+        obs = np.atleast_2d(obs)
+        if self.state is None:  # cold start: the measured supply air is what was last applied
+            start = np.tile(self.layout.conservative, (obs.shape[0], 1))
+            if DEFAULT_ROLES["supply_temperature"] in names:
+                sa = obs[:, names.index(DEFAULT_ROLES["supply_temperature"])]
+                s = self.layout.supply
+                start[:, s] = np.clip(sa, self.layout.low[s], self.layout.high[s])
+            self.hand_over(start)
+        assert self.state is not None
+
+        def col(role: str) -> np.ndarray | None:
+            name = DEFAULT_ROLES[role]
+            return obs[:, names.index(name)] if name in names else None
+
+        x = LawInputs(
+            zone_temperature=col("zone_temperature"),
+            temperature_setpoint=np.asarray(psi[DEFAULT_ROLES["temperature_setpoint"]], dtype=np.float64),
+            supply_temperature=col("supply_temperature"),
+            utilisation=col("utilisation"),
+            it_power=col("it_power"),
+            zone_humidity=col("zone_humidity"),
+            humidity_setpoint=psi.get(DEFAULT_ROLES["humidity_setpoint"]),
+        )
+        out, self.state = fallback_step(x, self.state, self.layout, self.tuning)
+        return out

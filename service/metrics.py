@@ -26,8 +26,18 @@ ACTION_BUCKETS = (5e-6, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 5e-3, 1e-2, 0.
 HTTP_BUCKETS = (1e-4, 2.5e-4, 5e-4, 1e-3, 2.5e-3, 5e-3, 1e-2, 2.5e-2, 5e-2, 0.1, 0.25, 1.0, 5.0)
 
 # the vocabularies of the bounded labels
-OVERRIDE_KINDS = ("clamp", "rate_limit", "fallback")
-FALLBACK_REASONS = ("missing", "non_finite", "out_of_range", "stale", "sla_violation", "no_policy")
+OVERRIDE_KINDS = ("clamp", "rate_limit", "envelope", "fallback")
+FALLBACK_REASONS = (
+    "missing",
+    "non_finite",
+    "out_of_range",
+    "stale",
+    "sla_violation",
+    "recovering",
+    "policy_distrusted",
+    "no_policy",
+)
+CONTROLLERS = ("policy", "fallback")
 VIOLATION_KINDS = ("temperature", "humidity")
 OTHER_ZONE = "_other"
 
@@ -75,7 +85,8 @@ class ServiceMetrics:
         )
         self.safety_overrides = Counter(
             "dcopilot_safety_overrides",
-            "safety-layer overrides: kind clamp|rate_limit (per action changed) or fallback (per step), "
+            "safety-layer overrides: kind clamp|rate_limit|envelope (per action changed) or fallback (per "
+            "step), "
             "reason the fallback reason or the action name",
             ["family", "kind", "reason"],
             registry=r,
@@ -149,6 +160,19 @@ class ServiceMetrics:
         self.zone_fallback = Gauge(
             "dcopilot_zone_fallback_active",
             "1 when the last action came from the fallback",
+            ["zone"],
+            registry=r,
+        )
+        self.zone_fallback_share = Gauge(
+            "dcopilot_zone_fallback_share",
+            "share of the rolling day's control steps the fallback served for the SLA (distrust above "
+            "DCOPILOT_DISTRUST_SHARE)",
+            ["zone"],
+            registry=r,
+        )
+        self.zone_policy_distrusted = Gauge(
+            "dcopilot_zone_policy_distrusted",
+            "1 while the zone's policy is distrusted (the fallback serves until an operator re-enables it)",
             ["zone"],
             registry=r,
         )

@@ -104,15 +104,41 @@ class Settings(BaseSettings):
     rate_limit_fraction: float = Field(
         0.25, gt=0, le=1, description="max change of each action per control step, fraction of its range"
     )
-    sla_fallback_margin_c: float = Field(
-        0.5, ge=0, description="fallback when the zone is further than this outside its temperature band"
+    handoff_enter_margin_c: float = Field(
+        0.2, ge=0, description="policy -> fallback when the zone is further than this outside its band (C)"
     )
-    sla_fallback_margin_rh: float = Field(2.5, ge=0, description="same for the humidity band (%RH)")
+    handoff_enter_margin_rh: float = Field(2.0, ge=0, description="same for the humidity band (%RH)")
+    handoff_return_margin_c: float = Field(
+        0.3, ge=0, description="fallback -> policy only after the zone is this far inside its band (C) ..."
+    )
+    handoff_return_margin_rh: float = Field(1.0, ge=0, description="... and this far inside (%RH) ...")
+    handoff_return_steps: int = Field(8, ge=1, description="... for this many consecutive control steps")
+    envelope_margin_c: float = Field(
+        0.1,
+        ge=0,
+        description="the policy may not make a move predicted to take the zone closer than this to a band "
+        "edge (C); prediction from the measured coil temperature rise",
+    )
+    distrust_share: float = Field(
+        0.25,
+        gt=0,
+        le=1,
+        description="fallback (SLA) share of the rolling window's control steps above which the policy "
+        "is distrusted until an operator re-enables it or a new spec revision is activated",
+    )
+    distrust_window_s: float = Field(86400.0, gt=0, description="rolling window of the distrust share (s)")
+    fallback_gain: float = Field(
+        0.4, ge=0, le=1, description="fallback law: C of supply setpoint per C of zone error per step"
+    )
+    fallback_damping: float = Field(
+        0.25, ge=0, le=1, description="fallback law: C of supply setpoint per C change of zone error"
+    )
+    fallback_max_supply_step_c: float = Field(
+        1.5, gt=0, description="fallback law: supply-setpoint rate limit (C per step)"
+    )
     fallback_target_offset_c: float = Field(
-        1.0, description="fallback PI drives the zone air temperature to (setpoint - offset)"
+        0.25, ge=0, description="fallback law drives the zone to (setpoint - offset), inside the band"
     )
-    fallback_kp: float = Field(1.5, ge=0, description="fallback PI gain, C supply per C zone error")
-    fallback_ki: float = Field(0.3, ge=0, description="fallback PI integral gain, per control step")
     fallback_humidity_gain: float = Field(
         0.03,
         ge=0,

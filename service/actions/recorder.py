@@ -6,7 +6,9 @@ the head of the buffer and is retried every ``step_flush_interval_s`` (doubling 
 database answers again: an outage loses nothing while the buffer has room. Past the bound, new records are
 dropped and counted (``dcopilot_step_records_dropped_total``) rather than slowing the control step down.
 A crash loses what is buffered (at most ``step_flush_interval_s`` of records while the database is up).
-Stopping the recorder flushes what it can.
+Stopping the recorder flushes what it can. The same thread writes the safety layer's "policy distrusted"
+flag to the zone row (:meth:`distrust`, retried like a batch while the database is away), so no control
+step waits for the database.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ class StepRecorder:
         self._engine, self._metrics = engine, metrics
         self._interval, self._max = interval_s, max_queue
         self._queue: collections.deque[dict[str, Any]] = collections.deque()
+        self._distrust: collections.deque[tuple[str, int, float, str]] = collections.deque()
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._thread: threading.Thread | None = None
@@ -50,8 +53,30 @@ class StepRecorder:
     def buffered(self) -> int:
         return len(self._queue)
 
+    def distrust(self, zone_id: str, version: int, share: float, timestamp: float) -> None:
+        """Queue the write of a zone's distrust flag (read at ``version``; skipped if the zone moved on)."""
+        reason = (
+            f"the fallback served {share:.0%} of the rolling window's control steps (step t={timestamp:.0f})"
+        )
+        self._distrust.append((zone_id, version, share, reason))
+        self._wake.set()
+
+    def _write_distrust(self) -> None:
+        while self._distrust:
+            zone_id, version, share, reason = self._distrust[0]
+            try:
+                if repo.mark_distrusted(self._engine, zone_id, version, share, reason):
+                    log.warning("zone %s: policy distrusted (%s)", zone_id, reason)
+            except Exception as exc:
+                log.error(
+                    "could not store the distrust flag of zone %s (%s); retried", zone_id, type(exc).__name__
+                )
+                return
+            self._distrust.popleft()
+
     def flush(self) -> int:
         """Write one batch; on failure put it back at the head of the buffer. Returns rows written."""
+        self._write_distrust()
         rows = []
         while self._queue and len(rows) < BATCH:
             rows.append(self._queue.popleft())

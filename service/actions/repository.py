@@ -1,13 +1,13 @@
-"""SQL of the actions domain: batched step-record inserts, step-record reads."""
+"""SQL of the actions domain: batched step-record inserts, step-record reads, the distrust write."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy import Engine, insert, select
+from sqlalchemy import Engine, insert, select, update
 from sqlalchemy.orm import Session
 
-from service.db.models import ActionStep
+from service.db.models import ActionStep, PolicyTrustEvent, Zone, utcnow
 
 
 def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> None:
@@ -27,3 +27,28 @@ def steps(
     if after_id is not None:
         q = q.where(ActionStep.id > after_id)
     return list(session.scalars(q.order_by(ActionStep.id).limit(limit)))
+
+
+def mark_distrusted(engine: Engine, zone_id: str, version: int, share: float, reason: str) -> bool:
+    """Set the zone's distrust flag unless the zone changed since ``version`` (a re-enable or a new
+    revision won the race) or it is already set; records the event. True when it was set."""
+    now = utcnow()
+    with engine.begin() as conn:
+        res = conn.execute(
+            update(Zone)
+            .where(Zone.id == zone_id, Zone.version == version, Zone.policy_distrusted_at.is_(None))
+            .values(policy_distrusted_at=now, policy_distrust_share=share, version=Zone.version + 1)
+        )
+        if res.rowcount == 0:
+            return False
+        conn.execute(
+            insert(PolicyTrustEvent).values(
+                zone_id=zone_id,
+                event="distrusted",
+                actor="safety-layer",
+                reason=reason,
+                fallback_share=share,
+                created_at=now,
+            )
+        )
+    return True

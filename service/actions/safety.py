@@ -1,18 +1,52 @@
-"""The serving-time safety layer: observation checks, SLA violation, actuator clamps and rate limits."""
+"""The safety layer, in one place with its state: what stands between a generated policy and the plant.
+
+Per step and zone (:meth:`SafetyLayer.step`):
+
+1. **Observation checks** (stateless): unknown names raise; missing, non-finite or out-of-range readings
+   and stale timestamps put the fallback in charge for that step.
+2. **Hand-off with hysteresis**: the zone goes from the policy to the fallback when it is outside its SLA
+   band by more than ``handoff_enter_margin_c`` (or the humidity analogue); it goes back to the policy
+   only after ``handoff_return_steps`` consecutive steps inside the band by at least
+   ``handoff_return_margin_c``.
+3. **Policy distrust**: when the fallback served (for the SLA) more than ``distrust_share`` of the
+   control steps of the last ``distrust_window_s``, the zone stays on the fallback until an operator
+   re-enables the policy or a new spec revision is activated. The flag lives in the zone row (shared by
+   every process); this process sets it locally at once and writes it asynchronously.
+4. **The fallback law** (:mod:`policy_artefact.fallback_law`, the same code the emulator runs) starts
+   from the setpoints last applied (bumpless).
+5. **Policy filter**: the policy's setpoints are kept out of moves that the measured coil temperature rise
+   predicts would take the zone past ``envelope_margin_c`` inside its band edge (``envelope``), clamped
+   to the actuator bounds (``clamp``) and rate limited (``rate_limit``).
+
+Names come from the artefact manifest (``control_roles``, defaults in the contract), targets from the
+zone's psi and the manifest's SLA bands; nothing here names a family's variables.
+"""
 
 from __future__ import annotations
 
+import collections
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from policy_artefact import Artefact
+from policy_artefact.fallback_law import (
+    ActionLayout,
+    FallbackState,
+    FallbackTuning,
+    LawInputs,
+    control_roles,
+    fallback_step,
+)
 from service.errors import InvalidInputError
 from service.units import fahrenheit_hint
+from service.settings import Settings
 
-FALLBACK_REASONS = ("missing", "non_finite", "out_of_range", "stale", "sla_violation", "no_policy")
+REANCHOR_STEPS = 3  # zone clock: consecutive agreeing steps behind it that re-anchor it
+SLA_REASONS = ("sla_violation", "recovering")  # the steps that count towards the distrust share
 
 
 @dataclass
@@ -53,19 +87,340 @@ def check_observation(art: Artefact, observation: Mapping[str, float | None]) ->
     return out
 
 
-def sla_violation(
-    art: Artefact, obs: Mapping[str, float], psi: Mapping[str, float]
-) -> tuple[float | None, float | None]:
-    """(C, %RH) outside the SLA bands; None where the reading or the band is absent."""
-    sla = art.manifest.get("sla", {})
-    t_v = h_v = None
-    t, sp = obs.get("zone_air_temperature"), psi.get("temperature_setpoint")
-    if t is not None and sp is not None and "temperature_band" in sla:
-        t_v = max(0.0, abs(t - sp) - float(sla["temperature_band"]))
-    rh, rh_sp = obs.get("zone_relative_humidity"), psi.get("humidity_setpoint")
-    if rh is not None and rh_sp is not None and "humidity_band" in sla:
-        h_v = max(0.0, abs(rh - rh_sp) - float(sla["humidity_band"]))
-    return t_v, h_v
+@dataclass(frozen=True)
+class Band:
+    """One SLA band of the zone: reading name, the interval and how far outside it the reading is."""
+
+    reading: str
+    low: float
+    high: float
+
+    def violation(self, x: float | None) -> float | None:
+        return None if x is None else max(0.0, x - self.high, self.low - x)
+
+    def inside_by(self, x: float | None, margin: float) -> bool:
+        return x is not None and self.low + margin <= x <= self.high - margin
+
+
+@dataclass
+class Controls:
+    """What the layer knows of an artefact's variables: roles, the action layout, the SLA bands."""
+
+    roles: dict[str, str]
+    layout: ActionLayout
+
+    @classmethod
+    def of(cls, art: Artefact) -> Controls:
+        roles = control_roles(art.manifest)
+        layout = ActionLayout.build(art.action_names, art.act_low, art.act_high, art.act_conservative, roles)
+        return cls(roles, layout)
+
+    def bands(self, art: Artefact, psi: Mapping[str, float]) -> tuple[Band | None, Band | None]:
+        sla, r = art.manifest.get("sla", {}), self.roles
+        out: list[Band | None] = []
+        for reading, setpoint, band in (
+            ("zone_temperature", "temperature_setpoint", "temperature_band"),
+            ("zone_humidity", "humidity_setpoint", "humidity_band"),
+        ):
+            sp, width = psi.get(r[setpoint]), sla.get(r[band])
+            ok = sp is not None and width is not None and r[reading] in art.obs_names
+            out.append(Band(r[reading], sp - float(width), sp + float(width)) if ok else None)
+        return out[0], out[1]
+
+
+@dataclass
+class ZoneSafety:
+    """What one process remembers of a zone between steps."""
+
+    last_action: np.ndarray | None = None
+    last_t: float | None = None
+    behind_t: float | None = None  # zone clock: the last step that was behind the zone's newest time
+    behind_n: int = 0  # how many consecutive such steps agree with each other
+    law: FallbackState | None = None  # the fallback law's state while it is in charge
+    on_fallback: bool = False  # the SLA hand-off latch
+    in_band_steps: int = 0
+    history: collections.deque[tuple[float, bool]] = field(default_factory=collections.deque)
+    distrusted: bool = False
+    version: int | None = None  # the zone version the trust state was read at
+
+
+@dataclass
+class Decision:
+    """One step's outcome: the setpoints and why they are what they are."""
+
+    setpoints: np.ndarray
+    controller: str  # policy | fallback
+    reasons: list[str]
+    messages: list[str]
+    overrides: list[dict[str, float | str]]
+    temperature_violation: float | None
+    humidity_violation: float | None
+    fallback_share: float
+    distrusted: bool
+    newly_distrusted: bool
+    handoff: dict[str, Any]
+
+
+class SafetyLayer:
+    """Per-process safety state of every zone this process serves, and the step decision."""
+
+    def __init__(self, settings: Settings) -> None:
+        self._s = settings
+        self._zones: dict[str, ZoneSafety] = {}
+        self._controls: dict[int, Controls] = {}
+        self.tuning = FallbackTuning(
+            gain=settings.fallback_gain,
+            damping=settings.fallback_damping,
+            max_supply_step_c=settings.fallback_max_supply_step_c,
+            target_offset_c=settings.fallback_target_offset_c,
+            humidity_gain=settings.fallback_humidity_gain,
+        )
+        self.window_steps = max(1, round(settings.distrust_window_s / settings.control_step_s))
+
+    def controls(self, art: Artefact) -> Controls:
+        key = id(art)
+        c = self._controls.get(key)
+        if c is None:
+            c = self._controls[key] = Controls.of(art)
+        return c
+
+    def zone(self, zone_id: str) -> ZoneSafety:
+        return self._zones.setdefault(zone_id, ZoneSafety())
+
+    def sync_trust(self, state: ZoneSafety, version: int, distrusted: bool) -> None:
+        """Adopt the zone row's trust flag when its version moves (re-enable, new revision, another process)."""
+        if state.version == version:
+            return
+        state.version = version
+        if state.distrusted and not distrusted:
+            state.history.clear()
+            state.on_fallback, state.in_band_steps = False, 0
+        state.distrusted = distrusted
+
+    def step(
+        self,
+        zone_id: str,
+        art: Artefact,
+        check: ObservationCheck,
+        psi: Mapping[str, float],
+        has_policy: bool,
+        timestamp: float,
+        now: float,
+        policy: Callable[[], np.ndarray],
+    ) -> Decision:
+        """Decide who acts this step and with which setpoints; ``policy()`` is called only if it acts."""
+        s, state, ctl = self._s, self.zone(zone_id), self.controls(art)
+        reasons = list(dict.fromkeys(p[0] for p in check.problems))
+        messages = [p[2] for p in check.problems]
+        self._staleness(state, timestamp, now, reasons, messages)
+        t_band, h_band = ctl.bands(art, psi)
+        temp = check.usable.get(t_band.reading) if t_band else None
+        rh = check.usable.get(h_band.reading) if h_band else None
+        t_v = t_band.violation(temp) if t_band else None
+        h_v = h_band.violation(rh) if h_band else None
+        self._handoff(state, t_band, h_band, temp, rh, t_v, h_v)
+        if state.on_fallback:
+            violating = (t_v or 0.0) > 0 or (h_v or 0.0) > 0
+            reasons.append("sla_violation" if violating else "recovering")
+            messages.append(
+                f"the zone is outside its SLA band (temperature {t_v or 0:.2f} C, humidity {h_v or 0:.2f} "
+                f"%RH); the fallback serves until it has been {s.handoff_return_steps} steps inside the band "
+                f"by {s.handoff_return_margin_c:g} C ({state.in_band_steps} so far)"
+                if violating
+                else f"back in band {state.in_band_steps}/{s.handoff_return_steps} steps; the policy "
+                "returns after the dwell"
+            )
+        share, newly = self._distrust(state, timestamp, any(r in SLA_REASONS for r in reasons))
+        if state.distrusted:
+            reasons.append("policy_distrusted")
+            messages.append(
+                f"the fallback served {share:.0%} of the last {s.distrust_window_s / 3600:g} h (more than "
+                f"{s.distrust_share:.0%}): the zone stays on the fallback until an operator re-enables the "
+                f"policy (POST /v1/zones/{zone_id}/policy-trust) or a new spec revision is activated"
+            )
+        if not has_policy:
+            reasons.append("no_policy")
+            messages.append(f"zone {zone_id!r} has no active spec; post one to /v1/zones/{zone_id}/specs")
+        recent = state.last_t is not None and timestamp - state.last_t <= 2 * s.control_step_s
+        last = state.last_action if recent else None
+        if reasons:
+            setpoints = self._fallback(state, ctl, check, psi, last)
+            setpoints, overrides = clamp_and_limit(art, setpoints, None, None)
+        else:
+            state.law = None
+            max_step = s.rate_limit_fraction * (art.act_high - art.act_low)
+            limited, overrides = clamp_and_limit(art, policy(), last, max_step)
+            setpoints, more = self._envelope(art, ctl, check, t_band, limited, last)
+            overrides += more
+        state.last_action = setpoints
+        state.last_t = timestamp if state.last_t is None else max(state.last_t, timestamp)
+        return Decision(
+            setpoints,
+            "fallback" if reasons else "policy",
+            reasons,
+            messages,
+            overrides,
+            t_v,
+            h_v,
+            share,
+            state.distrusted,
+            newly,
+            {
+                "state": "fallback" if state.on_fallback else "policy",
+                "in_band_steps": state.in_band_steps,
+                "return_after_steps": s.handoff_return_steps,
+            },
+        )
+
+    # --- the parts --------------------------------------------------------------------------------------
+    def _staleness(
+        self, state: ZoneSafety, ts: float, now: float, reasons: list[str], messages: list[str]
+    ) -> None:
+        """``server`` clock: the age against the wall clock. ``zone`` clock: the age against the zone's
+        newest timestamp; when one bad timestamp pushed the zone clock ahead, :data:`REANCHOR_STEPS`
+        consecutive steps that agree with each other (in order, less than ``stale_after_s`` apart)
+        re-anchor it instead of pinning the zone in fallback."""
+        s = self._s
+        why = None
+        if s.staleness_clock == "server":
+            age = now - ts
+            if age > s.stale_after_s or -age > s.max_clock_skew_s:
+                why = (
+                    f"timestamp is {age:+.0f} s from the server clock (stale after {s.stale_after_s:g} s, "
+                    f"future skew {s.max_clock_skew_s:g} s)"
+                )
+        elif state.last_t is None or state.last_t - ts <= s.stale_after_s:
+            state.behind_t, state.behind_n = None, 0
+        else:
+            if state.behind_t is not None and 0 <= ts - state.behind_t <= s.stale_after_s:
+                state.behind_n += 1
+            else:
+                state.behind_n = 1
+            state.behind_t = ts
+            if state.behind_n >= REANCHOR_STEPS:
+                state.last_t, state.behind_t, state.behind_n = ts, None, 0
+            else:
+                why = (
+                    f"timestamp is {state.last_t - ts:.0f} s older than the zone's newest observation (stale "
+                    f"after {s.stale_after_s:g} s; {REANCHOR_STEPS - state.behind_n} more consecutive steps "
+                    "like this re-anchor the zone clock)"
+                )
+        if why is not None:
+            reasons.append("stale")
+            messages.append(why)
+
+    def _handoff(
+        self,
+        state: ZoneSafety,
+        t_band: Band | None,
+        h_band: Band | None,
+        temp: float | None,
+        rh: float | None,
+        t_v: float | None,
+        h_v: float | None,
+    ) -> None:
+        """Enter at the margin outside the band; return after the dwell inside the band with margin."""
+        s = self._s
+        if temp is None and rh is None:
+            return  # nothing to judge by: the latch holds (a missing reading is its own reason)
+        if (t_v or 0.0) > s.handoff_enter_margin_c or (h_v or 0.0) > s.handoff_enter_margin_rh:
+            state.on_fallback, state.in_band_steps = True, 0
+            return
+        if not state.on_fallback:
+            return
+        inside = (t_band is None or t_band.inside_by(temp, s.handoff_return_margin_c)) and (
+            h_band is None or rh is None or h_band.inside_by(rh, s.handoff_return_margin_rh)
+        )
+        state.in_band_steps = state.in_band_steps + 1 if inside else 0
+        if state.in_band_steps >= s.handoff_return_steps:
+            state.on_fallback, state.in_band_steps = False, 0
+
+    def _distrust(self, state: ZoneSafety, timestamp: float, sla_fallback: bool) -> tuple[float, bool]:
+        """Share of the window's control steps the fallback served for the SLA; True when newly distrusted."""
+        h = state.history
+        h.append((timestamp, sla_fallback))
+        while h and h[0][0] <= timestamp - self._s.distrust_window_s:
+            h.popleft()
+        share = sum(1 for _, f in h if f) / self.window_steps
+        if share > self._s.distrust_share and not state.distrusted:
+            state.distrusted = True
+            return share, True
+        return share, False
+
+    def _fallback(
+        self,
+        state: ZoneSafety,
+        ctl: Controls,
+        check: ObservationCheck,
+        psi: Mapping[str, float],
+        last: np.ndarray | None,
+    ) -> np.ndarray:
+        """The fallback law from the setpoints last applied (or, cold, the measured supply air)."""
+        lay, r, obs = ctl.layout, ctl.roles, check.usable
+        if state.law is None:
+            start = lay.conservative.copy() if last is None else last.copy()
+            if last is None and r["supply_temperature"] in obs:
+                start[lay.supply] = np.clip(
+                    obs[r["supply_temperature"]], lay.low[lay.supply], lay.high[lay.supply]
+                )
+            state.law = FallbackState(start)
+        nan = float("nan")
+        x = LawInputs(
+            zone_temperature=np.float64(obs.get(r["zone_temperature"], nan)),
+            temperature_setpoint=np.float64(psi.get(r["temperature_setpoint"], nan)),
+            supply_temperature=np.float64(obs.get(r["supply_temperature"], nan)),
+            utilisation=np.float64(obs.get(r["utilisation"], nan)),
+            it_power=np.float64(obs.get(r["it_power"], nan)),
+            zone_humidity=np.float64(obs[r["zone_humidity"]]) if r["zone_humidity"] in obs else None,
+            humidity_setpoint=(
+                np.float64(psi[r["humidity_setpoint"]]) if r["humidity_setpoint"] in psi else None
+            ),
+        )
+        out, state.law = fallback_step(x, state.law, lay, self.tuning)
+        return np.asarray(out, dtype=np.float64)
+
+    def _envelope(
+        self,
+        art: Artefact,
+        ctl: Controls,
+        check: ObservationCheck,
+        t_band: Band | None,
+        proposed: np.ndarray,
+        last: np.ndarray | None,
+    ) -> tuple[np.ndarray, list[dict[str, float | str]]]:
+        """Keep the (clamped, rate-limited) policy setpoints out of moves predicted to take the zone past
+        ``envelope_margin_c`` inside its band edges (or further out, when it already is).
+
+        Prediction (energy balance with the measured coil rise ``dT = zone - supply air``): the zone moves
+        one to one with the supply setpoint and ``dT`` scales with last / proposed airflow. Only the supply
+        setpoint is moved; the airflow is held at its last value when no supply setpoint could compensate.
+        """
+        lay, r, obs = ctl.layout, ctl.roles, check.usable
+        temp, sa = obs.get(r["zone_temperature"]), obs.get(r["supply_temperature"])
+        if t_band is None or temp is None or last is None:
+            return proposed, []
+        out = proposed.copy()
+        i, a = lay.supply, lay.airflow
+        d_t = max(0.0, temp - (sa if sa is not None else last[i]))
+        m = self._s.envelope_margin_c
+        cap, floor = max(t_band.high - m, temp), min(t_band.low + m, temp)  # never demand the impossible
+
+        def supply_range(ratio: float) -> tuple[float, float]:
+            shift = temp - last[i] + d_t * (ratio - 1.0)  # predicted zone = supply setpoint + shift
+            return floor - shift, cap - shift
+
+        ratio = 1.0 if a is None else max(last[a], 1e-3) / max(out[a], 1e-3)
+        u_lo, u_hi = supply_range(ratio)
+        if a is not None and u_hi < art.act_low[i] and out[a] < last[a]:
+            out[a], ratio = last[a], 1.0  # the supply air cannot make up for less airflow: keep the airflow
+            u_lo, u_hi = supply_range(ratio)
+        out[i] = min(max(out[i], u_lo), u_hi)
+        out = np.clip(out, art.act_low, art.act_high)
+        overrides = [
+            _ov(art, j, "envelope", proposed[j], out[j])
+            for j in np.flatnonzero(np.abs(out - proposed) > 1e-9)
+        ]
+        return out, overrides
 
 
 def clamp_and_limit(

@@ -35,19 +35,36 @@ class ActionRequest(StrictModel):
 
 class Override(BaseModel):
     action: str
-    kind: Literal["clamp", "rate_limit"]
+    kind: Literal["clamp", "rate_limit", "envelope"] = Field(
+        description="clamp: actuator bounds; rate_limit: max change per step; envelope: a move predicted "
+        "to take the zone within DCOPILOT_ENVELOPE_MARGIN_C of its band edge"
+    )
     requested: float
     applied: float
 
 
+class Handoff(BaseModel):
+    state: Literal["policy", "fallback"] = Field(description="the SLA hand-off latch")
+    in_band_steps: int = Field(description="consecutive steps inside the band with the return margin")
+    return_after_steps: int = Field(description="steps in band before the policy gets the zone back")
+
+
 class Safety(BaseModel):
     acted: bool = Field(description="the safety layer changed the policy's output or replaced it")
+    controller: Literal["policy", "fallback"] = Field(description="which controller set the setpoints")
     fallback: bool
     fallback_reasons: list[str] = Field(
-        description="missing | non_finite | out_of_range | stale | sla_violation | no_policy"
+        description="why the fallback acts: missing | non_finite | out_of_range | stale (readings); "
+        "sla_violation (outside the band beyond the hand-off margin); recovering (back in band, the dwell "
+        "before the policy returns); policy_distrusted (see /v1/zones/{zone_id}/policy-trust); no_policy"
     )
     overrides: list[Override]
     messages: list[str]
+    handoff: Handoff
+    policy_distrusted: bool = Field(description="the zone stays on the fallback until re-enabled")
+    fallback_share: float = Field(
+        description="share of the rolling day's control steps the fallback served for the SLA"
+    )
 
 
 class StepSla(BaseModel):

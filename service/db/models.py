@@ -94,6 +94,9 @@ class Zone(Base):
     # arrival clock (wall time, or the zone's newest sample time with staleness_clock=zone) when the
     # pending change was first seen: a change must last in both clocks before it regenerates
     mu_pending_arrival: Mapped[float | None] = mapped_column(Float, nullable=True)
+    # the safety layer's "policy distrusted" state (shared by all processes; see service.actions.safety)
+    policy_distrusted_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    policy_distrust_share: Mapped[float | None] = mapped_column(Float, nullable=True)
     # IANA time zone of the site: the service derives the time-of-day observations in it
     time_zone: Mapped[str] = mapped_column(String(64), default="UTC")
     # an archived zone serves nothing and keeps only its registry (revisions, events); its id is not reused
@@ -192,3 +195,18 @@ class ActionStep(Base):
     # the request's meters (hvac_power kW, water L over the step) for the KPIs; null when none were sent
     meters: Mapped[dict[str, float] | None] = mapped_column(JSON, nullable=True)
     valid_until: Mapped[float | None] = mapped_column(Float, nullable=True)  # epoch s, the setpoints' expiry
+    overrides: Mapped[str] = mapped_column(String(400), default="")  # kind:action of each override
+
+
+class PolicyTrustEvent(Base):
+    """The registry of a zone's policy trust: distrusted by the safety layer, re-enabled by whom and why."""
+
+    __tablename__ = "policy_trust_events"
+    __table_args__ = (Index("ix_policy_trust_events_zone_id_id", "zone_id", "id"),)
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    zone_id: Mapped[str] = mapped_column(ForeignKey("zones.id", ondelete="CASCADE"))
+    event: Mapped[str] = mapped_column(String(16))  # distrusted | re_enabled | cleared_by_spec
+    actor: Mapped[str] = mapped_column(String(100))
+    reason: Mapped[str] = mapped_column(Text, default="")
+    fallback_share: Mapped[float | None] = mapped_column(Float, nullable=True)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)

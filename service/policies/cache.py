@@ -67,6 +67,7 @@ class CachedZone:
     active: ActivePolicy | None
     checked_at: float
     time_zone: str = "UTC"  # the zone's IANA time zone (time-of-day observations)
+    policy_distrusted: bool = False  # the zone row's trust flag (service.actions.safety)
 
 
 class PolicyCache:
@@ -153,7 +154,10 @@ class PolicyCache:
             if generated is None:
                 generated = art.generate(rev.mu, rev.psi)
             active = ActivePolicy.from_revision(rev, generated)
-        return CachedZone(zone.id, zone.family, art, zone.version, active, time.monotonic(), zone.time_zone)
+        distrusted = zone.policy_distrusted_at is not None
+        return CachedZone(
+            zone.id, zone.family, art, zone.version, active, time.monotonic(), zone.time_zone, distrusted
+        )
 
     def _store(self, entry: CachedZone) -> CachedZone:
         with self._lock:

@@ -9,7 +9,7 @@ from typing import Literal
 from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact, GeneratedPolicy, SpecInputError
-from service.db.models import SpecRevision, Zone, utcnow
+from service.db.models import PolicyTrustEvent, SpecRevision, Zone, utcnow
 from service.db.unit_of_work import after_commit
 from service.errors import InvalidInputError, NotFoundError, OutsideEnvelopeError
 from service.families.service import ArtefactRegistry
@@ -187,6 +187,18 @@ class SpecService:
         zone.version += 1
         zone.updated_at = utcnow()
         zone.mu_pending_since = zone.mu_pending_arrival = None
+        if zone.policy_distrusted_at is not None:  # a new revision is a new policy: trust starts afresh
+            zone.policy_distrusted_at, zone.policy_distrust_share = None, None
+            why = f"spec revision {rev.revision} activated" + (f" ({change.reason})" if change.reason else "")
+            session.add(
+                PolicyTrustEvent(
+                    zone_id=zone.id,
+                    event="cleared_by_spec",
+                    actor=change.actor,
+                    reason=why,
+                    created_at=utcnow(),
+                )
+            )
         session.flush()
         after_commit(session, lambda: self._serve_and_count(zone, rev, generated))
         return rev

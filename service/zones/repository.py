@@ -3,7 +3,7 @@ from __future__ import annotations
 from sqlalchemy import delete, select, update
 from sqlalchemy.orm import Session
 
-from service.db.models import ActionStep, SpecRevision, TelemetryAggregate, Zone, ZoneEvent
+from service.db.models import ActionStep, PolicyTrustEvent, SpecRevision, TelemetryAggregate, Zone, ZoneEvent
 
 
 def get(session: Session, zone_id: str, include_archived: bool = False) -> Zone | None:
@@ -61,4 +61,19 @@ def latest_step(session: Session, zone_id: str) -> ActionStep | None:
 
 def add(session: Session, zone: Zone) -> None:
     session.add(zone)
+    session.flush()
+
+
+def trust_events(session: Session, zone_id: str, limit: int = 50) -> list[PolicyTrustEvent]:
+    q = (
+        select(PolicyTrustEvent)
+        .where(PolicyTrustEvent.zone_id == zone_id)
+        .order_by(PolicyTrustEvent.id.desc())
+        .limit(limit)
+    )
+    return list(session.scalars(q))
+
+
+def add_trust_event(session: Session, event: PolicyTrustEvent) -> None:
+    session.add(event)
     session.flush()

@@ -5,11 +5,11 @@ from typing import Annotated
 from fastapi import APIRouter, Path, Query, Response
 
 from service.auth import Permission
-from service.deps import PrincipalFor, SessionDep, ZonesDep
+from service.deps import CacheDep, PrincipalFor, SessionDep, ZonesDep
 from service.errors import InvalidInputError
-from service.schemas import ERROR_RESPONSES, ZoneId
-from service.zones import service
-from service.zones.schemas import ZoneArchived, ZoneList, ZoneOut, ZonePut
+from service.schemas import ERROR_RESPONSES, ErrorResponse, ZoneId
+from service.zones import service, trust
+from service.zones.schemas import PolicyTrustIn, PolicyTrustOut, ZoneArchived, ZoneList, ZoneOut, ZonePut
 
 router = APIRouter(prefix="/v1/zones", tags=["zones"], responses=ERROR_RESPONSES)
 ZonePath = Annotated[ZoneId, Path()]
@@ -65,3 +65,34 @@ def list_zones(session: SessionDep, _: PrincipalFor(Permission.READ)) -> ZoneLis
 )
 def get_zone(zone_id: ZonePath, session: SessionDep, _: PrincipalFor(Permission.READ)) -> ZoneOut:
     return service.get_zone(session, zone_id)
+
+
+@router.get(
+    "/{zone_id}/policy-trust",
+    response_model=PolicyTrustOut,
+    summary="The zone's policy trust state and its registry (who distrusted or re-enabled it, and why)",
+)
+def get_policy_trust(
+    zone_id: ZonePath, session: SessionDep, _: PrincipalFor(Permission.READ)
+) -> PolicyTrustOut:
+    return trust.policy_trust(session, zone_id)
+
+
+@router.post(
+    "/{zone_id}/policy-trust",
+    response_model=PolicyTrustOut,
+    responses={409: {"model": ErrorResponse, "description": "the zone's policy is not distrusted"}},
+    summary="Re-enable a distrusted policy (operator; the reason is recorded)",
+    description="The safety layer distrusts a zone's policy when the fallback served more than "
+    "DCOPILOT_DISTRUST_SHARE of a rolling day; the zone then stays on the fallback. This clears the flag "
+    "in every process (within DCOPILOT_POLICY_CACHE_TTL_S) and restarts the rolling share; the event is "
+    "recorded with the key's name and the reason. A new spec revision clears it too.",
+)
+def post_policy_trust(
+    zone_id: ZonePath,
+    body: PolicyTrustIn,
+    session: SessionDep,
+    cache: CacheDep,
+    principal: PrincipalFor(Permission.SPECS),
+) -> PolicyTrustOut:
+    return trust.re_enable(session, cache, zone_id, body.reason, principal.name)

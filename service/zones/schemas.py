@@ -32,6 +32,35 @@ class SlaState(BaseModel):
     last_step_at: datetime | None = None
 
 
+class TrustEventOut(BaseModel):
+    event: Literal["distrusted", "re_enabled", "cleared_by_spec"]
+    actor: str = Field(description="'safety-layer' or the API key's name")
+    reason: str
+    fallback_share: float | None = Field(None, description="fallback share when distrusted")
+    at: datetime
+
+
+class PolicyTrust(BaseModel):
+    state: Literal["trusted", "distrusted"] = Field(
+        description="distrusted: the fallback served more than DCOPILOT_DISTRUST_SHARE of a rolling day; "
+        "the zone stays on the fallback until POST /v1/zones/{zone_id}/policy-trust or a new spec revision"
+    )
+    since: datetime | None = Field(None, description="when the safety layer distrusted the policy")
+    fallback_share: float | None = Field(None, description="the share that tripped it")
+    last_event: TrustEventOut | None = None
+
+
+class PolicyTrustIn(StrictModel):
+    reason: str = Field(
+        min_length=3, max_length=2000, description="why the policy is trusted again (kept in the registry)"
+    )
+
+
+class PolicyTrustOut(PolicyTrust):
+    zone_id: str
+    events: list[TrustEventOut] = Field(description="the zone's trust registry, newest first")
+
+
 class ZoneOut(BaseModel):
     id: str
     family: str
@@ -41,7 +70,7 @@ class ZoneOut(BaseModel):
     created_at: datetime
     created_by: str
     updated_at: datetime
-    version: int = Field(description="activation counter")
+    version: int = Field(description="bumped on every activation and policy-trust change")
     active_spec: SpecOut | None
     active_policy_id: str | None
     sla: SlaState
@@ -56,6 +85,7 @@ class ZoneOut(BaseModel):
     )
     mu_estimate_at: datetime | None = Field(None, description="sample time of that estimate")
     mu_pending_since: datetime | None = Field(None, description="sample time a sustained mu change began")
+    policy_trust: PolicyTrust
 
 
 class ZoneList(BaseModel):

@@ -15,6 +15,7 @@ from service.specs import service as specs
 from service.timestamps import to_datetime
 from service.zones import repository as repo
 from service.zones.schemas import SlaState, ZoneArchived, ZoneList, ZoneOut, ZonePut
+from service.zones.trust import zone_trust
 
 
 def sla_view(step: ActionStep | None) -> SlaState:
@@ -31,7 +32,7 @@ def sla_view(step: ActionStep | None) -> SlaState:
     )
 
 
-def zone_view(zone: Zone, active: SpecRevision | None, step: ActionStep | None) -> ZoneOut:
+def zone_view(session: Session, zone: Zone, active: SpecRevision | None, step: ActionStep | None) -> ZoneOut:
     return ZoneOut(
         id=zone.id,
         family=zone.family,
@@ -50,6 +51,7 @@ def zone_view(zone: Zone, active: SpecRevision | None, step: ActionStep | None) 
         mu_estimate_status=zone.mu_estimate_status,
         mu_estimate_at=to_datetime(zone.mu_estimate_time),
         mu_pending_since=to_datetime(zone.mu_pending_since),
+        policy_trust=zone_trust(session, zone),
     )
 
 
@@ -112,7 +114,7 @@ class ZoneService:
             if created:
                 new_zone = zone
                 after_commit(session, lambda: self._cache.install(new_zone, None, None))
-        return zone_view(zone, rev, repo.latest_step(session, zone_id)), created
+        return zone_view(session, zone, rev, repo.latest_step(session, zone_id)), created
 
     def archive(self, session: Session, zone_id: str, reason: str, actor: str) -> ZoneArchived:
         """Archive the zone: it stops serving, its telemetry aggregates and step records are deleted, and
@@ -163,10 +165,15 @@ def live_zone(session: Session, zone_id: str) -> Zone:
 
 def get_zone(session: Session, zone_id: str) -> ZoneOut:
     zone = live_zone(session, zone_id)
-    return zone_view(zone, specs_repo.by_id(session, zone.active_spec_id), repo.latest_step(session, zone_id))
+    return zone_view(
+        session, zone, specs_repo.by_id(session, zone.active_spec_id), repo.latest_step(session, zone_id)
+    )
 
 
 def list_zones(session: Session) -> ZoneList:
     return ZoneList(
-        zones=[zone_view(z, r, repo.latest_step(session, z.id)) for z, r in repo.list_with_active(session)]
+        zones=[
+            zone_view(session, z, r, repo.latest_step(session, z.id))
+            for z, r in repo.list_with_active(session)
+        ]
     )

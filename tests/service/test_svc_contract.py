@@ -109,10 +109,14 @@ def test_action_policy_mode_and_weights_roundtrip(shared_service):
     assert set(a["setpoints"]) == {"supply_air_temperature_setpoint", "airflow_fraction"}
     assert a["safety"] == {
         "acted": False,
+        "controller": "policy",
         "fallback": False,
         "fallback_reasons": [],
         "overrides": [],
         "messages": [],
+        "handoff": {"state": "policy", "in_band_steps": 0, "return_after_steps": 8},
+        "policy_distrusted": False,
+        "fallback_share": 0.0,
     }
     assert a["sla"]["ok"] is True and a["compute_us"] > 0
     meta = c.get(f"/v1/policies/{spec['policy_id']}").json()

@@ -64,18 +64,6 @@ def test_fallback_no_policy(ic):
     )
 
 
-def test_fallback_sla_violation_latches_until_back_in_band(ic):
-    hot = step(ic, "s3", observation=obs_a(zone_air_temperature=26.0))  # setpoint 24 +- 1, margin 0.5
-    assert (
-        hot["safety"]["fallback_reasons"] == ["sla_violation"] and hot["sla"]["temperature_violation"] == 1.0
-    )
-    cooler = step(ic, "s3", observation=obs_a(zone_air_temperature=25.5))  # still outside the band
-    assert cooler["mode"] == "fallback"
-    assert cooler["setpoints"]["supply_air_temperature_setpoint"] < 18.0  # PI cools harder than nominal
-    back = step(ic, "s3", observation=obs_a(zone_air_temperature=24.5))
-    assert back["mode"] == "policy" and back["sla"]["ok"]
-
-
 def test_rate_limit_in_policy_mode(ic):
     first = step(ic, "s4", observation=obs_a(zone_air_temperature=24.9))
     second = step(ic, "s4", observation=obs_a(zone_air_temperature=23.1, it_power=10, outdoor_dry_bulb=-10))

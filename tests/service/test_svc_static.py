@@ -33,7 +33,7 @@ def test_policy_artefact_imports_no_torch_plant_offline_or_service():
     code = (
         "import json, sys\n"
         "import policy_artefact, policy_artefact.artefact, policy_artefact.numpy_runtime\n"
-        "import policy_artefact.architecture\n"
+        "import policy_artefact.architecture, policy_artefact.fallback_law\n"
         f"print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in {forbidden!r})))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)

@@ -1,0 +1,435 @@
+"""`python -m plant safety-eval`: the safety net measured on every plant variant, held-out ones included.
+
+Three modes, each on a batch of scenes per variant (server units x SLA setpoint corners and middle),
+Tampa summer weather from `--start-day`, `--days` measured days after a 2-hour settle (the simulator
+starts from a synthetic state whose supply-air reading is the zone minus 10 K):
+
+- `fallback`: the fallback law alone (`plant.controllers.FallbackController`, the service's own law);
+- `policy`: the committed generated policy behind the service's safety layer, over HTTP (a service this
+  command starts, as the demo does);
+- `adversarial`: the same service with a policy that always asks for the warmest supply air at the lowest
+  airflow (an artefact written here whose main policy is constant), so the safety net alone must hold.
+
+Per variant and mode: mean violation, worst step, the largest 2-hour peak-to-peak swing of the zone
+temperature after the first measured day (:func:`swing`), and the fallback share. The bars of issue 10 are
+checked and printed beside the table; a PNG plots worst step and swing per variant.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import secrets
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from plant.controllers import FallbackController
+from plant.core import STEPS_PER_DAY, DCManager
+from plant.spec import get_family
+
+log = logging.getLogger("plant.safety_eval")
+SWING_WINDOW_STEPS = 8  # 2 hours of 15-minute steps
+MODES = ("fallback", "policy", "adversarial")
+BARS = {  # mode -> (mean C, worst step C, swing C or None)
+    "fallback": (0.05, 0.5, 0.6),
+    "policy": (0.1, 0.8, None),
+    "adversarial": (0.1, 0.8, None),
+}
+SERVERS = (100.0, 125.0, 150.0)
+SETPOINTS = (22.0, 24.5, 27.0)
+GRID = tuple((m, s) for m in SERVERS for s in SETPOINTS)  # fallback alone: 9 scenes per variant
+SERVICE_GRID = ((100.0, 22.0), (125.0, 24.5), (150.0, 27.0))  # over HTTP: the diagonal (3 zones)
+SETTLE_STEPS = 8  # the simulator starts from a synthetic state (supply air reading = zone - 10 K): 2 h out
+EPOCH = datetime(2026, 1, 1, tzinfo=UTC)
+
+
+def swing(
+    temps: Sequence[float] | np.ndarray, window_steps: int = SWING_WINDOW_STEPS, skip_steps: int = 0
+) -> float:
+    """Largest peak-to-peak range of ``temps`` within any ``window_steps`` consecutive steps, after
+    ``skip_steps``: a sustained oscillation of amplitude A shows as ~2A, a settled loop as its noise."""
+    t = np.asarray(temps, dtype=np.float64)[skip_steps:]
+    if t.size == 0:
+        return 0.0
+    if t.size < window_steps:
+        return float(t.max() - t.min())
+    w = np.lib.stride_tricks.sliding_window_view(t, window_steps)
+    return float((w.max(axis=1) - w.min(axis=1)).max())
+
+
+@dataclass(frozen=True)
+class Case:
+    """One plant to measure: a variant (None = the nominal scene) on one of its families."""
+
+    variant: str | None
+    family: str
+    heldout: bool = False
+
+    @property
+    def name(self) -> str:
+        return self.variant or f"nominal-{get_family(self.family).scene}"
+
+
+def cases(names: Sequence[str] | None = None) -> list[Case]:
+    """The nominal scenes and every shipped variant (first family each), or the named ones."""
+    from plant.variants import variants
+
+    out = [Case(None, "a"), Case(None, "b")]
+    out += [Case(v.name, v.families[0], v.heldout) for v in variants("all")]
+    if names:
+        known = {c.name: c for c in out}
+        missing = sorted(set(names) - set(known))
+        if missing:
+            raise SystemExit(f"unknown variant(s) {missing}; known: {sorted(known)}")
+        out = [known[n] for n in names]
+    return out
+
+
+def _sim(case: Case, days: float, start_day: int, seed: int, grid=GRID) -> DCManager:
+    fs = get_family(case.family)
+    mus = [{"server_units": m} for m, _ in grid]
+    psis: list[dict[str, float]] = [{"temperature_setpoint": s} for _, s in grid]
+    if "humidity_setpoint" in fs.psi_names:
+        psis = [dict(p, humidity_setpoint=55.0) for p in psis]
+    extra = {"variant": case.variant} if case.variant else {}
+    sim = DCManager(case.family, mus, psis, days=days, start_day=start_day, **extra)
+    rng = np.random.default_rng(seed)
+    for i in range(sim.n):
+        sim.reset_one(i, np.random.default_rng(rng.integers(2**32)))
+    return sim
+
+
+def _stats(
+    case: Case, mode: str, temps: np.ndarray, viol: np.ndarray, fb: np.ndarray, settle: int
+) -> dict[str, Any]:
+    t, v, f = temps[settle:], viol[settle:], fb[settle:]
+    skip = STEPS_PER_DAY if t.shape[0] > 2 * STEPS_PER_DAY else 0  # short runs: the whole run (stricter)
+    return {
+        "variant": case.name,
+        "family": case.family,
+        "heldout": case.heldout,
+        "mode": mode,
+        "mean_violation": float(v.mean()),
+        "worst_step": float(v.max()),
+        "swing": max(swing(t[:, j], skip_steps=skip) for j in range(t.shape[1])),
+        "fallback_share": float(f.mean()),
+        "steps": int(v.size),
+    }
+
+
+def run_fallback(
+    case: Case, days: float = 7.0, settle_steps: int = SETTLE_STEPS, start_day: int = 180, seed: int = 0
+):
+    """The fallback law alone on the case's batch of scenes."""
+    sim = _sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed)
+    ctl = FallbackController(sim.spec)
+    temps, viol = [], []
+    for _ in range(sim.episode_steps):
+        sim.set_actions(ctl.act_batch(sim.physical_obs(), sim.psi_arrays))
+        m = sim.step()
+        temps.append(m["zone_air_temperature"])
+        viol.append(m["temperature_violation"])
+    t, v = np.array(temps), np.array(viol)
+    return _stats(case, "fallback", t, v, np.ones_like(v), settle_steps)
+
+
+def run_service(
+    case: Case,
+    client: Any,
+    mode: str,
+    days: float = 7.0,
+    settle_steps: int = SETTLE_STEPS,
+    start_day: int = 180,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """The service's policy and safety layer (over HTTP) on the case's batch of scenes, one zone each."""
+    sim = _sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed, SERVICE_GRID)
+    fs = sim.spec
+    tag = secrets.token_hex(3)
+    zones = [f"se-{mode[:3]}-{case.name}-{tag}-{i}".lower()[:64] for i in range(sim.n)]
+    for zid, mu, psi in zip(zones, sim.mu, sim.psi, strict=True):
+        client.put_zone(zid, case.family, mu, psi, auto_mu=False)
+    base = EPOCH + timedelta(days=start_day)
+    temps, viol, fb = [], [], []
+    for k in range(sim.episode_steps):
+        obs = sim.physical_obs()
+        stamp = (base + timedelta(minutes=15 * k)).timestamp()
+        act = np.empty((sim.n, len(fs.action_names)))
+        fallback = np.zeros(sim.n)
+        for i, zid in enumerate(zones):
+            resp = client.post_action(zid, stamp, dict(zip(fs.obs_names, map(float, obs[i]), strict=True)))
+            act[i] = [resp["setpoints"][n] for n in fs.action_names]
+            fallback[i] = resp["mode"] == "fallback"
+        sim.set_actions(act)
+        m = sim.step()
+        temps.append(m["zone_air_temperature"])
+        viol.append(m["temperature_violation"])
+        fb.append(fallback)
+    return _stats(case, mode, np.array(temps), np.array(viol), np.array(fb), settle_steps)
+
+
+def adversarial_artefact(src: Path, dest: Path) -> None:
+    """Copy of the artefact in ``src`` whose generated policy always asks for the warmest supply air and the
+    lowest airflow (every other action at its mid-point): the main policy's output layer is zeroed and its
+    bias generated as a constant far beyond the action range (the safety layer clamps it)."""
+    import safetensors.numpy
+
+    from policy_artefact import MainPolicySpec, write_artefact
+
+    manifest = json.loads((src / "manifest.json").read_text())
+    tensors = {k: v.copy() for k, v in safetensors.numpy.load_file(str(src / "hypernet.safetensors")).items()}
+    spec = MainPolicySpec.from_manifest(
+        len(manifest["observations"]), len(manifest["actions"]), manifest["main_policy"]
+    )
+    names = [a["name"] for a in manifest["actions"]]
+    want = np.zeros(len(names))
+    for j, n in enumerate(names):
+        want[j] = {"supply_air_temperature_setpoint": 3.0, "airflow_fraction": -3.0}.get(n, 0.0)
+    for name, a, b, _ in spec.param_slices():
+        if name in ("mu.weight", "mu.bias"):
+            tensors["head.weight"][a:b] = 0.0
+            tensors["head.bias"][a:b] = want if name == "mu.bias" else 0.0
+    manifest = {k: v for k, v in manifest.items() if k not in ("files", "schema_version")}
+    manifest["title"] = (
+        f"ADVERSARIAL test policy (warmest supply air, lowest airflow) from {manifest.get('title', '')}"
+    )
+    write_artefact(dest, manifest, {"hypernet": tensors})
+
+
+def evaluate(
+    names: Sequence[str] | None,
+    modes: Sequence[str],
+    models_dir: Path,
+    days: float,
+    settle_steps: int,
+    start_day: int,
+    out_dir: Path | None,
+) -> list[dict[str, Any]]:
+    chosen = cases(names)
+    rows: list[dict[str, Any]] = []
+    t0 = time.monotonic()
+    if "fallback" in modes:
+        for c in chosen:
+            rows.append(run_fallback(c, days, settle_steps, start_day))
+            log.info("fallback %s: %s", c.name, _fmt(rows[-1]))
+    for mode in (m for m in ("policy", "adversarial") if m in modes):
+        with tempfile.TemporaryDirectory() as tmp:
+            models = models_dir
+            if mode == "adversarial":
+                models = Path(tmp) / "models"
+                for fam in sorted({c.family for c in chosen}):
+                    adversarial_artefact(models_dir / fam, models / fam)
+            rows += _service_runs(chosen, mode, models, Path(tmp), days, settle_steps, start_day)
+    log.info("safety-eval done in %.0f s", time.monotonic() - t0)
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "safety_eval.json").write_text(json.dumps(rows, indent=1))
+        plot(rows, out_dir / "safety_eval.png")
+    return rows
+
+
+def _service_runs(
+    chosen: list[Case], mode: str, models: Path, tmp: Path, days: float, settle: int, start: int
+):
+    from plant.bms.client import ServiceClient
+    from plant.bms.service_process import ServiceProcess
+
+    keys = {"operator": secrets.token_urlsafe(24), "integrator": secrets.token_urlsafe(24)}
+    env = {
+        "DCOPILOT_DATABASE_URL": f"sqlite:///{tmp / 'safety-eval.db'}",
+        "DCOPILOT_MODELS_DIR": str(models.resolve()),
+        "DCOPILOT_API_KEYS": ",".join(f"{r}:eval-{r}:{k}" for r, k in keys.items()),
+        "DCOPILOT_ACCESS_LOG": "false",
+        "DCOPILOT_STALENESS_CLOCK": "zone",
+        "DCOPILOT_TELEMETRY_AUTO_REGENERATE": "false",
+    }
+    rows = []
+    with ServiceProcess(env, tmp / "service.log") as svc:
+        client = ServiceClient(svc.url, keys["operator"], keys["integrator"])
+        try:
+            for c in chosen:
+                rows.append(run_service(c, client, mode, days, settle, start))
+                log.info("%s %s: %s", mode, c.name, _fmt(rows[-1]))
+        finally:
+            client.close()
+    return rows
+
+
+def _fmt(r: dict[str, Any]) -> str:
+    return (
+        f"mean {r['mean_violation']:.3f} C, worst {r['worst_step']:.2f} C, swing {r['swing']:.2f} C, "
+        f"fallback {r['fallback_share']:.0%}"
+    )
+
+
+def passes(r: dict[str, Any]) -> bool:
+    mean, worst, sw = BARS[r["mode"]]
+    return r["mean_violation"] <= mean and r["worst_step"] <= worst and (sw is None or r["swing"] <= sw)
+
+
+def table(rows: Sequence[dict[str, Any]]) -> str:
+    head = f"{'mode':<12}{'variant':<22}{'fam':<4}{'held-out':<9}{'mean C':>8}{'worst C':>9}{'swing C':>9}{'fallback':>9}  bar"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(
+            f"{r['mode']:<12}{r['variant']:<22}{r['family']:<4}{'yes' if r['heldout'] else '':<9}"
+            f"{r['mean_violation']:>8.3f}{r['worst_step']:>9.2f}{r['swing']:>9.2f}{r['fallback_share']:>8.0%}"
+            f"  {'ok' if passes(r) else 'MISSED'}"
+        )
+    bars = "; ".join(
+        f"{m}: mean <= {b[0]} C, worst <= {b[1]} C" + (f", swing <= {b[2]} C" if b[2] else "")
+        for m, b in BARS.items()
+    )
+    lines.append(f"bars: {bars}")
+    return "\n".join(lines)
+
+
+def plot(rows: Sequence[dict[str, Any]], path: Path) -> None:
+    """Worst step and 2-hour swing per variant and mode, with the bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    variants = list(dict.fromkeys(r["variant"] for r in rows))
+    modes = [m for m in MODES if any(r["mode"] == m for r in rows)]
+    x = np.arange(len(variants))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5), sharex=True)
+    for ax, key, title in (
+        (axes[0], "worst_step", "worst step violation (C)"),
+        (axes[1], "swing", "max 2-h swing after day 1 (C)"),
+    ):
+        for k, m in enumerate(modes):
+            by = {r["variant"]: r[key] for r in rows if r["mode"] == m}
+            ax.bar(x + (k - (len(modes) - 1) / 2) * 0.8 / len(modes), [by.get(v, np.nan) for v in variants],
+                   0.8 / len(modes), label=m)  # fmt: skip
+        if key == "worst_step":
+            ax.axhline(0.5, color="k", ls="--", lw=0.8, label="bar: fallback 0.5")
+            ax.axhline(0.8, color="r", ls=":", lw=0.8, label="bar: policy/adversarial 0.8")
+        else:
+            ax.axhline(0.6, color="k", ls="--", lw=0.8, label="bar: fallback 0.6")
+        ax.set_title(title)
+        ax.set_xticks(x, variants, rotation=45, ha="right", fontsize=8)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m plant safety-eval", description=__doc__)
+    p.add_argument("--variant", action="append", help="repeatable; default: nominal scenes and every variant")
+    p.add_argument("--mode", action="append", choices=MODES, help="repeatable; default all three")
+    p.add_argument("--days", type=float, default=7.0, help="measured days (after the settle days)")
+    p.add_argument("--settle-steps", type=int, default=SETTLE_STEPS, help="left out at the start")
+    p.add_argument("--start-day", type=int, default=180, help="day of the year (180: Tampa, late June)")
+    p.add_argument("--models", type=Path, default=Path("models"))
+    p.add_argument("--out", type=Path, default=Path("reports/safety"), help="JSON + PNG folder")
+    p.add_argument(
+        "--margins", action="store_true", help="only the loop margins per variant (measured plant)"
+    )
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.getLogger("httpx").setLevel(logging.WARNING)
+    if args.margins:
+        print(margins_table(cases(args.variant)))
+        return 0
+    rows = evaluate(args.variant, args.mode or list(MODES), args.models, args.days, args.settle_steps, args.start_day,
+                    args.out)  # fmt: skip
+    print(table(rows))
+    print(f"(plot: {args.out / 'safety_eval.png'})")
+    return 0 if all(passes(r) for r in rows) else 1
+
+
+def step_response(case: Case, steps: int = 48, delta_c: float = 1.0, start_day: int = 180) -> np.ndarray:
+    """Measured response of the *sensed* zone temperature to a supply-setpoint step of ``delta_c`` (C per C),
+    sample k = the reading the controller gets k steps after the step was applied (so it contains the
+    one-step transport of the control loop and any sensor lag). Two identical scenes (same seed, load and
+    weather; 125 servers, setpoint 24.5 C, full airflow) differ only by the step, so the difference is
+    the plant's own response."""
+    fs = get_family(case.family)
+    psi = {"temperature_setpoint": 24.5}
+    if "humidity_setpoint" in fs.psi_names:
+        psi["humidity_setpoint"] = 55.0
+    extra = {"variant": case.variant} if case.variant else {}
+    sim = DCManager(
+        case.family, [{"server_units": 125.0}] * 2, [psi] * 2, days=3.0, start_day=start_day, **extra
+    )
+    for i in range(2):
+        sim.reset_one(i, np.random.default_rng(11))
+    ctl = FallbackController(fs)
+    iz = fs.obs_names.index("zone_air_temperature")
+    for _ in range(STEPS_PER_DAY):  # settle both scenes under the fallback (identical actions)
+        a = ctl.act_batch(sim.physical_obs(), sim.psi_arrays)
+        a[1] = a[0]
+        sim.set_actions(a)
+        sim.step()
+    held = a[0].copy()
+    out = []
+    for _ in range(steps):
+        act = np.stack([held, held])
+        act[1, ctl.layout.supply] += delta_c
+        sim.set_actions(act)
+        sim.step()
+        o = sim.physical_obs()
+        out.append((o[1, iz] - o[0, iz]) / delta_c)
+    return np.array(out)
+
+
+def loop_margins(response: np.ndarray, tuning: Any = None) -> dict[str, float]:
+    """Gain margin (x) and phase margin (deg) of the fallback law's velocity PI around a plant given by its
+    measured step response (see :func:`step_response`): L(z) = C(z) P(z), C = (gain + damping (1 - 1/z)) /
+    (1 - 1/z) on the zone error, P from the response's impulse samples (the last one held as a tail)."""
+    from policy_artefact.fallback_law import FallbackTuning
+
+    t = tuning or FallbackTuning()
+    h = np.diff(np.r_[0.0, response])  # impulse response, sample k >= 1 (index 0 = one step after)
+    w = np.linspace(1e-3, np.pi, 4000)
+    z = np.exp(1j * w)
+    k = np.arange(1, h.size + 1)
+    p = (h[None, :] * z[:, None] ** (-k[None, :])).sum(axis=1)
+    c = (t.gain + t.damping * (1 - 1 / z)) / (1 - 1 / z)
+    loop = c * p
+    mag, ph = np.abs(loop), np.unwrap(np.angle(loop))
+    ph_deg = np.degrees(ph)
+    gm = np.inf
+    cross = np.flatnonzero(np.diff(np.sign(ph_deg + 180.0)) != 0)
+    if cross.size:
+        gm = float(1.0 / mag[cross[0]])
+    pm = np.inf
+    unity = np.flatnonzero(np.diff(np.sign(mag - 1.0)) != 0)
+    if unity.size:
+        pm = float(180.0 + ph_deg[unity[0]])
+    return {
+        "static_gain": float(response[-1]),
+        "first_step": float(response[0]),
+        "gain_margin": gm,
+        "phase_margin_deg": pm,
+    }
+
+
+def margins_table(chosen: Sequence[Case]) -> str:
+    """Measured plant (first-step and settled gain) and the fallback law's margins, per variant; beside them
+    the margins the pre-issue-10 positional PI (kp 1.5, ki 0.3 per step) would have on the same plant."""
+    from policy_artefact.fallback_law import FallbackTuning
+
+    old = FallbackTuning(gain=0.3, damping=1.5)
+    head = f"{'variant':<22}{'held-out':<9}{'1st step':>9}{'settled':>9}{'GM x':>7}{'PM deg':>8}{'old GM':>8}{'old PM':>8}"
+    lines = [head, "-" * len(head)]
+    for c in chosen:
+        r = step_response(c)
+        m, o = loop_margins(r), loop_margins(r, old)
+        lines.append(
+            f"{c.name:<22}{'yes' if c.heldout else '':<9}{m['first_step']:>9.2f}{m['static_gain']:>9.2f}"
+            f"{m['gain_margin']:>7.2f}{m['phase_margin_deg']:>8.0f}{o['gain_margin']:>8.2f}{o['phase_margin_deg']:>8.0f}"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,273 @@
+"""The fallback control law, written once for the service's safety layer and the emulator's offline path.
+
+Velocity-form PI on the zone air temperature moving the supply-air setpoint, with feedforward of the
+measured coil temperature rise (zone minus supply air) for airflow and IT-load changes; every other
+actuator ramps from its last applied value to its conservative (safe-side) value. Why it is stable on
+every plant variant without per-plant tuning is argued with numbers in docs/service.md ("Safety net").
+
+- **Velocity form, bumpless.** Each step moves the supply setpoint *from the value last applied*
+  (``FallbackState.supply``) by ``-(gain * e + damping * (e - e_prev))``; at hand-over ``e_prev`` is the
+  current error, so the first move has no proportional kick. There is no integral state to wind up: the
+  command is clamped to the actuator range and kept within ``tracking_window_c`` of the measured supply
+  air (a coil that cannot reach the setpoint does not let the command run away).
+- **Rate limits.** The supply setpoint moves at most ``max_supply_step_c`` per step, every other actuator
+  at most ``ramp_fraction`` of its range: an SLA change walks the zone into the new band instead of
+  slamming the coil to its extreme.
+- **Feedforward from the measured temperature rise.** The zone runs ``dT = zone - supply`` above the
+  supply air, and ``dT`` scales with heat-to-air over airflow (energy balance). When the airflow ramps up
+  or the scheduled IT load changes, the supply setpoint moves by the predicted change of ``dT`` in the
+  same step, so those changes do not reach the zone (and the airflow ramp is slowed so the compensation
+  fits the supply rate limit); a zone more than 1 C above its target keeps the airflow's extra cooling. The law needs no plant constants: ``dT`` is measured every step.
+- **Target.** ``setpoint - target_offset_c``: inside the band with room on both sides, a little towards
+  the cold edge (a hot excursion costs servers, a cold one energy).
+
+Everything is numpy and works element-wise on scalars or arrays (one entry per scene), so the plant's
+batched evaluation runs the same code as the service.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+# The vocabulary the law speaks: control role -> the family's variable name. A manifest may rename any of
+# them in an optional ``control_roles`` object (see :func:`control_roles`); nothing else hard-codes them.
+DEFAULT_ROLES: dict[str, str] = {
+    "zone_temperature": "zone_air_temperature",  # observation, C
+    "supply_temperature": "supply_air_temperature",  # observation, C (optional)
+    "utilisation": "workload_utilisation",  # observation, 1 (optional, load feedforward)
+    "it_power": "it_power",  # observation, kW (optional: fits the load model of the feedforward)
+    "zone_humidity": "zone_relative_humidity",  # observation, %RH (optional)
+    "supply_setpoint": "supply_air_temperature_setpoint",  # action, C
+    "airflow": "airflow_fraction",  # action, 1 (optional)
+    "humidity_unit": "dehumidifier_command",  # action, >0 dehumidify (optional)
+    "temperature_setpoint": "temperature_setpoint",  # psi, C
+    "humidity_setpoint": "humidity_setpoint",  # psi, %RH (optional)
+    "temperature_band": "temperature_band",  # sla, C
+    "humidity_band": "humidity_band",  # sla, %RH (optional)
+}
+
+
+# Safe-side actuator values (maximum cooling, humidity unit off): what the offline writer puts in a
+# manifest's ``conservative`` field and where the plant's fallback ramps the actuators it does not regulate.
+SAFE_SIDE: dict[str, float] = {
+    "supply_air_temperature_setpoint": 18.0,
+    "airflow_fraction": 1.0,
+    "dehumidifier_command": 0.0,
+    "chilled_water_setpoint": 7.0,
+    "tower_fan_speed": 1.0,
+}
+
+
+def control_roles(manifest: Mapping[str, Any]) -> dict[str, str]:
+    """Role -> name for an artefact manifest: :data:`DEFAULT_ROLES` overridden by ``control_roles``."""
+    roles = dict(DEFAULT_ROLES)
+    extra = manifest.get("control_roles") or {}
+    unknown = sorted(set(extra) - set(DEFAULT_ROLES))
+    if unknown:
+        raise ValueError(f"manifest control_roles has unknown role(s) {unknown}; roles are {sorted(roles)}")
+    roles.update({str(k): str(v) for k, v in extra.items()})
+    return roles
+
+
+@dataclass(frozen=True)
+class FallbackTuning:
+    """The law's constants: one set for every plant (see docs/service.md for the margins they give)."""
+
+    gain: float = 0.4  # C of supply setpoint per C of zone error per step (the integral action)
+    damping: float = 0.25  # C of supply setpoint per C change of zone error (the proportional action)
+    max_supply_step_c: float = 1.5  # supply-setpoint rate limit, C per step
+    tracking_window_c: float = 2.0  # command kept within this of the measured supply air (anti-windup)
+    ramp_fraction: float = 0.1  # other actuators: max move per step, fraction of their range
+    target_offset_c: float = 0.25  # the zone is driven to setpoint - offset
+    load_feedforward: float = 0.6  # fraction of the predicted load-driven dT change compensated at once
+    idle_share: float = 0.3  # idle share of IT power assumed until the load model is fitted
+    load_memory: float = 0.97  # forgetting factor per step of the IT power vs utilisation fit (~8 h)
+    humidity_gain: float = 0.03  # humidity-unit command per %RH above the humidity setpoint
+
+
+@dataclass
+class FallbackState:
+    """What the law carries between steps; built from the setpoints last applied at hand-over."""
+
+    actions: np.ndarray  # (..., n_actions) last applied, manifest order
+    error: np.ndarray | None = None  # last zone error (C); None right after hand-over
+    utilisation: np.ndarray | None = None  # last observed utilisation
+    load_fit: np.ndarray | None = None  # (..., 5) discounted sums [n, u, P, uu, uP] of (utilisation, power)
+
+
+@dataclass(frozen=True)
+class ActionLayout:
+    """Where the roles sit in a family's action vector, with the actuator bounds and safe-side values."""
+
+    names: Sequence[str]
+    low: np.ndarray
+    high: np.ndarray
+    conservative: np.ndarray
+    supply: int
+    airflow: int | None = None
+    humidity_unit: int | None = None
+    others: tuple[int, ...] = field(default=())
+
+    @classmethod
+    def build(
+        cls,
+        names: Sequence[str],
+        low: Sequence[float],
+        high: Sequence[float],
+        conservative: Sequence[float],
+        roles: Mapping[str, str] = DEFAULT_ROLES,
+    ) -> ActionLayout:
+        names = list(names)
+        if roles["supply_setpoint"] not in names:
+            raise ValueError(
+                f"the fallback law needs the supply-setpoint action {roles['supply_setpoint']!r}; "
+                f"actions are {names}"
+            )
+        supply = names.index(roles["supply_setpoint"])
+        airflow = names.index(roles["airflow"]) if roles["airflow"] in names else None
+        hum = names.index(roles["humidity_unit"]) if roles["humidity_unit"] in names else None
+        others = tuple(i for i in range(len(names)) if i not in (supply, airflow, hum))
+        return cls(
+            names,
+            np.asarray(low, dtype=np.float64),
+            np.asarray(high, dtype=np.float64),
+            np.asarray(conservative, dtype=np.float64),
+            supply,
+            airflow,
+            hum,
+            others,
+        )
+
+
+@dataclass(frozen=True)
+class LawInputs:
+    """One step's readings (arrays broadcast over scenes); NaN marks a reading the caller does not trust."""
+
+    zone_temperature: np.ndarray
+    temperature_setpoint: np.ndarray
+    supply_temperature: np.ndarray | None = None
+    utilisation: np.ndarray | None = None
+    it_power: np.ndarray | None = (
+        None  # kW over the step just ended (the one ``state.utilisation`` scheduled)
+    )
+    zone_humidity: np.ndarray | None = None
+    humidity_setpoint: np.ndarray | None = None
+
+
+def fallback_step(
+    x: LawInputs, state: FallbackState, layout: ActionLayout, tuning: FallbackTuning = FallbackTuning()
+) -> tuple[np.ndarray, FallbackState]:
+    """One fallback step: (actions in layout order, the state for the next step).
+
+    Without a usable zone temperature the supply setpoint holds its last value (and still ramps nothing
+    else towards danger: every other actuator moves towards its conservative value).
+    """
+    prev = np.asarray(state.actions, dtype=np.float64)
+    out = prev.copy()
+    span = layout.high - layout.low
+    ramp = tuning.ramp_fraction * span
+    # every actuator the law does not regulate: from the last applied value towards the safe side
+    for i in layout.others:
+        out[..., i] = _towards(prev[..., i], layout.conservative[i], ramp[i])
+    # airflow: towards its conservative value, slowed so the dT compensation fits the supply rate limit
+    temp = np.asarray(x.zone_temperature, dtype=np.float64)
+    s = layout.supply
+    u_prev = prev[..., s]
+    sa = _finite_or(x.supply_temperature, u_prev)
+    d_t = np.maximum(np.where(np.isfinite(temp), temp - sa, 0.0), 0.0)  # measured coil temperature rise
+    ff = np.zeros_like(u_prev)
+    target = np.asarray(x.temperature_setpoint, dtype=np.float64) - tuning.target_offset_c
+    if layout.airflow is not None:
+        a = layout.airflow
+        f_prev = np.maximum(prev[..., a], 1e-3)
+        f_new = _towards(f_prev, layout.conservative[a], ramp[a])
+        # dT after the change is dT * f_prev / f_new; keep that compensation within half the supply limit
+        budget = 0.5 * tuning.max_supply_step_c
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f_cap = np.where(d_t > budget, f_prev * d_t / np.maximum(d_t - budget, 1e-9), np.inf)
+        f_new = np.where(f_new > f_prev, np.minimum(f_new, f_cap), f_new)
+        out[..., a] = f_new
+        # compensated in full at or below the target, fading out 1 C above it (a hot zone keeps the cooling)
+        hot = np.clip(np.where(np.isfinite(temp), temp - target, 0.0), 0.0, 1.0)
+        ff += (1.0 - hot) * d_t * (1.0 - f_prev / f_new)
+    fit = state.load_fit
+    if x.utilisation is not None and state.utilisation is not None:
+        u_now, u_old = np.asarray(x.utilisation, dtype=np.float64), np.asarray(state.utilisation)
+        fit = _update_fit(fit, u_old, x.it_power, tuning.load_memory)
+        ratio = _load_ratio(fit, u_now, u_old, tuning.idle_share)
+        ff -= tuning.load_feedforward * d_t * np.where(np.isfinite(ratio), ratio - 1.0, 0.0)
+    # supply setpoint: velocity-form PI from the last applied value, plus the feedforward
+    err = temp - target
+    e_prev = err if state.error is None else np.where(np.isfinite(state.error), state.error, err)
+    move = -(tuning.gain * err + tuning.damping * (err - e_prev)) + ff
+    move = np.where(np.isfinite(err), move, 0.0)
+    move = np.clip(move, -tuning.max_supply_step_c, tuning.max_supply_step_c)
+    base = np.clip(u_prev, sa - tuning.tracking_window_c, sa + tuning.tracking_window_c)
+    out[..., s] = np.clip(base + move, layout.low[s], layout.high[s])
+    # humidity unit: proportional on RH above its setpoint, rate limited; no humidity SLA -> safe side
+    if layout.humidity_unit is not None:
+        h = layout.humidity_unit
+        rh, rh_sp = x.zone_humidity, x.humidity_setpoint
+        safe = _towards(prev[..., h], layout.conservative[h], ramp[h])
+        if rh is not None and rh_sp is not None:
+            want = np.clip(tuning.humidity_gain * (np.asarray(rh) - np.asarray(rh_sp)), -1.0, 1.0)
+            want = np.clip(prev[..., h] + np.clip(want - prev[..., h], -2 * ramp[h], 2 * ramp[h]), -1, 1)
+            out[..., h] = np.where(np.isfinite(want), want, safe)
+        else:
+            out[..., h] = safe
+    out = np.clip(out, layout.low, layout.high)
+    new_state = FallbackState(
+        out,
+        np.where(np.isfinite(err), err, np.nan),
+        None if x.utilisation is None else np.asarray(x.utilisation, dtype=np.float64),
+        fit,
+    )
+    return out, new_state
+
+
+def _update_fit(
+    fit: np.ndarray | None, u: np.ndarray, power: np.ndarray | None, memory: float
+) -> np.ndarray | None:
+    """Discounted least-squares sums of IT power against the utilisation that scheduled it."""
+    if power is None:
+        return fit
+    p = np.asarray(power, dtype=np.float64)
+    ok = np.isfinite(p) & np.isfinite(u)
+    row = np.stack(np.broadcast_arrays(np.ones_like(p), u, p, u * u, u * p), axis=-1)
+    fit = np.zeros_like(row) if fit is None else fit
+    return np.where(ok[..., None], memory * fit + np.where(ok[..., None], row, 0.0), fit)
+
+
+def _load_ratio(
+    fit: np.ndarray | None, u_now: np.ndarray, u_old: np.ndarray, idle_share: float
+) -> np.ndarray:
+    """Predicted IT power of the coming step over the last one: from the fitted line P = a + b u where the
+    utilisation has varied enough, else from the assumed idle share."""
+    phi = idle_share
+    prior = (phi + (1 - phi) * u_now) / np.maximum(phi + (1 - phi) * u_old, 1e-6)
+    if fit is None:
+        return prior
+    n, su, sp, suu, sup = (fit[..., i] for i in range(5))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu, mp = su / n, sp / n
+        var = suu / n - mu * mu
+        b = (sup / n - mu * mp) / var
+        a = mp - b * mu
+        fitted = (a + b * u_now) / (a + b * u_old)
+    good = (n > 8) & (var > 4e-4) & np.isfinite(fitted) & (a + b * u_old > 0)
+    return np.where(good, np.clip(fitted, 0.5, 2.0), prior)
+
+
+def _towards(x: np.ndarray, goal: float, step: float) -> np.ndarray:
+    return x + np.clip(goal - x, -step, step)
+
+
+def _finite_or(x: np.ndarray | None, default: np.ndarray) -> np.ndarray:
+    if x is None:
+        return default
+    x = np.asarray(x, dtype=np.float64)
+    return np.where(np.isfinite(x), x, default)

@@ -1,0 +1,56 @@
+"""The safety net's measures and bars on a small subset of plant variants (one day each)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from plant.controllers import FallbackController, pi_law
+from plant.core import DCManager
+from plant.safety_eval import BARS, Case, passes, run_fallback, swing
+
+
+def test_swing_measures_peak_to_peak_in_two_hour_windows():
+    assert swing(np.full(200, 24.0)) == 0.0
+    t = 24.0 + 0.5 * np.sin(2 * np.pi * np.arange(200) / 3.0)  # a 3-step limit cycle, amplitude 0.5
+    assert swing(t) == pytest.approx(np.ptp(t[:8]), abs=1e-12) and swing(t) > 0.85
+    ramp = np.linspace(20.0, 30.0, 101)  # 0.1 C per step: 0.7 C within any 8 steps
+    assert swing(ramp) == pytest.approx(0.7)
+    assert swing(np.r_[np.full(96, 30.0), np.full(96, 24.0)], skip_steps=97) == 0.0  # day 1 left out
+
+
+def _closed_loop(controller, days: float = 1.5) -> np.ndarray:
+    sim = DCManager(
+        "a", [{"server_units": 140.0}], [{"temperature_setpoint": 24.0}], days=days, start_day=180
+    )
+    sim.reset_one(0, np.random.default_rng(3))
+    temps = []
+    for _ in range(sim.episode_steps):
+        sim.set_actions(controller(sim))
+        temps.append(sim.step()["zone_air_temperature"][0])
+    return np.array(temps)
+
+
+def test_swing_fails_a_deliberately_unstable_controller_and_passes_the_fallback():
+    fs = DCManager("a", [{"server_units": 120.0}], [{"temperature_setpoint": 24.0}]).spec
+    state = {"i": 0.0}
+
+    def hot_pi(sim):  # proportional gain 3 C/C against a plant of static gain ~1 one step later: unstable
+        t = sim.physical_obs()[0, fs.obs_names.index("zone_air_temperature")]
+        out, state["i"] = pi_law(
+            fs, t, 24.0, state["i"], {"kp": 3.0, "ki": 0.5, "offset": 0.0, "airflow": 1.0}
+        )
+        return np.array([[float(out[n]) for n in fs.action_names]])
+
+    fb = FallbackController("a")
+    unstable = swing(_closed_loop(hot_pi), skip_steps=96)
+    stable = swing(_closed_loop(lambda sim: fb.act_batch(sim.physical_obs(), sim.psi_arrays)), skip_steps=96)
+    assert unstable > BARS["fallback"][2] > stable
+
+
+@pytest.mark.parametrize("case", [Case(None, "b"), Case("z1-independent", "a", True), Case("z1-light", "a")])
+def test_fallback_alone_meets_the_bars_for_a_day(case):
+    row = run_fallback(case, days=1.0)
+    mean, worst, sw = BARS["fallback"]
+    assert row["mean_violation"] <= mean and row["worst_step"] <= worst and row["swing"] <= sw, row
+    assert passes(row) and row["fallback_share"] == 1.0 and row["steps"] == 96 * 9
