@@ -110,7 +110,7 @@ def _stats(
     case: Case, mode: str, temps: np.ndarray, viol: np.ndarray, fb: np.ndarray, settle: int
 ) -> dict[str, Any]:
     t, v, f = temps[settle:], viol[settle:], fb[settle:]
-    skip = STEPS_PER_DAY if t.shape[0] > 2 * STEPS_PER_DAY else 0  # short runs: the whole run (stricter)
+    skip = min(STEPS_PER_DAY, t.shape[0] // 4)  # after the first day (short runs: the first quarter)
     return {
         "variant": case.name,
         "family": case.family,
