@@ -42,8 +42,8 @@ from policy_artefact.fallback_law import (
     fallback_step,
 )
 from service.errors import InvalidInputError
-from service.units import fahrenheit_hint
 from service.settings import Settings
+from service.units import fahrenheit_hint
 
 REANCHOR_STEPS = 3  # zone clock: consecutive agreeing steps behind it that re-anchor it
 SLA_REASONS = ("sla_violation", "recovering")  # the steps that count towards the distrust share

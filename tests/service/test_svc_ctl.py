@@ -35,7 +35,9 @@ def test_zones_list_and_show(svc):
     header, rule, *rows = r.stdout.splitlines()
     assert header.split()[:4] == ["zone", "family", "sla", "controller"] and set(rule) <= {"-", " "}
     row = next(x for x in rows if x.startswith("cli1 "))
-    assert row.split()[:6] == ["cli1", "a", "unknown", "-", "trusted", "r1"] and "temperature_setpoint=24" in row
+    assert (
+        row.split()[:6] == ["cli1", "a", "unknown", "-", "trusted", "r1"] and "temperature_setpoint=24" in row
+    )
     r = ctl(svc, "viewer", "zones", "show", "cli1")
     assert r.returncode == 0 and "active psi               temperature_setpoint=24" in r.stdout
     assert r.stderr == ""  # quiet: nothing but the answer
