@@ -1364,7 +1364,11 @@ paths:
         schema:
           anyOf:
           - type: string
-            format: date-time
+            description: epoch seconds or ISO 8601 with a UTC offset; 2000-01-01 .. 2100-01-01 UTC (epoch
+              seconds 946684800 .. 4102444800)
+            examples:
+            - '1700000000'
+            - '2026-12-16T02:00:00Z'
           - type: 'null'
           description: steps at or after this time (ISO 8601 or epoch s)
           title: From
@@ -1375,7 +1379,11 @@ paths:
         schema:
           anyOf:
           - type: string
-            format: date-time
+            description: epoch seconds or ISO 8601 with a UTC offset; 2000-01-01 .. 2100-01-01 UTC (epoch
+              seconds 946684800 .. 4102444800)
+            examples:
+            - '1700000000'
+            - '2026-12-16T02:00:00Z'
           - type: 'null'
           description: steps at or before this time
           title: To
@@ -3208,10 +3216,12 @@ components:
           title: T
           description: control-step time, epoch seconds (UTC)
         time:
-          type: string
-          format: date-time
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
           title: Time
-          description: the same time, ISO 8601 UTC
+          description: the same time, ISO 8601 UTC (null if the stored time is unusable)
         mode:
           type: string
           enum:

@@ -77,6 +77,31 @@ Timestamp = Annotated[
 ]
 
 
+def parse_query_timestamp(value: Any) -> float:
+    """:func:`parse_timestamp` for a query parameter, where every value arrives as text: a numeric text is
+    epoch seconds, anything else must be ISO 8601."""
+    if isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            return parse_timestamp(value)
+        return parse_timestamp(number)
+    return parse_timestamp(value)
+
+
+QueryTimestamp = Annotated[
+    float,
+    PlainValidator(parse_query_timestamp),
+    WithJsonSchema(
+        {
+            "type": "string",
+            "description": f"epoch seconds or ISO 8601 with a UTC offset; {RANGE_TEXT}",
+            "examples": ["1700000000", "2026-12-16T02:00:00Z"],
+        }
+    ),
+]
+
+
 def valid_time(t: float | None) -> float | None:
     """``t`` when it is a usable epoch time in the documented range, else ``None`` (stored garbage)."""
     if t is None or not isinstance(t, int | float) or not EARLIEST <= t <= LATEST:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-from datetime import UTC, datetime
 from typing import Any
 
 from sqlalchemy.orm import Session
@@ -12,6 +11,7 @@ from sqlalchemy.orm import Session
 from service.actions import repository as repo
 from service.db.models import ActionStep
 from service.errors import InvalidInputError
+from service.timestamps import to_datetime
 from service.zones.service import live_zone
 
 
@@ -19,7 +19,7 @@ def step_view(step: ActionStep) -> dict[str, Any]:
     return {
         "id": step.id,
         "t": step.t,
-        "time": datetime.fromtimestamp(step.t, UTC),
+        "time": to_datetime(step.t),
         "mode": step.mode,
         "fallback_reasons": [r for r in step.reasons.split(",") if r],
         "spec_id": step.spec_id,
@@ -34,26 +34,19 @@ def step_view(step: ActionStep) -> dict[str, Any]:
     }
 
 
-def _epoch(t: datetime | None) -> float | None:
-    """Epoch seconds; a time without a zone is read as UTC (the service's clock)."""
-    if t is None:
-        return None
-    return (t if t.tzinfo is not None else t.replace(tzinfo=UTC)).timestamp()
-
-
-def epoch_window(t_from: datetime | None, t_to: datetime | None) -> tuple[float | None, float | None]:
-    """The [from, to] window in epoch seconds; `to` before `from` is an error."""
-    lo, hi = _epoch(t_from), _epoch(t_to)
-    if lo is not None and hi is not None and hi < lo:
+def epoch_window(t_from: float | None, t_to: float | None) -> tuple[float | None, float | None]:
+    """The [from, to] window in epoch seconds (query times are :data:`service.timestamps.QueryTimestamp`);
+    `to` before `from` is an error."""
+    if t_from is not None and t_to is not None and t_to < t_from:
         raise InvalidInputError("to: must not be before from", "to")
-    return lo, hi
+    return t_from, t_to
 
 
 def history(
     session: Session,
     zone_id: str,
-    t_from: datetime | None,
-    t_to: datetime | None,
+    t_from: float | None,
+    t_to: float | None,
     after: int | None,
     limit: int,
 ) -> dict[str, Any]:

@@ -1,6 +1,5 @@
 from __future__ import annotations
 
-from datetime import datetime
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Path, Query
@@ -11,6 +10,7 @@ from service.actions.history_schemas import StepHistory, ZoneKpi
 from service.auth import Permission
 from service.deps import PrincipalFor, RegistryDep, SessionDep, SettingsDep
 from service.schemas import ERROR_RESPONSES, ZoneId
+from service.timestamps import QueryTimestamp
 from service.zones.service import live_zone
 
 router = APIRouter(tags=["actions"], responses=ERROR_RESPONSES)
@@ -33,9 +33,12 @@ def get_history(
     registry: RegistryDep,
     _: PrincipalFor(Permission.READ),
     t_from: Annotated[
-        datetime | None, Query(alias="from", description="steps at or after this time (ISO 8601 or epoch s)")
+        QueryTimestamp | None,
+        Query(alias="from", description="steps at or after this time (ISO 8601 or epoch s)"),
     ] = None,
-    t_to: Annotated[datetime | None, Query(alias="to", description="steps at or before this time")] = None,
+    t_to: Annotated[
+        QueryTimestamp | None, Query(alias="to", description="steps at or before this time")
+    ] = None,
     after: Annotated[int | None, Query(ge=0, description="records after this id (next_after)")] = None,
     limit: Annotated[int, Query(ge=1, le=5000)] = 1000,
     format: Annotated[Literal["json", "csv"], Query(description="csv: one row per step")] = "json",
@@ -67,8 +70,11 @@ def get_kpi(
     settings: SettingsDep,
     _: PrincipalFor(Permission.READ),
     t_from: Annotated[
-        datetime | None, Query(alias="from", description="steps at or after this time (ISO 8601 or epoch s)")
+        QueryTimestamp | None,
+        Query(alias="from", description="steps at or after this time (ISO 8601 or epoch s)"),
     ] = None,
-    t_to: Annotated[datetime | None, Query(alias="to", description="steps at or before this time")] = None,
+    t_to: Annotated[
+        QueryTimestamp | None, Query(alias="to", description="steps at or before this time")
+    ] = None,
 ) -> dict:
     return kpi.kpi(session, zone_id, t_from, t_to, settings.control_step_s)

@@ -11,7 +11,9 @@ class StepRecord(BaseModel):
 
     id: int = Field(description="record id, increasing; the page cursor")
     t: float = Field(description="control-step time, epoch seconds (UTC)")
-    time: datetime = Field(description="the same time, ISO 8601 UTC")
+    time: datetime | None = Field(
+        description="the same time, ISO 8601 UTC (null if the stored time is unusable)"
+    )
     mode: Literal["policy", "fallback"] = Field(description="which controller acted")
     fallback_reasons: list[str]
     spec_id: int | None = Field(description="the active spec revision's id (GET /v1/specs/{spec_id})")

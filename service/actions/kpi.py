@@ -37,7 +37,7 @@ def _ratio(num: float, den: float) -> float | None:
 
 
 def kpi(
-    session: Session, zone_id: str, t_from: datetime | None, t_to: datetime | None, step_s: float
+    session: Session, zone_id: str, t_from: float | None, t_to: float | None, step_s: float
 ) -> dict[str, Any]:
     live_zone(session, zone_id)
     lo, hi = epoch_window(t_from, t_to)

@@ -131,6 +131,10 @@ def test_history_records_each_step_in_order_and_pages(svc):
     assert [s["t"] for s in p1["steps"] + p2["steps"]] == [s["t"] for s in steps[:4]]
     r = viewer.get("/v1/zones/hz/history", params={"from": t0 + 900, "to": t0})
     assert r.status_code == 422 and r.json()["error"]["field"] == "to"
+    r = viewer.get("/v1/zones/hz/history", params={"from": t0 * 1000})  # the service's one timestamp rule
+    assert r.status_code == 422 and r.json()["error"]["field"] == "from" and "milliseconds" in r.text
+    r = viewer.get("/v1/zones/hz/history", params={"from": "2023-11-14T22:28:20"})
+    assert r.status_code == 422 and "UTC offset" in r.text
     assert viewer.get("/v1/zones/nosuch/history").status_code == 404
 
 
