@@ -1507,7 +1507,11 @@ paths:
         schema:
           anyOf:
           - type: string
-            format: date-time
+            description: epoch seconds or ISO 8601 with a UTC offset; 2000-01-01 .. 2100-01-01 UTC (epoch
+              seconds 946684800 .. 4102444800)
+            examples:
+            - '1700000000'
+            - '2026-12-16T02:00:00Z'
           - type: 'null'
           description: steps at or after this time (ISO 8601 or epoch s)
           title: From
@@ -1518,7 +1522,11 @@ paths:
         schema:
           anyOf:
           - type: string
-            format: date-time
+            description: epoch seconds or ISO 8601 with a UTC offset; 2000-01-01 .. 2100-01-01 UTC (epoch
+              seconds 946684800 .. 4102444800)
+            examples:
+            - '1700000000'
+            - '2026-12-16T02:00:00Z'
           - type: 'null'
           description: steps at or before this time
           title: To

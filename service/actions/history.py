@@ -72,7 +72,7 @@ def history_csv(page: dict[str, Any], obs_names: list[str], action_names: list[s
                + [f"meter_{n}" for n in meters])  # fmt: skip
     cell = lambda v: "" if v is None else v  # noqa: E731
     for s in page["steps"]:
-        row = [s["id"], s["t"], s["time"].isoformat(), s["mode"], ";".join(s["fallback_reasons"]), s["spec_id"],
+        row = [s["id"], s["t"], s["time"].isoformat() if s["time"] else "", s["mode"], ";".join(s["fallback_reasons"]), s["spec_id"],
                s["policy_id"], s["temperature_violation"], s["humidity_violation"], s["valid_until"],
                s["compute_us"]]  # fmt: skip
         row += [s["observation"].get(n) for n in obs_names] + [s["setpoints"].get(n) for n in action_names]
