@@ -8,6 +8,7 @@
 - `python -m plant trendlog --out FILE`: a 14-day trend log of a (perturbed) scene, for identification tests.
 - `python -m plant safety-eval`: the safety net on every plant variant (fallback alone, policy + safety
   layer, adversarial policy + safety layer); see plant/safety_eval.py.
+- `python -m plant variants [--split train|heldout|all]`: the plant variants as a Markdown table.
 """
 
 from __future__ import annotations
@@ -64,10 +65,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     tlog.add_argument("--server-units", type=float, default=120.0)
     tlog.add_argument("--days", type=float, default=14.0)
     tlog.add_argument("--seed", type=int, default=0)
+    var = sub.add_parser("variants", help="list the plant variants (Markdown table)")
+    var.add_argument("--split", choices=("train", "heldout", "all"), default="all")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     logging.getLogger("httpx").setLevel(logging.WARNING)
-    if args.command == "day":
+    if args.command == "variants":
+        from plant.variants import variants_table
+
+        print(variants_table(args.split))
+    elif args.command == "day":
         from plant.day import main as day_main
 
         day_main(args.family or list("abcde"), seed=args.seed, days=args.days)

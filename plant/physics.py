@@ -7,6 +7,11 @@ evaporation). `air_loop_substep` (AirLoopManager) couples room air heat and mois
 (PlantLoopManager) the chilled and condenser water, and `dc_step` (DCManager kernel) advances a batch of
 scenes through one 15-minute control step in `n_sub` sub-steps.
 
+IT power (`rack_it_power`, `server_inlet_power`): linear idle-to-peak electronics power, optionally rising
+with the server inlet (= zone air) temperature by leakage, plus optional server fans whose speed ramps with
+the inlet (power by the cube law, part of the metered IT power; airflow sets the equipment-to-air
+conductance). With the defaults (no leakage, no fans) the kernel computes exactly what it did before.
+
 Integration: the room air node is stiff (time constant ~100 s), so each sub-step solves the linear two-node
 heat balance and the linear moisture balance *exactly* (matrix exponential of the 2x2 system, scalar
 exponential for moisture) with the nonlinear couplings (coil limits, condensation, COP) frozen at the

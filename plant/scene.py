@@ -4,6 +4,11 @@ A scene is YAML in which every asset parameter is `{value, unit}`. `load_scene` 
 physical ranges and reports the dotted path of the first bad field. `Scene.params()` flattens the scene into
 the float64 vector the simulator kernel reads (indices in `plant.physics`). Scene variants (mu) are made by
 `Scene.with_servers(n)`, which rescales servers per rack.
+
+Optional fields (defaults switch the physics off, as in scenes written before it existed): the rack's
+inlet-temperature leakage and server fans (`RACK_DEFAULTS`) and the room's `sensors` (noise and lag of
+the zone readings, `SENSOR_DEFAULTS`). A file with `base:` is an overlay on a full scene (`apply_overlay`):
+the plant variants in `scenes/variants/` are written that way (registry in `plant.variants`).
 """
 
 from __future__ import annotations

@@ -108,3 +108,40 @@ def assert_not_heldout(names: list[str] | tuple[str, ...], purpose: str) -> None
     bad = [n for n in names if get_variant(n).heldout]
     if bad:
         raise SpecError(f"{purpose} may not use held-out plant variants {bad}; use variants('train')")
+
+
+def _ratio(x: float, nominal: float) -> str:
+    return "1" if abs(x - nominal) <= 1e-9 * max(1.0, abs(nominal)) else f"{x / nominal:.2g}x"
+
+
+def variants_table(split: Split = "all") -> str:
+    """Markdown table of the variants of `split`, every figure read from the loaded scenes (vs their base)."""
+    rows = [
+        "| variant | families | split | airflow (x nominal) | coil CF / ADP K | capacity (x) | envelope UA (x) "
+        "| idle floor | inlet %/K (ref C) | server fans kW | sensor noise K, %RH / lag |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for v in variants(split):
+        s, b = v.scene(), load_scene(v.base)
+        cap = s.room["air_volume"] * s.room["air_capacity_multiplier"], s.room["mass_heat_capacity"]
+        cap0 = b.room["air_volume"] * b.room["air_capacity_multiplier"], b.room["mass_heat_capacity"]
+        cap_s = (
+            _ratio(cap[0], cap0[0])
+            if _ratio(cap[0], cap0[0]) == _ratio(cap[1], cap0[1])
+            else (f"air {_ratio(cap[0], cap0[0])}, mass {_ratio(cap[1], cap0[1])}")
+        )
+        k, sn = s.rack, s.sensors
+        inlet = f"{100 * k['inlet_sensitivity']:g} ({k['inlet_reference_temperature']:g})" if k[
+            "inlet_sensitivity"] else "0"  # fmt: skip
+        rows.append(
+            f"| `{v.name}` | {', '.join(v.families)} | {'held-out' if v.heldout else 'train'} "
+            f"| {_ratio(s.acu['design_airflow'], b.acu['design_airflow'])} "
+            f"({s.acu['design_airflow'] / b.server_units:.2f} kg/s/server, "
+            f"{s.acu['design_airflow'] / (b.server_units * k['server_peak_power']):.2f} per kW peak) "
+            f"| {s.acu['coil_max_contact_factor']:g} / {s.acu['coil_adp_approach']:g} | {cap_s} "
+            f"| {_ratio(s.room['envelope_ua'], b.room['envelope_ua'])} "
+            f"| {100 * k['server_idle_power'] / k['server_peak_power']:.0f} % of {k['server_peak_power']:g} kW "
+            f"| {inlet} | {k['fan_power']:g} "
+            f"| {sn['zone_temperature_noise']:g}, {sn['zone_humidity_noise']:g} / {sn['measurement_lag']:g} |"
+        )
+    return "\n".join(rows)

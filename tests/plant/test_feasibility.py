@@ -53,27 +53,26 @@ def test_cheaper_action_near_edge_than_far_from_it() -> None:
     assert edge.hvac_energy < cold.hvac_energy * 0.97
 
 
-def _variant_cases() -> list[tuple[str, str]]:
-    """Each variant on the families that test its plant: (a) for zone 1 (its feasible set is also that of
-    (d) and (e), whose chilled-water setpoint and tower fan only add freedom), (d) for the variant that
-    changes the water side, (b) and (c) for zone 2."""
+def _variant_cases() -> list[tuple[str, str, float, float]]:
+    """Each variant on the families that test its plant, at every corner: (a) for zone 1 (its feasible set
+    is also that of (d) and (e), whose chilled-water setpoint and tower fan only add freedom), (d) for the
+    variant that changes the water side, (b) and (c) for zone 2."""
     cases = []
     for v in variants():
         cases += [(v.name, f) for f in (("b", "c") if v.base == "zone2" else ("a",))]
-    return [*cases, ("z1-weak-coil", "d")]
+    return [(v, f, mu, sp) for v, f in [*cases, ("z1-weak-coil", "d")] for mu, sp in CORNERS]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("variant", "family"), _variant_cases())
-def test_variant_corners_feasible(variant: str, family: str) -> None:
+@pytest.mark.parametrize(("variant", "family", "mu", "setpoint"), _variant_cases())
+def test_variant_corner_feasible(variant: str, family: str, mu: float, setpoint: float) -> None:
     """Every plant variant (training and held-out) keeps a constant action that holds the SLA at every
     envelope corner, so a violation on a variant is the controller's fault, not the plant's. As for the
     nominal scenes: temperature corners on both seeded days; (c)'s humidity corners per day (seed 0)."""
     fs = replace(get_family(family), scene=str(get_variant(variant).path))
     scale = 1.5 if len(fs.actions) > 3 else 1.0  # coarser grid keeps 4-d searches short
     humidities, seeds = ((50.0, 60.0), (0,)) if family == "c" else ((None,), (0, 1))
-    for mu, setpoint in CORNERS:
-        for hum in humidities:
-            psi = setpoint if hum is None else {"temperature_setpoint": setpoint, "humidity_setpoint": hum}
-            best = best_constant_action(fs, mu, psi, seeds=seeds, scale=scale)
-            assert best is not None, f"variant {variant}: no constant action holds {psi} at {mu} servers"
+    for hum in humidities:
+        psi = setpoint if hum is None else {"temperature_setpoint": setpoint, "humidity_setpoint": hum}
+        best = best_constant_action(fs, mu, psi, seeds=seeds, scale=scale)
+        assert best is not None, f"variant {variant}: no constant action holds {psi} at {mu} servers"

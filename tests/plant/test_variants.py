@@ -20,7 +20,7 @@ from .test_physics import run_constant
 # --- registry --------------------------------------------------------------------------------------------
 def test_registry_splits_are_disjoint_and_cover_every_family() -> None:
     every, train, held = variants("all"), variants("train"), variants("heldout")
-    assert 10 <= len(every) <= 14
+    assert 10 <= len(every) <= 15
     assert {v.name for v in train} | {v.name for v in held} == {v.name for v in every}
     assert not {v.name for v in train} & {v.name for v in held}
     assert all(v.heldout for v in held) and not any(v.heldout for v in train)
@@ -235,3 +235,43 @@ def test_scenario_zone_runs_a_variant() -> None:
     doc["zones"][0]["variant"] = "z9"
     with pytest.raises(ScenarioError, match="unknown plant variant 'z9'"):
         parse_scenario(doc)
+
+
+# --- the held-out split inside the training range; documentation -----------------------------------------
+@pytest.mark.parametrize("base", ["zone1", "zone2"])
+def test_heldout_variants_lie_inside_the_training_range_of_mu(base: str) -> None:
+    """Per base scene, every identifiable mu parameter (plant.identify) of a held-out variant lies within
+    the range the nominal scene and the training variants span: transfer is interpolation, not extrapolation."""
+    from plant.identify.parameters import mu_of_scene
+
+    names = ("airflow_per_it_kw", "thermal_capacity", "inlet_sensitivity", "idle_fraction")
+    train = [mu_of_scene(load_scene(base)).as_dict()]
+    train += [mu_of_scene(v.scene()).as_dict() for v in variants("train") if v.base == base]
+    held = [v for v in variants("heldout") if v.base == base]
+    assert held
+    for v in held:
+        mu = mu_of_scene(v.scene()).as_dict()
+        for n in names:
+            lo, hi = min(t[n] for t in train), max(t[n] for t in train)
+            assert lo - 1e-9 <= mu[n] <= hi + 1e-9, (
+                f"{v.name}: {n}={mu[n]:g} outside training [{lo:g}, {hi:g}]"
+            )
+
+
+def test_docs_carry_the_generated_variant_table() -> None:
+    from pathlib import Path
+
+    from plant.variants import variants_table
+
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "plant.md").read_text()
+    assert variants_table() in docs, "docs/plant.md: paste the output of `python -m plant variants`"
+
+
+def test_cli_lists_a_split(capsys) -> None:
+    from plant.__main__ import main
+
+    assert main(["variants", "--split", "heldout"]) == 0
+    out = capsys.readouterr().out
+    held = {v.name for v in variants("heldout")}
+    listed = {line.split("`")[1] for line in out.splitlines() if line.startswith("| `")}
+    assert listed == held and "held-out" in out and "| train |" not in out
