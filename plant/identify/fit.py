@@ -290,14 +290,15 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         return _it_fit(log.values["it_power"][ok], None if u is None else u[ok], t_inlet[ok], d0)
 
     room = _room_fit(x_train, p0, tuple(free))
-    # the servers' inlet over each interval: the fitted room model's (noise-free) mean zone temperature, so
-    # sensor noise does not flatten the inlet slope (errors in variables); the reading where not simulated
+    # the servers' inlet over each interval: the fitted room's noise-free, exact interval-mean zone
+    # temperature (the air settles within a minute of a setpoint step, so an end-point average would not
+    # do; a noisy reading would flatten the slope: errors in variables); the reading where not simulated
     t_inlet = log.values["zone_air_temperature"].copy()
     for x_, runs_ in ((x_train, runs_train), (x_hold, runs_hold)):
-        sim_ = simulate(room, x_)
+        mean_ = np.full(x_.dt.shape, np.nan)
+        simulate(room, x_, means=mean_)
         for r, (a, b) in enumerate(runs_):
-            seg = sim_[r, : b - a]
-            t_inlet[a + 1 : b] = 0.5 * (seg[:-1] + seg[1:])
+            t_inlet[a + 1 : b] = mean_[r, 1 : b - a]
     it = it_fit(mask_train)
     mu = _mu(room, it)
     # bootstrap over training days

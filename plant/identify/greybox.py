@@ -88,9 +88,12 @@ def mass_temperature(p: RoomParams, x: Inputs, j: int, t_air: np.ndarray) -> np.
     return t_air + net / p.k_mass
 
 
-def simulate(p: RoomParams, x: Inputs, tm_offset: np.ndarray | None = None) -> np.ndarray:
+def simulate(
+    p: RoomParams, x: Inputs, tm_offset: np.ndarray | None = None, means: np.ndarray | None = None
+) -> np.ndarray:
     """Free-run zone air temperature at every interval end (n x T), from the measured first value; the
-    mass node starts where the air node is quasi-steady, plus `tm_offset` (K, per chunk) when fitted."""
+    mass node starts where the air node is quasi-steady, plus `tm_offset` (K, per chunk) when fitted.
+    `means` (n x T), if given, receives the exact time mean of the air temperature over each interval."""
     n, steps = x.dt.shape
     out = np.full((n, steps), np.nan)
     ta = x.t_zone[:, 0].copy()
@@ -113,6 +116,10 @@ def simulate(p: RoomParams, x: Inputs, tm_offset: np.ndarray | None = None) -> n
         ta_new = xs1 + e11 * d1 + e12 * d2
         tm_new = xs2 + e21 * d1 + e22 * d2
         ok = x.valid[:, j]
+        if means is not None:  # integral of x over the interval: x* h + A^-1 (E - I) (x0 - x*)
+            y1 = (e11 - 1.0) * d1 + e12 * d2
+            y2 = e21 * d1 + (e22 - 1.0) * d2
+            means[:, j] = np.where(ok, xs1 + (a22 * y1 - a12 * y2) / det / x.dt[:, j], np.nan)
         ta = np.where(ok, ta_new, ta)
         tm = np.where(ok, tm_new, tm)
         out[:, j] = np.where(ok, ta, np.nan)

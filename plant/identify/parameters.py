@@ -56,14 +56,13 @@ def _it_power(rack: Mapping[str, float], n: float, util: float, t_in: float) -> 
     """IT power (kW) and its slope (kW/K, right derivative) at inlet `t_in`, as plant.physics models it:
     leakage p_base (1 + s max(0, t_in - T_ref)) plus server fans n P_fan v^3 (v ramps with the inlet)."""
     base = n * (rack["server_idle_power"] + (rack["server_peak_power"] - rack["server_idle_power"]) * util)
-    s = float(rack.get("inlet_sensitivity", rack.get("inlet_power_sensitivity", 0.0)))
-    t_ref = float(rack.get("inlet_reference_temperature", 20.0))
+    s, t_ref = float(rack["inlet_sensitivity"]), float(rack["inlet_reference_temperature"])
     power = base * (1.0 + s * max(0.0, t_in - t_ref))
     slope = base * s if t_in >= t_ref else 0.0
-    fan_kw = float(rack.get("fan_power", 0.0))
+    fan_kw = float(rack["fan_power"])
     if fan_kw > 0.0:
-        v_min, ramp = float(rack.get("fan_min_speed", 0.3)), float(rack.get("fan_ramp", 0.07))
-        raw = v_min + ramp * (t_in - float(rack.get("fan_ramp_start", 24.0)))
+        v_min, ramp = float(rack["fan_min_speed"]), float(rack["fan_ramp"])
+        raw = v_min + ramp * (t_in - float(rack["fan_ramp_start"]))
         v = min(1.0, max(v_min, raw))
         power += n * fan_kw * v**3
         if v_min <= raw < 1.0:

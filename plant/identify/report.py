@@ -65,7 +65,7 @@ def calibrated_doc(ident: Identification, template: str, source: str) -> dict[st
         _set(rack, "server_idle_power", mu.idle_fraction * peak)
     if math.isfinite(mu.inlet_sensitivity) and mu.inlet_sensitivity > 0.05:
         # the scene's leakage model, anchored at the reference inlet where mu is stated
-        rack["inlet_power_sensitivity"] = {"value": round(mu.inlet_sensitivity / 100.0, 6), "unit": "1/K"}
+        rack["inlet_sensitivity"] = {"value": round(mu.inlet_sensitivity / 100.0, 6), "unit": "1/K"}
         rack["inlet_reference_temperature"] = {"value": INLET_REFERENCE_C, "unit": "C"}
     _set(acu, "design_airflow", r.m_design)
     _set(acu, "design_fan_power", max(r.fan_kw, 0.1))

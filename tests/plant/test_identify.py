@@ -1,7 +1,7 @@
 """`plant identify`: mu from a BMS trend log of the plant, unit conversion, and every refusal naming its point.
 
 One 6-day log of a perturbed zone-1 scene (0.7x airflow, 2x thermal capacity, 30 % idle floor, 110 servers
-of 0.8 kW) is generated once; the full 14-day bar over the variants is scripts/eval_identify.py.
+of 0.8 kW, IT power +4 %/K of inlet above 22 C) is generated once; the full 14-day bar over the variants is scripts/eval_identify.py.
 """
 
 from __future__ import annotations
@@ -31,7 +31,8 @@ def perturbed_scene():
     acu = dict(
         s.acu, design_airflow=0.7 * s.acu["design_airflow"], design_fan_power=0.7 * s.acu["design_fan_power"]
     )
-    rack = dict(s.rack, server_peak_power=PEAK_KW, server_idle_power=0.3 * PEAK_KW)
+    rack = dict(s.rack, server_peak_power=PEAK_KW, server_idle_power=0.3 * PEAK_KW, inlet_sensitivity=0.04,
+                inlet_reference_temperature=22.0)  # fmt: skip
     return replace(s, room=room, acu=acu, rack=rack)
 
 
@@ -70,10 +71,16 @@ def test_identifies_a_perturbed_scene_within_10_percent(trend):
     ident = identify(log, load_scene("zone1"), FitOptions(holdout_days=2, bootstrap=4))
     truth = mu_of_scene(perturbed_scene(), SERVERS).as_dict()
     est = ident.mu.as_dict()
-    for name in ("it_design_load", "airflow_per_it_kw", "thermal_capacity", "idle_fraction"):
+    assert abs(truth["inlet_sensitivity"] - 4.0 / 1.08) < 1e-9  # stated at the 24 C reference inlet
+    for name in (
+        "it_design_load",
+        "airflow_per_it_kw",
+        "thermal_capacity",
+        "idle_fraction",
+        "inlet_sensitivity",
+    ):
         assert abs(est[name] - truth[name]) <= 0.10 * truth[name], (name, est[name], truth[name])
         assert ident.identified[name] and ident.spread[name] < 0.1 * truth[name]
-    assert abs(est["inlet_sensitivity"]) < 0.5  # truth 0 %/K (no inlet physics in this scene)
     assert len(ident.holdout_rmse) >= 1 and max(ident.holdout_rmse) <= 0.3, ident.holdout_rmse
     # the fit moved away from the template scene it started from (25 kg/s, 60 MJ/K), towards the truth
     assert ident.room.m_design < 0.8 * 25.0 and ident.room.c_mass > 1.6 * 60e3
@@ -86,8 +93,10 @@ def test_cli_writes_a_loadable_calibrated_scene(trend, tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "it_design_load" in printed and "free-run" in printed and "server_units" in printed
     scene = load_scene(out)
-    mu = mu_of_scene(scene)
-    assert abs(mu.it_design_load - SERVERS * PEAK_KW) < 0.1 * SERVERS * PEAK_KW
+    mu = mu_of_scene(scene).as_dict()
+    truth = mu_of_scene(perturbed_scene(), SERVERS).as_dict()
+    for name, x in truth.items():  # the calibrated scene carries the identified mu (round trip)
+        assert abs(mu[name] - x) <= 0.1 * x, (name, mu[name], x)
     assert abs(scene.acu["design_airflow"] - 17.5) < 1.75
 
 
