@@ -62,6 +62,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     tlog.add_argument("--out", type=Path, required=True, help="CSV path; POINTS.yaml is written beside it")
     tlog.add_argument("--family", choices=list("abcde"), default="a")
     tlog.add_argument("--scene", default=None, help="scene name or YAML path (default: the family's)")
+    tlog.add_argument("--variant", default=None, help="a plant variant (plant/scenes/variants) instead")
     tlog.add_argument("--server-units", type=float, default=120.0)
     tlog.add_argument("--days", type=float, default=14.0)
     tlog.add_argument("--seed", type=int, default=0)
@@ -95,7 +96,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     elif args.command == "trendlog":
         from plant.identify.cli import run_trendlog
 
-        return run_trendlog(args.out, args.family, args.scene, args.server_units, args.days, args.seed)
+        return run_trendlog(args.out, args.family, args.scene, args.server_units, args.days, args.seed,
+                            args.variant)  # fmt: skip
     return 0
 
 
