@@ -20,6 +20,7 @@ from typing import Any, Literal
 import numpy as np
 
 from plant.bms.client import ServiceClient
+from plant.bms.failsafe import Failsafe
 from plant.bms.scenario import Event, Scenario, ZoneScenario
 from plant.core import DCManager
 
@@ -63,6 +64,7 @@ class ZoneRun:
     pending: list[tuple[int, Event]] = field(default_factory=list)  # delayed specs (retrain mode)
     faults: list[Event] = field(default_factory=list)
     open_events: list[EventRecord] = field(default_factory=list)
+    failsafe: Failsafe | None = None  # what the BMS does without an answer (hold, then the local law)
 
     @property
     def psi(self) -> dict[str, float]:
@@ -105,6 +107,7 @@ class Emulator:
         self.progress = progress
         self.zones: list[ZoneRun] = []
         self.records: list[EventRecord] = []
+        self.outage_until = -1  # steps before this one cannot reach the service (network_outage)
 
     # --- set-up -------------------------------------------------------------------------------------------
     def _commission(self) -> None:
@@ -115,7 +118,7 @@ class Emulator:
             sim.reset_one(0, np.random.default_rng(rng.integers(2**32)))
             zid = zone_id_for(z, self.mode)
             out = self.client.put_zone(zid, z.family, z.mu, z.psi, auto_mu=self.mode == "dcopilot")
-            run = ZoneRun(spec=z, sim=sim, zone_id=zid)
+            run = ZoneRun(spec=z, sim=sim, zone_id=zid, failsafe=Failsafe(z.family))
             run.policy_id = _active_policy(out)
             self.zones.append(run)
             log.info("zone %s (family %s) commissioned: mu %s psi %s policy %s", zid, z.family, z.mu, z.psi,
@@ -125,6 +128,12 @@ class Emulator:
     def _apply_events(self, step: int) -> None:
         for ev in (e for e in self.sc.events if e.step == step):
             log.info("[%s] event: %s", self.mode, ev.label())
+            if ev.type == "network_outage":
+                self.outage_until = step + ev.steps
+                log.info(
+                    "[%s] network outage: no request reaches the service for %g h", self.mode, ev.steps / 4
+                )
+                continue
             if ev.type == "service_restart":
                 if self.restart_service is None:
                     log.warning("service_restart: this runner does not manage the service; skipped")
@@ -201,15 +210,26 @@ class Emulator:
         }
         # the IT power reading is the mean over the step just ended, whose utilisation the scheduler reported
         # one step ago: telemetry pairs the two (the observation's utilisation is the step about to start)
-        if "it_power" in ok and run.prev_utilisation is not None:
+        reachable = step >= self.outage_until
+        if reachable and "it_power" in ok and run.prev_utilisation is not None:
             extra = {k: ok[k] for k in TELEMETRY_EXTRA if k in ok}
             self.client.post_telemetry(run.zone_id, stamp, ok["it_power"], run.prev_utilisation, extra)
         run.prev_utilisation = ok.get("workload_utilisation")
         meters = {k: run.last_metrics[k] for k in TELEMETRY_METRICS if k in run.last_metrics}
         t0 = time.perf_counter()
-        resp = self.client.post_action(run.zone_id, stamp, obs, meters)
+        resp: dict[str, Any] = {}
+        if reachable:
+            try:
+                resp = self.client.post_action(run.zone_id, stamp, obs, meters)
+            except ConnectionError as exc:  # past the client's retry budget: the BMS's failsafe takes over
+                log.warning("[%s] zone %s: no answer (%s); failsafe", self.mode, run.zone_id, exc)
         action_ms = 1e3 * (time.perf_counter() - t0)
-        setpoints = resp.get("setpoints", {})
+        assert run.failsafe is not None
+        if resp:
+            setpoints, source = resp.get("setpoints", {}), "service"
+            run.failsafe.answered(setpoints, resp.get("valid_until"))
+        else:
+            setpoints, source = run.failsafe.no_answer(stamp, obs, run.psi)
         act = np.array([[float(setpoints[n]) for n in fs.action_names]])
         run.sim.set_actions(act)
         m = {k: float(v[0]) for k, v in run.sim.step().items()}
@@ -240,6 +260,7 @@ class Emulator:
             "band_high": sp + band,
             "policy_id": policy,
             "active_policy_id": run.policy_id,
+            "setpoint_source": source,  # service | held (until valid_until) | local_fallback
             "revision": resp.get("revision"),
             "safety_acted": bool(safety.get("acted", False)),
             "safety_reason": ";".join(safety.get("fallback_reasons") or []),

@@ -13,13 +13,16 @@ events:
   - {day: 28, type: server_installation, zone: dc1-zone1, mu: {server_units: 140}}
   - {day: 20, type: sensor_fault, zone: dc1-zone1, hours: 3, field: zone_air_temperature, mode: missing}
   - {day: 30, type: service_restart}
+  - {day: 35, type: network_outage, hours: 2}
 ```
 A zone's optional `variant` runs it on a shipped plant variant (`plant.variants()`) instead of the
 family's nominal scene. Event types: `sla_change` (an operator posts a new psi through the specs endpoint), `server_installation`
 (mu changes in the plant only; the service must notice it from telemetry), `sensor_fault` (a reading goes
 `missing`, `stuck` at its last value or `implausible` for `hours`, or the gateway sends `stale` readings two
 hours old), `service_restart` (the runner restarts
-the service process; the emulator rides it out with retries).
+the service process; the emulator rides it out with retries), `network_outage` (for `hours` the BMS cannot
+reach the service: it holds the last setpoints until their `valid_until`, then runs its local fallback law;
+`plant.bms.failsafe`).
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ from plant.spec import SpecError, get_family
 from plant.variants import variant_scene
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
-EVENT_TYPES = ("sla_change", "server_installation", "sensor_fault", "service_restart")
+EVENT_TYPES = ("sla_change", "server_installation", "sensor_fault", "service_restart", "network_outage")
+PLANT_WIDE = ("service_restart", "network_outage")  # events without a zone
 FAULT_MODES = ("missing", "stuck", "implausible", "stale")
 STEPS_PER_DAY = 96
 
@@ -55,7 +59,7 @@ class ZoneScenario:
 @dataclass(frozen=True)
 class Event:
     step: int  # control step at which the event happens (before that step's observation)
-    type: Literal["sla_change", "server_installation", "sensor_fault", "service_restart"]
+    type: Literal["sla_change", "server_installation", "sensor_fault", "service_restart", "network_outage"]
     zone: str | None = None
     mu: dict[str, float] | None = None
     psi: dict[str, float] | None = None
@@ -79,6 +83,7 @@ class Event:
             "server_installation": f"servers {(self.mu or {}).get('server_units', 0):g}",
             "sensor_fault": f"sensor fault {self.field} {self.mode} {self.steps / 4:g} h",
             "service_restart": "service restart",
+            "network_outage": f"network outage {self.steps / 4:g} h",
         }[self.type]
         return f"day {self.day:g} {self.zone or ''} {what}".replace("  ", " ")
 
@@ -170,7 +175,7 @@ def parse_scenario(doc: Any, source: str = "<scenario>") -> Scenario:
             raise ScenarioError(f"{where}.day: expected 0 <= day < {days:g} (the scenario length), got {day}")
         step = round(day * STEPS_PER_DAY)
         zone = e.get("zone")
-        if etype != "service_restart" and zone not in ids:
+        if etype not in PLANT_WIDE and zone not in ids:
             raise ScenarioError(f"{where}.zone: expected one of {ids}, got {zone!r}")
         kw: dict[str, Any] = {"reason": str(e.get("reason", ""))}
         fs = get_family(next(z.family for z in zones if z.id == zone)) if zone in ids else None
@@ -183,6 +188,11 @@ def parse_scenario(doc: Any, source: str = "<scenario>") -> Scenario:
                 kw["mu"] = fs.parse_mu(_params(_req(e, "mu", where, dict), f"{where}.mu"))
         except SpecError as exc:
             raise ScenarioError(f"{where}: {exc}") from exc
+        if etype == "network_outage":
+            hours = float(_req(e, "hours", where, (int, float)))
+            if hours <= 0:
+                raise ScenarioError(f"{where}.hours: expected a positive duration, got {hours}")
+            kw.update(steps=max(1, round(hours * 4)))
         if etype == "sensor_fault":
             assert fs is not None
             mode = str(e.get("mode", "missing"))

@@ -1,7 +1,8 @@
 name: faults
 description: >-
-  Three days of family (a) with sensor faults (missing, implausible readings; a gateway sending stale data) and a service
-  restart: the safety layer must fall back and say why, the emulator must ride out the outage.
+  Three days of family (a) with sensor faults (missing, implausible readings; a gateway sending stale data), a service
+  restart and a network outage: the safety layer must fall back and say why, the emulator must ride out the restart and
+  run its failsafe (hold the last setpoints until valid_until, then its local law) while the network is down.
 days: 3
 seed: 2
 start_day: 100
@@ -14,3 +15,4 @@ events:
   - {day: 1.5, type: service_restart}
   - {day: 2.0, type: sensor_fault, zone: hall1-zone1, field: it_power, mode: missing, hours: 1}
   - {day: 2.5, type: sensor_fault, zone: hall1-zone1, mode: stale, hours: 1}
+  - {day: 2.75, type: network_outage, hours: 1}

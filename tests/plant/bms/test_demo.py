@@ -63,3 +63,19 @@ def test_faults_fall_back_and_restart_is_ridden_out(tmp_path: Path, demo_models:
     stale = [r for r in rows if 240 <= r["step"] < 244]
     assert all(r["fallback"] and "stale" in r["safety_reason"] for r in stale)
     assert not any("stale" in r["safety_reason"] for r in rows if r["step"] < 240 or r["step"] >= 244)
+    # the network outage (steps 264..267): the last answer held for its 30 minutes, then the local law
+    assert [r["setpoint_source"] for r in rows[262:270]] == (
+        [
+            "service",
+            "service",
+            "held",
+            "local_fallback",
+            "local_fallback",
+            "local_fallback",
+            "service",
+            "service",
+        ]
+    )
+    assert (
+        rows[264]["act_supply_air_temperature_setpoint"] == rows[263]["act_supply_air_temperature_setpoint"]
+    )

@@ -24,7 +24,7 @@ def test_shipped_scenarios_cover_every_family_and_event() -> None:
     scs = [load_scenario(p) for p in SCENARIO_DIR.glob("*.yaml")]
     assert {z.family for sc in scs for z in sc.zones} == set("abcde")
     assert {e.type for sc in scs for e in sc.events} == {
-        "sla_change", "server_installation", "sensor_fault", "service_restart"
+        "sla_change", "server_installation", "sensor_fault", "service_restart", "network_outage"
     }  # fmt: skip
 
 
