@@ -66,7 +66,11 @@ def live(tmp_path_factory, models_dir):
 
     d = tmp_path_factory.mktemp("console")
     svc = ServiceProcess(
-        f"sqlite:///{d / 'registry.db'}", models_dir, d / "service.log", DCOPILOT_STALENESS_CLOCK="zone"
+        f"sqlite:///{d / 'registry.db'}",
+        models_dir,
+        d / "service.log",
+        DCOPILOT_STALENESS_CLOCK="zone",
+        DCOPILOT_DISTRUST_SHARE="0.03",  # the excursion's SLA fallback (> 3 % of a day) distrusts the policy
     ).start()
     make_zone(svc.client("operator"), "hall-a1")
     ic = svc.client("integrator")
@@ -155,6 +159,20 @@ def test_console_sign_in_zone_chart_post_with_preview_and_rollback(browser, live
     summary = page.inner_text("#chart-summary")
     assert f"{STEPS} steps" in summary and f"fallback on {n_fallback} " in summary
     assert "outside the band on 4 steps (worst 0.9 C" in summary
+
+    # the excursion made the safety layer distrust the policy: shown, and an operator re-enables it here
+    assert row.locator("td.trust").inner_text() == "distrusted"
+    assert "distrusted since" in page.inner_text("#zone-facts").lower()
+    page.fill("#trust-reason", "browser test: excursion explained (door left open)")
+    page.click("#trust-form button")
+    page.wait_for_selector("#banner.info:has-text('trusted again')")
+    trust = svc.client("viewer").get("/v1/zones/hall-a1/policy-trust").json()
+    assert trust["state"] == "trusted" and trust["last_event"]["event"] == "re_enabled"
+    assert (
+        trust["last_event"]["actor"] == "env:operator" and "door left open" in trust["last_event"]["reason"]
+    )
+    page.wait_for_selector("#zones tr[data-zone='hall-a1'] td.trust:has-text('trusted')")
+    assert not page.is_visible("#trust-box")
 
     # post an SLA: Activate stays disabled until a preview of exactly this form
     page.fill("#psi-fields input[name='temperature_setpoint']", "25.5")
