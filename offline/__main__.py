@@ -1,5 +1,6 @@
 """``python -m offline build --family {a..e|all}`` and ``python -m offline evaluate`` (console script
-``dcopilot-offline``)."""
+``dcopilot-offline``). Paths: artefacts go to ``--out`` (default ``models/<family>``), pools and reports to
+``--work-dir`` (default ``runs/build_<family>``); ``evaluate --build-work`` reads the latter."""
 
 from __future__ import annotations
 
@@ -9,9 +10,8 @@ import sys
 import time
 from pathlib import Path
 
-from offline.common.config import ConfigError, load_config
-
-FAMILIES = ("a", "b", "c", "d", "e")
+from offline.common.config import DEFAULT_WORK_DIR, ConfigError, load_config
+from plant.spec import FAMILIES
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -37,7 +37,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--workers", type=int, help="executor workers (default: all cores)")
     b.add_argument("--ray-address", help="Ray cluster address (default: start a local Ray)")
     b.add_argument("--out", help="artefact folder (default models/<family>); with --family all, a parent")
-    b.add_argument("--work-dir", help="scratch folder for pools and logs (default runs/build_<family>)")
+    b.add_argument(
+        "--work-dir",
+        help=f"scratch folder for pools and logs (default {DEFAULT_WORK_DIR}); with --family all, a parent",
+    )
     from offline.evaluation.cli import register
 
     register(sub)
@@ -78,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args, argv[1:]) or 0)
     from offline.pipeline import build_family
 
-    fams = FAMILIES if args.family == "all" else (args.family,)
+    fams = list(FAMILIES) if args.family == "all" else [args.family]
     command = "python -m offline " + " ".join(shlex.quote(a) for a in argv)
     results = []
     t0 = time.perf_counter()
@@ -98,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     if len(results) > 1:
         print(f"built {len(results)} families in {time.perf_counter() - t0:.0f} s:")
         for r in results:
-            print(f"  {r['family']}: {r['artefact']} ({r['timings']['total makespan']:.0f} s)")
+            print(f"  {r.family}: {r.artefact} ({r.timings['total makespan']:.0f} s)")
     return 0
 
 

@@ -20,6 +20,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from plant.spec import FAMILIES
+
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -30,7 +32,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m plant", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     day = sub.add_parser("day", help="one simulated day of every family under the PI controller")
-    day.add_argument("--family", action="append", choices=list("abcde"), help="repeatable; default all")
+    day.add_argument("--family", action="append", choices=list(FAMILIES), help="repeatable; default all")
     day.add_argument("--seed", type=int, default=0)
     day.add_argument("--days", type=float, default=1.0)
     demo = sub.add_parser("demo", help="closed-loop demo against a service this command starts and stops")
@@ -78,7 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     elif args.command == "day":
         from plant.day import main as day_main
 
-        day_main(args.family or list("abcde"), seed=args.seed, days=args.days)
+        day_main(args.family or list(FAMILIES), seed=args.seed, days=args.days)
     elif args.command == "demo":
         from plant.bms.demo import run_demo
 

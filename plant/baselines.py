@@ -1,39 +1,54 @@
 """Reference controllers on the plant: constant actions and the search for the cheapest feasible one.
 
-`best_constant_action` grids the physical action space, runs every candidate on the same seeded days in one
-batched simulation and returns the cheapest candidate that keeps the SLA. The offline pipeline compares its
-experts against it, and the feasibility tests use it to show every envelope corner can be held.
+`search_constant_action` grids the normalised action space, scores every candidate on the same seeded
+episodes in one batch and refines around the best; `best_constant_action` runs it on the physical grid
+`GRID_STEP` with `evaluate_constant`. The offline pipeline runs the same search with its own episode
+runner to compare its experts against it, and the feasibility tests use it to show every envelope corner
+can be held.
 """
 
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 from plant.core import DCManager
 from plant.spec import FamilySpec, get_family
 
-# Price of water relative to electricity for the combined objective (family e): $0.10/kWh, $5/m3.
-WATER_KWH_PER_L = 0.05
-
 
 def objective_cost(fs: FamilySpec, hvac_energy_kwh: np.ndarray, water_l: np.ndarray) -> np.ndarray:
-    """The family objective to minimise: HVAC kWh (o1), water L (o2) or kWh + 0.05 kWh/L x water."""
-    if fs.objective == "energy":
-        return hvac_energy_kwh
-    if fs.objective == "water":
-        return water_l
-    return hvac_energy_kwh + WATER_KWH_PER_L * water_l
+    """The family objective to minimise, weighted by ``fs.objective_weights``: HVAC kWh (o1), water L (o2)
+    or kWh + ``plant.spec.WATER_KWH_PER_L`` x water (family e)."""
+    energy_weight, water_weight = fs.objective_weights
+    return energy_weight * np.asarray(hvac_energy_kwh) + water_weight * np.asarray(water_l)
 
 
 @dataclass(frozen=True)
-class ConstantResult:
+class ConstantScore:
+    """One candidate constant action's score: mean violations and the cost to minimise."""
+
+    temperature_violation: float
+    humidity_violation: float
+    cost: float
+
+    @property
+    def violation(self) -> float:
+        return self.temperature_violation + self.humidity_violation
+
+
+S = TypeVar("S", bound=ConstantScore)
+
+
+@dataclass(frozen=True)
+class ConstantResult(ConstantScore):
+    """A constant physical action's outcome over the seeded days of :func:`evaluate_constant`."""
+
     action: dict[str, float]
     feasible: bool
-    cost: float
     mean_violation: float
     max_temperature: float
     mean_temperature: float
@@ -54,10 +69,7 @@ GRID_STEP = {
 
 def default_grid(fs: FamilySpec, scale: float = 1.0) -> list[dict[str, float]]:
     """Cartesian grid over the physical action bounds (`GRID_STEP` x `scale` between levels)."""
-    levels = []
-    for v in fs.actions:
-        n = max(2, round((v.high - v.low) / (GRID_STEP[v.name] * scale)) + 1)
-        levels.append(np.linspace(v.low, v.high, n))
+    levels = [np.linspace(v.low, v.high, n) for v, n in zip(fs.actions, grid_levels(fs, scale), strict=True)]
     return [dict(zip(fs.action_names, combo, strict=True)) for combo in itertools.product(*levels)]
 
 
@@ -104,6 +116,8 @@ def evaluate_constant(
         cost = float(objective_cost(fs, hvac[s], water[s]).mean())
         out.append(
             ConstantResult(
+                temperature_violation=mv,
+                humidity_violation=mh,
                 action=dict(a),
                 feasible=mv <= tolerance and mh <= tolerance,
                 cost=cost,
@@ -118,6 +132,62 @@ def evaluate_constant(
     return out
 
 
+def search_constant_action(
+    n_actions: int,
+    evaluate: Callable[[np.ndarray], Sequence[S]],
+    feasible: Callable[[S], bool],
+    levels: int | Sequence[int] = 5,
+    refine: int = 2,
+) -> tuple[np.ndarray, S]:
+    """The best constant normalised action: a full grid of ``levels`` per action dimension over [-1, 1],
+    then ``refine`` rounds of a 3-level grid around the best so far (one grid step wide, then halving).
+
+    ``evaluate(actions (n, n_actions))`` scores every candidate on the same episodes in one batch. Best =
+    the cheapest feasible candidate, else the least-violating one. This is the one constant-action search:
+    the plant's feasibility checks (:func:`best_constant_action`) and the offline pipeline's expert quality
+    table both call it with their own evaluator."""
+    lv0 = [int(levels)] * n_actions if isinstance(levels, int) else [int(n) for n in levels]
+    if len(lv0) != n_actions:
+        raise ValueError(f"need {n_actions} level counts, got {len(lv0)}")
+    center = np.zeros(n_actions)
+    half = np.ones(n_actions)
+    best_a: np.ndarray | None = None
+    best: S | None = None
+    for r in range(refine + 1):
+        lv = [max(3, n) for n in lv0] if r == 0 else [3] * n_actions
+        axes = [
+            np.clip(np.linspace(c - h, c + h, n), -1, 1) for c, h, n in zip(center, half, lv, strict=True)
+        ]
+        grid = np.unique(np.array(np.meshgrid(*axes, indexing="ij")).reshape(n_actions, -1).T, axis=0)
+        scores = list(evaluate(grid))
+        ok = [i for i, sc in enumerate(scores) if feasible(sc)]
+        if ok:
+            i = min(ok, key=lambda j: scores[j].cost)
+        else:
+            i = min(range(len(scores)), key=lambda j: scores[j].violation)
+        if best is None or _better(scores[i], best, feasible):
+            best_a, best = grid[i], scores[i]
+        assert best_a is not None
+        center = best_a
+        half = half / (np.array(lv) - 1) if r == 0 else half / 2.0
+    assert best_a is not None and best is not None
+    return best_a, best
+
+
+def _better(a: S, b: S, feasible: Callable[[S], bool]) -> bool:
+    fa, fb = feasible(a), feasible(b)
+    if fa != fb:
+        return fa
+    if fa:
+        return a.cost < b.cost
+    return a.violation < b.violation
+
+
+def grid_levels(fs: FamilySpec, scale: float = 1.0) -> list[int]:
+    """Levels per action so that neighbours are `GRID_STEP` x `scale` apart in physical units."""
+    return [max(2, round((v.high - v.low) / (GRID_STEP[v.name] * scale)) + 1) for v in fs.actions]
+
+
 def best_constant_action(
     family: str | FamilySpec,
     mu: Any,
@@ -125,26 +195,20 @@ def best_constant_action(
     seeds: tuple[int, ...] = (0, 1),
     days: float = 1.0,
     scale: float = 1.0,
-    refine: bool = True,
+    refine: int = 2,
+    tolerance: float = 1e-3,
 ) -> ConstantResult | None:
-    """Cheapest constant action that keeps the SLA on every seed (None when no grid point does).
-
-    A grid (`GRID_STEP` x `scale`) is followed, when `refine`, by a grid of half the spacing around the best
-    feasible point.
-    """
+    """Cheapest constant action that keeps the SLA (mean violation <= `tolerance`) on every seed, None when
+    no candidate does: :func:`search_constant_action` from a grid of `GRID_STEP` x `scale` spacing."""
     fs = family if isinstance(family, FamilySpec) else get_family(family)
-    results = evaluate_constant(fs, mu, psi, default_grid(fs, scale), seeds, days)
-    feasible = [r for r in results if r.feasible]
-    if not feasible:
-        return None
-    best = min(feasible, key=lambda r: r.cost)
-    if not refine:
-        return best
-    levels = []
-    for v in fs.actions:
-        step = GRID_STEP[v.name] * scale
-        c = best.action[v.name]
-        levels.append(np.unique(np.clip(np.linspace(c - step / 2, c + step / 2, 3), v.low, v.high)))
-    fine = [dict(zip(fs.action_names, combo, strict=True)) for combo in itertools.product(*levels)]
-    fine_ok = [r for r in evaluate_constant(fs, mu, psi, fine, seeds, days) if r.feasible]
-    return min([best, *fine_ok], key=lambda r: r.cost)
+
+    def evaluate(actions: np.ndarray) -> list[ConstantResult]:
+        phys = fs.action_to_physical(actions)
+        return evaluate_constant(
+            fs, mu, psi, [dict(zip(fs.action_names, a, strict=True)) for a in phys], seeds, days, tolerance
+        )
+
+    _, best = search_constant_action(
+        len(fs.actions), evaluate, lambda r: r.feasible, grid_levels(fs, scale), refine
+    )
+    return best if best.feasible else None

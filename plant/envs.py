@@ -168,7 +168,7 @@ def _make_family_class(fs: FamilySpec) -> type[DataCenterEnv]:
 
 
 FAMILY_ENVS: dict[str, type[DataCenterEnv]] = {k: _make_family_class(v) for k, v in FAMILIES.items()}
-FamilyAEnv, FamilyBEnv, FamilyCEnv, FamilyDEnv, FamilyEEnv = (FAMILY_ENVS[k] for k in "abcde")
+FamilyAEnv, FamilyBEnv, FamilyCEnv, FamilyDEnv, FamilyEEnv = (FAMILY_ENVS[k] for k in FAMILIES)
 ENV_IDS = {k: f"DCoPilot/Family{k.upper()}-v0" for k in FAMILIES}
 
 

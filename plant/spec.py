@@ -142,6 +142,9 @@ class FamilySpec:
     objective: str  # "energy" (o1), "water" (o2) or "energy+water"
     operator_objective: str
     sla: Mapping[str, float] = field(default_factory=dict)
+    # (energy_weight per kWh of HVAC energy, water_weight per L of water) of the scalar objective; the
+    # offline build's default ``objective`` section and the constant-action search both read these.
+    objective_weights: tuple[float, float] = (1.0, 0.0)
 
     # names ------------------------------------------------------------------------------------------------
     @property
@@ -263,6 +266,10 @@ def _vars(table: dict[str, Var], names: tuple[str, ...]) -> tuple[Var, ...]:
     return tuple(table[n] for n in names)
 
 
+# Family (e)'s combined objective weighs one litre of cooling-tower water like 0.5 kWh of HVAC energy. This
+# is the weight the committed models/e artefact was built and evaluated with (its resolved_config.yaml).
+WATER_KWH_PER_L = 0.5
+
 _O1 = "Minimise HVAC electrical power (PUE) while keeping the zone air temperature inside its SLA band."
 FAMILIES: dict[str, FamilySpec] = {
     "a": FamilySpec(
@@ -318,6 +325,7 @@ FAMILIES: dict[str, FamilySpec] = {
         operator_objective="Minimise cooling-tower water consumption (WUE) while keeping the zone air "
         "temperature inside its SLA band.",
         sla={"temperature_band": 1.0},
+        objective_weights=(0.0, 1.0),
     ),
     "e": FamilySpec(
         name="e",
@@ -332,6 +340,7 @@ FAMILIES: dict[str, FamilySpec] = {
         operator_objective="Minimise both HVAC power and cooling-tower water while keeping the zone air "
         "temperature inside its SLA band.",
         sla={"temperature_band": 1.0},
+        objective_weights=(1.0, WATER_KWH_PER_L),
     ),
 }
 

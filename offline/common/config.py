@@ -1,7 +1,10 @@
-"""YAML build configuration: package defaults <- family file <- user file <- ``key.path=value`` overrides.
+"""YAML build configuration: package defaults <- family file <- budget preset <- user file <- ``key.path=value``
+overrides, validated into the typed :class:`BuildConfig`.
 
 The resolved configuration of a run is dumped beside its artefact (``resolved_config.yaml``), so a build
 is reproducible from it alone (``python -m offline build --config models/a/resolved_config.yaml``).
+The objective weights default to the family's own (``plant.spec.FamilySpec.objective_weights``), so the
+objective is defined once, in the plant.
 """
 
 from __future__ import annotations
@@ -10,13 +13,196 @@ import copy
 from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from plant.spec import SpecError, get_family
+
+# A family's build work folder (pools, reports, the resolved configuration) unless ``--work-dir`` says
+# otherwise; the evaluation reads it (``--build-work``) while that family's artefact does not exist yet.
+DEFAULT_WORK_DIR = "runs/build_{family}"
 
 
 class ConfigError(ValueError):
     """A configuration file or override that cannot be used."""
+
+
+class _Section(BaseModel):
+    """Strict (no coercion from strings or floats to ints), closed (unknown keys are errors)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+Days = int | float  # YAML keeps whole days as ints; the union keeps them so (the dump stays identical)
+
+
+class GridConfig(_Section):
+    n_mu: int = Field(ge=1)  # mu levels (installed servers)
+    n_psi: int = Field(ge=1)  # psi points (SLA setpoints)
+
+
+class EnvConfig(_Section):
+    days: Days = Field(gt=0)  # episode length of training envs
+    eval_days: Days = Field(gt=0)  # episode length for scoring / quality evaluation
+    eval_seed: int  # workload/weather seed of evaluation episodes
+
+
+class SlaConfig(_Section):
+    temperature_tolerance: float = Field(ge=0)  # C of mean violation an expert may have
+    humidity_tolerance: float = Field(ge=0)  # %RH (family c)
+
+    def met(self, temperature_violation: float, humidity_violation: float) -> bool:
+        """Whether mean violations this small count as keeping the SLA."""
+        return (
+            temperature_violation <= self.temperature_tolerance
+            and humidity_violation <= self.humidity_tolerance
+        )
+
+
+class ObjectiveConfig(_Section):
+    """Weights of HVAC energy and water per kWh of IT energy (defaults: the family's, from plant.spec)."""
+
+    energy_weight: float
+    water_weight: float
+
+
+class LLMConfig(_Section):
+    url: str | None
+    model: str | None
+    api_key: str | None
+    timeout_s: int | float = Field(gt=0)
+    retries: int = Field(ge=0)
+    temperature: float = Field(ge=0)
+    max_tokens: int = Field(ge=1)
+
+
+class RewardConfig(_Section):
+    proposer: Literal["grammar", "llm"]
+    scoring: Literal["boundary", "interior"]
+    iterations: int = Field(ge=1)
+    candidates: int = Field(ge=1)
+    top_k: int = Field(ge=1)
+    train_steps: int = Field(ge=1)
+    fixed_source: str | None
+    seed: int
+    llm: LLMConfig
+
+
+class PPOConfig(_Section):
+    learning_rate: float = Field(gt=0)
+    n_steps: int = Field(ge=1)
+    batch_size: int = Field(ge=1)
+    n_epochs: int = Field(ge=1)
+    gamma: float = Field(gt=0, le=1)
+    gae_lambda: float = Field(ge=0, le=1)
+    clip_range: float = Field(gt=0)
+    ent_coef: float
+    log_std_init: float
+    net_arch: list[int] = Field(min_length=1)
+
+
+class BaselineSearchConfig(_Section):
+    levels: int = Field(ge=2)  # grid levels per action dimension
+    refine: int = Field(ge=0)  # local refinement rounds
+    episodes: int = Field(ge=1)  # evaluation episodes per candidate action
+
+
+class ExpertsConfig(_Section):
+    algo: Literal["ppo"]
+    total_steps: int = Field(ge=1)
+    n_envs: int = Field(ge=1)
+    distil_failed: bool
+    retries: int = Field(ge=0)
+    ppo: PPOConfig
+    baseline_search: BaselineSearchConfig
+
+
+class RolloutsConfig(_Section):
+    seeds: int = Field(ge=1)
+    days: Days = Field(gt=0)
+    noise_std: list[float] = Field(min_length=1)
+
+
+class DistillConfig(_Section):
+    seeds: list[int] = Field(min_length=1)
+    main_hidden: list[int] = Field(min_length=1)
+    embed_dim: int = Field(ge=1)
+    hyper_hidden: list[int] = Field(min_length=1)
+    cpn_hidden: list[int] = Field(min_length=1)
+    epochs: int = Field(ge=1)
+    batch_size: int = Field(ge=1)
+    lr: float = Field(gt=0)
+    weight_decay: float = Field(ge=0)
+    patience: int = Field(ge=1)
+    val_specs: int = Field(ge=1)
+    val_seed: int
+    dagger_rounds: int = Field(ge=0)
+    dagger_noise: list[float] = Field(min_length=1)
+    dagger_epochs: int = Field(ge=1)
+
+
+class EvaluationConfig(_Section):
+    heldout_specs: int = Field(ge=1)
+    heldout_seed: int
+    retrain_experts: int = Field(ge=0)
+
+
+class ExecutorConfig(_Section):
+    kind: Literal["local", "ray", "serial"]
+    workers: int | None = Field(default=None, ge=1)
+    address: str | None = None
+
+
+class OutputConfig(_Section):
+    dir: str
+    max_pool_mb: int | float = 5  # older artefacts' resolved configs predate this key
+
+
+class BuildConfig(_Section):
+    """The whole build configuration (``offline/configs/default.yaml`` documents every key)."""
+
+    family: str
+    budget: str
+    seed: int
+    grid: GridConfig
+    env: EnvConfig
+    sla: SlaConfig
+    objective: ObjectiveConfig
+    reward: RewardConfig
+    experts: ExpertsConfig
+    rollouts: RolloutsConfig
+    distill: DistillConfig
+    evaluation: EvaluationConfig
+    executor: ExecutorConfig
+    output: OutputConfig
+
+    def as_dict(self) -> dict[str, Any]:
+        """The plain nested mapping (the YAML layout)."""
+        return self.model_dump(mode="python")
+
+    def updated(self, **sections: Mapping[str, Any]) -> BuildConfig:
+        """A validated copy with keys of the named sections replaced, e.g. ``updated(grid={"n_mu": 2})``."""
+        return validate_config(deep_merge(self.as_dict(), sections), "updated configuration")
+
+
+def _describe(err: Mapping[str, Any]) -> str:
+    path = ".".join(str(p) for p in err["loc"]) or "<root>"
+    if err["type"] == "extra_forbidden":
+        return f"{path}: unknown key"
+    if err["type"] == "missing":
+        return f"{path}: missing key"
+    return f"{path}: {err['msg'][0].lower()}{err['msg'][1:]}, got {err.get('input')!r}"
+
+
+def validate_config(data: Mapping[str, Any], what: str = "configuration") -> BuildConfig:
+    """``data`` as a :class:`BuildConfig`; a :class:`ConfigError` names every bad key path."""
+    try:
+        return BuildConfig.model_validate(dict(data))
+    except ValidationError as exc:
+        lines = "; ".join(_describe(e) for e in exc.errors())
+        raise ConfigError(f"{what}: {lines}") from None
 
 
 def _read_yaml(path_or_text: Path | str, what: str) -> dict[str, Any]:
@@ -77,12 +263,18 @@ def load_config(
     config_file: str | Path | None = None,
     overrides: Iterable[str] = (),
     budget: str | None = None,
-) -> dict[str, Any]:
+) -> BuildConfig:
     """The resolved configuration for ``family``: defaults <- family <- budget preset <- file <- overrides."""
+    try:
+        fam = get_family(family)
+    except SpecError as exc:
+        raise ConfigError(str(exc)) from None
     cfg = _package_yaml("default.yaml")
     if not cfg:
         raise ConfigError("offline/configs/default.yaml is missing")
-    cfg = deep_merge(cfg, _package_yaml(f"family_{family}.yaml"))
+    energy, water = fam.objective_weights
+    cfg["objective"] = {"energy_weight": energy, "water_weight": water}
+    cfg = deep_merge(cfg, _package_yaml(f"family_{fam.name}.yaml"))
     if budget and budget != "default":
         preset = _package_yaml(f"budget_{budget}.yaml")
         if not preset:
@@ -91,11 +283,21 @@ def load_config(
         cfg["budget"] = budget
     if config_file is not None:
         cfg = deep_merge(cfg, _read_yaml(Path(config_file), str(config_file)))
-    cfg["family"] = family
+    cfg["family"] = fam.name
     for o in overrides:
         apply_override(cfg, o)
-    return cfg
+    return validate_config(cfg, str(config_file) if config_file is not None else f"family {fam.name}")
 
 
-def dump_config(cfg: Mapping[str, Any], path: str | Path) -> None:
-    Path(path).write_text(yaml.safe_dump(dict(cfg), sort_keys=False))
+def read_config(path: str | Path) -> BuildConfig:
+    """A resolved configuration file as written beside an artefact, validated as it is."""
+    return validate_config(_read_yaml(Path(path), str(path)), str(path))
+
+
+def dump_config(cfg: BuildConfig, path: str | Path) -> None:
+    Path(path).write_text(config_yaml(cfg))
+
+
+def config_yaml(cfg: BuildConfig) -> str:
+    """The YAML text of ``cfg`` in the layout of ``default.yaml`` (the ``resolved_config.yaml`` format)."""
+    return yaml.safe_dump(cfg.as_dict(), sort_keys=False)

@@ -8,14 +8,21 @@ which is how rollouts of all specs step through one vectorised plant.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
+from plant.spec import FamilySpec
 from policy_artefact.architecture import MainPolicySpec
 
 
-def sb3_actor_theta(model, spec: MainPolicySpec) -> np.ndarray:
+def main_policy_spec(family: FamilySpec, hidden: Sequence[int]) -> MainPolicySpec:
+    """The family's main-policy architecture (its observation and action sizes, ``hidden`` layers)."""
+    return MainPolicySpec(len(family.observations), len(family.actions), tuple(int(h) for h in hidden))
+
+
+def sb3_actor_theta(model: Any, spec: MainPolicySpec) -> np.ndarray:
     """Flat theta (float32) of an SB3 PPO ``MlpPolicy`` actor in ``spec``'s layout."""
     pol = model.policy
     linears = [m for m in pol.mlp_extractor.policy_net if hasattr(m, "weight")]

@@ -9,13 +9,15 @@ artefact manifest, so everything in ``offline/`` passes physical values.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from plant.spec import FamilySpec, Var
+
+Log = Callable[[str], None]  # where progress lines go (``print`` by default)
 
 
 @dataclass(frozen=True)

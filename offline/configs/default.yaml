@@ -13,11 +13,9 @@ env:
 sla:
   temperature_tolerance: 0.1   # C of mean violation an expert may have and still "meet the SLA"
   humidity_tolerance: 0.5      # %RH (family c)
-objective:
-  # scalar objective per spec (lower is better): energy_weight * HVAC energy / IT energy
-  # + water_weight * water (L) / IT energy (kWh); families set the weights for their objective.
-  energy_weight: 1.0
-  water_weight: 0.0
+# objective: scalar objective per spec (lower is better): energy_weight * HVAC energy / IT energy
+#   + water_weight * water (L) / IT energy (kWh). Both weights default to the family's own
+#   (plant.spec.FamilySpec.objective_weights, docs/plant.md); set objective.<weight> to override them.
 reward:
   proposer: grammar  # grammar | llm
   scoring: boundary  # boundary (paper) | interior (ablation "w/o bound": random interior specs)

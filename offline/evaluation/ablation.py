@@ -14,7 +14,6 @@ The reduced budgets (``Budget.evo_*``, ``Budget.small_*``) are recorded in each 
 
 from __future__ import annotations
 
-import copy
 import csv
 import hashlib
 from pathlib import Path
@@ -22,26 +21,29 @@ from typing import Any
 
 import numpy as np
 
+from offline.common.config import BuildConfig
 from offline.common.timing import Timer
 from offline.common.types import Spec, boundary_set
-from offline.evaluation.base import Context, Method, cached, ppo_item
+from offline.evaluation.base import Context, Method, cached, ppo_task
 from offline.evaluation.dcopilot import method_from_artefact
+from offline.stages.train import ScoredRow
+
+SERIAL = {"kind": "serial", "workers": 1, "address": None}
 
 
-def evo_cfg(ctx: Context, scoring: str, seed: int) -> dict[str, Any]:
+def evo_cfg(ctx: Context, scoring: str, seed: int) -> BuildConfig:
+    """The build's configuration with the reduced reward-evolution budget and ``scoring``."""
     b = ctx.budget
-    cfg = copy.deepcopy(ctx.cfg)
-    cfg["reward"].update(
-        scoring=scoring,
-        seed=int(seed),
-        iterations=b.evo_iterations,
-        candidates=b.evo_candidates,
-        train_steps=b.evo_steps,
-        proposer="grammar",
-        fixed_source=None,
-    )
-    cfg["executor"] = {"kind": "serial", "workers": 1, "address": None}
-    return cfg
+    reward = {
+        "scoring": scoring,
+        "seed": int(seed),
+        "iterations": b.evo_iterations,
+        "candidates": b.evo_candidates,
+        "train_steps": b.evo_steps,
+        "proposer": "grammar",
+        "fixed_source": None,
+    }
+    return ctx.cfg.updated(reward=reward, executor=SERIAL)
 
 
 def evolve_form(ctx: Context, scoring: str, seed: int) -> dict[str, Any]:
@@ -57,31 +59,36 @@ def evolve_form(ctx: Context, scoring: str, seed: int) -> dict[str, Any]:
             evo = evolve(ctx.fam, cfg, ex, Timer(), log=ctx.log)
         finally:
             ex.close()
-        return {k: evo[k] for k in ("selected", "history", "scoring", "scoring_specs")}
+        d = evo.as_dict()
+        return {k: d[k] for k in ("selected", "history", "scoring", "scoring_specs")}
 
-    return cached(ctx, f"evolution_{scoring}_s{seed}", {"reward": cfg["reward"], "ppo": cfg["experts"]}, run)
+    key = {"reward": cfg.reward.model_dump(), "ppo": cfg.experts.model_dump()}
+    return cached(ctx, f"evolution_{scoring}_s{seed}", key, run)
 
 
-def small_cfg(ctx: Context, source: str) -> dict[str, Any]:
+def small_cfg(ctx: Context, source: str) -> BuildConfig:
+    """The build's configuration at the reduced ("small") build budget with the reward form fixed."""
     b = ctx.budget
-    cfg = copy.deepcopy(ctx.cfg)
-    cfg["grid"].update(n_mu=b.small_grid[0], n_psi=b.small_grid[1])
-    cfg["reward"]["fixed_source"] = source
-    ex = cfg["experts"]
-    ex.update(total_steps=b.small_expert_steps, retries=0, distil_failed=True)
-    ex["baseline_search"] = {"levels": 3, "refine": 0, "episodes": 1}
-    cfg["rollouts"].update(seeds=1, days=1)
-    d = cfg["distill"]
-    d.update(
-        seeds=[0],
-        epochs=b.small_epochs,
-        val_specs=b.small_val_specs,
-        dagger_rounds=b.small_dagger_rounds,
-        dagger_epochs=max(2, min(int(d.get("dagger_epochs", 40)), b.small_epochs // 3)),
+    return ctx.cfg.updated(
+        grid={"n_mu": b.small_grid[0], "n_psi": b.small_grid[1]},
+        reward={"fixed_source": source},
+        experts={
+            "total_steps": b.small_expert_steps,
+            "retries": 0,
+            "distil_failed": True,
+            "baseline_search": {"levels": 3, "refine": 0, "episodes": 1},
+        },
+        rollouts={"seeds": 1, "days": 1},
+        distill={
+            "seeds": [0],
+            "epochs": b.small_epochs,
+            "val_specs": b.small_val_specs,
+            "dagger_rounds": b.small_dagger_rounds,
+            "dagger_epochs": max(2, min(ctx.cfg.distill.dagger_epochs, b.small_epochs // 3)),
+        },
+        evaluation={"heldout_specs": 1, "retrain_experts": 0},
+        executor=SERIAL,
     )
-    cfg["evaluation"].update(heldout_specs=1, retrain_experts=0)
-    cfg["executor"] = {"kind": "serial", "workers": 1, "address": None}
-    return cfg
 
 
 def read_curves(path: Path) -> list[dict[str, float]]:
@@ -108,22 +115,23 @@ def small_build(ctx: Context, source: str, tag: str) -> dict[str, Any]:
             "artefact": str(out),
             "curves_hyper": read_curves(work / "curves_hyper.csv"),
             "curves_cpn": read_curves(work / "curves_cpn.csv"),
-            "failed_experts": res["failed_experts"],
-            "timings": res["timings"],
+            "failed_experts": res.failed_experts,
+            "timings": res.timings,
         }
 
-    return cached(
-        ctx,
-        f"small_build_{tag}",
-        {"src": source, "grid": cfg["grid"], "b": cfg["experts"], "d": cfg["distill"]},
-        run,
-    )
+    key = {
+        "src": source,
+        "grid": cfg.grid.model_dump(),
+        "b": cfg.experts.model_dump(),
+        "d": cfg.distill.model_dump(),
+    }
+    return cached(ctx, f"small_build_{tag}", key, run)
 
 
 def _method(ctx: Context, scoring: str, key: str, label: str) -> Method:
     from policy_artefact import load_artefact
 
-    seed = int(ctx.cfg["reward"]["seed"])
+    seed = ctx.cfg.reward.seed
     evo = evolve_form(ctx, scoring, seed)
     src = evo["selected"]["source"]
     build = small_build(ctx, src, key)
@@ -184,12 +192,12 @@ def evolution_curves(ctx: Context) -> dict[str, Any]:
                 rescored = []
                 for c in curve:
 
-                    def score(src=c["source"], seed=seed) -> list[dict[str, float]]:
-                        items = [
-                            ppo_item(ctx, s, src, ctx.budget.evo_steps, 9100 + seed * 10 + j)
+                    def score(src: str = c["source"], seed: int = seed) -> list[ScoredRow]:
+                        tasks = [
+                            ppo_task(ctx, s, src, ctx.budget.evo_steps, 9100 + seed * 10 + j)
                             for j, s in enumerate(bset)
                         ]
-                        return [train_ppo(it)["eval"] for it in items]
+                        return [train_ppo(t).eval for t in tasks]
 
                     ev = cached(
                         ctx,

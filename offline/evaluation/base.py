@@ -14,12 +14,15 @@ from typing import Any
 
 import numpy as np
 
-from offline.common.policy import batched_mean
+from offline.common.config import BuildConfig
+from offline.common.policy import batched_mean, main_policy_spec
 from offline.common.types import Spec
 from offline.evaluation.budgets import Budget
+from offline.stages.train import PPOTask
 from plant.core import DCManager
 from plant.spec import FamilySpec
 from policy_artefact.architecture import MainPolicySpec
+from policy_artefact.numpy_runtime import normalise_spec
 
 
 @dataclass
@@ -28,7 +31,7 @@ class Context:
 
     fam: FamilySpec
     budget: Budget
-    cfg: dict[str, Any]  # offline build configuration (the artefact's resolved config when present)
+    cfg: BuildConfig  # offline build configuration (the artefact's resolved config when present)
     specs: list[Spec]  # held-out specs
     cache: Path
     artefact: Any = None  # policy_artefact.Artefact or None
@@ -38,17 +41,14 @@ class Context:
 
     @property
     def ew(self) -> float:
-        return float(self.cfg["objective"]["energy_weight"])
+        return self.cfg.objective.energy_weight
 
     @property
     def ww(self) -> float:
-        return float(self.cfg["objective"]["water_weight"])
+        return self.cfg.objective.water_weight
 
     def mspec(self) -> MainPolicySpec:
-        hidden = self.cfg["distill"]["main_hidden"]
-        return MainPolicySpec(
-            len(self.fam.observations), len(self.fam.actions), tuple(int(h) for h in hidden)
-        )
+        return main_policy_spec(self.fam, self.cfg.distill.main_hidden)
 
 
 @dataclass
@@ -82,26 +82,11 @@ def cached(ctx: Context, name: str, key: Mapping[str, Any], fn: Callable[[], Any
     return out
 
 
-def ppo_item(ctx: Context, spec: Spec, source: str, steps: int, seed: int, tag: Any = 0) -> dict[str, Any]:
-    """A work item for :func:`offline.stages.train.train_ppo` with the build's PPO settings."""
+def ppo_task(ctx: Context, spec: Spec, source: str, steps: int, seed: int, tag: Any = 0) -> PPOTask:
+    """A task for :func:`offline.stages.train.train_ppo` with the build's PPO settings."""
     if not source:
         raise RuntimeError(f"family {ctx.fam.name}: the build has not selected its reward form yet")
-    cfg = ctx.cfg
-    return {
-        "family": ctx.fam.name,
-        "spec": spec.as_dict(),
-        "reward_source": source,
-        "steps": int(steps),
-        "n_envs": int(cfg["experts"]["n_envs"]),
-        "ppo": dict(cfg["experts"]["ppo"]),
-        "seed": int(seed),
-        "days": float(cfg["env"]["days"]),
-        "eval_days": float(cfg["env"]["eval_days"]),
-        "eval_seed": int(cfg["env"]["eval_seed"]),
-        "eval_episodes": 2,
-        "cfg": cfg,
-        "tag": tag,
-    }
+    return PPOTask.of(ctx.cfg, ctx.fam.name, spec, source, steps, seed, tag)
 
 
 class ThetaController:
@@ -133,7 +118,14 @@ class ThetaController:
 class CPNController:
     """The artefact's conditional policy network ``pi(a | s, e)`` in numpy (tanh MLP, linear mean)."""
 
-    def __init__(self, fam: FamilySpec, tensors: Mapping[str, np.ndarray], low, high, specs) -> None:
+    def __init__(
+        self,
+        fam: FamilySpec,
+        tensors: Mapping[str, np.ndarray],
+        low: np.ndarray,
+        high: np.ndarray,
+        specs: Sequence[Spec],
+    ) -> None:
         self.fam, self.low, self.high = fam, np.asarray(low), np.asarray(high)
         n = sum(1 for k in tensors if k.startswith("trunk.") and k.endswith(".weight"))
         self.layers = [(tensors[f"trunk.{i}.weight"], tensors[f"trunk.{i}.bias"]) for i in range(n)]
@@ -142,8 +134,7 @@ class CPNController:
         self.e_n = np.zeros((0, len(low)), dtype=np.float32)
 
     def _e(self, specs: Sequence[Spec]) -> np.ndarray:
-        e = np.stack([s.vector() for s in specs])
-        return (2.0 * (e - self.low) / (self.high - self.low) - 1.0).astype(np.float32)
+        return normalise_spec(np.stack([s.vector() for s in specs]), self.low, self.high)
 
     def reset(self, sim: DCManager) -> None:
         self.e_n = self._e(self.specs)

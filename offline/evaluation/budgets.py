@@ -7,6 +7,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from plant.spec import FAMILIES
+
 
 @dataclass(frozen=True)
 class Budget:
@@ -47,8 +49,8 @@ class Budget:
     small_epochs: int = 120
     small_dagger_rounds: int = 1
     piecewise_candidates: int = 3
-    small_build_families: tuple[str, ...] = ("a", "b", "c", "d", "e")  # equal-budget unified build
-    piecewise_families: tuple[str, ...] = ("a", "b", "c", "d", "e")
+    small_build_families: tuple[str, ...] = tuple(FAMILIES)  # equal-budget unified build
+    piecewise_families: tuple[str, ...] = tuple(FAMILIES)
     fig11_seeds: tuple[int, ...] = (0, 1, 2)
     fig11_families: tuple[str, ...] = ("a",)
     # figures

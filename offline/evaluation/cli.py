@@ -1,4 +1,5 @@
-"""``python -m offline.evaluation evaluate`` (and, once wired, ``python -m offline evaluate``)."""
+"""``python -m offline evaluate`` (also ``python -m offline.evaluation evaluate``): the held-out evaluation
+of every family's artefact against the baselines (tables, figures, ``<out>/raw``)."""
 
 from __future__ import annotations
 
@@ -11,18 +12,26 @@ import time
 from pathlib import Path
 from typing import Any
 
-FAMILIES = ("a", "b", "c", "d", "e")
+from offline.common.config import DEFAULT_WORK_DIR as DEFAULT_BUILD_WORK
+from plant.spec import FAMILIES
+
 # = runner.ALL_METHODS (kept here so building the parser imports nothing heavy; a test checks they agree)
 METHODS = ("pid", "fixed_drl", "cpn", "abl", "piecewise", "dcopilot_small", "dcopilot", "oracle", "mpc")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--family", default="all", help="a..e, a comma list, or all")
+    p.add_argument("--family", default="all", help=f"{','.join(FAMILIES)}, a comma list, or all")
     p.add_argument("--budget", default="quick", choices=["quick", "full", "smoke"])
     p.add_argument("--out", default="results", help="results folder (tables, figures, raw/)")
     p.add_argument("--methods", default="all", help=f"comma list of {','.join(METHODS)} (default all)")
     p.add_argument("--models", default="models", help="artefact root (models/<family>/manifest.json)")
     p.add_argument("--cache", default="runs/eval_cache", help="cache of trained baselines and episodes")
+    p.add_argument(
+        "--build-work",
+        default=DEFAULT_BUILD_WORK,
+        help="a family's build work folder ({family} is replaced; the build's --work-dir), read while its "
+        f"artefact does not exist yet (default {DEFAULT_BUILD_WORK})",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the figure experiments")
     p.add_argument("--tables-only", action="store_true", help="rebuild tables/figures from <out>/raw only")
 
@@ -41,7 +50,7 @@ def _families(arg: str) -> list[str]:
     fams = [f.strip().lower() for f in arg.split(",") if f.strip()]
     bad = [f for f in fams if f not in FAMILIES]
     if bad:
-        raise SystemExit(f"error: unknown family {bad}; choose from {FAMILIES} or all")
+        raise SystemExit(f"error: unknown family {bad}; choose from {list(FAMILIES)} or all")
     return fams
 
 
@@ -84,6 +93,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
                 out,
                 Path(args.models),
                 Path(args.cache),
+                Path(args.build_work.format(family=f)),
                 figures=not args.no_figures,
             )
     cmd = "python -m offline.evaluation evaluate " + " ".join(

@@ -4,23 +4,32 @@ unchanged at every spec."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from offline.evaluation.base import Context, Method, ThetaController, cached, nominal_spec, ppo_item
+from offline.common.types import Spec
+from offline.evaluation.base import Context, Method, ThetaController, cached, nominal_spec, ppo_task
 
 SEED = 7100
 
 
-def train_expert(ctx: Context, spec, steps: int, seed: int) -> dict:
+def train_expert(ctx: Context, spec: Spec, steps: int, seed: int) -> dict[str, Any]:
     """One PPO expert at ``spec`` (cached); returns theta, its own evaluation and timing."""
     from offline.stages.train import train_ppo
 
-    item = ppo_item(ctx, spec, ctx.reward_source, steps, seed)
-    key = {"spec": spec.as_dict(), "src": ctx.reward_source, "steps": steps, "seed": seed, "ppo": item["ppo"]}
+    task = ppo_task(ctx, spec, ctx.reward_source, steps, seed)
+    key = {
+        "spec": spec.as_dict(),
+        "src": ctx.reward_source,
+        "steps": steps,
+        "seed": seed,
+        "ppo": task.ppo.model_dump(),
+    }
 
-    def run() -> dict:
-        r = train_ppo(item)
-        return {"theta": r["theta"], "eval": r["eval"], "train_s": r["train_s"], "steps": steps, "seed": seed}
+    def run() -> dict[str, Any]:
+        r = train_ppo(task)
+        return {"theta": r.theta, "eval": r.eval, "train_s": r.train_s, "steps": steps, "seed": seed}
 
     return cached(ctx, "expert", key, run)
 

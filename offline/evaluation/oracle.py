@@ -26,7 +26,7 @@ def prepare(ctx: Context) -> Method:
             "n_specs": len(specs),
             "steps": ctx.budget.oracle_steps,
             "train_s": float(sum(e["train_s"] for e in experts)),
-            "build_expert_steps": int(ctx.cfg["experts"]["total_steps"]),
+            "build_expert_steps": ctx.cfg.experts.total_steps,
         },
         specs=specs,
         zero_shot=False,

@@ -10,19 +10,21 @@ functions (``collect_pool``, ``distill.train_model``, ``run_dagger``) at the sam
 
 from __future__ import annotations
 
-import copy
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from offline.common.timing import Timer
-from offline.common.types import make_grid, random_interior
+from offline.common.types import Spec, make_grid, random_interior
 from offline.evaluation.ablation import small_cfg
-from offline.evaluation.base import Context, Method, ThetaController, cached, ppo_item
-from offline.stages.distill import spec_bounds
+from offline.evaluation.base import Context, Method, ThetaController, cached, ppo_task
+from offline.stages.dagger import DaggerInputs
+from offline.stages.distill import DistillData, DistillTask, spec_bounds
+from policy_artefact.numpy_runtime import normalise_spec
 
 
-def _select_form(ctx: Context, spec, j: int) -> dict[str, Any]:
+def _select_form(ctx: Context, spec: Spec, j: int) -> dict[str, Any]:
     from offline.reward.candidates import SpecScore, fitness_of
     from offline.reward.grammar import GrammarProposer
     from offline.stages.train import train_ppo
@@ -31,7 +33,7 @@ def _select_form(ctx: Context, spec, j: int) -> dict[str, Any]:
     cands = GrammarProposer(ctx.fam, seed=5000 + j).propose(b.piecewise_candidates, [], 0)
     best = None
     for k, c in enumerate(cands):
-        ev = train_ppo(ppo_item(ctx, spec, c.source, b.evo_steps, 8000 + 10 * j + k))["eval"]
+        ev = train_ppo(ppo_task(ctx, spec, c.source, b.evo_steps, 8000 + 10 * j + k)).eval
         sc = SpecScore(
             spec=spec.as_dict(),
             **{
@@ -48,9 +50,7 @@ def _select_form(ctx: Context, spec, j: int) -> dict[str, Any]:
             },
             sla_met=bool(ev["sla_met"]),
         )
-        fit, _ = fitness_of(
-            [sc], float(cfg["sla"]["temperature_tolerance"]), float(cfg["sla"]["humidity_tolerance"])
-        )
+        fit, _ = fitness_of([sc], cfg.sla.temperature_tolerance, cfg.sla.humidity_tolerance)
         if best is None or fit > best["fitness"]:
             best = {"source": c.source, "fitness": fit}
     assert best is not None
@@ -66,51 +66,35 @@ def build(ctx: Context) -> dict[str, Any]:
 
     fam, b = ctx.fam, ctx.budget
     cfg = small_cfg(ctx, ctx.reward_source)
-    seed = int(cfg["seed"])
+    seed = cfg.seed
     grid = make_grid(fam, *b.small_grid)
-    val = random_interior(fam, int(cfg["distill"]["val_specs"]), int(cfg["distill"]["val_seed"]), grid)
+    val = random_interior(fam, cfg.distill.val_specs, cfg.distill.val_seed, grid)
     specs = [*grid, *val]
     forms = [_select_form(ctx, s, j) for j, s in enumerate(specs)]
     experts = [
-        train_ppo(ppo_item(ctx, s, f["source"], b.small_expert_steps, seed * 10000 + i))
+        train_ppo(ppo_task(ctx, s, f["source"], b.small_expert_steps, seed * 10000 + i))
         for i, (s, f) in enumerate(zip(specs, forms, strict=True))
     ]
     mspec = ctx.mspec()
-    thetas = np.stack([e["theta"] for e in experts[: len(grid)]])
-    v_thetas = np.stack([e["theta"] for e in experts[len(grid) :]])
-    pool = collect_pool(fam, grid, thetas, mspec, cfg, seed=seed * 100 + 10)
-    vcfg = copy.deepcopy(cfg)
-    vcfg["rollouts"]["noise_std"] = [0.0, max(cfg["rollouts"]["noise_std"])]
-    vpool = collect_pool(fam, val, v_thetas, mspec, vcfg, seed=seed * 100 + 60)
-    base = distill_stage.train_item(fam, pool, vpool, cfg["distill"])
-    low, high = base["low"], base["high"]
-    hyp = distill_stage.train_model({**base, "kind": "hyper", "seed": 0})
+    thetas = np.stack([e.theta for e in experts[: len(grid)]])
+    v_thetas = np.stack([e.theta for e in experts[len(grid) :]])
+    ro = cfg.rollouts
+    pool = collect_pool(fam, grid, thetas, mspec, ro, seed=seed * 100 + 10)
+    vpool = collect_pool(fam, val, v_thetas, mspec, ro, seed=seed * 100 + 60, noises=[0.0, max(ro.noise_std)])
+    data = DistillData.of(fam, pool, vpool, cfg.distill)
+    hyp = distill_stage.train_model(DistillTask(data, "hyper", 0))
     ex = make_executor("serial")
     try:
-        hyp = run_dagger(
-            fam,
-            cfg,
-            grid,
-            thetas,
-            mspec,
-            [hyp],
-            pool,
-            base,
-            low,
-            high,
-            ex,
-            Timer(),
-            seed=seed * 100 + 30,
-            log=ctx.log,
-        )[0]
+        inputs = DaggerInputs(grid, thetas, mspec, data, ro, seed * 100 + 30)
+        hyp = run_dagger(fam, inputs, [hyp], ex, Timer(), log=ctx.log)[0]
     finally:
         ex.close()
     return {
-        "state": hyp["state"],
-        "config": hyp["config"],
-        "curves": hyp["curves"],
+        "state": hyp.state,
+        "config": hyp.config,
+        "curves": hyp.curves,
         "forms": [{"spec": s.key(), **f} for s, f in zip(specs, forms, strict=True)],
-        "expert_eval": [e["eval"] for e in experts],
+        "expert_eval": [e.eval for e in experts],
         "distinct_forms": len({f["source"] for f in forms}),
     }
 
@@ -131,16 +115,14 @@ def prepare(ctx: Context) -> Method:
             "piecewise_candidates",
         )
     }
-    res = cached(ctx, "piecewise_build", {**key, "ppo": ctx.cfg["experts"]["ppo"]}, lambda: build(ctx))
+    res = cached(ctx, "piecewise_build", {**key, "ppo": ctx.cfg.experts.ppo.model_dump()}, lambda: build(ctx))
     low, high = spec_bounds(ctx.fam)
     n_mu, n_psi = len(ctx.fam.mu), len(ctx.fam.psi)
     mspec = ctx.mspec()
 
-    def thetas_for(specs):
-        e = np.stack([s.vector() for s in specs])
-        return hyper_thetas(
-            res["state"], res["config"], mspec, n_mu, n_psi, 2.0 * (e - low) / (high - low) - 1.0
-        )
+    def thetas_for(specs: Sequence[Spec]) -> np.ndarray:
+        e_n = normalise_spec(np.stack([s.vector() for s in specs]), low, high)
+        return hyper_thetas(res["state"], res["config"], mspec, n_mu, n_psi, e_n)
 
     return Method(
         key="piecewise",

@@ -16,13 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from offline.common.config import load_config
-from offline.common.types import Spec, make_grid, random_interior
+from offline.common.config import BuildConfig, load_config, read_config
+from offline.common.types import Log, Spec, make_grid, random_interior
 from offline.evaluation import ablation, cpn, dcopilot, fixed_drl, mpc, oracle, pid, piecewise, scenarios
 from offline.evaluation.base import Context, Method, cached
 from offline.evaluation.budgets import Budget
 from offline.evaluation.protocol import episodes, heldout_specs, simulate
-from plant.spec import get_family
+from plant.spec import FamilySpec, get_family
 
 PREPARE: dict[str, Callable[[Context], Method]] = {
     "pid": pid.prepare,
@@ -43,15 +43,16 @@ NOT_RUN = {
 }
 
 
-def make_context(family: str, budget: Budget, models: Path, cache: Path, log=print) -> Context:
-    """Context of one family. Before its artefact exists, the build's work folder (``runs/build_<f>``)
-    supplies the resolved configuration and the selected reward form, so the baselines can run early."""
-    import yaml
-
+def make_context(
+    family: str, budget: Budget, models: Path, cache: Path, build_work: Path, log: Log = print
+) -> Context:
+    """Context of one family. Before its artefact exists, the build's work folder ``build_work`` (the
+    build's ``--work-dir``) supplies the resolved configuration and the selected reward form, so the
+    baselines can run early."""
     fam = get_family(family)
     art = None
     adir = models / fam.name
-    work = Path("runs") / f"build_{fam.name}"
+    work = build_work
     if (adir / "manifest.json").exists():
         from policy_artefact import load_artefact
 
@@ -61,7 +62,7 @@ def make_context(family: str, budget: Budget, models: Path, cache: Path, log=pri
     )
     if art is not None and not (adir / "resolved_config.yaml").exists():
         cfg_file = None
-    cfg = yaml.safe_load(cfg_file.read_text()) if cfg_file else load_config(fam.name, None, [], budget="fast")
+    cfg = read_config(cfg_file) if cfg_file else load_config(fam.name, None, [], budget="fast")
     source = ""
     if art is not None:
         source = (art.manifest.get("reward_form") or {}).get("source") or ""
@@ -71,16 +72,13 @@ def make_context(family: str, budget: Budget, models: Path, cache: Path, log=pri
         and not (work / "reward_evolution.json").exists()
     )
     if not source and not pending:  # pending: the build has not selected its form yet (DRL baselines wait)
-        source = _default_source(fam.name, cfg)
+        source = _default_source(fam, cfg, work)
     if art is not None:
         env = art.manifest.get("trained_envelope") or {}
         extra = [Spec.from_dict(d) for d in (env.get("grid") or []) + (env.get("validation_specs") or [])]
     else:  # the build's grid and validation specs are deterministic functions of its configuration
-        grid = make_grid(fam, int(cfg["grid"]["n_mu"]), int(cfg["grid"]["n_psi"]))
-        extra = [
-            *grid,
-            *random_interior(fam, int(cfg["distill"]["val_specs"]), int(cfg["distill"]["val_seed"]), grid),
-        ]
+        grid = make_grid(fam, cfg.grid.n_mu, cfg.grid.n_psi)
+        extra = [*grid, *random_interior(fam, cfg.distill.val_specs, cfg.distill.val_seed, grid)]
     specs = heldout_specs(fam, budget.n_fixed_specs, budget.n_random_specs, extra)
     ctx = Context(
         fam=fam,
@@ -96,15 +94,14 @@ def make_context(family: str, budget: Budget, models: Path, cache: Path, log=pri
     return ctx
 
 
-def _default_source(family: str, cfg: dict[str, Any]) -> str:
+def _default_source(fam: FamilySpec, cfg: BuildConfig, work: Path) -> str:
     """Without an artefact: the build's reward form from its work folder, else the grammar's first form."""
-    p = Path("runs") / f"build_{family}" / "reward_evolution.json"
+    p = work / "reward_evolution.json"
     if p.exists():
-        return json.loads(p.read_text())["selected"]["source"]
+        return str(json.loads(p.read_text())["selected"]["source"])
     from offline.reward.grammar import GrammarProposer
-    from plant.spec import get_family as gf
 
-    return GrammarProposer(gf(family), seed=int(cfg["reward"]["seed"])).propose(1, [], 0)[0].source
+    return GrammarProposer(fam, seed=cfg.reward.seed).propose(1, [], 0)[0].source
 
 
 def _jsonable(x: Any) -> Any:
@@ -144,10 +141,12 @@ def run_family(
     out: Path,
     models: Path,
     cache: Path,
+    build_work: Path,
     figures: bool = True,
-    log=print,
+    log: Log = print,
 ) -> dict[str, Any]:
-    ctx = make_context(family, budget, models, cache, log)
+    """Evaluate ``methods`` for one family and write ``<out>/raw/<family>/`` (one JSON per method)."""
+    ctx = make_context(family, budget, models, cache, build_work, log)
     fam = ctx.fam.name
     raw = out / "raw" / fam
     raw.mkdir(parents=True, exist_ok=True)
@@ -244,7 +243,7 @@ def _fig11(ctx: Context) -> dict[str, Any]:
     out = {"evolution": ablation.evolution_curves(ctx)}
     if "piecewise" in ctx.methods:
         out["piecewise_curves"] = ctx.methods["piecewise"].info.get("curves", [])
-    seed = int(ctx.cfg["reward"]["seed"])
+    seed = ctx.cfg.reward.seed
     if "dcopilot_small" in ctx.methods:
         src = ablation.evolve_form(ctx, "boundary", seed)["selected"]["source"]
         out["unified_curves"] = ablation.small_build(ctx, src, "dcopilot_small")["curves_hyper"]

@@ -126,7 +126,7 @@ def table1(summary: Sequence[Mapping[str, Any]], raw: Mapping[str, Any]) -> tupl
     """Markdown and CSV rows of the Table I analogue. Bold: the lowest violation among deployable methods;
     the lowest objective among deployable methods whose temperature violation is <= VIOLATION_BAR (and
     humidity violation <= HUMIDITY_BAR)."""
-    fams = [f for f in "abcde" if f in raw]
+    fams = [f for f in FAMILIES if f in raw]
     by = {(r["family"], r["method"]): r for r in summary}
     methods = [m for m in ORDER if any((f, m) in by for f in fams)]
     methods += sorted({m for (_, m) in by} - set(methods))

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NotRequired, TypedDict
 
 
 @dataclass
@@ -35,6 +35,20 @@ class SpecScore:
         return dict(self.__dict__)
 
 
+class CandidateSummary(TypedDict):
+    """A scored candidate as recorded in ``reward_evolution.json`` and the manifest's ``reward_form``; a
+    form fixed by the configuration carries only ``source``, ``fitness`` (None) and ``scores`` ([])."""
+
+    source: str
+    fitness: float | None
+    scores: list[dict[str, Any]]
+    uid: NotRequired[str]
+    iteration: NotRequired[int]
+    origin: NotRequired[str]
+    sla_met_all: NotRequired[bool]
+    error: NotRequired[str | None]
+
+
 @dataclass
 class ScoredCandidate:
     candidate: Candidate
@@ -43,7 +57,7 @@ class ScoredCandidate:
     sla_met_all: bool
     error: str | None = None
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> CandidateSummary:
         return {
             "uid": self.candidate.uid,
             "iteration": self.candidate.iteration,

@@ -25,6 +25,7 @@ from typing import Any
 
 import httpx
 
+from offline.common.config import LLMConfig
 from offline.reward.candidates import Candidate, ScoredCandidate
 from offline.reward.compiler import RewardCompileError, compile_reward, reward_names
 from plant.spec import METRICS, FamilySpec
@@ -46,9 +47,9 @@ class LLMSettings:
     backoff_s: float = 1.0
 
     @classmethod
-    def resolve(cls, cfg: Mapping[str, Any] | None = None) -> LLMSettings | None:
+    def resolve(cls, section: LLMConfig | Mapping[str, Any] | None = None) -> LLMSettings | None:
         """Settings from the config section, falling back to the environment; ``None`` when no URL/model."""
-        cfg = dict(cfg or {})
+        cfg = section.model_dump() if isinstance(section, LLMConfig) else dict(section or {})
         url = cfg.get("url") or os.environ.get("DCOPILOT_LLM_URL")
         model = cfg.get("model") or os.environ.get("DCOPILOT_LLM_MODEL")
         if not url or not model:

@@ -9,119 +9,125 @@ hypernetwork and the CPN get the same treatment, so the comparison between them 
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from offline.common.config import RolloutsConfig
 from offline.common.policy import theta_policy
-from offline.common.types import Spec
+from offline.common.timing import Timer
+from offline.common.types import Log, Spec
 from offline.executors import Executor
 from offline.stages import distill as distill_stage
+from offline.stages.distill import DistillData, DistilledModel, DistillTask
 from offline.stages.evaluate import cpn_policy, hyper_thetas
-from offline.stages.rollouts import collect_pool, merge_pools
+from offline.stages.rollouts import Pool, collect_pool
+from offline.stages.simulate import Policy
 from plant.spec import FamilySpec
 from policy_artefact.architecture import MainPolicySpec
+from policy_artefact.numpy_runtime import normalise_spec
 
 
-def _executing(fam: FamilySpec, r: Mapping[str, Any], mspec: MainPolicySpec, e_n: np.ndarray):
+def _executing(
+    fam: FamilySpec, r: DistilledModel, mspec: MainPolicySpec, e_n: np.ndarray
+) -> Callable[[np.ndarray], Policy]:
     n_mu, n_psi = len(fam.mu), len(fam.psi)
-    if r["kind"] == "hyper":
-        th = hyper_thetas(r["state"], r["config"], mspec, n_mu, n_psi, e_n)
+    if r.kind == "hyper":
+        th = hyper_thetas(r.state, r.config, mspec, n_mu, n_psi, e_n)
         return lambda which: theta_policy(th, which, mspec)
     return lambda which: cpn_policy(
-        r["state"], r["config"], n_mu, n_psi, len(fam.observations), len(fam.actions), e_n[which]
+        r.state, r.config, n_mu, n_psi, len(fam.observations), len(fam.actions), e_n[which]
     )
+
+
+@dataclass(frozen=True)
+class DaggerInputs:
+    """What DAgger rolls out and labels: the training specs with their experts' thetas, and the data
+    (pool, spec bounds, settings) the models were distilled from."""
+
+    specs: Sequence[Spec]
+    thetas: np.ndarray
+    mspec: MainPolicySpec
+    data: DistillData
+    rollouts: RolloutsConfig
+    seed: int
 
 
 def dagger_round(
     fam: FamilySpec,
-    cfg: Mapping[str, Any],
-    specs: Sequence[Spec],
-    thetas: np.ndarray,
-    mspec: MainPolicySpec,
-    models: Sequence[dict[str, Any]],
-    pools: Sequence[dict[str, np.ndarray]],
-    base: Mapping[str, Any],
-    low: np.ndarray,
-    high: np.ndarray,
+    inputs: DaggerInputs,
+    models: Sequence[DistilledModel],
+    pools: Sequence[Pool],
     rnd: int,
-    seed: int,
-) -> tuple[list[dict[str, np.ndarray]], list[dict[str, Any]]]:
-    """Roll out ``models`` (one DAgger round); returns the grown pools and the refit work items."""
-    dc = cfg["distill"]
-    e_n = 2.0 * (np.stack([s.vector() for s in specs]) - low) / (high - low) - 1.0
-    noises = [float(x) for x in dc.get("dagger_noise", [0.0, 0.15])]
-    new_pools, items = [], []
+) -> tuple[list[Pool], list[DistillTask]]:
+    """Roll out ``models`` (one DAgger round); returns the grown pools and the refit tasks."""
+    dc = inputs.data.distill
+    e_n = normalise_spec(np.stack([s.vector() for s in inputs.specs]), inputs.data.low, inputs.data.high)
+    new_pools, tasks = [], []
     for j, (r, pool) in enumerate(zip(models, pools, strict=True)):
         extra = collect_pool(
             fam,
-            specs,
-            thetas,
-            mspec,
-            cfg,
-            seed=seed + 1000 * rnd + j,
-            executing=_executing(fam, r, mspec, e_n),
-            noises=noises,
+            inputs.specs,
+            inputs.thetas,
+            inputs.mspec,
+            inputs.rollouts,
+            seed=inputs.seed + 1000 * rnd + j,
+            executing=_executing(fam, r, inputs.mspec, e_n),
+            noises=dc.dagger_noise,
         )
-        grown = merge_pools(pool, extra)
+        grown = pool.merged(extra)
         new_pools.append(grown)
-        items.append(
-            {
-                **base,
-                "pool": grown,
-                "kind": r["kind"],
-                "seed": r["seed"],
-                "init_state": r["state"],
-                "epochs": int(dc.get("dagger_epochs", 40)),
-                "epoch0": r["epochs_run"],
-                "round": rnd,
-                "lr_scale": 0.5,
-            }
+        tasks.append(
+            DistillTask(
+                data=inputs.data,
+                pool=grown,
+                kind=r.kind,
+                seed=r.seed,
+                init_state=r.state,
+                epochs=dc.dagger_epochs,
+                epoch0=r.epochs_run,
+                round=rnd,
+                lr_scale=0.5,
+            )
         )
-    return new_pools, items
+    return new_pools, tasks
 
 
-def merge_results(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
+def merge_results(old: DistilledModel, new: DistilledModel) -> DistilledModel:
     """The refit's weights with the curves of both rounds."""
-    out = dict(new)
-    out["curves"] = [*old["curves"], *new["curves"]]
-    out["train_s"] = old["train_s"] + new["train_s"]
-    out["pre_dagger_best_val_nll"] = old.get("pre_dagger_best_val_nll", old["best_val_nll"])
-    return out
+    return replace(
+        new,
+        curves=[*old.curves, *new.curves],
+        train_s=old.train_s + new.train_s,
+        pre_dagger_best_val_nll=(
+            old.pre_dagger_best_val_nll if old.pre_dagger_best_val_nll is not None else old.best_val_nll
+        ),
+    )
 
 
 def run_dagger(
     fam: FamilySpec,
-    cfg: Mapping[str, Any],
-    specs: Sequence[Spec],
-    thetas: np.ndarray,
-    mspec: MainPolicySpec,
-    models: list[dict[str, Any]],
-    pool: dict[str, np.ndarray],
-    base: Mapping[str, Any],
-    low: np.ndarray,
-    high: np.ndarray,
+    inputs: DaggerInputs,
+    models: list[DistilledModel],
     executor: Executor,
-    timer,
-    seed: int,
-    log=print,
-) -> list[dict[str, Any]]:
-    pools = [pool] * len(models)
-    for rnd in range(1, int(cfg["distill"].get("dagger_rounds", 0)) + 1):
+    timer: Timer,
+    log: Log = print,
+) -> list[DistilledModel]:
+    """``distill.dagger_rounds`` rounds of roll-out, relabel and refit of every model."""
+    pools = [inputs.data.pool] * len(models)
+    for rnd in range(1, inputs.data.distill.dagger_rounds + 1):
         with timer.stage("policy rollout"):
-            pools, items = dagger_round(
-                fam, cfg, specs, thetas, mspec, models, pools, base, low, high, rnd, seed
-            )
-        refits: list[dict[str, Any] | None] = [None] * len(items)
+            pools, tasks = dagger_round(fam, inputs, models, pools, rnd)
+        refits: list[DistilledModel | None] = [None] * len(tasks)
         for kind, stage in (("hyper", "hypernetwork training"), ("cpn", "CPN training")):
-            idx = [i for i, it in enumerate(items) if it["kind"] == kind]
+            idx = [i for i, t in enumerate(tasks) if t.kind == kind]
             with timer.stage(stage):
                 done = executor.map(
-                    distill_stage.train_model, [items[i] for i in idx], f"DAgger {kind} {rnd}"
+                    distill_stage.train_model, [tasks[i] for i in idx], f"DAgger {kind} {rnd}"
                 )
             for i, r in zip(idx, done, strict=True):
                 refits[i] = r
-        models = [merge_results(o, n) for o, n in zip(models, refits, strict=True)]
-        log(f"[{fam.name}] DAgger round {rnd}: pools grown to {len(pools[0]['obs'])} samples")
+        models = [merge_results(o, n) for o, n in zip(models, refits, strict=True) if n is not None]
+        log(f"[{fam.name}] DAgger round {rnd}: pools grown to {len(pools[0])} samples")
     return models

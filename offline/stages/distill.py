@@ -10,41 +10,108 @@ from __future__ import annotations
 
 import csv
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from offline.common.config import DistillConfig
+from offline.stages.rollouts import Pool
+from plant.spec import FamilySpec
+from policy_artefact.architecture import MainPolicySpec
+from policy_artefact.numpy_runtime import normalise_spec
 
-def spec_bounds(fam: Any) -> tuple[np.ndarray, np.ndarray]:
+if TYPE_CHECKING:
+    import torch
+
+
+def spec_bounds(fam: FamilySpec) -> tuple[np.ndarray, np.ndarray]:
     """Physical bounds of the spec vector e = (mu, psi), the order the models normalise it in."""
     vars_ = (*fam.mu, *fam.psi)
     return np.array([v.low for v in vars_]), np.array([v.high for v in vars_])
 
 
-def train_item(
-    fam: Any,
-    pool: Mapping[str, np.ndarray] | None,
-    val_pool: Mapping[str, np.ndarray],
-    distill_cfg: Mapping[str, Any],
-) -> dict[str, Any]:
-    """The family-level part of a `train_model` item (add `kind` and `seed`; `pool` may be set later)."""
-    low, high = spec_bounds(fam)
-    return {
-        "pool": pool,
-        "val_pool": val_pool,
-        "low": low,
-        "high": high,
-        "n_mu": len(fam.mu),
-        "n_psi": len(fam.psi),
-        "obs_dim": len(fam.observations),
-        "act_dim": len(fam.actions),
-        "distill": distill_cfg,
-    }
+@dataclass(frozen=True)
+class DistillData:
+    """The family-level inputs of every distillation run: pools, spec bounds, sizes and settings."""
+
+    pool: Pool
+    val_pool: Pool
+    low: np.ndarray
+    high: np.ndarray
+    n_mu: int
+    n_psi: int
+    obs_dim: int
+    act_dim: int
+    distill: DistillConfig
+
+    @classmethod
+    def of(cls, fam: FamilySpec, pool: Pool, val_pool: Pool, distill: DistillConfig) -> DistillData:
+        low, high = spec_bounds(fam)
+        return cls(
+            pool,
+            val_pool,
+            low,
+            high,
+            len(fam.mu),
+            len(fam.psi),
+            len(fam.observations),
+            len(fam.actions),
+            distill,
+        )
 
 
-def dense_forward(theta, obs, mspec):
+@dataclass(frozen=True)
+class DistillTask:
+    """One model to train (a worker item): ``kind`` "hyper" or "cpn" with its seed; a DAgger refit also
+    carries the grown pool, the warm-start weights and its epoch budget."""
+
+    data: DistillData
+    kind: Literal["hyper", "cpn"]
+    seed: int
+    pool: Pool | None = None  # default: data.pool
+    init_state: Mapping[str, np.ndarray] | None = None
+    epochs: int | None = None  # default: distill.epochs
+    epoch0: int = 0
+    round: int = 0
+    lr_scale: float = 1.0
+    threads: int = 1
+
+
+@dataclass
+class DistilledModel:
+    """A trained model's best-validation weights (numpy), its architecture config, curves and costs."""
+
+    kind: Literal["hyper", "cpn"]
+    seed: int
+    state: dict[str, np.ndarray]
+    config: dict[str, Any]
+    curves: list[dict[str, float]]
+    best_epoch: int
+    best_val_nll: float
+    epochs_run: int
+    n_train: int
+    train_s: float
+    pre_dagger_best_val_nll: float | None = None
+
+
+@dataclass(frozen=True)
+class Distilled:
+    """Every distillation seed's hypernetwork and CPN; the first of each ships in the artefact."""
+
+    hyper: list[DistilledModel]
+    cpn: list[DistilledModel]
+
+    @property
+    def models(self) -> list[DistilledModel]:
+        return [*self.hyper, *self.cpn]
+
+
+def dense_forward(
+    theta: torch.Tensor, obs: torch.Tensor, mspec: MainPolicySpec
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Main-policy forward of ONE flat theta (P,) on rows ``obs`` (B, obs_dim) with dense layers; the same
     layout and maths as ``offline.common.hypernet.main_policy_forward`` (a test checks they agree)."""
     import torch
@@ -62,22 +129,23 @@ def dense_forward(theta, obs, mspec):
     return mean, log_std
 
 
-def _tensors(pool: Mapping[str, np.ndarray], low: np.ndarray, high: np.ndarray, n_mu: int):
+def _tensors(
+    pool: Pool, low: np.ndarray, high: np.ndarray, n_mu: int
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     import torch
 
-    e = np.asarray(pool["e"], dtype=np.float64)
-    e_n = (2.0 * (e - low) / (high - low) - 1.0).astype(np.float32)
+    e_n = normalise_spec(np.asarray(pool.e, dtype=np.float64), low, high)
     return (
         torch.from_numpy(e_n[:, :n_mu].copy()),
         torch.from_numpy(e_n[:, n_mu:].copy()),
-        torch.from_numpy(np.asarray(pool["obs"], dtype=np.float32)),
-        torch.from_numpy(np.asarray(pool["action"], dtype=np.float32)),
+        torch.from_numpy(np.asarray(pool.obs, dtype=np.float32)),
+        torch.from_numpy(np.asarray(pool.action, dtype=np.float32)),
     )
 
 
-def train_model(item: dict[str, Any]) -> dict[str, Any]:
-    """Train one model (``item["kind"]`` = "hyper" or "cpn") on ``item["pool"]``, validating on
-    ``item["val_pool"]``. Returns the best-validation state dict (numpy), the curves and timings."""
+def train_model(task: DistillTask) -> DistilledModel:
+    """Train one model (``task.kind`` = "hyper" or "cpn") on its pool, validating on the data's
+    validation pool. Returns the best-validation state dict (numpy), the curves and timings."""
     import torch
 
     from offline.common.hypernet import (
@@ -85,30 +153,34 @@ def train_model(item: dict[str, Any]) -> dict[str, Any]:
         HyperNetwork,
         gaussian_nll,
     )
-    from policy_artefact.architecture import MainPolicySpec
 
-    torch.set_num_threads(int(item.get("threads", 1)))
-    dc = item["distill"]
-    seed = int(item["seed"])
+    data = task.data
+    torch.set_num_threads(task.threads)
+    dc = data.distill
+    seed = task.seed
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    low, high = np.asarray(item["low"]), np.asarray(item["high"])
-    n_mu, n_psi = int(item["n_mu"]), int(item["n_psi"])
-    obs_dim, act_dim = int(item["obs_dim"]), int(item["act_dim"])
-    mspec = MainPolicySpec(obs_dim, act_dim, tuple(dc["main_hidden"]))
-    tr = _tensors(item["pool"], low, high, n_mu)
-    va = _tensors(item["val_pool"], low, high, n_mu)
-    if item["kind"] == "hyper":
-        model = HyperNetwork(
-            n_mu, n_psi, mspec, embed_dim=int(dc["embed_dim"]), hidden=tuple(dc["hyper_hidden"])
+    low, high = data.low, data.high
+    n_mu, n_psi = data.n_mu, data.n_psi
+    obs_dim, act_dim = data.obs_dim, data.act_dim
+    mspec = MainPolicySpec(obs_dim, act_dim, tuple(dc.main_hidden))
+    tr = _tensors(task.pool if task.pool is not None else data.pool, low, high, n_mu)
+    va = _tensors(data.val_pool, low, high, n_mu)
+    model: HyperNetwork | ConditionalPolicyNetwork
+    nll: Callable[[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor]]
+    if task.kind == "hyper":
+        hyper = model = HyperNetwork(
+            n_mu, n_psi, mspec, embed_dim=dc.embed_dim, hidden=tuple(dc.hyper_hidden)
         )
 
-        def nll(mu_n, psi_n, obs, act):
+        def nll_hyper(
+            mu_n: torch.Tensor, psi_n: torch.Tensor, obs: torch.Tensor, act: torch.Tensor
+        ) -> tuple[torch.Tensor, torch.Tensor]:
             # one theta per distinct spec in the batch; each spec's rows then go through ordinary dense
             # layers (much cheaper than a per-row batched matmul over (B, n_params) weights)
             e = torch.cat([mu_n, psi_n], 1)
             uniq, inv = torch.unique(e, dim=0, return_inverse=True)
-            theta = model(uniq[:, :n_mu], uniq[:, n_mu:])
+            theta = hyper(uniq[:, :n_mu], uniq[:, n_mu:])
             order = torch.argsort(inv)
             counts = torch.bincount(inv, minlength=uniq.shape[0]).tolist()
             obs_s, act_s = obs[order], act[order]
@@ -126,24 +198,30 @@ def train_model(item: dict[str, Any]) -> dict[str, Any]:
             out_mean[order] = mean
             return loss, out_mean
 
+        nll = nll_hyper
     else:
-        model = ConditionalPolicyNetwork(n_mu, n_psi, obs_dim, act_dim, hidden=tuple(dc["cpn_hidden"]))
+        cpn = model = ConditionalPolicyNetwork(n_mu, n_psi, obs_dim, act_dim, hidden=tuple(dc.cpn_hidden))
 
-        def nll(mu_n, psi_n, obs, act):
-            mean, log_std = model(mu_n, psi_n, obs)
+        def nll_cpn(
+            mu_n: torch.Tensor, psi_n: torch.Tensor, obs: torch.Tensor, act: torch.Tensor
+        ) -> tuple[torch.Tensor, torch.Tensor]:
+            mean, log_std = cpn(mu_n, psi_n, obs)
             return gaussian_nll(mean, log_std, act), mean
 
-    if item.get("init_state") is not None:  # DAgger refit: warm start from the previous round
-        model.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in item["init_state"].items()})
-    lr = float(dc["lr"]) * float(item.get("lr_scale", 1.0))
-    opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=float(dc["weight_decay"]))
-    epochs = int(item.get("epochs", dc["epochs"]))
-    bs, patience = int(dc["batch_size"]), int(dc["patience"])
-    epoch0, rnd = int(item.get("epoch0", 0)), int(item.get("round", 0))
+        nll = nll_cpn
+
+    if task.init_state is not None:  # DAgger refit: warm start from the previous round
+        model.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in task.init_state.items()})
+    lr = float(dc.lr) * float(task.lr_scale)
+    opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=float(dc.weight_decay))
+    epochs = task.epochs if task.epochs is not None else dc.epochs
+    bs, patience = dc.batch_size, dc.patience
+    epoch0, rnd = task.epoch0, task.round
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, epochs), eta_min=lr * 0.05)
     n = tr[0].shape[0]
     curves: list[dict[str, float]] = []
-    best, best_state, best_epoch, bad = float("inf"), None, -1, 0
+    best, best_epoch, bad = float("inf"), -1, 0
+    best_state: dict[str, torch.Tensor] | None = None
     t0 = time.perf_counter()
     for ep in range(epochs):
         model.train()
@@ -180,21 +258,21 @@ def train_model(item: dict[str, Any]) -> dict[str, Any]:
             if bad >= patience:
                 break
     assert best_state is not None
-    return {
-        "kind": item["kind"],
-        "seed": seed,
-        "state": {k: v.numpy() for k, v in best_state.items()},
-        "config": model.config(),
-        "curves": curves,
-        "best_epoch": best_epoch,
-        "best_val_nll": best,
-        "epochs_run": epoch0 + len(curves),
-        "n_train": int(n),
-        "train_s": time.perf_counter() - t0,
-    }
+    return DistilledModel(
+        kind=task.kind,
+        seed=seed,
+        state={k: v.numpy() for k, v in best_state.items()},
+        config=model.config(),
+        curves=curves,
+        best_epoch=best_epoch,
+        best_val_nll=best,
+        epochs_run=epoch0 + len(curves),
+        n_train=int(n),
+        train_s=time.perf_counter() - t0,
+    )
 
 
-def write_curves(results: Sequence[Mapping[str, Any]], folder: str | Path) -> list[str]:
+def write_curves(results: Sequence[DistilledModel], folder: str | Path) -> list[str]:
     """``curves_<kind>.csv`` (all seeds) and ``curves.png``; returns the file names written."""
     import matplotlib
 
@@ -203,18 +281,18 @@ def write_curves(results: Sequence[Mapping[str, Any]], folder: str | Path) -> li
 
     folder = Path(folder)
     names = []
-    for kind in sorted({r["kind"] for r in results}):
+    for kind in sorted({r.kind for r in results}):
         fname = f"curves_{kind}.csv"
         with open(folder / fname, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(["seed", "round", "epoch", "train_nll", "val_nll", "val_action_mae"])
             for r in results:
-                if r["kind"] != kind:
+                if r.kind != kind:
                     continue
-                for c in r["curves"]:
+                for c in r.curves:
                     w.writerow(
                         [
-                            r["seed"],
+                            r.seed,
                             c.get("round", 0),
                             c["epoch"],
                             f"{c['train_nll']:.5f}",
@@ -225,16 +303,16 @@ def write_curves(results: Sequence[Mapping[str, Any]], folder: str | Path) -> li
         names.append(fname)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for r in results:
-        ep = [c["epoch"] for c in r["curves"]]
-        style = "-" if r["kind"] == "hyper" else "--"
-        lab = f"{'HyperNet' if r['kind'] == 'hyper' else 'CPN'} seed {r['seed']}"
-        axes[0].plot(ep, [c["train_nll"] for c in r["curves"]], style, label=f"{lab} train", alpha=0.6)
-        axes[0].plot(ep, [c["val_nll"] for c in r["curves"]], style, label=f"{lab} val")
-        axes[1].plot(ep, [c["val_action_mae"] for c in r["curves"]], style, label=lab)
+        ep = [c["epoch"] for c in r.curves]
+        style = "-" if r.kind == "hyper" else "--"
+        lab = f"{'HyperNet' if r.kind == 'hyper' else 'CPN'} seed {r.seed}"
+        axes[0].plot(ep, [c["train_nll"] for c in r.curves], style, label=f"{lab} train", alpha=0.6)
+        axes[0].plot(ep, [c["val_nll"] for c in r.curves], style, label=f"{lab} val")
+        axes[1].plot(ep, [c["val_action_mae"] for c in r.curves], style, label=lab)
     axes[0].set_xlabel("epoch")
     axes[0].set_ylabel("NLL")
     axes[0].set_title("NLL (validation: held-out interior specs)")
-    lo = min(min(c["train_nll"] for c in r["curves"]) for r in results)
+    lo = min(min(c["train_nll"] for c in r.curves) for r in results)
     axes[0].set_ylim(lo - 0.5, max(lo + 8.0, 5.0))  # an overfitting log_std makes val NLL explode
     axes[1].set_xlabel("epoch")
     axes[1].set_ylabel("|a - a_expert| (normalised)")

@@ -8,101 +8,117 @@ from __future__ import annotations
 
 import csv
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from offline.common.types import Spec
+import numpy as np
+
+from offline.common.config import BaselineSearchConfig, BuildConfig, ObjectiveConfig, SlaConfig
+from offline.common.types import Log, Spec
 from offline.executors import Executor
-from offline.stages.simulate import best_constant_action
-from offline.stages.train import train_ppo
-from plant.spec import FamilySpec
-
-
-def _item(family: FamilySpec, spec: Spec, source: str, cfg: Mapping[str, Any], seed: int, steps: int, tag):
-    ec = cfg["experts"]
-    return {
-        "family": family.name,
-        "spec": spec.as_dict(),
-        "reward_source": source,
-        "steps": int(steps),
-        "n_envs": int(ec["n_envs"]),
-        "ppo": dict(ec["ppo"]),
-        "seed": int(seed),
-        "days": float(cfg["env"]["days"]),
-        "eval_days": float(cfg["env"]["eval_days"]),
-        "eval_seed": int(cfg["env"]["eval_seed"]),
-        "eval_episodes": 2,
-        "cfg": dict(cfg),
-        "tag": tag,
-    }
+from offline.stages.simulate import MetricRow, best_constant_action
+from offline.stages.train import PPOResult, PPOTask, train_ppo
+from plant.spec import FamilySpec, get_family
 
 
 def train_experts(
     family: FamilySpec,
     specs: Sequence[Spec],
     source: str,
-    cfg: Mapping[str, Any],
+    cfg: BuildConfig,
     executor: Executor,
     desc: str = "experts",
     seed_offset: int = 0,
-    log=print,
-) -> list[dict[str, Any]]:
-    ec = cfg["experts"]
-    base_seed = int(cfg["seed"]) * 10000 + seed_offset
-    steps = int(ec["total_steps"])
-    items = [_item(family, s, source, cfg, base_seed + i, steps, i) for i, s in enumerate(specs)]
-    results = executor.map(train_ppo, items, desc=desc)
-    for r in results:
-        r["attempts"] = 1
-    for attempt in range(int(ec["retries"])):
-        failed = [i for i, r in enumerate(results) if not r["eval"]["sla_met"]]
+    log: Log = print,
+) -> list[PPOResult]:
+    """One expert per spec; those that miss the SLA are retrained up to ``experts.retries`` times."""
+    ec = cfg.experts
+    base_seed = cfg.seed * 10000 + seed_offset
+    steps = ec.total_steps
+    tasks = [PPOTask.of(cfg, family.name, s, source, steps, base_seed + i, i) for i, s in enumerate(specs)]
+    results: list[PPOResult] = executor.map(train_ppo, tasks, desc=desc)
+    for attempt in range(ec.retries):
+        failed = [i for i, r in enumerate(results) if not r.eval["sla_met"]]
         if not failed:
             break
         log(f"  {len(failed)} {desc} missed the SLA; retraining (attempt {attempt + 2})")
         steps = int(steps * 1.5)
         retry = [
-            _item(family, specs[i], source, cfg, base_seed + 5000 * (attempt + 1) + i, steps, i)
+            PPOTask.of(cfg, family.name, specs[i], source, steps, base_seed + 5000 * (attempt + 1) + i, i)
             for i in failed
         ]
+        r: PPOResult
         for r in executor.map(train_ppo, retry, desc=f"{desc} retrain"):
-            i = r["tag"]
+            i = r.tag
             old = results[i]
-            r["attempts"] = old["attempts"] + 1
-            r["train_s"] += old["train_s"]
+            r.attempts = old.attempts + 1
+            r.train_s += old.train_s
             # keep the better of the two (SLA first, then objective)
-            better = (r["eval"]["sla_met"], -r["eval"]["objective"]) > (
-                old["eval"]["sla_met"],
-                -old["eval"]["objective"],
+            better = (r.eval["sla_met"], -r.eval["objective"]) > (
+                old.eval["sla_met"],
+                -old.eval["objective"],
             )
-            results[i] = r if better else {**old, "attempts": r["attempts"], "train_s": r["train_s"]}
+            results[i] = r if better else replace(old, attempts=r.attempts, train_s=r.train_s)
     return results
 
 
-def constant_search(item: Mapping[str, Any]) -> tuple[Any, dict[str, float]]:
-    """Worker task: :func:`best_constant_action` at ``item["spec"]``."""
-    from plant.spec import get_family
+@dataclass(frozen=True)
+class ConstantSearchTask:
+    """Worker item of :func:`constant_search`: the search settings of a build at one spec."""
 
-    fam = get_family(item["family"])
-    return best_constant_action(fam, Spec.from_dict(item["spec"]), item["cfg"], seed=int(item["seed"]))
+    family: str
+    spec: Spec
+    search: BaselineSearchConfig
+    objective: ObjectiveConfig
+    sla: SlaConfig
+    days: float
+    seed: int
+
+
+def constant_search(task: ConstantSearchTask) -> tuple[np.ndarray, MetricRow]:
+    """Worker task: :func:`best_constant_action` at ``task.spec``."""
+    fam = get_family(task.family)
+    return best_constant_action(fam, task.spec, task.search, task.objective, task.sla, task.days, task.seed)
+
+
+@dataclass(frozen=True)
+class QualityTable:
+    """Each grid expert against the best constant action at its spec (``quality_table.csv`` rows)."""
+
+    rows: list[dict[str, Any]]
+
+    @property
+    def failed(self) -> list[str]:
+        """Specs whose expert misses the SLA (after retraining)."""
+        return [r["spec"] for r in self.rows if not r["expert_sla_met"]]
 
 
 def quality_table(
     family: FamilySpec,
     specs: Sequence[Spec],
-    experts: Sequence[dict[str, Any]],
-    cfg: Mapping[str, Any],
+    experts: Sequence[PPOResult],
+    cfg: BuildConfig,
     executor: Executor | None = None,
-) -> list[dict[str, Any]]:
+) -> QualityTable:
     """Each expert's violation/objective at its own spec against the best constant action there."""
-    items = [
-        {"family": family.name, "spec": s.as_dict(), "cfg": dict(cfg), "seed": int(cfg["env"]["eval_seed"])}
+    tasks = [
+        ConstantSearchTask(
+            family.name,
+            s,
+            cfg.experts.baseline_search,
+            cfg.objective,
+            cfg.sla,
+            float(cfg.env.eval_days),
+            cfg.env.eval_seed,
+        )
         for s in specs
     ]
-    consts = executor.map(constant_search, items, "constant-action search") if executor else None
+    consts = executor.map(constant_search, tasks, "constant-action search") if executor else None
     rows = []
     for k, (s, e) in enumerate(zip(specs, experts, strict=True)):
-        a, base = consts[k] if consts else constant_search(items[k])
-        ev = e["eval"]
+        a, base = consts[k] if consts else constant_search(tasks[k])
+        ev = e.eval
         rel = (ev["objective"] - base["objective"]) / max(abs(base["objective"]), 1e-9)
         row = {
             "spec": s.key(),
@@ -121,12 +137,12 @@ def quality_table(
             "const_wue": base["wue"],
             "objective_vs_const": rel,
             "const_action": ";".join(f"{x:.3f}" for x in family.action_to_physical(a)),
-            "attempts": e.get("attempts", 1),
-            "train_s": e["train_s"],
-            "steps": e["steps"],
+            "attempts": e.attempts,
+            "train_s": e.train_s,
+            "steps": e.steps,
         }
         rows.append(row)
-    return rows
+    return QualityTable(rows)
 
 
 def write_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> None:

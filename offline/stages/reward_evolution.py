@@ -9,29 +9,63 @@ ablation, random interior specs.
 
 from __future__ import annotations
 
-import time
-from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
+from offline.common.config import BuildConfig
 from offline.common.timing import Timer
-from offline.common.types import Spec, boundary_set, random_interior
+from offline.common.types import Log, Spec, boundary_set, random_interior
 from offline.executors import Executor
-from offline.reward.candidates import Candidate, ScoredCandidate, SpecScore, fitness_of
+from offline.reward.candidates import Candidate, CandidateSummary, ScoredCandidate, SpecScore, fitness_of
 from offline.reward.grammar import GrammarProposer
 from offline.reward.llm import LLMProposer, LLMSettings, PromptContext
-from offline.stages.train import train_ppo
+from offline.stages.train import PPOResult, PPOTask, train_ppo
 from plant.scene import load_scene
 from plant.spec import FamilySpec
 
 
-def scoring_specs(family: FamilySpec, cfg: Mapping[str, Any]) -> list[Spec]:
-    mode = cfg["reward"]["scoring"]
+@dataclass
+class EvolutionResult:
+    """The selected reward form with the evolution's record (``reward_evolution.json``)."""
+
+    selected: CandidateSummary
+    proposer: str
+    top_k: list[CandidateSummary] = field(default_factory=list)
+    history: list[CandidateSummary] = field(default_factory=list)
+    scoring: str | None = None
+    scoring_specs: list[dict[str, Any]] = field(default_factory=list)
+    usage: dict[str, Any] = field(default_factory=dict)
+    events: list[Any] = field(default_factory=list)
+
+    @property
+    def source(self) -> str:
+        return self.selected["source"]
+
+    @classmethod
+    def fixed(cls, source: str) -> EvolutionResult:
+        """A reward form set by the configuration (``reward.fixed_source``): no evolution ran."""
+        return cls(selected={"source": source, "fitness": None, "scores": []}, proposer="fixed")
+
+    def as_dict(self) -> dict[str, Any]:
+        if self.proposer == "fixed":
+            return {"selected": self.selected, "proposer": self.proposer}
+        return {
+            "selected": self.selected,
+            "top_k": self.top_k,
+            "history": self.history,
+            "scoring": self.scoring,
+            "scoring_specs": self.scoring_specs,
+            "proposer": self.proposer,
+            "usage": self.usage,
+            "events": self.events,
+        }
+
+
+def scoring_specs(family: FamilySpec, cfg: BuildConfig) -> list[Spec]:
     b = boundary_set(family)
-    if mode == "boundary":
+    if cfg.reward.scoring == "boundary":
         return b
-    if mode == "interior":
-        return random_interior(family, len(b), seed=int(cfg["reward"]["seed"]) + 99, exclude=b)
-    raise ValueError(f"reward.scoring must be 'boundary' or 'interior', got {mode!r}")
+    return random_interior(family, len(b), seed=cfg.reward.seed + 99, exclude=b)
 
 
 def scene_description(family: FamilySpec) -> str:
@@ -42,39 +76,52 @@ def scene_description(family: FamilySpec) -> str:
         return family.title
 
 
-def make_proposer(family: FamilySpec, cfg: Mapping[str, Any], specs: list[Spec]):
-    rc = cfg["reward"]
-    if rc["proposer"] == "grammar":
-        return GrammarProposer(family, seed=int(rc["seed"]))
-    if rc["proposer"] == "llm":
-        settings = LLMSettings.resolve(rc.get("llm"))
-        if settings is None:
-            raise ValueError(
-                "reward.proposer=llm needs reward.llm.url/model or DCOPILOT_LLM_URL and DCOPILOT_LLM_MODEL"
-            )
-        training = {
-            "algorithm": "PPO (stable-baselines3)",
-            "steps_per_candidate_and_spec": rc["train_steps"],
-            "n_envs": cfg["experts"]["n_envs"],
-            "control_step": "15 min",
-            "episode_days": cfg["env"]["days"],
-            "gamma": cfg["experts"]["ppo"]["gamma"],
-        }
-        ctx = PromptContext(family, scene_description(family), training, [s.as_dict() for s in specs])
-        return LLMProposer(family, settings, ctx)
-    raise ValueError(f"reward.proposer must be 'grammar' or 'llm', got {rc['proposer']!r}")
+def make_proposer(family: FamilySpec, cfg: BuildConfig, specs: list[Spec]) -> GrammarProposer | LLMProposer:
+    rc = cfg.reward
+    if rc.proposer == "grammar":
+        return GrammarProposer(family, seed=rc.seed)
+    settings = LLMSettings.resolve(rc.llm)
+    if settings is None:
+        raise ValueError(
+            "reward.proposer=llm needs reward.llm.url/model or DCOPILOT_LLM_URL and DCOPILOT_LLM_MODEL"
+        )
+    training = {
+        "algorithm": "PPO (stable-baselines3)",
+        "steps_per_candidate_and_spec": rc.train_steps,
+        "n_envs": cfg.experts.n_envs,
+        "control_step": "15 min",
+        "episode_days": cfg.env.days,
+        "gamma": cfg.experts.ppo.gamma,
+    }
+    ctx = PromptContext(family, scene_description(family), training, [s.as_dict() for s in specs])
+    return LLMProposer(family, settings, ctx)
+
+
+def _score(r: PPOResult) -> SpecScore:
+    ev = r.eval
+    return SpecScore(
+        spec=r.spec.as_dict(),
+        temperature_violation=ev["temperature_violation"],
+        humidity_violation=ev["humidity_violation"],
+        objective=ev["objective"],
+        hvac_energy=ev["hvac_energy"],
+        water=ev["water"],
+        pue=ev["pue"],
+        wue=ev["wue"],
+        sla_met=bool(ev["sla_met"]),
+    )
 
 
 def evolve(
-    family: FamilySpec, cfg: Mapping[str, Any], executor: Executor, timer: Timer, log=print
-) -> dict[str, Any]:
-    rc = cfg["reward"]
+    family: FamilySpec, cfg: BuildConfig, executor: Executor, timer: Timer, log: Log = print
+) -> EvolutionResult:
+    rc = cfg.reward
     specs = scoring_specs(family, cfg)
     proposer = make_proposer(family, cfg, specs)
-    tol_t, tol_h = float(cfg["sla"]["temperature_tolerance"]), float(cfg["sla"]["humidity_tolerance"])
+    tol_t, tol_h = cfg.sla.temperature_tolerance, cfg.sla.humidity_tolerance
     history: list[ScoredCandidate] = []
     top: list[ScoredCandidate] = []
-    n_iter, n_cand, k = int(rc["iterations"]), int(rc["candidates"]), int(rc["top_k"])
+    n_iter, n_cand, k = rc.iterations, rc.candidates, rc.top_k
     for it in range(n_iter):
         with timer.stage("initialize rewards" if it == 0 else "sample new rewards"):
             cands: list[Candidate] = proposer.propose(n_cand, top, it)
@@ -83,52 +130,22 @@ def evolve(
         if not cands:
             log(f"  iteration {it}: the proposer returned no valid candidate")
             continue
-        items = [
-            {
-                "family": family.name,
-                "spec": s.as_dict(),
-                "reward_source": c.source,
-                "steps": int(rc["train_steps"]),
-                "n_envs": int(cfg["experts"]["n_envs"]),
-                "ppo": dict(cfg["experts"]["ppo"]),
-                "seed": int(rc["seed"]) * 100 + it * 10 + j,
-                "days": float(cfg["env"]["days"]),
-                "eval_days": float(cfg["env"]["eval_days"]),
-                "eval_seed": int(cfg["env"]["eval_seed"]),
-                "eval_episodes": 2,
-                "cfg": dict(cfg),
-                "tag": (j, si),
-            }
+        tasks = [
+            PPOTask.of(cfg, family.name, s, c.source, rc.train_steps, rc.seed * 100 + it * 10 + j, (j, si))
             for j, c in enumerate(cands)
             for si, s in enumerate(specs)
         ]
         with timer.stage("verify rewards"):
-            results = executor.map(train_ppo, items, desc=f"reward it {it + 1}/{n_iter}")
+            results: list[PPOResult] = executor.map(train_ppo, tasks, desc=f"reward it {it + 1}/{n_iter}")
         with timer.stage("evaluation"):
-            t0 = time.perf_counter()
             scored = []
             for j, c in enumerate(cands):
-                rs = [r for r in results if r["tag"][0] == j]
-                rs.sort(key=lambda r: r["tag"][1])
-                scores = [
-                    SpecScore(
-                        spec=r["spec"],
-                        temperature_violation=r["eval"]["temperature_violation"],
-                        humidity_violation=r["eval"]["humidity_violation"],
-                        objective=r["eval"]["objective"],
-                        hvac_energy=r["eval"]["hvac_energy"],
-                        water=r["eval"]["water"],
-                        pue=r["eval"]["pue"],
-                        wue=r["eval"]["wue"],
-                        sla_met=bool(r["eval"]["sla_met"]),
-                    )
-                    for r in rs
-                ]
+                rs = sorted((r for r in results if r.tag[0] == j), key=lambda r: r.tag[1])
+                scores = [_score(r) for r in rs]
                 fit, met = fitness_of(scores, tol_t, tol_h)
                 scored.append(ScoredCandidate(c, scores, fit, met))
             history.extend(scored)
             top = sorted(history, key=lambda s: s.fitness, reverse=True)[:k]
-            _ = time.perf_counter() - t0
         best = top[0]
         log(
             f"  iteration {it + 1}/{n_iter}: best fitness {best.fitness:.4f} "
@@ -138,16 +155,15 @@ def evolve(
         raise RuntimeError("reward evolution produced no scored candidate")
     best = top[0]
     usage = getattr(proposer, "usage", {})
-    out = {
-        "selected": best.summary(),
-        "top_k": [t.summary() for t in top],
-        "history": [h.summary() for h in history],
-        "scoring": rc["scoring"],
-        "scoring_specs": [s.as_dict() for s in specs],
-        "proposer": rc["proposer"],
-        "usage": usage if isinstance(usage, dict) else {},
-        "events": list(getattr(proposer, "events", []))[-50:],
-    }
     if not best.sla_met_all:
         log("  WARNING: no candidate met the SLA at every scoring spec; using the best one")
-    return out
+    return EvolutionResult(
+        selected=best.summary(),
+        top_k=[t.summary() for t in top],
+        history=[h.summary() for h in history],
+        scoring=rc.scoring,
+        scoring_specs=[s.as_dict() for s in specs],
+        proposer=rc.proposer,
+        usage=usage if isinstance(usage, dict) else {},
+        events=list(getattr(proposer, "events", []))[-50:],
+    )

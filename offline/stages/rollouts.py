@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from offline.common.config import RolloutsConfig
 from offline.common.policy import theta_policy
 from offline.common.types import Spec
 from offline.stages.simulate import run_episodes
@@ -32,27 +33,56 @@ from plant.spec import FamilySpec
 from policy_artefact.architecture import MainPolicySpec
 
 
+@dataclass(frozen=True)
+class Pool:
+    """Trajectory samples (the module docstring describes each array); one row per (env, step)."""
+
+    e: np.ndarray
+    spec_index: np.ndarray
+    obs: np.ndarray
+    action: np.ndarray
+    seed: np.ndarray
+    noise_std: np.ndarray
+    t: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.obs)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The arrays by name, in the ``pool.npz`` order."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray]) -> Pool:
+        return cls(**{f.name: np.asarray(arrays[f.name]) for f in fields(cls)})
+
+    def merged(self, *others: Pool) -> Pool:
+        """This pool followed by ``others`` (e.g. expert rollouts + DAgger rollouts)."""
+        pools = (self, *others)
+        return Pool(**{f.name: np.concatenate([getattr(p, f.name) for p in pools]) for f in fields(self)})
+
+
 def collect_pool(
     family: FamilySpec,
     specs: Sequence[Spec],
     thetas: np.ndarray,
     mspec: MainPolicySpec,
-    cfg: Mapping[str, Any],
+    rollouts: RolloutsConfig,
     seed: int,
     executing: Callable[[np.ndarray], Callable[[np.ndarray], np.ndarray]] | None = None,
     noises: Sequence[float] | None = None,
-) -> dict[str, np.ndarray]:
-    """Roll out every spec x seed x noise level at once; labels are the experts' clean actions.
+) -> Pool:
+    """Roll out every spec x seed x noise level (``rollouts.noise_std`` unless ``noises``) at once; labels
+    are the experts' clean actions.
 
     ``executing`` (DAgger): a factory ``env_spec_index (n_envs,) -> policy`` whose actions are executed
     instead of the experts' (the experts still label the visited states)."""
-    rc = cfg["rollouts"]
-    n_seeds = int(rc["seeds"])
-    noises = [float(x) for x in (rc["noise_std"] if noises is None else noises)]
+    n_seeds = rollouts.seeds
+    levels = [float(x) for x in (rollouts.noise_std if noises is None else noises)]
     env_spec, env_seed, env_noise = [], [], []
     for si in range(len(specs)):
         for k in range(n_seeds):
-            for nz in noises:
+            for nz in levels:
                 env_spec.append(si)
                 env_seed.append(k)
                 env_noise.append(nz)
@@ -63,7 +93,7 @@ def collect_pool(
         [specs[i] for i in env_spec],
         expert if executing is None else executing(env_spec_a),
         seed=seed,
-        days=float(rc["days"]),
+        days=float(rollouts.days),
         noise_std=np.array(env_noise),
         record=True,
         noise_seed=seed + 1,
@@ -74,26 +104,21 @@ def collect_pool(
     T, n = rec["obs"].shape[:2]
     e = np.stack([s.vector() for s in specs]).astype(np.float32)
     idx = np.tile(env_spec_a, T)
-    return {
-        "e": e[idx],
-        "spec_index": idx.astype(np.int32),
-        "obs": rec["obs"].reshape(T * n, -1),
-        "action": rec["action"].reshape(T * n, -1),
-        "seed": np.tile(np.array(env_seed), T).astype(np.int32),
-        "noise_std": np.tile(np.array(env_noise), T).astype(np.float32),
-        "t": np.repeat(np.arange(T), n).astype(np.int32),
-    }
+    return Pool(
+        e=e[idx],
+        spec_index=idx.astype(np.int32),
+        obs=rec["obs"].reshape(T * n, -1),
+        action=rec["action"].reshape(T * n, -1),
+        seed=np.tile(np.array(env_seed), T).astype(np.int32),
+        noise_std=np.tile(np.array(env_noise), T).astype(np.float32),
+        t=np.repeat(np.arange(T), n).astype(np.int32),
+    )
 
 
-def merge_pools(*pools: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Concatenate pools with the same keys (e.g. expert rollouts + DAgger rollouts)."""
-    return {k: np.concatenate([p[k] for p in pools]) for k in pools[0]}
-
-
-def save_pool(pool: Mapping[str, np.ndarray], specs: Sequence[Spec], folder: str | Path, name: str) -> Path:
+def save_pool(pool: Pool, specs: Sequence[Spec], folder: str | Path, name: str) -> Path:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.npz"
-    np.savez_compressed(path, **pool)
+    np.savez_compressed(path, **pool.arrays())
     (folder / f"{name}_specs.json").write_text(json.dumps([s.as_dict() for s in specs], indent=1))
     return path

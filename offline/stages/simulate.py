@@ -7,17 +7,34 @@ cost of N specs is one vectorised plant step plus one batched policy forward per
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypedDict, cast
 
 import numpy as np
 
 import plant
+from offline.common.config import BaselineSearchConfig, ObjectiveConfig, SlaConfig
 from offline.common.types import Spec
+from plant.baselines import ConstantScore, search_constant_action
 from plant.spec import FamilySpec
 
 Policy = Callable[[np.ndarray], np.ndarray]  # normalised obs (n, obs_dim) -> normalised action (n, act_dim)
+
+
+class MetricRow(TypedDict):
+    """One episode's (or a mean over episodes') metrics; ``objective`` is the build's scalar objective."""
+
+    temperature_violation: float
+    humidity_violation: float
+    temperature_mae: float
+    max_temperature_violation: float
+    hvac_energy: float
+    water: float
+    it_energy: float
+    pue: float
+    wue: float
+    objective: float
 
 
 @dataclass
@@ -46,7 +63,7 @@ class EpisodeResult:
         it = np.maximum(self.it_energy, 1e-9)
         return energy_weight * self.hvac_energy / it + water_weight * self.water / it
 
-    def row(self, i: int, energy_weight: float, water_weight: float) -> dict[str, float]:
+    def row(self, i: int, energy_weight: float, water_weight: float) -> MetricRow:
         return {
             "temperature_violation": float(self.temperature_violation[i]),
             "humidity_violation": float(self.humidity_violation[i]),
@@ -67,7 +84,7 @@ def make_vec(
     seed: int,
     days: float,
     reward_fn: Any = None,
-):
+) -> Any:
     return plant.make_vec_env(
         family.name,
         mus=[s.mu_dict for s in specs],
@@ -161,10 +178,8 @@ def run_episodes(
     return res, rec
 
 
-def sla_met(row: Mapping[str, float], cfg: Mapping[str, Any]) -> bool:
-    return row["temperature_violation"] <= float(cfg["sla"]["temperature_tolerance"]) and row[
-        "humidity_violation"
-    ] <= float(cfg["sla"]["humidity_tolerance"])
+def sla_met(row: MetricRow, sla: SlaConfig) -> bool:
+    return sla.met(row["temperature_violation"], row["humidity_violation"])
 
 
 def constant_policy(actions: np.ndarray) -> Policy:
@@ -176,26 +191,30 @@ def constant_policy(actions: np.ndarray) -> Policy:
     return f
 
 
+@dataclass(frozen=True)
+class ConstantRow(ConstantScore):
+    """A constant action's mean episode metrics; ``cost`` is the build's scalar objective."""
+
+    row: MetricRow
+
+
 def best_constant_action(
-    family: FamilySpec, spec: Spec, cfg: Mapping[str, Any], seed: int
-) -> tuple[np.ndarray, dict[str, float]]:
-    """Search the best constant (normalised) action at ``spec``: a full grid of ``levels`` per action
-    dimension in one batched simulation, then ``refine`` rounds of a finer local grid around the best.
-    Best = lowest objective among SLA-meeting actions, else lowest violation."""
-    bs = cfg["experts"]["baseline_search"]
-    levels, refine = int(bs["levels"]), int(bs["refine"])
-    d = len(family.actions)
-    ew, ww = float(cfg["objective"]["energy_weight"]), float(cfg["objective"]["water_weight"])
-    days = float(cfg["env"]["eval_days"])
-    center = np.zeros(d)
-    half = 1.0
-    best_a, best_row = None, None
-    for r in range(refine + 1):
-        lv = max(3, levels if r == 0 else 3)
-        axes = [np.clip(np.linspace(c - half, c + half, lv), -1, 1) for c in center]
-        grid = np.array(np.meshgrid(*axes, indexing="ij")).reshape(d, -1).T
-        grid = np.unique(grid, axis=0)
-        n_ep = int(bs.get("episodes", 2))
+    family: FamilySpec,
+    spec: Spec,
+    search: BaselineSearchConfig,
+    objective: ObjectiveConfig,
+    sla: SlaConfig,
+    days: float,
+    seed: int,
+) -> tuple[np.ndarray, MetricRow]:
+    """The best constant (normalised) action at ``spec`` by :func:`plant.baselines.search_constant_action`
+    (``search.levels`` per dimension, ``search.refine`` rounds), each candidate scored by the mean over
+    ``search.episodes`` episodes of this module's runner. Best = lowest objective among SLA-meeting
+    actions, else lowest violation."""
+    n_ep = search.episodes
+    ew, ww = objective.energy_weight, objective.water_weight
+
+    def evaluate(grid: np.ndarray) -> list[ConstantRow]:
         acts = np.repeat(grid, n_ep, axis=0)
         res, _ = run_episodes(
             family,
@@ -206,33 +225,17 @@ def best_constant_action(
             env_seeds=[seed + j for _ in range(len(grid)) for j in range(n_ep)],
         )
         per = [res.row(i, ew, ww) for i in range(len(acts))]
-        rows = [
-            {k: float(np.mean([per[g * n_ep + j][k] for j in range(n_ep)])) for k in per[0]}
-            for g in range(len(grid))
-        ]
-        ok = [i for i, rw in enumerate(rows) if sla_met(rw, cfg)]
-        if ok:
-            i = min(ok, key=lambda j: rows[j]["objective"])
-        else:
-            i = min(
-                range(len(rows)),
-                key=lambda j: rows[j]["temperature_violation"] + rows[j]["humidity_violation"],
+        out = []
+        for g in range(len(grid)):
+            row = cast(
+                MetricRow, {k: float(np.mean([per[g * n_ep + j][k] for j in range(n_ep)])) for k in per[0]}
+            )  # type: ignore[literal-required]
+            out.append(
+                ConstantRow(row["temperature_violation"], row["humidity_violation"], row["objective"], row)
             )
-        if best_row is None or _better(rows[i], best_row, cfg):
-            best_a, best_row = grid[i], rows[i]
-        center = best_a
-        half = half / (lv - 1) if r == 0 else half / 2.0
-    assert best_a is not None and best_row is not None
-    return best_a, best_row
+        return out
 
-
-def _better(a: Mapping[str, float], b: Mapping[str, float], cfg: Mapping[str, Any]) -> bool:
-    ma, mb = sla_met(a, cfg), sla_met(b, cfg)
-    if ma != mb:
-        return ma
-    if ma:
-        return a["objective"] < b["objective"]
-    return (
-        a["temperature_violation"] + a["humidity_violation"]
-        < b["temperature_violation"] + b["humidity_violation"]
+    a, best = search_constant_action(
+        len(family.actions), evaluate, lambda r: sla_met(r.row, sla), search.levels, search.refine
     )
+    return a, best.row

@@ -11,67 +11,126 @@ PPO runs stayed noisy. Large batches (1024) keep SB3 off its SGD-bound regime (D
 from __future__ import annotations
 
 import time
-from typing import Any
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 
+from offline.common.config import BuildConfig, ObjectiveConfig, PPOConfig, SlaConfig
 from offline.common.policy import theta_policy
 from offline.common.types import Spec
 from offline.reward.compiler import CompiledReward
-from offline.stages.simulate import make_vec, run_episodes, sla_met
-from plant.spec import get_family
+from offline.stages.simulate import MetricRow, make_vec, run_episodes
+from plant.spec import FamilySpec, get_family
 from policy_artefact.architecture import MainPolicySpec
 
 
-def main_spec(family, hidden) -> MainPolicySpec:
+def main_spec(family: FamilySpec, hidden: Sequence[int]) -> MainPolicySpec:
     return MainPolicySpec(len(family.observations), len(family.actions), tuple(int(h) for h in hidden))
 
 
-def train_ppo(item: dict[str, Any]) -> dict[str, Any]:
-    """Train PPO for ``item["steps"]`` at ``item["spec"]`` with reward ``item["reward_source"]`` and
-    evaluate its deterministic policy on held-aside seeds. Returns theta (main-policy layout) and scores.
+class ScoredRow(MetricRow):
+    """Mean metrics of a policy's evaluation episodes, with whether they keep the SLA."""
 
-    Keys: family, spec (dict), reward_source, steps, n_envs, ppo (dict), seed, eval_days, eval_seed,
-    eval_episodes, cfg (for SLA tolerances and objective weights), tag.
-    """
+    sla_met: bool
+
+
+@dataclass(frozen=True)
+class PPOTask:
+    """One PPO training at one spec (a picklable worker item): reward form, budget, PPO settings, and how
+    the trained policy is evaluated (episodes, SLA tolerances, objective weights)."""
+
+    family: str
+    spec: Spec
+    reward_source: str
+    steps: int
+    n_envs: int
+    ppo: PPOConfig
+    seed: int
+    days: float
+    eval_days: float
+    eval_seed: int
+    sla: SlaConfig
+    objective: ObjectiveConfig
+    eval_episodes: int = 2
+    tag: Any = None
+
+    @classmethod
+    def of(
+        cls, cfg: BuildConfig, family: str, spec: Spec, source: str, steps: int, seed: int, tag: Any = None
+    ) -> PPOTask:
+        """A task with the build's PPO, episode, SLA and objective settings."""
+        return cls(
+            family=family,
+            spec=spec,
+            reward_source=source,
+            steps=int(steps),
+            n_envs=cfg.experts.n_envs,
+            ppo=cfg.experts.ppo,
+            seed=int(seed),
+            days=float(cfg.env.days),
+            eval_days=float(cfg.env.eval_days),
+            eval_seed=cfg.env.eval_seed,
+            sla=cfg.sla,
+            objective=cfg.objective,
+            tag=tag,
+        )
+
+
+@dataclass
+class PPOResult:
+    """A trained policy as flat theta (main-policy layout) with its evaluation and cost."""
+
+    tag: Any
+    spec: Spec
+    theta: np.ndarray
+    eval: ScoredRow
+    train_s: float
+    eval_s: float
+    steps: int
+    steps_per_s: float
+    seed: int
+    attempts: int = 1
+
+
+def train_ppo(task: PPOTask) -> PPOResult:
+    """Train PPO for ``task.steps`` at ``task.spec`` with reward ``task.reward_source`` and evaluate its
+    deterministic policy on held-aside seeds."""
     import torch
     from stable_baselines3 import PPO
 
     torch.set_num_threads(1)
-    fam = get_family(item["family"])
-    spec = Spec.from_dict(item["spec"])
-    ppo = dict(item["ppo"])
-    hidden = list(ppo.pop("net_arch", [64, 64]))
-    log_std_init = float(ppo.pop("log_std_init", -2.0))
-    n_envs = int(item["n_envs"])
-    reward = CompiledReward(item["reward_source"], fam)
+    fam = get_family(task.family)
+    spec = task.spec
+    pc = task.ppo
+    hidden = list(pc.net_arch)
+    n_envs = task.n_envs
+    reward = CompiledReward(task.reward_source, fam)
     t0 = time.perf_counter()
-    venv = make_vec(
-        fam,
-        [spec] * n_envs,
-        seed=int(item["seed"]) * 1000,
-        days=float(item.get("days", 1.0)),
-        reward_fn=reward,
-    )
-    n_steps = int(ppo.pop("n_steps", 256))
-    batch = int(ppo.pop("batch_size", 1024))
-    batch = min(batch, n_steps * n_envs)
+    venv = make_vec(fam, [spec] * n_envs, seed=task.seed * 1000, days=task.days, reward_fn=reward)
+    batch = min(pc.batch_size, pc.n_steps * n_envs)
     model = PPO(
         "MlpPolicy",
         venv,
-        n_steps=n_steps,
+        n_steps=pc.n_steps,
         batch_size=batch,
         policy_kwargs={
-            "log_std_init": log_std_init,
+            "log_std_init": float(pc.log_std_init),
             "net_arch": {"pi": hidden, "vf": hidden},
             "activation_fn": torch.nn.Tanh,
         },
-        seed=int(item["seed"]),
+        seed=task.seed,
         device="cpu",
         verbose=0,
-        **{k: int(v) if k == "n_epochs" else float(v) for k, v in ppo.items()},
+        learning_rate=float(pc.learning_rate),
+        n_epochs=pc.n_epochs,
+        gamma=float(pc.gamma),
+        gae_lambda=float(pc.gae_lambda),
+        clip_range=float(pc.clip_range),
+        ent_coef=float(pc.ent_coef),
     )
-    model.learn(total_timesteps=int(item["steps"]))
+    model.learn(total_timesteps=task.steps)
     train_s = time.perf_counter() - t0
     venv.close()
     from offline.common.policy import sb3_actor_theta
@@ -79,29 +138,31 @@ def train_ppo(item: dict[str, Any]) -> dict[str, Any]:
     mspec = main_spec(fam, hidden)
     theta = sb3_actor_theta(model, mspec)
     t1 = time.perf_counter()
-    n_ep = int(item.get("eval_episodes", 2))
+    n_ep = task.eval_episodes
     res, _ = run_episodes(
         fam,
         [spec] * n_ep,
         theta_policy(theta[None], np.zeros(n_ep, dtype=int), mspec),
-        seed=int(item["eval_seed"]),
-        days=float(item["eval_days"]),
-        env_seeds=[int(item["eval_seed"]) + j for j in range(n_ep)],
+        seed=task.eval_seed,
+        days=task.eval_days,
+        env_seeds=[task.eval_seed + j for j in range(n_ep)],
     )
-    cfg = item["cfg"]
-    ew, ww = float(cfg["objective"]["energy_weight"]), float(cfg["objective"]["water_weight"])
+    ew, ww = task.objective.energy_weight, task.objective.water_weight
     rows = [res.row(i, ew, ww) for i in range(n_ep)]
-    row = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
-    row["max_temperature_violation"] = float(max(r["max_temperature_violation"] for r in rows))
-    row["sla_met"] = sla_met(row, cfg)
-    return {
-        "tag": item.get("tag"),
-        "spec": spec.as_dict(),
-        "theta": theta,
-        "eval": row,
-        "train_s": train_s,
-        "eval_s": time.perf_counter() - t1,
-        "steps": int(item["steps"]),
-        "steps_per_s": int(item["steps"]) / max(train_s, 1e-9),
-        "seed": int(item["seed"]),
-    }
+    mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}  # type: ignore[literal-required]
+    mean["max_temperature_violation"] = float(max(r["max_temperature_violation"] for r in rows))
+    row = cast(
+        ScoredRow,
+        {**mean, "sla_met": task.sla.met(mean["temperature_violation"], mean["humidity_violation"])},
+    )
+    return PPOResult(
+        tag=task.tag,
+        spec=spec,
+        theta=theta,
+        eval=row,
+        train_s=train_s,
+        eval_s=time.perf_counter() - t1,
+        steps=task.steps,
+        steps_per_s=task.steps / max(train_s, 1e-9),
+        seed=task.seed,
+    )

@@ -107,7 +107,7 @@ def test_failed_build_leaves_existing_artefact_untouched(tiny_build, tmp_path, m
     def boom(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(pipeline, "_evaluate", boom)
+    monkeypatch.setattr(pipeline, "heldout_evaluation", boom)
     cfg = load_config(
         "a", budget="tiny", overrides=["executor.kind=serial", "reward.fixed_source=-hvac_power"]
     )
@@ -124,7 +124,7 @@ def test_resolved_config_beside_artefact_rebuilds(tiny_build):
     root, _ = tiny_build
     cfg = yaml.safe_load((root / "a" / "resolved_config.yaml").read_text())
     assert cfg["grid"] == {"n_mu": 2, "n_psi": 2} and cfg["budget"] == "tiny"
-    assert load_config("a", root / "a" / "resolved_config.yaml") == cfg
+    assert load_config("a", root / "a" / "resolved_config.yaml").as_dict() == cfg
 
 
 def test_cli_rejects_bad_options(capsys):

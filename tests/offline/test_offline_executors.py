@@ -49,4 +49,4 @@ def test_small_build_on_local_ray(tmp_path):
     res = build_family("a", cfg, out_dir=tmp_path / "a", work_dir=tmp_path / "w", log=lambda *a: None)
     art = load_artefact(tmp_path / "a")
     assert art.manifest["build"]["executor"]["kind"] == "ray"
-    assert res["timings"]["policy training"] > 0
+    assert res.timings["policy training"] > 0

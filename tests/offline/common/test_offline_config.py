@@ -3,44 +3,46 @@
 from __future__ import annotations
 
 import pytest
+import yaml
 
-from offline.common.config import ConfigError, apply_override, load_config
+from offline.common.config import ConfigError, apply_override, load_config, read_config
 from offline.common.timing import Timer
 from offline.common.types import Spec, boundary_set, make_grid, random_interior
-from plant.spec import get_family
+from plant.spec import FAMILIES, WATER_KWH_PER_L, get_family
 
 
 def test_family_file_and_budget_layering():
     d = load_config("d")
-    assert d["objective"] == {"energy_weight": 0.0, "water_weight": 1.0}
-    assert d["grid"] == {"n_mu": 5, "n_psi": 5} and d["reward"]["iterations"] == 5
+    assert d.objective.model_dump() == {"energy_weight": 0.0, "water_weight": 1.0}
+    assert d.grid.model_dump() == {"n_mu": 5, "n_psi": 5} and d.reward.iterations == 5
     f = load_config("d", budget="fast", overrides=["reward.iterations=2", "executor.kind=serial"])
-    assert f["budget"] == "fast" and f["reward"]["iterations"] == 2
-    assert f["experts"]["total_steps"] < d["experts"]["total_steps"]
-    assert f["executor"]["kind"] == "serial"
+    assert f.budget == "fast" and f.reward.iterations == 2
+    assert f.experts.total_steps < d.experts.total_steps
+    assert f.executor.kind == "serial"
 
 
 def test_override_errors():
-    cfg = load_config("a")
+    cfg = load_config("a").as_dict()
     with pytest.raises(ConfigError, match="unknown key"):
         apply_override(cfg, "reward.nope=1")
     with pytest.raises(ConfigError, match=r"key\.path=value"):
         apply_override(cfg, "reward.iterations")
     apply_override(cfg, "distill.seeds=[3, 4]")
     assert cfg["distill"]["seeds"] == [3, 4]
+    assert load_config("a", overrides=["distill.seeds=[3, 4]"]).distill.seeds == [3, 4]
 
 
 def test_user_file_merges(tmp_path):
     p = tmp_path / "c.yaml"
     p.write_text("grid:\n  n_mu: 3\n")
     cfg = load_config("a", p)
-    assert cfg["grid"] == {"n_mu": 3, "n_psi": 5}
+    assert cfg.grid.model_dump() == {"n_mu": 3, "n_psi": 5}
     p.write_text("- not a mapping\n")
     with pytest.raises(ConfigError, match="mapping"):
         load_config("a", p)
 
 
-@pytest.mark.parametrize("family", ["a", "b", "c", "d", "e"])
+@pytest.mark.parametrize("family", list(FAMILIES))
 def test_grid_boundary_and_heldout(family):
     fam = get_family(family)
     grid = make_grid(fam, 5, 5)
@@ -68,3 +70,50 @@ def test_timer_table_orders_paper_stages():
     names = [k for k, _ in t.ordered()]
     assert names == ["initialize rewards", "hypernetwork training"]
     assert "total makespan" in t.table() and "total makespan" in t.as_dict()
+
+
+def test_validation_names_the_key_path_and_what_was_expected():
+    with pytest.raises(ConfigError, match=r"reward\.iterations: input should be a valid integer, got 'abc'"):
+        load_config("a", overrides=["reward.iterations=abc"])
+    with pytest.raises(ConfigError, match=r"experts\.ppo\.gamma: input should be less than or equal to 1"):
+        load_config("a", overrides=["experts.ppo.gamma=1.5"])
+    with pytest.raises(ConfigError, match=r"distill\.seeds\.1: input should be a valid integer, got 1\.5"):
+        load_config("a", overrides=["distill.seeds=[0, 1.5]"])
+    with pytest.raises(ConfigError, match=r"reward\.proposer: input should be 'grammar' or 'llm'"):
+        load_config("a", overrides=["reward.proposer=gpt"])
+    with pytest.raises(ConfigError, match=r"grid\.n_mu: input should be greater than or equal to 1, got 0"):
+        load_config("a", overrides=["grid.n_mu=0"])
+
+
+def test_file_with_unknown_or_missing_keys_is_refused(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("grid:\n  n_mu: 3\n  n_sigma: 2\n")
+    with pytest.raises(ConfigError, match=r"c\.yaml: grid\.n_sigma: unknown key"):
+        load_config("a", p)
+    resolved = load_config("a").as_dict()
+    del resolved["distill"]["patience"]
+    p.write_text(yaml.safe_dump(resolved))
+    with pytest.raises(ConfigError, match=r"distill\.patience: missing key"):
+        read_config(p)
+
+
+def test_objective_weights_default_to_the_familys_own():
+    for name, fam in FAMILIES.items():
+        o = load_config(name).objective
+        assert (o.energy_weight, o.water_weight) == fam.objective_weights
+    assert FAMILIES["e"].objective_weights == (1.0, WATER_KWH_PER_L) and WATER_KWH_PER_L == 0.5
+    assert load_config("e", overrides=["objective.water_weight=0.1"]).objective.water_weight == 0.1
+
+
+def test_resolved_config_round_trips_through_the_committed_artefacts():
+    """Every committed artefact's resolved configuration validates and dumps back to the same keys."""
+    from pathlib import Path
+
+    for name in FAMILIES:
+        path = Path(__file__).parents[3] / "models" / name / "resolved_config.yaml"
+        cfg = read_config(path)
+        assert cfg.family == name
+        original = yaml.safe_load(path.read_text())
+        dumped = cfg.as_dict()
+        dumped["output"] = {k: v for k, v in dumped["output"].items() if k in original["output"]}
+        assert dumped == original

@@ -8,10 +8,10 @@ import pytest
 from offline.reward.candidates import ScoredCandidate, SpecScore, fitness_of
 from offline.reward.compiler import compile_reward
 from offline.reward.grammar import GrammarProposer, mutate, random_genome, recombine, render, term_types
-from plant.spec import get_family
+from plant.spec import FAMILIES, get_family
 
 
-@pytest.mark.parametrize("family", ["a", "b", "c", "d", "e"])
+@pytest.mark.parametrize("family", list(FAMILIES))
 def test_random_mutated_recombined_genomes_compile(family):
     fam = get_family(family)
     rng = np.random.default_rng(0)

@@ -1,0 +1,203 @@
+"""The artefact manifest of an offline build (``manifest.json``, format: ``policy_artefact/FORMAT.md``)
+and the build's evaluation summary table."""
+
+from __future__ import annotations
+
+import contextlib
+import platform
+import shlex
+import sys
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from typing import Any
+
+import numpy as np
+
+from offline.common.config import BuildConfig
+from offline.common.timing import Timer
+from offline.common.types import Spec
+from offline.stages.distill import Distilled
+from offline.stages.experts import QualityTable
+from offline.stages.reward_evolution import EvolutionResult
+from plant.spec import FamilySpec, Var
+from policy_artefact.architecture import MainPolicySpec
+
+CONSERVATIVE = {
+    "supply_air_temperature_setpoint": 18.0,
+    "airflow_fraction": 1.0,
+    "dehumidifier_command": 0.0,
+    "chilled_water_setpoint": 7.0,
+    "tower_fan_speed": 1.0,
+}
+
+
+@dataclass(frozen=True)
+class BuildRecord:
+    """What a finished build records in its manifest beyond the family and configuration."""
+
+    grid: list[Spec]
+    validation: list[Spec]
+    heldout: list[Spec]
+    evolution: EvolutionResult
+    quality: QualityTable
+    distilled: Distilled
+    evaluation: dict[str, Any]
+    executor: dict[str, Any]
+    command: str | None
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for mod in ("numpy", "torch", "stable_baselines3", "gymnasium", "numba", "safetensors", "scipy"):
+        with contextlib.suppress(Exception):
+            out[mod] = __import__(mod).__version__
+    return out
+
+
+def _mu_estimator(family: FamilySpec) -> dict[str, Any] | None:
+    try:
+        from plant import physics
+        from plant.scene import load_scene
+
+        p = load_scene(family.scene).params()
+        return {
+            "kind": "linear_power",
+            "idle_kw_per_unit": float(p[physics.P_IDLE]),
+            "peak_kw_per_unit": float(p[physics.P_PEAK]),
+        }
+    except Exception:  # pragma: no cover - depends on plant internals
+        return None
+
+
+def _var(v: Var, conservative: bool = False) -> dict[str, Any]:
+    d: dict[str, Any] = {"name": v.name, "unit": v.unit, "low": float(v.low), "high": float(v.high)}
+    if v.description:
+        d["description"] = v.description
+    if conservative:
+        c = CONSERVATIVE.get(v.name, 0.5 * (v.low + v.high))
+        d["conservative"] = float(min(max(c, v.low), v.high))
+    return d
+
+
+def build_manifest(
+    fam: FamilySpec, cfg: BuildConfig, mspec: MainPolicySpec, rec: BuildRecord, timer: Timer
+) -> dict[str, Any]:
+    sel, evo = rec.evolution.selected, rec.evolution
+    hyp0, cpn0 = rec.distilled.hyper[0], rec.distilled.cpn[0]
+    qrows, evaluation = rec.quality.rows, rec.evaluation
+    version = f"{fam.name}-{datetime.now(UTC).strftime('%Y%m%dT%H%M%SZ')}"
+    m = {
+        "family": fam.name,
+        "artefact_version": version,
+        "title": fam.title,
+        "objective": fam.objective,
+        "operator_objective": fam.operator_objective,
+        "observations": [_var(v) for v in fam.observations],
+        "actions": [_var(v, True) for v in fam.actions],
+        "mu": [_var(v) for v in fam.mu],
+        "psi": [_var(v) for v in fam.psi],
+        "sla": {k: float(v) for k, v in fam.sla.items()},
+        "trained_envelope": {
+            "mu": {v.name: [float(v.low), float(v.high)] for v in fam.mu},
+            "psi": {v.name: [float(v.low), float(v.high)] for v in fam.psi},
+            "grid": [s.as_dict() for s in rec.grid],
+            "validation_specs": [s.as_dict() for s in rec.validation],
+        },
+        "normalisation": {
+            "obs_mean": [0.5 * (v.low + v.high) for v in fam.observations],
+            "obs_std": [0.5 * (v.high - v.low) for v in fam.observations],
+            "spec": "mu/psi map linearly from the envelope [low, high] to [-1, 1]",
+            "action": "main-policy mean in [-1, 1] maps linearly to the action bounds",
+        },
+        "main_policy": mspec.to_manifest(),
+        "hypernetwork": hyp0.config,
+        "cpn": {**cpn0.config, "file": "cpn.safetensors"},
+        "reward_form": {
+            "source": sel["source"],
+            "fitness": sel.get("fitness"),
+            "sla_met_all": sel.get("sla_met_all"),
+            "scores": sel.get("scores", []),
+            "proposer": evo.proposer,
+            "scoring": evo.scoring,
+            "top_k": [{"source": t["source"], "fitness": t["fitness"]} for t in evo.top_k],
+            "candidates_scored": len(evo.history),
+            "llm_usage": evo.usage,
+        },
+        "seeds": {
+            "build": cfg.seed,
+            "reward": cfg.reward.seed,
+            "distillation": list(cfg.distill.seeds),
+            "shipped_distillation_seed": hyp0.seed,
+            "eval_seed": cfg.env.eval_seed,
+        },
+        "timings": timer.as_dict(),
+        "evaluation": {
+            "summary": evaluation["summary"],
+            "vs_retrained_expert": {
+                k: v for k, v in evaluation.get("vs_retrained_expert", {}).items() if k != "expert_per_spec"
+            },
+            "n_heldout_specs": len(rec.heldout),
+            "experts": {
+                "n": len(qrows),
+                "sla_failed": rec.quality.failed,
+                "mean_violation": float(np.mean([r["expert_temperature_violation"] for r in qrows])),
+                "mean_objective_vs_const": float(np.mean([r["objective_vs_const"] for r in qrows])),
+            },
+            "distillation": {
+                "hyper_best_epoch": hyp0.best_epoch,
+                "hyper_best_val_nll": hyp0.best_val_nll,
+                "cpn_best_val_nll": cpn0.best_val_nll,
+            },
+            "files": ["evaluation.json", "quality_table.csv", "curves.png"],
+        },
+        "build": {
+            "command": rec.command or " ".join(shlex.quote(a) for a in sys.argv),
+            "executor": rec.executor,
+            "budgets": {
+                "grid": cfg.grid.model_dump(),
+                "reward": cfg.reward.model_dump(include={"iterations", "candidates", "top_k", "train_steps"}),
+                "experts": cfg.experts.model_dump(include={"total_steps", "n_envs"}),
+                "rollouts": cfg.rollouts.model_dump(),
+                "distill_epochs": cfg.distill.epochs,
+            },
+            "config_file": "resolved_config.yaml",
+            "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        },
+        "library_versions": _versions(),
+    }
+    est = _mu_estimator(fam)
+    if est:
+        m["mu_estimator"] = est
+    return m
+
+
+def format_evaluation(ev: Mapping[str, Any]) -> str:
+    """The held-out summary as a text table (the build's log)."""
+    s = ev["summary"]
+    lines = [
+        f"{'policy':14s} {'mean viol':>9s} {'worst viol':>10s} {'hum viol':>8s} {'MAE':>6s} {'PUE':>7s} {'WUE':>7s}"
+    ]
+    for k, v in s.items():
+        if k.endswith("_over_seeds"):
+            continue
+        lines.append(
+            f"{k:14s} {v['mean_temperature_violation']:9.3f} {v['worst_temperature_violation']:10.3f} "
+            f"{v['mean_humidity_violation']:8.3f} {v['mean_temperature_mae']:6.3f} {v['mean_pue']:7.4f} "
+            f"{v['mean_wue']:7.4f}"
+        )
+    if "vs_retrained_expert" in ev:
+        vr = ev["vs_retrained_expert"]
+        lines.append(
+            f"vs retrained experts at {vr['n_specs']} held-out specs (expert mean viol "
+            f"{vr['expert']['mean_temperature_violation']:.3f} C):"
+        )
+        for k, v in vr.items():
+            if isinstance(v, dict) and "mean_violation_gap" in v:
+                lines.append(
+                    f"  {k:12s} viol gap mean {v['mean_violation_gap']:+.3f} worst {v['worst_violation_gap']:+.3f} C; "
+                    f"{v['objective_metric']} gap mean {100 * v['mean_objective_gap_rel']:+.2f}% "
+                    f"worst {100 * v['worst_objective_gap_rel']:+.2f}%"
+                )
+    return "\n".join(lines)
