@@ -10,9 +10,12 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from typing import Any
+from typing import Any, TypeVar
 
 from plant.progress import Stage, track
+
+T = TypeVar("T")
+R = TypeVar("R")
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -44,7 +47,8 @@ class Executor:
     kind = "base"
     n_workers = 1
 
-    def map(self, fn: Callable[[Any], Any], items: Sequence[Any], desc: str = "") -> list[Any]:
+    def map(self, fn: Callable[[T], R], items: Sequence[T], desc: str = "") -> list[R]:
+        """``[fn(item) for item in items]``, in input order, fanned out over the workers."""
         raise NotImplementedError
 
     def close(self) -> None:  # pragma: no cover - trivial
@@ -65,7 +69,7 @@ class SerialExecutor(Executor):
 
     kind = "serial"
 
-    def map(self, fn, items, desc=""):
+    def map(self, fn: Callable[[T], R], items: Sequence[T], desc: str = "") -> list[R]:
         items = list(items)
         return [fn(it) for it in track(items, desc or "items")]
 
@@ -75,7 +79,7 @@ class LocalExecutor(Executor):
 
     kind = "local"
 
-    def __init__(self, workers: int | None = None):
+    def __init__(self, workers: int | None = None) -> None:
         self.n_workers = max(1, int(workers or cpu_count()))
         self._pool: ProcessPoolExecutor | None = None
 
@@ -88,7 +92,7 @@ class LocalExecutor(Executor):
             )
         return self._pool
 
-    def map(self, fn, items, desc=""):
+    def map(self, fn: Callable[[T], R], items: Sequence[T], desc: str = "") -> list[R]:
         items = list(items)
         if not items:
             return []
@@ -96,7 +100,7 @@ class LocalExecutor(Executor):
             return SerialExecutor().map(fn, items, desc)
         pool = self._get()
         futures = {pool.submit(_call, fn, it): i for i, it in enumerate(items)}
-        results: list[Any] = [None] * len(items)
+        results: list[Any] = [None] * len(items)  # filled in completion order
         pending = set(futures)
         with Stage(len(items), desc or "items") as bar:
             while pending:
@@ -118,7 +122,7 @@ class RayExecutor(Executor):
 
     kind = "ray"
 
-    def __init__(self, address: str | None = None, workers: int | None = None):
+    def __init__(self, address: str | None = None, workers: int | None = None) -> None:
         try:
             import ray
         except ImportError as exc:  # pragma: no cover - depends on the extra
@@ -140,14 +144,14 @@ class RayExecutor(Executor):
         self.n_workers = int(ray.cluster_resources().get("CPU", 1))
         self._remote = ray.remote(num_cpus=1)(_call)
 
-    def map(self, fn, items, desc=""):
+    def map(self, fn: Callable[[T], R], items: Sequence[T], desc: str = "") -> list[R]:
         items = list(items)
         if not items:
             return []
         ray = self._ray
         refs = [self._remote.remote(fn, it) for it in items]
         index = {r: i for i, r in enumerate(refs)}
-        results: list[Any] = [None] * len(items)
+        results: list[Any] = [None] * len(items)  # filled in completion order
         pending = list(refs)
         with Stage(len(items), desc or "items") as bar:
             while pending:

@@ -110,25 +110,30 @@ def boundary_set(family: FamilySpec) -> list[Spec]:
     return [Spec.make(m, p) for m in mus for p in psis]
 
 
+def draw_interior(family: FamilySpec, rng: np.random.Generator, margin: float) -> Spec:
+    """One uniformly random spec at least ``margin`` (a fraction of each range) inside the envelope,
+    rounded to a readable resolution (whole servers, 0.01 of other units)."""
+    vars_ = (*family.mu, *family.psi)
+    u = rng.uniform(margin, 1.0 - margin, size=len(vars_))
+    vals = [v.low + ui * (v.high - v.low) for v, ui in zip(vars_, u, strict=True)]
+    vals = [round(x) if v.unit == "servers" else round(x, 2) for v, x in zip(vars_, vals, strict=True)]
+    nm = len(family.mu)
+    return Spec.make(
+        {v.name: x for v, x in zip(family.mu, vals[:nm], strict=True)},
+        {v.name: x for v, x in zip(family.psi, vals[nm:], strict=True)},
+    )
+
+
 def random_interior(
     family: FamilySpec, n: int, seed: int, exclude: Sequence[Spec] = (), margin: float = 0.02
-):
+) -> list[Spec]:
     """``n`` uniformly random specs strictly inside the envelope and not on ``exclude`` (held-out specs,
     and the ablation's "w/o boundary" scoring specs)."""
     rng = np.random.default_rng(seed)
     ex = {s.key() for s in exclude}
     out: list[Spec] = []
-    vars_ = (*family.mu, *family.psi)
     while len(out) < n:
-        u = rng.uniform(margin, 1.0 - margin, size=len(vars_))
-        vals = [v.low + ui * (v.high - v.low) for v, ui in zip(vars_, u, strict=True)]
-        # round to a readable resolution (0.1 of a unit; whole servers)
-        vals = [round(x) if v.unit == "servers" else round(x, 2) for v, x in zip(vars_, vals, strict=True)]
-        nm = len(family.mu)
-        s = Spec.make(
-            {v.name: x for v, x in zip(family.mu, vals[:nm], strict=True)},
-            {v.name: x for v, x in zip(family.psi, vals[nm:], strict=True)},
-        )
+        s = draw_interior(family, rng, margin)
         if s.key() not in ex:
             ex.add(s.key())
             out.append(s)

@@ -9,13 +9,14 @@ import numpy as np
 
 from offline.common.types import Spec
 from offline.evaluation.base import Context, Method, ThetaController
+from service.policy_model import Artefact
 
 
-def artefact_thetas(art, specs: Sequence[Spec]) -> np.ndarray:
+def artefact_thetas(art: Artefact, specs: Sequence[Spec]) -> np.ndarray:
     return np.stack([art.generate(s.mu_dict, s.psi_dict).theta for s in specs])
 
 
-def method_from_artefact(ctx: Context, art, key: str, label: str) -> Method:
+def method_from_artefact(ctx: Context, art: Artefact, key: str, label: str) -> Method:
     mspec = art.spec
     return Method(
         key=key,

@@ -18,6 +18,7 @@ import numpy as np
 
 from offline.common.types import Spec
 from offline.evaluation.base import Context, Method, cached, nominal_spec
+from offline.evaluation.budgets import Budget
 from offline.evaluation.protocol import simulate
 from plant.controllers import GAINS, PIController, pi_law
 from plant.core import DCManager
@@ -68,7 +69,7 @@ class VectorPI:
         return np.stack([out[k] for k in self.names], axis=1)
 
 
-def candidates(fam: FamilySpec, ctx_budget) -> list[dict[str, float]]:
+def candidates(fam: FamilySpec, ctx_budget: Budget) -> list[dict[str, float]]:
     b = ctx_budget
     axes: dict[str, Sequence[float]] = {
         "kp": b.pid_kp,
@@ -84,7 +85,13 @@ def candidates(fam: FamilySpec, ctx_budget) -> list[dict[str, float]]:
 
 
 def score_gains(
-    fam: FamilySpec, spec: Spec, gains: Sequence[Mapping[str, float]], seeds, days, ew, ww
+    fam: FamilySpec,
+    spec: Spec,
+    gains: Sequence[Mapping[str, float]],
+    seeds: Sequence[int],
+    days: float,
+    ew: float,
+    ww: float,
 ) -> list[dict[str, float]]:
     """Mean violation/objective of each gain set at ``spec`` over ``seeds`` (one batched run)."""
     k = len(seeds)
@@ -122,7 +129,7 @@ def pick(rows: Sequence[Mapping[str, float]]) -> int:
     )
 
 
-def tune(fam: FamilySpec, budget, ew: float, ww: float) -> dict[str, Any]:
+def tune(fam: FamilySpec, budget: Budget, ew: float, ww: float) -> dict[str, Any]:
     """Grid search at the nominal spec; returns the gains, the untuned defaults' score and the winner's."""
     spec = nominal_spec(fam)
     cands = candidates(fam, budget)

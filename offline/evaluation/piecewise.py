@@ -31,7 +31,7 @@ def _select_form(ctx: Context, spec: Spec, j: int) -> dict[str, Any]:
 
     b, cfg = ctx.budget, ctx.cfg
     cands = GrammarProposer(ctx.fam, seed=5000 + j).propose(b.piecewise_candidates, [], 0)
-    best = None
+    best: dict[str, Any] | None = None
     for k, c in enumerate(cands):
         ev = train_ppo(ppo_task(ctx, spec, c.source, b.evo_steps, 8000 + 10 * j + k)).eval
         sc = SpecScore(

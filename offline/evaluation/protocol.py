@@ -17,10 +17,10 @@ from typing import Any, Protocol
 import numpy as np
 import yaml
 
-from offline.common.types import Spec, make_grid
+from offline.common.types import Spec, draw_interior, make_grid
 from offline.stages.simulate import EpisodeResult
 from plant.core import DCManager
-from plant.spec import FamilySpec
+from plant.spec import FAMILIES, FamilySpec
 
 HELDOUT_FILE = Path(__file__).with_name("heldout.yaml")
 MARGIN = 0.02
@@ -70,21 +70,12 @@ def fixed_specs(fam: FamilySpec) -> list[Spec]:
 
 def random_specs(fam: FamilySpec, n: int, exclude: Sequence[Spec], seed: int | None = None) -> list[Spec]:
     """``n`` seeded draws inside the envelope, off the grid and apart from ``exclude`` (>= MIN_GRID_DIST)."""
-    from plant.spec import FAMILIES
-
     rng = np.random.default_rng(RANDOM_SEED + list(FAMILIES).index(fam.name) if seed is None else seed)
     grid = make_grid(fam, 5, 5)
-    vars_ = (*fam.mu, *fam.psi)
     taken = list(exclude)
     out: list[Spec] = []
     while len(out) < n:
-        u = rng.uniform(MARGIN, 1.0 - MARGIN, size=len(vars_))
-        vals = [v.low + ui * (v.high - v.low) for v, ui in zip(vars_, u, strict=True)]
-        vals = [round(x) if v.unit == "servers" else round(x, 2) for v, x in zip(vars_, vals, strict=True)]
-        nm = len(fam.mu)
-        s = Spec.make(
-            dict(zip(fam.mu_names, vals[:nm], strict=True)), dict(zip(fam.psi_names, vals[nm:], strict=True))
-        )
+        s = draw_interior(fam, rng, MARGIN)
         if not inside(fam, s) or grid_distance(fam, s, grid) < MIN_GRID_DIST:
             continue
         if taken and grid_distance(fam, s, taken) < MIN_GRID_DIST / 2:

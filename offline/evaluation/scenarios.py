@@ -11,11 +11,12 @@ from offline.common.types import Spec
 from offline.evaluation.base import Context, ThetaController
 from offline.evaluation.dcopilot import artefact_thetas
 from offline.evaluation.fixed_drl import train_expert
-from offline.evaluation.protocol import episodes, simulate
-from plant.core import STEPS_PER_DAY
+from offline.evaluation.protocol import Controller, episodes, simulate
+from plant.core import STEPS_PER_DAY, DCManager
+from service.policy_model import Artefact
 
 FIG7_METHODS = ("pid", "fixed_drl", "cpn", "abl", "dcopilot")
-FIG8 = {
+FIG8: dict[str, Any] = {
     "start_day": 160,
     "initial": {"mu": {"server_units": 110.0}, "psi": {"temperature_setpoint": 25.0}},
     "sla_change_day": 14,
@@ -62,7 +63,7 @@ def fig7(ctx: Context) -> dict[str, Any]:
     return out
 
 
-def _estimate_servers(art, obs: np.ndarray, names: list[str]) -> float:
+def _estimate_servers(art: Artefact, obs: np.ndarray, names: list[str]) -> float:
     est = art.manifest.get("mu_estimator") or {}
     idle, peak = float(est.get("idle_kw_per_unit", 0.6)), float(est.get("peak_kw_per_unit", 1.5))
     p_it = float(obs[names.index("it_power")])
@@ -86,10 +87,10 @@ def fig8(ctx: Context) -> dict[str, Any]:
         s.key(): train_expert(ctx, s, b.fig8_steps, 7300 + j)["theta"] for j, s in enumerate((s0, s1, s2))
     }
 
-    def sla_change(sim, ctl):
+    def sla_change(sim: DCManager, ctl: Controller) -> None:
         sim.set_psi(0, s1.psi_dict)
 
-    def install(sim, ctl):
+    def install(sim: DCManager, ctl: Controller) -> None:
         sim.set_mu(0, s2.mu_dict)
 
     out: dict[str, Any] = {
@@ -102,11 +103,11 @@ def fig8(ctx: Context) -> dict[str, Any]:
     # DCoPilot
     est: dict[str, float] = {}
 
-    def regen_sla(sim, ctl):
+    def regen_sla(sim: DCManager, ctl: Controller) -> None:
         sla_change(sim, ctl)
         ctl.set_spec(0, s1)
 
-    def regen_mu(sim, ctl):
+    def regen_mu(sim: DCManager, ctl: Controller) -> None:
         n = _estimate_servers(art, sim.physical_obs()[0], fam.obs_names)
         est["servers"] = n
         ctl.set_spec(0, Spec.make({"server_units": n}, s1.psi_dict))
@@ -162,10 +163,10 @@ def fig10(ctx: Context) -> dict[str, Any]:
         events = []
         for j, s in enumerate(specs[1:], start=1):
 
-            def install(sim, ctl, s=s):
+            def install(sim: DCManager, ctl: Controller, s: Spec = s) -> None:
                 sim.set_mu(0, s.mu_dict)
 
-            def regen(sim, ctl):
+            def regen(sim: DCManager, ctl: Controller) -> None:
                 n = _estimate_servers(art, sim.physical_obs()[0], fam.obs_names)
                 ctl.set_spec(0, Spec.make({"server_units": n}, psi))
 

@@ -216,7 +216,7 @@ def bars(summary: Sequence[Mapping[str, Any]]) -> tuple[str, list[dict[str, Any]
                 "family": f,
                 "dcopilot_violation": d["temperature_violation"],
                 "dcopilot_worst_violation": d["worst_temperature_violation"],
-                "best_zero_shot": min(zs, key=zs.get) if zs else None,
+                "best_zero_shot": min(zs, key=lambda m: zs[m]) if zs else None,
                 "best_zero_shot_violation": min(zs.values()) if zs else None,
                 "lowest_zero_shot_violation": lowest,
                 "violation_le_0.2": d["temperature_violation"] <= VIOLATION_BAR,
@@ -240,14 +240,14 @@ def bars(summary: Sequence[Mapping[str, Any]]) -> tuple[str, list[dict[str, Any]
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in out:
-        zs = (
+        other = (
             ""
             if r["best_zero_shot"] is None
             else f" (best other: {r['best_zero_shot']} {r['best_zero_shot_violation']:.3f})"
         )
         md.append(
             f"| {r['family']} | {r['dcopilot_violation']:.3f} / {r['dcopilot_worst_violation']:.3f} | "
-            f"{pf(r['lowest_zero_shot_violation'])}{zs} | {pf(r['violation_le_0.2'])} | "
+            f"{pf(r['lowest_zero_shot_violation'])}{other} | {pf(r['violation_le_0.2'])} | "
             f"{pct(r['gap_to_oracle'])} ({r['objective_metric']}, {r['oracle_specs']} specs) | "
             f"{pf(r['within_3pct_of_oracle'])} | {pct(r['gap_to_mpc'])} ({r['mpc_specs']} specs) |"
         )
@@ -256,10 +256,11 @@ def bars(summary: Sequence[Mapping[str, Any]]) -> tuple[str, list[dict[str, Any]
 
 def write_csv(rows: Sequence[Mapping[str, Any]] | Sequence[Sequence[str]], path: Path) -> None:
     with open(path, "w", newline="") as f:
-        if rows and isinstance(rows[0], Mapping):
-            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        dicts = [r for r in rows if isinstance(r, Mapping)]
+        if rows and len(dicts) == len(rows):
+            w = csv.DictWriter(f, fieldnames=list(dicts[0]))
             w.writeheader()
-            for r in rows:
+            for r in dicts:
                 w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
         else:
             csv.writer(f).writerows(rows)

@@ -27,7 +27,7 @@ from __future__ import annotations
 import ast
 import math
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -39,7 +39,7 @@ MAX_DEPTH = 40
 MAX_LITERAL = 1e12  # |constant| bound: larger literals are typos or overflow probes, never a reward weight
 
 Array = np.ndarray
-Env = dict[str, Array]
+Env = Mapping[str, Array]
 
 
 class RewardCompileError(ValueError):
@@ -107,8 +107,17 @@ _SOURCES = ("metrics", "action", "obs", "psi", "sla")
 _Node = Callable[[Mapping[str, Env]], Array]
 
 
+def _constant(v: float) -> _Node:
+    c = cast(Array, np.float64(v))  # a numpy scalar broadcasts like a 0-d array
+    return lambda env: c
+
+
+def _lookup(src: str, name: str) -> _Node:
+    return lambda env: env[src][name]
+
+
 class _Compiler:
-    def __init__(self, names: Mapping[str, str]):
+    def __init__(self, names: Mapping[str, str]) -> None:
         self.names = dict(names)  # bare name -> source ("metrics", "obs", ...)
         self.locals: set[str] = set()
         self.used: dict[str, str] = {}
@@ -129,8 +138,7 @@ class _Compiler:
             if not -MAX_LITERAL <= v <= MAX_LITERAL:  # int/float comparison is exact: no OverflowError
                 shown = f"{v!r}" if len(str(v)) <= 24 else f"{str(v)[:12]}... ({len(str(v))} digits)"
                 raise _fail(node, f"constant {shown} is not finite or exceeds {MAX_LITERAL:g} in magnitude")
-            fv = float(v)
-            return lambda env, fv=fv: np.float64(fv)
+            return _constant(float(v))
         if isinstance(node, ast.Name):
             return self.name(node)
         if isinstance(node, ast.BinOp):
@@ -138,7 +146,8 @@ class _Compiler:
             if op is None:
                 raise _fail(node, f"operator {type(node.op).__name__} is not allowed")
             left, right = self.expr(node.left, d), self.expr(node.right, d)
-            return lambda env: op(left(env), right(env))
+            binop = op
+            return lambda env: binop(left(env), right(env))
         if isinstance(node, ast.UnaryOp):
             operand = self.expr(node.operand, d)
             if isinstance(node.op, ast.USub):
@@ -191,14 +200,13 @@ class _Compiler:
         if n.startswith("__") or n.endswith("__"):
             raise _fail(node, f"dunder name {n!r} is not allowed")
         if n in self.locals:
-            return lambda env, n=n: env["local"][n]
+            return _lookup("local", n)
         if n in self.names:
             src = self.names[n]
             self.used[n] = src
-            return lambda env, n=n, src=src: env[src][n]
+            return _lookup(src, n)
         if n in _CONSTANTS:
-            v = _CONSTANTS[n]
-            return lambda env, v=v: np.float64(v)
+            return _constant(_CONSTANTS[n])
         if n in _FUNCS:
             raise _fail(node, f"function {n!r} must be called, not used as a value")
         raise _fail(
@@ -380,7 +388,7 @@ def _probe_inputs(family: FamilySpec, n: int, seed: int) -> dict[str, Env]:
 class CompiledReward:
     """A compiled reward form: ``reward(obs, action, metrics, psi) -> ndarray(n)`` (float64)."""
 
-    def __init__(self, source: str, family: str | FamilySpec):
+    def __init__(self, source: str, family: str | FamilySpec) -> None:
         self.family = family if isinstance(family, FamilySpec) else get_family(family)
         self.source = source
         self._fn, self.names_used = _compile(source, self.family)

@@ -189,7 +189,7 @@ class GrammarProposer:
 
     name = "grammar"
 
-    def __init__(self, family: FamilySpec, seed: int = 0):
+    def __init__(self, family: FamilySpec, seed: int = 0) -> None:
         self.family = family
         self.rng = np.random.default_rng(seed)
         self.seen: set[str] = set()

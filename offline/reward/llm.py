@@ -101,7 +101,7 @@ class Usage:
 class ChatClient:
     """Minimal chat-completions client with retries on transient failures."""
 
-    def __init__(self, settings: LLMSettings, transport: httpx.BaseTransport | None = None):
+    def __init__(self, settings: LLMSettings, transport: httpx.BaseTransport | None = None) -> None:
         self.settings = settings
         headers = {"Content-Type": "application/json"}
         if settings.api_key:
@@ -252,7 +252,9 @@ class LLMProposer:
 
     name = "llm"
 
-    def __init__(self, family: FamilySpec, settings: LLMSettings, ctx: PromptContext, client=None):
+    def __init__(
+        self, family: FamilySpec, settings: LLMSettings, ctx: PromptContext, client: ChatClient | None = None
+    ) -> None:
         self.family = family
         self.settings = settings
         self.ctx = ctx

@@ -13,7 +13,7 @@ from offline.common.config import BuildConfig
 from offline.common.policy import theta_policy
 from offline.common.types import Spec
 from offline.stages.distill import Distilled, DistilledModel, spec_bounds
-from offline.stages.simulate import EpisodeResult, MetricRow, Policy, run_episodes
+from offline.stages.simulate import EpisodeResult, MetricRow, Policy, run_episodes, spec_row
 from offline.stages.train import PPOResult
 from plant.spec import FamilySpec
 from policy_artefact.architecture import MainPolicySpec
@@ -88,10 +88,7 @@ def _summ(res: EpisodeResult, n_specs: int, n_ep: int, ew: float, ww: float) -> 
     """Per-spec means over its episodes."""
     out = []
     for s in range(n_specs):
-        rows = [res.row(s * n_ep + j, ew, ww) for j in range(n_ep)]
-        d: dict[str, float] = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}  # type: ignore[literal-required]
-        d["max_temperature_violation"] = float(max(r["max_temperature_violation"] for r in rows))
-        out.append(MetricRow(**d))  # type: ignore[typeddict-item]
+        out.append(spec_row([res.row(s * n_ep + j, ew, ww) for j in range(n_ep)]))
     return out
 
 

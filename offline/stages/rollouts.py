@@ -119,6 +119,6 @@ def save_pool(pool: Pool, specs: Sequence[Spec], folder: str | Path, name: str) 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.npz"
-    np.savez_compressed(path, **pool.arrays())
+    np.savez_compressed(path, **pool.arrays())  # type: ignore[arg-type]
     (folder / f"{name}_specs.json").write_text(json.dumps([s.as_dict() for s in specs], indent=1))
     return path

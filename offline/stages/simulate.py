@@ -198,6 +198,18 @@ class ConstantRow(ConstantScore):
     row: MetricRow
 
 
+def mean_row(rows: Sequence[MetricRow]) -> MetricRow:
+    """The mean of every metric over ``rows`` (episodes of one policy at one spec)."""
+    return cast(MetricRow, {k: float(np.mean([r[k] for r in rows])) for k in rows[0]})  # type: ignore[literal-required]
+
+
+def spec_row(rows: Sequence[MetricRow]) -> MetricRow:
+    """:func:`mean_row`, except the worst single step's violation is the maximum over ``rows``."""
+    out = mean_row(rows)
+    out["max_temperature_violation"] = float(max(r["max_temperature_violation"] for r in rows))
+    return out
+
+
 def best_constant_action(
     family: FamilySpec,
     spec: Spec,
@@ -227,9 +239,7 @@ def best_constant_action(
         per = [res.row(i, ew, ww) for i in range(len(acts))]
         out = []
         for g in range(len(grid)):
-            row = cast(
-                MetricRow, {k: float(np.mean([per[g * n_ep + j][k] for j in range(n_ep)])) for k in per[0]}
-            )  # type: ignore[literal-required]
+            row = mean_row(per[g * n_ep : (g + 1) * n_ep])
             out.append(
                 ConstantRow(row["temperature_violation"], row["humidity_violation"], row["objective"], row)
             )

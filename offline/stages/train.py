@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from offline.common.config import BuildConfig, ObjectiveConfig, PPOConfig, SlaCo
 from offline.common.policy import theta_policy
 from offline.common.types import Spec
 from offline.reward.compiler import CompiledReward
-from offline.stages.simulate import MetricRow, make_vec, run_episodes
+from offline.stages.simulate import MetricRow, make_vec, run_episodes, spec_row
 from plant.spec import FamilySpec, get_family
 from policy_artefact.architecture import MainPolicySpec
 
@@ -149,12 +149,8 @@ def train_ppo(task: PPOTask) -> PPOResult:
     )
     ew, ww = task.objective.energy_weight, task.objective.water_weight
     rows = [res.row(i, ew, ww) for i in range(n_ep)]
-    mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}  # type: ignore[literal-required]
-    mean["max_temperature_violation"] = float(max(r["max_temperature_violation"] for r in rows))
-    row = cast(
-        ScoredRow,
-        {**mean, "sla_met": task.sla.met(mean["temperature_violation"], mean["humidity_violation"])},
-    )
+    mean = spec_row(rows)
+    row = ScoredRow(**mean, sla_met=task.sla.met(mean["temperature_violation"], mean["humidity_violation"]))
     return PPOResult(
         tag=task.tag,
         spec=spec,
