@@ -275,26 +275,3 @@ class DCManager:
 
     def done(self) -> np.ndarray:
         return self.step_idx >= self.episode_steps
-
-
-def summarise(history: Sequence[dict[str, np.ndarray]] | dict[str, list[float]]) -> dict[str, float]:
-    """Episode summary of per-step metrics: time means, plus totals for energy and water (for scene 0)."""
-    if isinstance(history, dict):
-        cols = {k: np.asarray(v, dtype=float) for k, v in history.items()}
-    else:
-        cols = {k: np.array([float(np.atleast_1d(h[k])[0]) for h in history]) for k in history[0]}
-    out: dict[str, float] = {}
-    for k, v in cols.items():
-        out[f"mean_{k}"] = float(v.mean())
-    for k in TOTAL_METRICS:
-        if k in cols:
-            out[f"total_{k}"] = float(cols[k].sum())
-    if "it_energy" in cols and "hvac_energy" in cols:
-        it = cols["it_energy"].sum()
-        out["pue"] = float((it + cols["hvac_energy"].sum()) / max(it, 1e-9))
-        if "water" in cols:
-            out["wue"] = float(cols["water"].sum() / max(it, 1e-9))
-    if "temperature_error" in cols:
-        out["mae_temperature"] = float(np.abs(cols["temperature_error"]).mean())
-    out["steps"] = float(len(next(iter(cols.values()))))
-    return out

@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from plant.core import DCManager, PlantError
+from plant.core import TOTAL_METRICS, DCManager, PlantError
 from plant.rewards import RewardFn, reference_reward
 from plant.scene import Scene
 from plant.spec import FAMILIES, FamilySpec, get_family
@@ -55,8 +55,6 @@ class DataCenterEnv(gym.Env[np.ndarray, np.ndarray]):
         self.reward_fn = reward_fn or reference_reward(fs)
         self.observation_space = spaces.Box(-1.0, 1.0, shape=(len(fs.observations),), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(len(fs.actions),), dtype=np.float32)
-        self._obs_lo = np.array([v.low for v in fs.observations])
-        self._obs_span = np.array([v.high - v.low for v in fs.observations])
         self._sums: dict[str, float] = {}
         self._steps = 0
         self._return = 0.0
@@ -73,7 +71,7 @@ class DataCenterEnv(gym.Env[np.ndarray, np.ndarray]):
     def _obs(self) -> np.ndarray:
         phys = self.sim.physical_obs()[0]
         self.last_physical_obs = phys
-        return (2.0 * (phys - self._obs_lo) / self._obs_span - 1.0).astype(np.float32)
+        return self.spec_family.physical_to_obs(phys)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -128,7 +126,7 @@ class DataCenterEnv(gym.Env[np.ndarray, np.ndarray]):
 def episode_summary(sums: dict[str, float], steps: int) -> dict[str, float]:
     """Time means of every metric plus energy/water totals, PUE and WUE over the episode."""
     out = {f"mean_{k}": v / steps for k, v in sums.items()}
-    for k in ("water", "evaporation", "drift", "blowdown", "it_energy", "hvac_energy"):
+    for k in TOTAL_METRICS:
         if k in sums:
             out[f"total_{k}"] = sums[k]
     it = max(sums.get("it_energy", 0.0), 1e-9)

@@ -43,8 +43,6 @@ class PlantVecEnv(VecEnv):
         act_space = spaces.Box(-1.0, 1.0, shape=(len(self.fs.actions),), dtype=np.float32)
         self.render_mode = None
         super().__init__(n, obs_space, act_space)
-        self._obs_lo = np.array([v.low for v in self.fs.observations])
-        self._obs_span = np.array([v.high - v.low for v in self.fs.observations])
         self._act_lo = np.array([v.low for v in self.fs.actions])
         self._act_span = np.array([v.high - v.low for v in self.fs.actions])
         self._rngs = [np.random.default_rng([0 if seed is None else seed, i]) for i in range(n)]
@@ -62,7 +60,7 @@ class PlantVecEnv(VecEnv):
         return seeds
 
     def _normalise(self, phys: np.ndarray) -> np.ndarray:
-        return (2.0 * (phys - self._obs_lo) / self._obs_span - 1.0).astype(np.float32)
+        return self.fs.physical_to_obs(phys)
 
     def reset(self) -> np.ndarray:
         for i in range(self.num_envs):
