@@ -3,8 +3,6 @@ and the build's evaluation summary table."""
 
 from __future__ import annotations
 
-import contextlib
-import platform
 import shlex
 import sys
 import time
@@ -23,6 +21,7 @@ from offline.stages.experts import QualityTable
 from offline.stages.reward_evolution import EvolutionResult
 from plant.spec import FamilySpec, Var
 from policy_artefact.architecture import MainPolicySpec
+from policy_artefact.artefact import library_versions
 
 CONSERVATIVE = {
     "supply_air_temperature_setpoint": 18.0,
@@ -46,14 +45,6 @@ class BuildRecord:
     evaluation: dict[str, Any]
     executor: dict[str, Any]
     command: str | None
-
-
-def _versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for mod in ("numpy", "torch", "stable_baselines3", "gymnasium", "numba", "safetensors", "scipy"):
-        with contextlib.suppress(Exception):
-            out[mod] = __import__(mod).__version__
-    return out
 
 
 def _mu_estimator(family: FamilySpec) -> dict[str, Any] | None:
@@ -165,7 +156,9 @@ def build_manifest(
             "config_file": "resolved_config.yaml",
             "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
         },
-        "library_versions": _versions(),
+        "library_versions": library_versions(
+            "numpy", "torch", "stable_baselines3", "gymnasium", "numba", "safetensors", "scipy"
+        ),
     }
     est = _mu_estimator(fam)
     if est:

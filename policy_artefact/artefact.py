@@ -453,19 +453,20 @@ def _swap_into_place(tmp: Path, dest: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
-def _library_versions() -> dict[str, str]:
+def library_versions(*modules: str) -> dict[str, str]:
+    """``python`` and the ``__version__`` of each of ``modules`` that imports (the manifest's
+    ``library_versions``). Default: numpy, safetensors and torch only when already loaded (what the
+    writer itself depends on; serving never imports torch); the offline build names its own."""
+    import importlib
     import platform
+    import sys
 
-    out = {
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "safetensors": safetensors.__version__,
-    }
-    with contextlib.suppress(Exception):
-        import sys
-
-        if "torch" in sys.modules:
-            out["torch"] = sys.modules["torch"].__version__
+    if not modules:
+        modules = ("numpy", "safetensors", *(("torch",) if "torch" in sys.modules else ()))
+    out = {"python": platform.python_version()}
+    for mod in modules:
+        with contextlib.suppress(Exception):
+            out[mod] = importlib.import_module(mod).__version__
     return out
 
 
@@ -491,7 +492,7 @@ def write_artefact(
         m = json.loads(json.dumps(dict(manifest)))  # deep copy + proves it is JSON-serialisable
         m["schema_version"] = SCHEMA_VERSION
         m.setdefault("created_at", datetime.now(UTC).isoformat(timespec="seconds"))
-        m.setdefault("library_versions", _library_versions())
+        m.setdefault("library_versions", library_versions())
         for k, v in _WRITER_DEFAULTS.items():
             m.setdefault(k, v)
         files: dict[str, str] = {}

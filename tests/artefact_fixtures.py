@@ -35,7 +35,7 @@ def make_test_artefact(
     import torch
 
     from offline.common.hypernet import HyperNetwork
-    from offline.pipeline import CONSERVATIVE
+    from offline.manifest import CONSERVATIVE
 
     fam = family_spec_dict
 

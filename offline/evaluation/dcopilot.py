@@ -9,7 +9,7 @@ import numpy as np
 
 from offline.common.types import Spec
 from offline.evaluation.base import Context, Method, ThetaController
-from service.policy_model import Artefact
+from policy_artefact import Artefact
 
 
 def artefact_thetas(art: Artefact, specs: Sequence[Spec]) -> np.ndarray:

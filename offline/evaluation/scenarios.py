@@ -13,7 +13,7 @@ from offline.evaluation.dcopilot import artefact_thetas
 from offline.evaluation.fixed_drl import train_expert
 from offline.evaluation.protocol import Controller, episodes, simulate
 from plant.core import STEPS_PER_DAY, DCManager
-from service.policy_model import Artefact
+from policy_artefact import Artefact
 
 FIG7_METHODS = ("pid", "fixed_drl", "cpn", "abl", "dcopilot")
 FIG8: dict[str, Any] = {
