@@ -144,6 +144,7 @@ class ConditionalPolicyNetwork(nn.Module):
         self.log_std = nn.Parameter(torch.zeros(self.act_dim))
         with torch.no_grad():
             for layer in self.trunk:
+                assert isinstance(layer, nn.Linear)
                 nn.init.orthogonal_(layer.weight, gain=math.sqrt(2.0))
                 layer.bias.zero_()
             nn.init.orthogonal_(self.mu.weight, gain=0.01)
