@@ -56,13 +56,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ident.add_argument(
         "--points", type=Path, required=True, help="point map YAML (column and unit per point)"
     )
-    ident.add_argument("--family", choices=list("abcde"), required=True)
+    ident.add_argument("--family", choices=list(FAMILIES), required=True)
     ident.add_argument("--out", type=Path, default=None, help="write the calibrated scene YAML here")
     ident.add_argument("--holdout-days", type=int, default=4, help="last days kept out of the fit")
     ident.add_argument("--bootstrap", type=int, default=16, help="day-bootstrap refits for the spread")
     tlog = sub.add_parser("trendlog", help="write a BMS-style trend log of the plant (PI + PRBS excitation)")
     tlog.add_argument("--out", type=Path, required=True, help="CSV path; POINTS.yaml is written beside it")
-    tlog.add_argument("--family", choices=list("abcde"), default="a")
+    tlog.add_argument("--family", choices=list(FAMILIES), default="a")
     tlog.add_argument("--scene", default=None, help="scene name or YAML path (default: the family's)")
     tlog.add_argument("--variant", default=None, help="a plant variant (plant/scenes/variants) instead")
     tlog.add_argument("--server-units", type=float, default=120.0)

@@ -1,7 +1,7 @@
 """Quality and makespan report of the committed offline artefacts (a benchmark report, not a test).
 
     .venv/bin/python scripts/bench_offline.py [models] [--json]
-    .venv/bin/python scripts/bench_offline.py --distill-ablation a     # needs runs/build_a/ pools
+    .venv/bin/python scripts/bench_offline.py --distill-ablation a [WORK_DIR]  # the build's pools (runs/build_a)
 
 Reads ``models/<family>/manifest.json`` and ``evaluation.json`` and prints, per family: the held-out
 figures of the hypernetwork and the CPN over the distillation seeds (mean and worst spec), their gaps to
@@ -137,38 +137,39 @@ def distill_ablation(family: str, work: Path, epochs: int = 100) -> list[dict]:
     """What the rollout choices buy: distil seed 0 from (1) clean expert rollouts only and (2) clean + noisy
     rollouts, without DAgger, from the build's saved pools (``runs/build_<f>/``), and evaluate both on the
     artefact's held-out specs (the shipped model adds one DAgger round to (2))."""
-    from offline.common.config import load_config
+    from offline.common.config import read_config
+    from offline.common.policy import main_policy_spec
     from offline.common.types import Spec
     from offline.executors import LocalExecutor
     from offline.stages import distill
-    from offline.stages.evaluate import aggregate, evaluate_policies, hyper_thetas, main_spec_of
+    from offline.stages.evaluate import aggregate, evaluate_policies, hyper_thetas, theta_factory
+    from offline.stages.rollouts import Pool
     from plant.spec import get_family
+    from policy_artefact import normalise_spec
 
     fam = get_family(family)
     art = Path("models") / family
-    cfg = load_config(family, art / "resolved_config.yaml")
-    pool = dict(np.load(work / "pool.npz"))
-    vpool = dict(np.load(work / "val_pool.npz"))
-    clean = {k: v[pool["noise_std"] == 0] for k, v in pool.items()}
-    dc = {**cfg["distill"], "epochs": epochs}
-    base = {**distill.train_item(fam, None, vpool, dc), "kind": "hyper", "seed": 0}
-    low, high = base["low"], base["high"]
+    cfg = read_config(art / "resolved_config.yaml")
+    pool = Pool.from_arrays(np.load(work / "pool.npz"))
+    vpool = Pool.from_arrays(np.load(work / "val_pool.npz"))
+    keep = pool.noise_std == 0
+    clean = Pool.from_arrays({k: v[keep] for k, v in pool.arrays().items()})
+    data = distill.DistillData.of(fam, pool, vpool, cfg.distill.model_copy(update={"epochs": epochs}))
+    tasks = [distill.DistillTask(data, "hyper", 0, pool=p) for p in (clean, pool)]
     with LocalExecutor(2) as ex:
-        res = ex.map(distill.train_model, [{**base, "pool": clean}, {**base, "pool": pool}], "ablation")
+        res = ex.map(distill.train_model, tasks, "ablation")
     ev = json.loads((art / "evaluation.json").read_text())
     held = [Spec.from_dict(d) for d in ev["heldout_specs"]]
-    e_n = 2.0 * (np.stack([h.vector() for h in held]) - low) / (high - low) - 1.0
-    mspec = main_spec_of(fam, dc["main_hidden"])
+    e_n = normalise_spec(np.stack([h.vector() for h in held]), data.low, data.high)
+    mspec = main_policy_spec(fam, cfg.distill.main_hidden)
     pols = {
-        name: ("theta", hyper_thetas(r["state"], r["config"], mspec, len(fam.mu), len(fam.psi), e_n), mspec)
+        name: theta_factory(hyper_thetas(r.state, r.config, mspec, len(fam.mu), len(fam.psi), e_n), mspec)
         for name, r in zip(("clean rollouts only", "clean + noisy rollouts"), res, strict=True)
     }
     rows = evaluate_policies(fam, held, pols, cfg)
     out = []
     for (name, rr), r in zip(rows.items(), res, strict=True):
-        out.append(
-            {"variant": name, "n_train": r["n_train"], "best_val_nll": r["best_val_nll"], **aggregate(rr)}
-        )
+        out.append({"variant": name, "n_train": r.n_train, "best_val_nll": r.best_val_nll, **aggregate(rr)})
     shipped = ev["summary"]["hyper_s0"]
     out.append(
         {"variant": "clean + noisy + 1 DAgger round (shipped)", "best_val_nll": float("nan"), **shipped}
@@ -178,8 +179,11 @@ def distill_ablation(family: str, work: Path, epochs: int = 100) -> list[dict]:
 
 def main(argv: list[str]) -> int:
     if argv[:1] == ["--distill-ablation"]:
+        from offline.common.config import DEFAULT_WORK_DIR
+
         fam = argv[1]
-        for r in distill_ablation(fam, Path("runs") / f"build_{fam}"):
+        work = Path(argv[2]) if len(argv) > 2 else Path(DEFAULT_WORK_DIR.format(family=fam))
+        for r in distill_ablation(fam, work):
             print(
                 f"| {fam} | {r['variant']} | {r.get('n_train', '')} | {r['mean_temperature_violation']:.3f} | "
                 f"{r['worst_temperature_violation']:.3f} | {r['mean_temperature_mae']:.3f} | "

@@ -20,7 +20,7 @@ import torch
 
 import plant  # noqa: F401  (registers the gym ids)
 from plant import ENV_IDS, make_vec_env
-from plant.spec import get_family
+from plant.spec import FAMILIES, get_family
 
 
 def single_steps_per_s(family: str, seconds: float) -> float:
@@ -79,7 +79,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=2.0, help="measurement time per figure")
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--ppo-steps", type=int, default=16384)
-    ap.add_argument("--families", default="abcde")
+    ap.add_argument("--families", default="".join(FAMILIES))
     args = ap.parse_args()
     torch.set_num_threads(1)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used")

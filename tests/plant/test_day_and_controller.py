@@ -7,9 +7,10 @@ import pytest
 from plant.__main__ import main as plant_main
 from plant.controllers import PIController
 from plant.day import run_day
+from plant.spec import FAMILIES
 
 
-@pytest.mark.parametrize("family", list("abcde"))
+@pytest.mark.parametrize("family", list(FAMILIES))
 def test_pi_day_holds_sla_at_midpoint(family: str) -> None:
     row = run_day(family, seed=1)
     assert row["viol_C"] < 0.05

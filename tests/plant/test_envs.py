@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 import plant
 from plant import PlantError, SpecError, get_family, make_env, make_vec_env
 
-FAMILIES = list("abcde")
+FAMILIES = list(plant.FAMILIES)
 
 
 def _psi(f: str, t: float = 24.0) -> dict:

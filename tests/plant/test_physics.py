@@ -8,7 +8,7 @@ import pytest
 from plant import physics
 from plant.core import DCManager
 from plant.scene import load_scene
-from plant.spec import get_family
+from plant.spec import FAMILIES, get_family
 
 
 def run_constant(family, mus, psis, action, days=1.0, seed=0, **kw):
@@ -95,7 +95,7 @@ def test_dehumidifier_lowers_rh_and_humidifier_raises_it() -> None:
     assert h["dehumidifier_power"].mean(axis=0)[2] > 1.0
 
 
-@pytest.mark.parametrize("family", list("abcde"))
+@pytest.mark.parametrize("family", list(FAMILIES))
 def test_every_action_changes_some_state(family: str) -> None:
     fs = get_family(family)
     base = np.array([0.5 * (v.low + v.high) for v in fs.actions])
