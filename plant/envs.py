@@ -157,7 +157,7 @@ def family_doc(fs: FamilySpec) -> str:
 
 
 def _make_family_class(fs: FamilySpec) -> type[DataCenterEnv]:
-    def __init__(self, **kwargs: Any) -> None:  # noqa: N807 - dynamic class
+    def __init__(self: DataCenterEnv, **kwargs: Any) -> None:  # noqa: N807 - dynamic class
         DataCenterEnv.__init__(self, family=fs.name, **kwargs)
 
     cls = type(f"Family{fs.name.upper()}Env", (DataCenterEnv,), {"__init__": __init__})

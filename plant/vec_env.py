@@ -56,7 +56,7 @@ class PlantVecEnv(VecEnv):
     # --- VecEnv API ---------------------------------------------------------------------------------------
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         seeds = super().seed(seed)
-        self._rngs = [np.random.default_rng([s, i]) for i, s in enumerate(seeds)]
+        self._rngs = [np.random.default_rng([0 if s is None else s, i]) for i, s in enumerate(seeds)]
         return seeds
 
     def _normalise(self, phys: np.ndarray) -> np.ndarray:
@@ -64,8 +64,9 @@ class PlantVecEnv(VecEnv):
 
     def reset(self) -> np.ndarray:
         for i in range(self.num_envs):
-            if self._seeds[i] is not None:
-                self._rngs[i] = np.random.default_rng([self._seeds[i], i])
+            s = self._seeds[i]
+            if s is not None:
+                self._rngs[i] = np.random.default_rng([s, i])
             self.sim.reset_one(i, self._rngs[i])
         self._seeds = [None] * self.num_envs
         self._ret[:] = 0.0
