@@ -22,14 +22,9 @@ from offline.stages.reward_evolution import EvolutionResult
 from plant.spec import FamilySpec, Var
 from policy_artefact.architecture import MainPolicySpec
 from policy_artefact.artefact import library_versions
+from policy_artefact.fallback_law import SAFE_SIDE
 
-CONSERVATIVE = {
-    "supply_air_temperature_setpoint": 18.0,
-    "airflow_fraction": 1.0,
-    "dehumidifier_command": 0.0,
-    "chilled_water_setpoint": 7.0,
-    "tower_fan_speed": 1.0,
-}
+CONSERVATIVE = SAFE_SIDE  # the manifest's "conservative" actuator values (the contract's safe side)
 
 
 @dataclass(frozen=True)
