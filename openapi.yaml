@@ -3404,6 +3404,24 @@ components:
           maxItems: 10000
           minItems: 1
           title: Samples
+        units:
+          anyOf:
+          - patternProperties:
+              ^[A-Za-z][A-Za-z0-9_]*$:
+                type: string
+                maxLength: 16
+            propertyNames:
+              maxLength: 64
+              minLength: 1
+            type: object
+          - type: 'null'
+          title: Units
+          description: 'optional name -> unit of the values sent; common spellings are accepted (C, °C,
+            degC; F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit
+            that is neither the family''s nor convertible to it is refused'
+          examples:
+          - it_power: W
+            zone_air_temperature: degF
       additionalProperties: false
       type: object
       required:

@@ -2,8 +2,9 @@
 
 `PIController` is a discrete PI loop on zone air temperature that moves the supply-air setpoint (airflow
 fixed), with a relative-humidity rule for the dehumidifier/humidifier of zone 2 and fixed water-side
-setpoints. It is the baseline of the `plant day` command, the emulator's fallback when the service is
-unreachable, and the PID method of the evaluation (its gains are tuned there, not here).
+setpoints. It is the baseline of the `plant day` command and the PID method of the evaluation (its gains are
+tuned there, not here). The emulator's local law when the service does not answer is `FallbackController`
+(`plant.bms.failsafe`).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, Field
 
-from service.schemas import FiniteFloat, NonNegativeFloat, StrictModel, VarName
+from service.schemas import FiniteFloat, NonNegativeFloat, StrictModel, Units, VarName
 from service.specs.schemas import SpecOut
 from service.timestamps import Timestamp
 
@@ -20,6 +20,7 @@ class Sample(StrictModel):
 
 class TelemetryPost(StrictModel):
     samples: list[Sample] = Field(min_length=1, max_length=MAX_SAMPLES)
+    units: Units = None
 
 
 class TelemetryOut(BaseModel):

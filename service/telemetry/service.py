@@ -21,13 +21,28 @@ from service.telemetry.estimator import Bucket, PowerModel, decide, estimate
 from service.telemetry.estimator import Policy as ChangePolicy
 from service.telemetry.schemas import Sample, TelemetryOut, TelemetryPost
 from service.timestamps import valid_time
+from service.units import convert, fahrenheit_hint
 from service.zones import repository as zones_repo
 
 MU = specs.ESTIMATED_MU
 
 
+def _in_family_units(art: Artefact, units: dict[str, str] | None, samples: list[Sample]) -> list[Sample]:
+    """The samples with `it_power` and `extra` readings converted where `units` declares another unit."""
+    if not units:
+        return samples
+    family_units = {v["name"]: v["unit"] for v in art.manifest["observations"]}
+    out = []
+    for s in samples:
+        values = convert({"it_power": s.it_power, **(s.extra or {})}, units, family_units, "samples")
+        extra = {k: values[k] for k in s.extra} if s.extra else s.extra
+        out.append(s.model_copy(update={"it_power": values["it_power"], "extra": extra}))
+    return out
+
+
 def _check_samples(art: Artefact, samples: list[Sample]) -> None:
     bounds = {v["name"]: (float(v["low"]), float(v["high"])) for v in art.manifest["observations"]}
+    units = {v["name"]: v["unit"] for v in art.manifest["observations"]}
     for i, s in enumerate(samples):
         lo, hi = bounds.get("it_power", (0.0, math.inf))
         if not lo <= s.it_power <= hi:
@@ -43,8 +58,9 @@ def _check_samples(art: Artefact, samples: list[Sample]) -> None:
                 )
             lo, hi = bounds[name]
             if not lo <= x <= hi:
+                hint = fahrenheit_hint(name, x, units[name], lo, hi)
                 raise InvalidInputError(
-                    f"samples.{i}.extra.{name}={x:g} is outside the plausible range [{lo:g}, {hi:g}]",
+                    f"samples.{i}.extra.{name}={x:g} is outside the plausible range [{lo:g}, {hi:g}]{hint}",
                     f"samples.{i}.extra.{name}",
                 )
 
@@ -112,11 +128,12 @@ class TelemetryService:
         if zone is None:
             raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
         art = self._specs.registry.for_zone(zone.family)
-        _check_samples(art, body.samples)
+        samples = _in_family_units(art, body.units, body.samples)
+        _check_samples(art, samples)
         model = PowerModel.from_manifest(art.manifest.get("mu_estimator"))
-        rows = _aggregate(session, zone_id, body.samples, model, settings)
+        rows = _aggregate(session, zone_id, samples, model, settings)
         session.flush()
-        metrics.telemetry_samples.labels(art.family).inc(len(body.samples))
+        metrics.telemetry_samples.labels(art.family).inc(len(samples))
         if model is None or MU not in art.mu_names:
             return TelemetryOut(
                 zone_id=zone_id,
@@ -127,7 +144,7 @@ class TelemetryService:
                 pending_since=None,
                 note=f"family {art.family!r} has no mu estimator; samples stored only",
             )
-        revs = self._track(session, zone, art, rows, body.samples, actor, model)
+        revs = self._track(session, zone, art, rows, samples, actor, model)
         active = specs_repo.by_id(session, zone.active_spec_id)
         if zone.mu_estimate is not None:
             gauge, value = metrics.zone_mu_estimate.labels(metrics.zone(zone_id)), zone.mu_estimate

@@ -96,6 +96,15 @@ def test_units_are_converted_and_fahrenheit_without_a_unit_is_named(svc):
     # a genuine extrapolation (30 C) is still the envelope refusal, without a Fahrenheit hint
     r = op.post("/v1/zones/units1/specs", json={"psi": {"temperature_setpoint": 30}, "reason": "r"})
     assert r.json()["error"]["code"] == "outside_envelope" and "Fahrenheit" not in r.text
+    # telemetry takes units too: W is stored as kW
+    r = it.post("/v1/zones/units1/telemetry", json={
+        "samples": [{"timestamp": T0, "it_power": 90_000.0, "workload_utilisation": 0.5,
+                     "extra": {"zone_air_temperature": 75.2}}],
+        "units": {"it_power": "W", "zone_air_temperature": "degF"}})  # fmt: skip
+    assert r.status_code == 200, r.text
+    r = it.post("/v1/zones/units1/telemetry", json={
+        "samples": [{"timestamp": T0, "it_power": 90_000.0, "workload_utilisation": 0.5}]})  # fmt: skip
+    assert r.status_code == 422 and r.json()["error"]["field"] == "samples.0.it_power"
     # a unit that is neither the family's nor convertible
     r = it.post("/v1/zones/units1/actions",
                 json={"timestamp": T0 + 2700, "observation": obs_a(), "units": {"it_power": "A"}})  # fmt: skip
