@@ -6,6 +6,172 @@ info:
     every control step, safety layer, Prometheus metrics.'
   version: 0.1.0
 paths:
+  /v1/zones/{zone_id}/actions:
+    post:
+      tags:
+      - actions
+      summary: 'The control step: observation in, setpoints out'
+      description: 'Runs the zone''s active generated policy (deterministic mean, physical units), then
+        the safety layer: clamps to actuator bounds and rate limits, or replaces the policy with the conservative
+        fallback controller when a reading is missing, non-finite, out of range or stale, when the zone
+        violates its SLA by more than the margin, or when the zone has no active spec. `safety` says what
+        it did and why.'
+      operationId: post_action_v1_zones__zone_id__actions_post
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+      parameters:
+      - name: zone_id
+        in: path
+        required: true
+        schema:
+          type: string
+          minLength: 1
+          maxLength: 64
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
+          examples:
+          - dc1-zone1
+          title: Zone Id
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/ActionRequest'
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ActionOut'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+  /v1/actions/batch:
+    post:
+      tags:
+      - actions
+      summary: Control steps for many zones in one call (BMS gateways)
+      description: 'Up to 1000 steps, each the body of POST /v1/zones/{zone_id}/actions plus its zone_id.
+        Every step is served on its own: a bad step gets its error (status and the usual error object)
+        in its place in `results`, the others are served. The envelope itself (not an object with 1..1000
+        steps, not JSON) is a 422 for the whole call.'
+      operationId: post_actions_batch_v1_actions_batch_post
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/BatchRequest'
+        required: true
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/BatchOut'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
   /healthz:
     get:
       tags:
@@ -21,6 +187,18 @@ paths:
                 additionalProperties: true
                 type: object
                 title: Response Healthz Healthz Get
+        '401':
+          description: an unknown key, or no key where the endpoint is not open
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not read
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
       security:
       - HTTPBearer: []
       - APIKeyHeader: []
@@ -36,6 +214,20 @@ paths:
           content:
             application/json:
               schema: {}
+        '401':
+          description: an unknown key, or no key where the endpoint is not open
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not read
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: 'not ready: the body says why (database, refused artefacts)'
       security:
       - HTTPBearer: []
       - APIKeyHeader: []
@@ -50,6 +242,18 @@ paths:
           description: Successful Response
           content:
             text/plain: {}
+        '401':
+          description: an unknown key, or no key where the endpoint is not open
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not read
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
       security:
       - HTTPBearer: []
       - APIKeyHeader: []
@@ -80,6 +284,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -149,6 +359,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -235,6 +451,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '413':
           description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
           content:
@@ -311,6 +533,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -408,6 +636,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '413':
           description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
           content:
@@ -481,6 +715,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '413':
           description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
           content:
@@ -533,6 +773,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -610,6 +856,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -697,6 +949,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: the zone's policy is not distrusted
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '413':
           description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
           content:
@@ -718,12 +976,6 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '503':
           description: database or artefact unavailable; retry after Retry-After
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ErrorResponse'
-        '409':
-          description: the zone's policy is not distrusted
           content:
             application/json:
               schema:
@@ -783,6 +1035,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -881,6 +1139,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '413':
           description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
           content:
@@ -945,6 +1209,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -1030,6 +1300,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -1128,6 +1404,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: that revision is already active
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '413':
           description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
           content:
@@ -1149,12 +1431,6 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '503':
           description: database or artefact unavailable; retry after Retry-After
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ErrorResponse'
-        '409':
-          description: that revision is already active
           content:
             application/json:
               schema:
@@ -1219,87 +1495,8 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
-        '413':
-          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ErrorResponse'
-        '422':
-          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
-            envelope: invalid_input, outside_envelope)'
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ErrorResponse'
-        '500':
-          description: internal error; the request was not applied
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ErrorResponse'
-        '503':
-          description: database or artefact unavailable; retry after Retry-After
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ErrorResponse'
-  /v1/zones/{zone_id}/actions:
-    post:
-      tags:
-      - actions
-      summary: 'The control step: observation in, setpoints out'
-      description: 'Runs the zone''s active generated policy (deterministic mean, physical units), then
-        the safety layer: clamps to actuator bounds and rate limits, or replaces the policy with the conservative
-        fallback controller when a reading is missing, non-finite, out of range or stale, when the zone
-        violates its SLA by more than the margin, or when the zone has no active spec. `safety` says what
-        it did and why.'
-      operationId: post_action_v1_zones__zone_id__actions_post
-      security:
-      - HTTPBearer: []
-      - APIKeyHeader: []
-      parameters:
-      - name: zone_id
-        in: path
-        required: true
-        schema:
-          type: string
-          minLength: 1
-          maxLength: 64
-          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
-            (upper-case BMS names are accepted and stored lower-case)
-          examples:
-          - dc1-zone1
-          title: Zone Id
-        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
-          (upper-case BMS names are accepted and stored lower-case)
-      requestBody:
-        required: true
-        content:
-          application/json:
-            schema:
-              $ref: '#/components/schemas/ActionRequest'
-      responses:
-        '200':
-          description: Successful Response
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ActionOut'
-        '401':
-          description: missing or unknown API key
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ErrorResponse'
-        '403':
-          description: the key's role may not do this
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/ErrorResponse'
-        '404':
-          description: unknown zone, family or revision
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -1448,6 +1645,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '413':
           description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
           content:
@@ -1556,6 +1759,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '413':
           description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
           content:
@@ -1621,6 +1830,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -1789,6 +2004,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
         '413':
           description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
           content:
@@ -1842,6 +2063,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -1903,6 +2130,12 @@ paths:
                 $ref: '#/components/schemas/ErrorResponse'
         '404':
           description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -2105,6 +2338,141 @@ components:
       - high
       - conservative
       title: ActionVarOut
+    BatchItemError:
+      properties:
+        zone_id:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Zone Id
+        status:
+          type: integer
+          title: Status
+          description: the HTTP status this step alone would have had
+        error:
+          $ref: '#/components/schemas/ErrorDetail'
+      type: object
+      required:
+      - zone_id
+      - status
+      - error
+      title: BatchItemError
+    BatchOut:
+      properties:
+        results:
+          items:
+            anyOf:
+            - $ref: '#/components/schemas/ActionOut'
+            - $ref: '#/components/schemas/BatchItemError'
+          type: array
+          title: Results
+          description: 'in request order: the step''s ActionOut, or its error (the other steps are served)'
+        served:
+          type: integer
+          title: Served
+        failed:
+          type: integer
+          title: Failed
+      type: object
+      required:
+      - results
+      - served
+      - failed
+      title: BatchOut
+    BatchRequest:
+      properties:
+        steps:
+          items:
+            $ref: '#/components/schemas/BatchStep'
+          type: array
+          maxItems: 1000
+          minItems: 1
+          title: Steps
+          description: one control step per zone (at most 1000)
+      additionalProperties: false
+      type: object
+      required:
+      - steps
+      title: BatchRequest
+    BatchStep:
+      properties:
+        timestamp:
+          anyOf:
+          - type: number
+            maximum: 4102444800.0
+            minimum: 946684800.0
+          - type: string
+            format: date-time
+          title: Timestamp
+          description: observation time
+          examples:
+          - 1700000000.0
+          - '2026-12-16T02:00:00Z'
+        observation:
+          patternProperties:
+            ^[A-Za-z][A-Za-z0-9_]*$:
+              anyOf:
+              - type: number
+              - type: 'null'
+          propertyNames:
+            maxLength: 64
+            minLength: 1
+          type: object
+          title: Observation
+          description: 'the family''s observations by name, physical units (see /v1/families/{family});
+            null marks a failed sensor. time_of_day_sin/cos may be left out (derived from timestamp in
+            the zone''s time_zone; sent values win) and so may workload_next (default: workload_utilisation)'
+          examples:
+          - it_power: 96.0
+            zone_air_temperature: 24.1
+        units:
+          anyOf:
+          - patternProperties:
+              ^[A-Za-z][A-Za-z0-9_]*$:
+                type: string
+                maxLength: 16
+            propertyNames:
+              maxLength: 64
+              minLength: 1
+            type: object
+          - type: 'null'
+          title: Units
+          description: 'optional name -> unit of the values sent; common spellings are accepted (C, °C,
+            degC; F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit
+            that is neither the family''s nor convertible to it is refused'
+          examples:
+          - it_power: W
+            zone_air_temperature: degF
+        meters:
+          anyOf:
+          - $ref: '#/components/schemas/Meters'
+          - type: 'null'
+          description: optional meters for the PUE/WUE metrics and KPIs
+        on_invalid:
+          anyOf:
+          - type: string
+            enum:
+            - reject
+            - fallback
+          - type: 'null'
+          title: On Invalid
+          description: 'a missing, non-finite or out-of-range reading: ''reject'' -> 422 naming the field
+            and its range; ''fallback'' -> conservative controller. Default: DCOPILOT_ACTIONS_ON_INVALID'
+        zone_id:
+          type: string
+          maxLength: 64
+          minLength: 1
+          title: Zone Id
+          description: the zone this step is for
+          examples:
+          - dc1-zone1
+      additionalProperties: false
+      type: object
+      required:
+      - timestamp
+      - observation
+      - zone_id
+      title: BatchStep
     ErrorDetail:
       properties:
         code:

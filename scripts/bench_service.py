@@ -1,7 +1,8 @@
 """Benchmark of the online service (loopback only, bounded, stops by itself).
 
-Prints: in-process policy generation p50/p99, HTTP spec-post p50/p99 (incl. the DB write), HTTP action
-p50/p99 and sustained actions/s on one uvicorn worker. Uses ``models/a`` when present, else a test
+Prints: in-process policy generation p50/p99; the floor (a bare FastAPI route with the same body, uvicorn
+and load generator); HTTP spec-post p50/p99 idle and while actions saturate the worker; HTTP action
+p50/p99; sustained actions/s on one uvicorn worker and its ratio to the floor; batch zone-actions/s. Uses ``models/a`` when present, else a test
 artefact of the same architecture (main policy 64x64, hypernetwork 256x256).
 
     .venv/bin/python scripts/bench_service.py [--actions 3000] [--specs 300] [--seconds 8]
@@ -106,6 +107,40 @@ def start(models_dir: Path, db: Path) -> tuple[subprocess.Popen, str]:
     raise SystemExit("service did not start")
 
 
+def serve_floor(port: int) -> None:
+    """The floor: a bare FastAPI route on the same uvicorn as ``serve``, reading the same body and
+    answering a constant; what any FastAPI service pays per request before doing any work."""
+    import uvicorn
+    from fastapi import FastAPI, Request
+    from fastapi.responses import Response
+
+    app = FastAPI()
+    answer = json.dumps({"mode": "policy", "setpoints": {"supply_air_temperature_setpoint": 18.0}}).encode()
+
+    @app.post("/v1/zones/{zone_id}/actions")
+    async def bare(zone_id: str, request: Request) -> Response:
+        await request.body()
+        return Response(answer, media_type="application/json")
+
+    uvicorn.run(app, host="127.0.0.1", port=port, log_level="warning", access_log=False)
+
+
+def start_floor() -> tuple[subprocess.Popen, str]:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, __file__, "--serve-floor", str(port)], cwd=ROOT)
+    url = f"http://127.0.0.1:{port}"
+    for _ in range(300):
+        try:
+            httpx.post(url + "/v1/zones/x/actions", content=b"{}", timeout=0.5)
+            return proc, url
+        except httpx.HTTPError:
+            time.sleep(0.1)
+    proc.kill()
+    raise SystemExit("floor server did not start")
+
+
 def observation(i: int) -> dict[str, float]:
     return {
         "zone_air_temperature": 23.5 + 0.5 * np.sin(i / 10),
@@ -120,25 +155,46 @@ def observation(i: int) -> dict[str, float]:
     }
 
 
-async def sustained(url: str, seconds: float, concurrency: int) -> tuple[int, float, float]:
+def action_requests(host: str) -> list[bytes]:
+    """64 pre-serialised single-step requests over 4 zones (the same bytes for the service and the floor)."""
+    stamp = time.time()
+    out = []
+    for i in range(64):
+        body = json.dumps({"timestamp": stamp, "observation": observation(i)}).encode()
+        out.append(_post(host, f"/v1/zones/bench{i % 4}/actions", body))
+    return out
+
+
+def batch_requests(host: str, zones: int) -> list[bytes]:
+    stamp = time.time()
+    out = []
+    for k in range(4):
+        steps = [
+            {"zone_id": f"bench{z}", "timestamp": stamp, "observation": observation(z + k)}
+            for z in range(zones)
+        ]
+        out.append(_post(host, "/v1/actions/batch", json.dumps({"steps": steps}).encode()))
+    return out
+
+
+def _post(host: str, path: str, body: bytes) -> bytes:
+    head = (
+        f"POST {path} HTTP/1.1\r\nHost: {host}\r\nAuthorization: Bearer {KEY}\r\n"
+        f"Content-Type: application/json\r\nContent-Length: {len(body)}\r\n\r\n"
+    )
+    return head.encode() + body
+
+
+async def sustained(
+    url: str, seconds: float, concurrency: int, requests: list[bytes] | None = None
+) -> tuple[int, float, float]:
     """Keep-alive HTTP/1.1 over raw asyncio streams with pre-serialised requests.
 
     The load generator shares the machine's cores with the server, so it must be cheap: an httpx client
     costs about as much CPU per request as the server does. Returns (requests, wall s, client CPU s).
     """
     host, port = url.removeprefix("http://").split(":")
-    stamp = time.time()
-    requests = []
-    for i in range(64):
-        body = json.dumps({"timestamp": stamp, "observation": observation(i)}).encode()
-        requests.append(
-            (
-                f"POST /v1/zones/bench{i % 4}/actions HTTP/1.1\r\nHost: {host}\r\n"
-                f"Authorization: Bearer {KEY}\r\nContent-Type: application/json\r\n"
-                f"Content-Length: {len(body)}\r\n\r\n"
-            ).encode()
-            + body
-        )
+    requests = requests or action_requests(host)
     done = 0
     deadline = time.perf_counter() + seconds
 
@@ -166,34 +222,54 @@ async def sustained(url: str, seconds: float, concurrency: int) -> tuple[int, fl
     return done, time.perf_counter() - t0, time.process_time() - c0
 
 
+def spec_posts(c: httpx.Client, n: int, zones: int) -> list[float]:
+    ts = []
+    for i in range(n):
+        body = {
+            "mu": {"server_units": 100 + (i % 50)},
+            "psi": {"temperature_setpoint": 22 + (i % 50) / 10},
+            "reason": f"benchmark post {i}",
+        }
+        t0 = time.perf_counter()
+        c.post(f"/v1/zones/bench{i % zones}/specs", json=body).raise_for_status()
+        ts.append(time.perf_counter() - t0)
+    return ts
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--generations", type=int, default=5000)
     ap.add_argument("--specs", type=int, default=300)
     ap.add_argument("--actions", type=int, default=3000)
-    ap.add_argument("--seconds", type=float, default=8.0, help="sustained-throughput phase (capped at 60)")
+    ap.add_argument("--seconds", type=float, default=8.0, help="each sustained phase (capped at 60)")
     ap.add_argument("--concurrency", type=int, default=8)
+    ap.add_argument("--batch-zones", type=int, default=200, help="zones (steps) per batch call")
+    ap.add_argument("--serve-floor", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.serve_floor is not None:
+        serve_floor(args.serve_floor)
+        return 0
+    seconds = min(args.seconds, 60.0)
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         models_dir = models(tmp)
         bench_generation(models_dir, args.generations)
+        floor_proc, floor_url = start_floor()
+        try:
+            n, dt, _ = asyncio.run(sustained(floor_url, seconds, args.concurrency))
+            floor = n / dt
+            print(f"floor: bare FastAPI route, same body, uvicorn and load generator: {floor:.0f} requests/s")
+        finally:
+            floor_proc.terminate()
+            floor_proc.wait(timeout=15)
         proc, url = start(models_dir, tmp / "bench.db")
         try:
-            c = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {KEY}"})
-            for z in range(4):
-                c.put(f"/v1/zones/bench{z}", json={"family": "a"}).raise_for_status()
-            ts = []
-            for i in range(args.specs):
-                body = {
-                    "mu": {"server_units": 100 + (i % 50)},
-                    "psi": {"temperature_setpoint": 22 + (i % 50) / 10},
-                    "reason": f"benchmark post {i}",
-                }
-                t0 = time.perf_counter()
-                c.post(f"/v1/zones/bench{i % 4}/specs", json=body).raise_for_status()
-                ts.append(time.perf_counter() - t0)
-            print(f"HTTP spec post (generate + DB write + activate): {pct(ts[10:])}")
+            c = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {KEY}"}, timeout=30)
+            spec = {"mu": {"server_units": 120}, "psi": {"temperature_setpoint": 24}, "reason": "bench"}
+            for z in range(max(4, args.batch_zones)):
+                c.put(f"/v1/zones/bench{z}", json={"family": "a", "spec": spec}).raise_for_status()
+            ts = spec_posts(c, args.specs, 4)
+            print(f"HTTP spec post, idle (generate + DB write + activate): {pct(ts[10:])}")
             ts = []
             for i in range(args.actions):
                 body = {"timestamp": time.time(), "observation": observation(i)}
@@ -201,10 +277,35 @@ def main() -> int:
                 c.post(f"/v1/zones/bench{i % 4}/actions", json=body).raise_for_status()
                 ts.append(time.perf_counter() - t0)
             print(f"HTTP action (sequential, keep-alive): {pct(ts[100:])}")
-            n, dt, cpu = asyncio.run(sustained(url, min(args.seconds, 60.0), args.concurrency))
+            n, dt, cpu = asyncio.run(sustained(url, seconds, args.concurrency))
             print(
                 f"sustained actions: {n / dt:.0f} actions/s ({n} in {dt:.1f} s, {args.concurrency} concurrent "
-                f"keep-alive connections, one worker; the load generator used {cpu / dt:.0%} of a core)"
+                f"keep-alive connections, one worker; the load generator used {cpu / dt:.0%} of a core); "
+                f"ratio to the floor: {n / dt / floor:.2f}"
+            )
+            host = url.removeprefix("http://").split(":")[0]
+            batches = batch_requests(host, args.batch_zones)
+            n, dt, _ = asyncio.run(sustained(url, seconds, 2, batches))
+            print(
+                f"batch actions: {n * args.batch_zones / dt:.0f} zone-actions/s ({n} calls of "
+                f"{args.batch_zones} steps in {dt:.1f} s, 2 connections, one worker)"
+            )
+            saturated: list[float] = []
+
+            def post_while_saturated() -> None:
+                time.sleep(1.0)
+                with httpx.Client(base_url=url, headers={"Authorization": f"Bearer {KEY}"}, timeout=30) as c2:
+                    saturated.extend(spec_posts(c2, max(20, args.specs // 5), 4))
+
+            import threading
+
+            poster = threading.Thread(target=post_while_saturated)
+            poster.start()
+            n, dt, _ = asyncio.run(sustained(url, seconds, args.concurrency))
+            poster.join()
+            print(
+                f"HTTP spec post while {args.concurrency} connections saturate the worker with actions "
+                f"({n / dt:.0f} actions/s meanwhile): {pct(saturated)}"
             )
             m = c.get("/metrics").text
             line = [x for x in m.splitlines() if x.startswith("dcopilot_action_compute_seconds_sum")]

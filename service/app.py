@@ -157,14 +157,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         cached_principal=None if settings.auth_disabled else _cached_principal(app),
     )
     app.add_middleware(HttpMetrics)  # outermost: counts the guard's refusals too
-    for router in (
+    for router in (  # the control path first: routing tries routes in this order
+        actions_router,
         health_router,
         families_router,
         zones_router,
         specs_router,
         spec_revisions_router,
         telemetry_router,
-        actions_router,
         history_router,
         policies_router,
         keys_router,

@@ -24,6 +24,7 @@ from service.db.unit_of_work import unit_of_work
 from service.errors import ForbiddenError, UnauthorizedError, UnavailableError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
+from service.middleware import presented_key
 from service.policies.cache import PolicyCache
 from service.policies.service import WeightsStore
 from service.settings import Settings
@@ -98,10 +99,14 @@ async def get_principal_optional(
     bearer: Annotated[HTTPAuthorizationCredentials | None, Security(_bearer)],
     api_key: Annotated[str | None, Security(_api_key)],
 ) -> Principal | None:
+    return await resolve_principal(request, api_key or (bearer.credentials if bearer is not None else None))
+
+
+async def resolve_principal(request: Request, key: str | None) -> Principal | None:
+    """The key's principal (None without a key); an unknown or revoked key is 401."""
     settings: Settings = request.app.state.settings
     if settings.auth_disabled:
         return DEV_ADMIN
-    key = api_key or (bearer.credentials if bearer is not None else None)
     if not key:
         return None
     authenticator: Authenticator = request.app.state.authenticator
@@ -111,6 +116,12 @@ async def get_principal_optional(
     if principal is None:
         raise UnauthorizedError("the API key is unknown or revoked")
     return principal
+
+
+async def authorize(request: Request, permission: Permission) -> Principal:
+    """What ``PrincipalFor(permission)`` checks, for a lean route that solves no dependencies."""
+    principal = await resolve_principal(request, presented_key(request.scope))
+    return await _REQUIRE[permission](request, principal)
 
 
 def require(permission: Permission) -> Callable[..., Any]:

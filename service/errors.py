@@ -7,6 +7,7 @@ error from routing, or an unexpected exception — goes through :func:`handle_er
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from typing import Any
 
 import orjson
@@ -111,6 +112,23 @@ def _cause(exc: BaseException) -> str:
     return type(cause).__name__
 
 
+def validation_error_detail(errs: Sequence[Any]) -> dict[str, Any]:
+    """``{code, message, field}`` of schema errors: the first names the field, the rest are counted."""
+    first = errs[0] if errs else {"loc": (), "msg": "invalid request"}
+    loc = [str(p) for p in first.get("loc", ())]
+    if loc and loc[0] in ("body", "query", "path"):
+        loc = loc[1:]
+    field = ".".join(loc) or None
+    if first.get("type") == "json_invalid":
+        field = None  # the location is a character offset, not a field
+    more = f" (+{len(errs) - 1} more)" if len(errs) > 1 else ""
+    return {
+        "code": "invalid_request",
+        "message": f"{field or 'request'}: {_validation_message(first)}{more}",
+        "field": field,
+    }
+
+
 async def handle_error(request: Request, exc: Exception) -> Response:
     """The one error handler: map any exception to the JSON error shape."""
     if isinstance(exc, DomainError):
@@ -129,17 +147,8 @@ async def handle_error(request: Request, exc: Exception) -> Response:
             {"Retry-After": str(_retry_after(request))},
         )
     if isinstance(exc, RequestValidationError):
-        errs = exc.errors()
-        first = errs[0] if errs else {"loc": (), "msg": "invalid request"}
-        loc = [str(p) for p in first.get("loc", ())]
-        if loc and loc[0] in ("body", "query", "path"):
-            loc = loc[1:]
-        field = ".".join(loc) or None
-        if first.get("type") == "json_invalid":
-            field = None  # the location is a character offset, not a field
-        more = f" (+{len(errs) - 1} more)" if len(errs) > 1 else ""
-        message = f"{field or 'request'}: {_validation_message(first)}{more}"
-        return error_response(422, "invalid_request", message, field)
+        detail = validation_error_detail(exc.errors())
+        return error_response(422, "invalid_request", detail["message"], detail["field"])
     if isinstance(exc, StarletteHTTPException) and exc.status_code == 400 and exc.__cause__ is not None:
         # FastAPI's body parser failed outright (not UTF-8, nested too deeply for the JSON parser, ...):
         # the same contract error as any other malformed JSON

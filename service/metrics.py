@@ -7,6 +7,7 @@ templates) and zone (capped at ``max_zone_labels``; later zones share the label 
 from __future__ import annotations
 
 import threading
+from typing import Any
 
 from prometheus_client import (
     GC_COLLECTOR,
@@ -48,6 +49,7 @@ class ServiceMetrics:
         self._max_zones = max_zone_labels
         self._zones: set[str] = set()
         self._lock = threading.Lock()
+        self._children: dict[tuple[int, tuple[str, ...]], Any] = {}
         # process_* (CPU, memory, open fds, start time) and python_* (version, GC) of this process
         for collector in (PROCESS_COLLECTOR, PLATFORM_COLLECTOR, GC_COLLECTOR):
             r.register(collector)
@@ -197,6 +199,15 @@ class ServiceMetrics:
         self.zone_mu_estimate = Gauge(
             "dcopilot_zone_mu_estimate", "telemetry estimate of server_units", ["zone"], registry=r
         )
+
+    def child(self, metric: Any, *labels: str) -> Any:
+        """``metric.labels(*labels)``, cached: the control path sets a dozen series per step, and the
+        labels are bounded, so the cache is too."""
+        key = (id(metric), labels)
+        found = self._children.get(key)
+        if found is None:
+            found = self._children[key] = metric.labels(*labels)
+        return found
 
     def zone(self, zone_id: str) -> str:
         """The metric label for a zone (bounded cardinality)."""

@@ -60,6 +60,7 @@ ERROR_RESPONSES = {
     401: {"model": ErrorResponse, "description": "missing or unknown API key"},
     403: {"model": ErrorResponse, "description": "the key's role may not do this"},
     404: {"model": ErrorResponse, "description": "unknown zone, family or revision"},
+    409: {"model": ErrorResponse, "description": "conflict with the current state (the message says which)"},
     413: {"model": ErrorResponse, "description": "body larger than DCOPILOT_MAX_BODY_BYTES (too_large)"},
     422: {
         "model": ErrorResponse,

@@ -67,9 +67,15 @@ def check_observation(art: Artefact, observation: Mapping[str, float | None]) ->
     vec = 0.5 * (art.obs_low + art.obs_high)
     out = ObservationCheck(vec, {})
     units = art.manifest["observations"]
+    lows, highs = art.obs_low.tolist(), art.obs_high.tolist()  # python floats: cheap comparisons
     for i, name in enumerate(art.obs_names):
         x = observation.get(name)
-        lo, hi, unit = art.obs_low[i], art.obs_high[i], units[i]["unit"]
+        lo, hi = lows[i], highs[i]
+        if x is not None and lo <= x <= hi:  # the common case first, with no message built
+            vec[i] = x
+            out.usable[name] = float(x)
+            continue
+        unit = units[i]["unit"]
         where = f"observation.{name}"
         rng = f"[{lo:g}, {hi:g}] {unit}"
         if x is None:

@@ -4,7 +4,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
-from service.schemas import NonNegativeFloat, StrictModel, Units, VarName
+from service.schemas import ErrorDetail, NonNegativeFloat, StrictModel, Units, VarName, ZoneId
 from service.timestamps import Timestamp
 
 # Observation values may be null (sensor fault) or non-finite; the safety layer decides what that means.
@@ -93,3 +93,30 @@ class ActionOut(BaseModel):
         description="observations the service filled in (time of day from timestamp and the zone's time "
         "zone; workload_next from workload_utilisation)",
     )
+
+
+MAX_BATCH = 1000
+
+
+class BatchStep(ActionRequest):
+    zone_id: ZoneId = Field(description="the zone this step is for")
+
+
+class BatchRequest(StrictModel):
+    steps: list[BatchStep] = Field(
+        min_length=1, max_length=MAX_BATCH, description=f"one control step per zone (at most {MAX_BATCH})"
+    )
+
+
+class BatchItemError(BaseModel):
+    zone_id: str | None
+    status: int = Field(description="the HTTP status this step alone would have had")
+    error: ErrorDetail
+
+
+class BatchOut(BaseModel):
+    results: list[ActionOut | BatchItemError] = Field(
+        description="in request order: the step's ActionOut, or its error (the other steps are served)"
+    )
+    served: int
+    failed: int

@@ -132,9 +132,9 @@ class ActionService:
             if band is None:
                 continue
             if band.reading in usable:
-                self._m.zone_reading.labels(zone, kind).set(usable[band.reading])
-            self._m.zone_band.labels(zone, kind, "low").set(band.low)
-            self._m.zone_band.labels(zone, kind, "high").set(band.high)
+                self._m.child(self._m.zone_reading, zone, kind).set(usable[band.reading])
+            self._m.child(self._m.zone_band, zone, kind, "low").set(band.low)
+            self._m.child(self._m.zone_band, zone, kind, "high").set(band.high)
 
     def _observe(
         self,
@@ -147,28 +147,28 @@ class ActionService:
     ) -> None:
         m, fam, zone = self._m, art.family, self._m.zone(zone_id)
         t_v, h_v = d.temperature_violation, d.humidity_violation
-        m.action_latency.labels(fam).observe(compute_s)
-        m.actions.labels(fam, d.controller).inc()
+        m.child(m.action_latency, fam).observe(compute_s)
+        m.child(m.actions, fam, d.controller).inc()
         for o in d.overrides:
-            m.safety_overrides.labels(fam, o["kind"], o["action"]).inc()
+            m.child(m.safety_overrides, fam, o["kind"], o["action"]).inc()
         for r in d.reasons:
-            m.safety_overrides.labels(fam, "fallback", r).inc()
+            m.child(m.safety_overrides, fam, "fallback", r).inc()
         if d.reasons:
-            m.fallback_steps.labels(fam).inc()
-        m.zone_fallback.labels(zone).set(1.0 if d.reasons else 0.0)
-        m.zone_fallback_share.labels(zone).set(d.fallback_share)
-        m.zone_policy_distrusted.labels(zone).set(1.0 if d.distrusted else 0.0)
+            m.child(m.fallback_steps, fam).inc()
+        m.child(m.zone_fallback, zone).set(1.0 if d.reasons else 0.0)
+        m.child(m.zone_fallback_share, zone).set(d.fallback_share)
+        m.child(m.zone_policy_distrusted, zone).set(1.0 if d.distrusted else 0.0)
         step_h = self._s.control_step_s / 3600.0
         for kind, v in (("temperature", t_v), ("humidity", h_v)):
             if v is not None:
-                m.zone_violation.labels(zone, kind).set(v)
-                m.zone_violation_total.labels(zone, kind).inc(v * self._s.control_step_s)
+                m.child(m.zone_violation, zone, kind).set(v)
+                m.child(m.zone_violation_total, zone, kind).inc(v * self._s.control_step_s)
         if t_v is not None or h_v is not None:
-            m.zone_sla_ok.labels(zone).set(1.0 if (t_v or 0) <= 0 and (h_v or 0) <= 0 else 0.0)
+            m.child(m.zone_sla_ok, zone).set(1.0 if (t_v or 0) <= 0 and (h_v or 0) <= 0 else 0.0)
         it = usable.get("it_power")
         meters = req.meters
         if meters is not None and it is not None and it > 0:
             if meters.hvac_power is not None:
-                m.zone_pue.labels(zone).set((it + meters.hvac_power) / it)
+                m.child(m.zone_pue, zone).set((it + meters.hvac_power) / it)
             if meters.water is not None:
-                m.zone_wue.labels(zone).set(meters.water / (it * step_h))
+                m.child(m.zone_wue, zone).set(meters.water / (it * step_h))

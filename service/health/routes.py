@@ -9,8 +9,13 @@ from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from service.auth import Permission, Principal
 from service.deps import get_principal_optional, require
 from service.health.service import readiness
+from service.schemas import ErrorResponse
 
-router = APIRouter(tags=["health"])
+_AUTH = {
+    401: {"model": ErrorResponse, "description": "an unknown key, or no key where the endpoint is not open"},
+    403: {"model": ErrorResponse, "description": "the key's role may not read"},
+}
+router = APIRouter(tags=["health"], responses=_AUTH)
 
 
 def _open_or(permission: Permission, setting: str):
@@ -34,6 +39,7 @@ async def healthz() -> dict:
 
 @router.get(
     "/readyz",
+    responses={503: {"description": "not ready: the body says why (database, refused artefacts)"}},
     summary="Artefacts loaded and database reachable (503 otherwise)",
     dependencies=[_open_or(Permission.READ, "open_health")],
 )
