@@ -1,5 +1,7 @@
-# Default offline build configuration (paper section IV, appendix A). Family files (family_<x>.yaml)
-# override parts of it; `python -m offline build --set key.path=value` overrides single keys.
+# Default offline build configuration (paper section IV, appendix A), validated by
+# offline.common.config.BuildConfig (every key required, unknown keys refused). A family file
+# (family_<x>.yaml, none needed today), a budget preset, --config FILE and
+# `python -m offline build --set key.path=value` override parts of it, in that order.
 family: a
 budget: default   # preset merged over these defaults (offline/configs/budget_<name>.yaml)
 seed: 0
