@@ -28,6 +28,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import httpx  # noqa: E402
 import numpy as np  # noqa: E402
+from fastapi import Request  # noqa: E402 - the floor route's annotation must resolve at module level
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -111,7 +112,7 @@ def serve_floor(port: int) -> None:
     """The floor: a bare FastAPI route on the same uvicorn as ``serve``, reading the same body and
     answering a constant; what any FastAPI service pays per request before doing any work."""
     import uvicorn
-    from fastapi import FastAPI, Request
+    from fastapi import FastAPI
     from fastapi.responses import Response
 
     app = FastAPI()

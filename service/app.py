@@ -68,8 +68,8 @@ class HttpMetrics:
             route = scope.get("route")
             template = getattr(route, "path", None) or "unmatched"
             metrics: ServiceMetrics = scope["app"].state.metrics
-            metrics.http_requests.labels(template, scope["method"], str(status[0])).inc()
-            metrics.http_latency.labels(template).observe(time.perf_counter() - t0)
+            metrics.child(metrics.http_requests, template, scope["method"], str(status[0])).inc()
+            metrics.child(metrics.http_latency, template).observe(time.perf_counter() - t0)
 
 
 def _startup(app: FastAPI, settings: Settings) -> None:

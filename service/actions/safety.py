@@ -146,6 +146,7 @@ class ZoneSafety:
     on_fallback: bool = False  # the SLA hand-off latch
     in_band_steps: int = 0
     history: collections.deque[tuple[float, bool]] = field(default_factory=collections.deque)
+    history_fallbacks: int = 0  # how many entries of history are True (a running count: O(1) per step)
     distrusted: bool = False
     version: int | None = None  # the zone version the trust state was read at
 
@@ -200,6 +201,7 @@ class SafetyLayer:
         state.version = version
         if state.distrusted and not distrusted:
             state.history.clear()
+            state.history_fallbacks = 0
             state.on_fallback, state.in_band_steps = False, 0
         state.distrusted = distrusted
 
@@ -345,9 +347,10 @@ class SafetyLayer:
         """Share of the window's control steps the fallback served for the SLA; True when newly distrusted."""
         h = state.history
         h.append((timestamp, sla_fallback))
+        state.history_fallbacks += sla_fallback
         while h and h[0][0] <= timestamp - self._s.distrust_window_s:
-            h.popleft()
-        share = sum(1 for _, f in h if f) / self.window_steps
+            state.history_fallbacks -= h.popleft()[1]
+        share = state.history_fallbacks / self.window_steps
         if share > self._s.distrust_share and not state.distrusted:
             state.distrusted = True
             return share, True
