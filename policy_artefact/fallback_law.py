@@ -116,9 +116,9 @@ class ActionLayout:
     def build(
         cls,
         names: Sequence[str],
-        low: Sequence[float],
-        high: Sequence[float],
-        conservative: Sequence[float],
+        low: Sequence[float] | np.ndarray,
+        high: Sequence[float] | np.ndarray,
+        conservative: Sequence[float] | np.ndarray,
         roles: Mapping[str, str] = DEFAULT_ROLES,
     ) -> ActionLayout:
         names = list(names)
@@ -147,15 +147,15 @@ class ActionLayout:
 class LawInputs:
     """One step's readings (arrays broadcast over scenes); NaN marks a reading the caller does not trust."""
 
-    zone_temperature: np.ndarray
-    temperature_setpoint: np.ndarray
-    supply_temperature: np.ndarray | None = None
-    utilisation: np.ndarray | None = None
-    it_power: np.ndarray | None = (
+    zone_temperature: np.ndarray | float
+    temperature_setpoint: np.ndarray | float
+    supply_temperature: np.ndarray | float | None = None
+    utilisation: np.ndarray | float | None = None
+    it_power: np.ndarray | float | None = (
         None  # kW over the step just ended (the one ``state.utilisation`` scheduled)
     )
-    zone_humidity: np.ndarray | None = None
-    humidity_setpoint: np.ndarray | None = None
+    zone_humidity: np.ndarray | float | None = None
+    humidity_setpoint: np.ndarray | float | None = None
 
 
 def fallback_step(
@@ -230,7 +230,7 @@ def fallback_step(
 
 
 def _update_fit(
-    fit: np.ndarray | None, u: np.ndarray, power: np.ndarray | None, memory: float
+    fit: np.ndarray | None, u: np.ndarray, power: np.ndarray | float | None, memory: float
 ) -> np.ndarray | None:
     """Discounted least-squares sums of IT power against the utilisation that scheduled it."""
     if power is None:
@@ -266,7 +266,7 @@ def _towards(x: np.ndarray, goal: float, step: float) -> np.ndarray:
     return x + np.clip(goal - x, -step, step)
 
 
-def _finite_or(x: np.ndarray | None, default: np.ndarray) -> np.ndarray:
+def _finite_or(x: np.ndarray | float | None, default: np.ndarray) -> np.ndarray:
     if x is None:
         return default
     x = np.asarray(x, dtype=np.float64)

@@ -8,5 +8,5 @@ bash scripts/install_chromium.sh
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
 # type checker (config: [tool.mypy] in pyproject.toml); add a package here once it is clean
-.venv/bin/mypy offline policy_artefact
+.venv/bin/mypy offline service policy_artefact
 exec .venv/bin/python -m pytest "$@"

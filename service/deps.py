@@ -142,6 +142,14 @@ def require(permission: Permission) -> Callable[..., Any]:
 
 _REQUIRE = {p: require(p) for p in Permission}
 
+# The caller, checked for one permission: a route declares e.g. ``principal: SpecsPrincipal``.
+ReadPrincipal = Annotated[Principal, Depends(_REQUIRE[Permission.READ])]
+ControlPrincipal = Annotated[Principal, Depends(_REQUIRE[Permission.CONTROL])]
+SpecsPrincipal = Annotated[Principal, Depends(_REQUIRE[Permission.SPECS])]
+WeightsPrincipal = Annotated[Principal, Depends(_REQUIRE[Permission.WEIGHTS])]
+KeysPrincipal = Annotated[Principal, Depends(_REQUIRE[Permission.KEYS])]
+
 
 def PrincipalFor(permission: Permission) -> Any:  # noqa: N802 - reads like a type in signatures
+    """Deprecated spelling of the aliases above (not a static type: mypy refuses it in annotations)."""
     return Annotated[Principal, Depends(_REQUIRE[permission])]

@@ -7,8 +7,7 @@ from fastapi.responses import Response
 
 from service.actions import history, kpi
 from service.actions.history_schemas import StepHistory, ZoneKpi
-from service.auth import Permission
-from service.deps import PrincipalFor, RegistryDep, SessionDep, SettingsDep
+from service.deps import ReadPrincipal, RegistryDep, SessionDep, SettingsDep
 from service.schemas import ERROR_RESPONSES, ZoneId
 from service.timestamps import QueryTimestamp
 from service.zones.service import live_zone
@@ -31,7 +30,7 @@ def get_history(
     zone_id: Annotated[ZoneId, Path()],
     session: SessionDep,
     registry: RegistryDep,
-    _: PrincipalFor(Permission.READ),
+    _: ReadPrincipal,
     t_from: Annotated[
         QueryTimestamp | None,
         Query(alias="from", description="steps at or after this time (ISO 8601 or epoch s)"),
@@ -68,7 +67,7 @@ def get_kpi(
     zone_id: Annotated[ZoneId, Path()],
     session: SessionDep,
     settings: SettingsDep,
-    _: PrincipalFor(Permission.READ),
+    _: ReadPrincipal,
     t_from: Annotated[
         QueryTimestamp | None,
         Query(alias="from", description="steps at or after this time (ISO 8601 or epoch s)"),

@@ -9,6 +9,7 @@ window (tested).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from datetime import UTC, datetime
 from typing import Any
 
@@ -22,7 +23,7 @@ from service.zones.service import live_zone
 PAGE = 5000
 
 
-def _iter_steps(session: Session, zone_id: str, lo: float | None, hi: float | None):
+def _iter_steps(session: Session, zone_id: str, lo: float | None, hi: float | None) -> Iterator[ActionStep]:
     after = None
     while True:
         rows = repo.steps(session, zone_id, lo, hi, after, PAGE)

@@ -77,7 +77,7 @@ class StepRecorder:
     def flush(self) -> int:
         """Write one batch; on failure put it back at the head of the buffer. Returns rows written."""
         self._write_distrust()
-        rows = []
+        rows: list[dict[str, Any]] = []
         while self._queue and len(rows) < BATCH:
             rows.append(self._queue.popleft())
         written = 0

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
-from sqlalchemy import Engine, insert, select, update
+from sqlalchemy import Engine, Table, insert, select, update
 from sqlalchemy.orm import Session
 
 from service.db.models import ActionStep, PolicyTrustEvent, Zone, utcnow
@@ -12,7 +12,7 @@ from service.db.models import ActionStep, PolicyTrustEvent, Zone, utcnow
 
 def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> None:
     with engine.begin() as conn:
-        conn.execute(insert(ActionStep.__table__), rows)
+        conn.execute(insert(cast(Table, ActionStep.__table__)), rows)
 
 
 def steps(

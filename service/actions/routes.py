@@ -14,7 +14,7 @@ from pydantic import TypeAdapter, ValidationError
 from service.actions.schemas import MAX_BATCH, ActionOut, ActionRequest, BatchOut, BatchRequest, BatchStep
 from service.actions.service import ActionService
 from service.auth import Permission
-from service.deps import PrincipalFor, authorize
+from service.deps import ControlPrincipal, authorize
 from service.errors import DomainError, validation_error_detail
 from service.lean import lean_route, parse_body, parse_path
 from service.schemas import ERROR_RESPONSES, ZoneId
@@ -33,7 +33,7 @@ async def _serve_one(request: Request) -> Response:
 
 
 def post_action(
-    zone_id: Annotated[ZoneId, Path()], body: ActionRequest, _: PrincipalFor(Permission.CONTROL)
+    zone_id: Annotated[ZoneId, Path()], body: ActionRequest, _: ControlPrincipal
 ) -> ActionOut:  # pragma: no cover - the declaration; requests are served by _serve_one
     raise NotImplementedError
 
@@ -111,7 +111,7 @@ def _validate_each(items: list[Any]) -> tuple[list[BatchStep | dict[str, Any]], 
 
 
 def post_actions_batch(
-    body: BatchRequest, _: PrincipalFor(Permission.CONTROL)
+    body: BatchRequest, _: ControlPrincipal
 ) -> BatchOut:  # pragma: no cover - the declaration; requests are served by _serve_batch
     raise NotImplementedError
 

@@ -129,8 +129,10 @@ class Controls:
             ("zone_humidity", "humidity_setpoint", "humidity_band"),
         ):
             sp, width = psi.get(r[setpoint]), sla.get(r[band])
-            ok = sp is not None and width is not None and r[reading] in art.obs_names
-            out.append(Band(r[reading], sp - float(width), sp + float(width)) if ok else None)
+            if sp is not None and width is not None and r[reading] in art.obs_names:
+                out.append(Band(r[reading], sp - float(width), sp + float(width)))
+            else:
+                out.append(None)
         return out[0], out[1]
 
 
@@ -426,7 +428,7 @@ class SafetyLayer:
         out[i] = min(max(out[i], u_lo), u_hi)
         out = np.clip(out, art.act_low, art.act_high)
         overrides = [
-            _ov(art, j, "envelope", proposed[j], out[j])
+            _ov(art, int(j), "envelope", proposed[j], out[j])
             for j in np.flatnonzero(np.abs(out - proposed) > 1e-9)
         ]
         return out, overrides
@@ -439,11 +441,11 @@ def clamp_and_limit(
     overrides: list[dict[str, float | str]] = []
     out = np.clip(requested, art.act_low, art.act_high)
     for i in np.flatnonzero(out != requested):
-        overrides.append(_ov(art, i, "clamp", requested[i], out[i]))
+        overrides.append(_ov(art, int(i), "clamp", requested[i], out[i]))
     if previous is not None and max_step is not None:
         limited = np.clip(out, previous - max_step, previous + max_step)
         for i in np.flatnonzero(np.abs(limited - out) > 1e-9):
-            overrides.append(_ov(art, i, "rate_limit", out[i], limited[i]))
+            overrides.append(_ov(art, int(i), "rate_limit", out[i], limited[i]))
         out = limited
     return out, overrides
 

@@ -17,6 +17,7 @@ from policy_artefact import Artefact
 from service.actions.inputs import complete
 from service.actions.recorder import StepRecorder
 from service.actions.safety import Decision, SafetyLayer, check_observation
+from service.actions.schemas import ActionRequest
 from service.errors import InvalidInputError, UnavailableError
 from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache, ZoneNotCachedError
@@ -30,7 +31,7 @@ class ActionService:
         self._cache, self._s, self._m, self._recorder = cache, settings, metrics, recorder
         self.safety = SafetyLayer(settings)
 
-    async def serve(self, zone_id: str, req: Any) -> dict[str, Any]:
+    async def serve(self, zone_id: str, req: ActionRequest) -> dict[str, Any]:
         """The control step from memory; only a zone this process has never seen is loaded (in a
         thread, and refused with 503 at once while the database is unreachable)."""
         try:
@@ -44,7 +45,9 @@ class ActionService:
             await run_in_threadpool(self._cache.load, zone_id)
             return self.act(zone_id, req)
 
-    def act(self, zone_id: str, req: Any) -> dict[str, Any]:
+    def act(self, zone_id: str, req: ActionRequest) -> dict[str, Any]:
+        """One control step; the result is the ``ActionOut`` shape as a plain dict, serialised by the route
+        with orjson (the hot path skips a second pydantic pass)."""
         t0 = time.perf_counter()
         entry = self._cache.get(zone_id)
         art = entry.artefact
@@ -142,7 +145,7 @@ class ActionService:
         zone_id: str,
         d: Decision,
         usable: dict[str, float],
-        req: Any,
+        req: ActionRequest,
         compute_s: float,
     ) -> None:
         m, fam, zone = self._m, art.family, self._m.zone(zone_id)
@@ -150,7 +153,7 @@ class ActionService:
         m.child(m.action_latency, fam).observe(compute_s)
         m.child(m.actions, fam, d.controller).inc()
         for o in d.overrides:
-            m.child(m.safety_overrides, fam, o["kind"], o["action"]).inc()
+            m.child(m.safety_overrides, fam, str(o["kind"]), str(o["action"])).inc()
         for r in d.reasons:
             m.child(m.safety_overrides, fam, "fallback", r).inc()
         if d.reasons:

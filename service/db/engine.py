@@ -9,6 +9,7 @@ handled above the driver (:mod:`service.db.monitor`), which is why nothing on th
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.engine import make_url
@@ -31,7 +32,9 @@ def make_engine(url: str, connect_timeout_s: float = 2.0, statement_timeout_s: f
         busy_ms = int(statement_timeout_s * 1000)
 
         @event.listens_for(engine, "connect")
-        def _pragmas(dbapi_conn, _record):  # pragma: no cover - exercised by every sqlite test
+        def _pragmas(
+            dbapi_conn: Any, _record: Any
+        ) -> None:  # pragma: no cover - exercised by every sqlite test
             cur = dbapi_conn.cursor()
             if not memory:
                 cur.execute("PRAGMA journal_mode=WAL")

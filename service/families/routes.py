@@ -5,8 +5,7 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
-from service.auth import Permission
-from service.deps import PrincipalFor, RegistryDep
+from service.deps import ReadPrincipal, RegistryDep
 from service.families.schemas import FamilyList, FamilyOut, PointList
 from service.families.service import family_view, points, points_csv
 from service.schemas import ERROR_RESPONSES
@@ -15,7 +14,7 @@ router = APIRouter(prefix="/v1/families", tags=["families"], responses=ERROR_RES
 
 
 @router.get("", response_model=FamilyList, summary="Loaded artefacts: schema and trained envelope")
-def list_families(registry: RegistryDep, _: PrincipalFor(Permission.READ)) -> dict:
+def list_families(registry: RegistryDep, _: ReadPrincipal) -> dict:
     return {
         "families": [family_view(a) for _, a in sorted(registry.artefacts.items())],
         "errors": registry.errors,
@@ -23,7 +22,7 @@ def list_families(registry: RegistryDep, _: PrincipalFor(Permission.READ)) -> di
 
 
 @router.get("/{family}", response_model=FamilyOut, summary="One family's observation/action schema")
-def get_family(family: str, registry: RegistryDep, _: PrincipalFor(Permission.READ)) -> dict:
+def get_family(family: str, registry: RegistryDep, _: ReadPrincipal) -> dict:
     return family_view(registry.get(family))
 
 
@@ -39,7 +38,7 @@ def get_family(family: str, registry: RegistryDep, _: PrincipalFor(Permission.RE
 def get_points(
     family: str,
     registry: RegistryDep,
-    _: PrincipalFor(Permission.READ),
+    _: ReadPrincipal,
     format: Annotated[Literal["json", "csv"], Query()] = "json",
 ) -> Any:
     art = registry.get(family)

@@ -1,6 +1,6 @@
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Request
 from fastapi.responses import JSONResponse, Response
@@ -11,14 +11,14 @@ from service.deps import get_principal_optional, require
 from service.health.service import readiness
 from service.schemas import ErrorResponse
 
-_AUTH = {
+_AUTH: dict[int | str, dict[str, Any]] = {
     401: {"model": ErrorResponse, "description": "an unknown key, or no key where the endpoint is not open"},
     403: {"model": ErrorResponse, "description": "the key's role may not read"},
 }
 router = APIRouter(tags=["health"], responses=_AUTH)
 
 
-def _open_or(permission: Permission, setting: str):
+def _open_or(permission: Permission, setting: str) -> Any:
     checker = require(permission)
 
     async def dependency(

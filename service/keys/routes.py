@@ -5,7 +5,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends
 
 from service.auth import Permission, Principal
-from service.deps import PrincipalFor, SessionDep, SettingsDep, require
+from service.deps import KeysPrincipal, SessionDep, SettingsDep, require
 from service.keys import service
 from service.keys.schemas import KeyList, Me
 from service.schemas import ERROR_RESPONSES
@@ -30,5 +30,5 @@ def get_me(principal: Annotated[Principal, Depends(require(Permission.READ))]) -
     description="Keys from DCOPILOT_API_KEYS (by name) and keys made with `python -m service create-key` "
     "(by prefix). Secrets and hashes are never returned.",
 )
-def list_keys(session: SessionDep, settings: SettingsDep, _: PrincipalFor(Permission.KEYS)) -> dict:
+def list_keys(session: SessionDep, settings: SettingsDep, _: KeysPrincipal) -> dict:
     return service.list_keys(session, settings)

@@ -5,8 +5,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Path, Query
 from fastapi.responses import Response
 
-from service.auth import Permission
-from service.deps import PrincipalFor, RegistryDep, SessionDep, WeightsDep
+from service.deps import ReadPrincipal, RegistryDep, SessionDep, WeightsDep, WeightsPrincipal
 from service.policies import service
 from service.policies.schemas import Normalisation, PolicyOut, PolicyWeightsJson
 from service.schemas import ERROR_RESPONSES
@@ -19,9 +18,7 @@ PolicyId = Annotated[str, Path(min_length=1, max_length=32, pattern=r"^pol_[0-9a
 
 
 @router.get("/{policy_id}", response_model=PolicyOut, summary="A generated policy's metadata")
-def get_policy(
-    policy_id: PolicyId, session: SessionDep, registry: RegistryDep, _: PrincipalFor(Permission.READ)
-) -> dict:
+def get_policy(policy_id: PolicyId, session: SessionDep, registry: RegistryDep, _: ReadPrincipal) -> dict:
     return service.get_policy(session, registry, policy_id)
 
 
@@ -47,7 +44,7 @@ def get_weights(
     session: SessionDep,
     registry: RegistryDep,
     weights: WeightsDep,
-    _: PrincipalFor(Permission.WEIGHTS),
+    _: WeightsPrincipal,
     format: Annotated[Literal["safetensors", "json"], Query()] = "safetensors",
 ) -> Response:
     body, media = service.export_weights(session, registry, weights, policy_id, format)

@@ -6,8 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path
 
-from service.auth import Permission
-from service.deps import PrincipalFor, RegistryDep, SessionDep, SpecsDep
+from service.deps import RegistryDep, SessionDep, SpecsDep, SpecsPrincipal
 from service.schemas import ERROR_RESPONSES, ErrorResponse, ZoneId
 from service.specs import revisions
 from service.specs.schemas import RollbackCreate, SpecDraft, SpecOut, SpecPreview
@@ -31,7 +30,7 @@ def preview_spec(
     body: SpecDraft,
     session: SessionDep,
     registry: RegistryDep,
-    _: PrincipalFor(Permission.SPECS),
+    _: SpecsPrincipal,
 ) -> SpecPreview:
     return revisions.preview(session, registry, zone_id, body)
 
@@ -53,6 +52,6 @@ def rollback_spec(
     body: RollbackCreate,
     session: SessionDep,
     specs: SpecsDep,
-    principal: PrincipalFor(Permission.SPECS),
+    principal: SpecsPrincipal,
 ) -> SpecOut:
     return revisions.rollback(session, specs, zone_id, revision, body, principal.name)

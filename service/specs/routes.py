@@ -4,8 +4,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path, Query
 
-from service.auth import Permission
-from service.deps import PrincipalFor, SessionDep, SpecsDep
+from service.deps import ReadPrincipal, SessionDep, SpecsDep, SpecsPrincipal
 from service.schemas import ERROR_RESPONSES, MAX_DB_INT, ZoneId
 from service.specs import service
 from service.specs.schemas import SpecCreate, SpecList, SpecOut
@@ -29,7 +28,7 @@ def post_spec(
     body: SpecCreate,
     session: SessionDep,
     specs: SpecsDep,
-    principal: PrincipalFor(Permission.SPECS),
+    principal: SpecsPrincipal,
 ) -> SpecOut:
     return specs.post(session, zone_id, body, principal.name)
 
@@ -38,7 +37,7 @@ def post_spec(
 def list_specs(
     zone_id: ZonePath,
     session: SessionDep,
-    _: PrincipalFor(Permission.READ),
+    _: ReadPrincipal,
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
     before: Annotated[
         int | None, Query(ge=1, le=MAX_DB_INT, description="revisions older than this revision")
@@ -49,6 +48,6 @@ def list_specs(
 
 @router.get("/v1/specs/{spec_id}", response_model=SpecOut, summary="One spec revision by id")
 def get_spec(
-    spec_id: Annotated[int, Path(ge=1, le=MAX_DB_INT)], session: SessionDep, _: PrincipalFor(Permission.READ)
+    spec_id: Annotated[int, Path(ge=1, le=MAX_DB_INT)], session: SessionDep, _: ReadPrincipal
 ) -> SpecOut:
     return service.get_spec(session, spec_id)

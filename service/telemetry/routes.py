@@ -4,8 +4,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path
 
-from service.auth import Permission
-from service.deps import PrincipalFor, SessionDep, TelemetryDep
+from service.deps import ControlPrincipal, SessionDep, TelemetryDep
 from service.schemas import ERROR_RESPONSES, ZoneId
 from service.telemetry.schemas import TelemetryOut, TelemetryPost
 
@@ -27,6 +26,6 @@ def post_telemetry(
     body: TelemetryPost,
     session: SessionDep,
     telemetry: TelemetryDep,
-    principal: PrincipalFor(Permission.CONTROL),
+    principal: ControlPrincipal,
 ) -> TelemetryOut:
     return telemetry.ingest(session, zone_id, body, principal.name)

@@ -1,6 +1,8 @@
 from __future__ import annotations
 
-from sqlalchemy import delete, select, update
+from typing import Any, cast
+
+from sqlalchemy import CursorResult, delete, select, update
 from sqlalchemy.orm import Session
 
 from service.db.models import ActionStep, PolicyTrustEvent, SpecRevision, TelemetryAggregate, Zone, ZoneEvent
@@ -18,11 +20,12 @@ def lock(session: Session, zone_id: str) -> Zone | None:
     """Take the zone's write lock for this transaction (row lock on PostgreSQL, the write lock on SQLite)
     and return the fresh row (None: no such zone, or archived); serialises concurrent spec posts and
     telemetry for one zone."""
-    res = session.execute(
+    stmt = (
         update(Zone)
         .where(Zone.id == zone_id, Zone.archived_at.is_(None))
         .values(revision_seq=Zone.revision_seq)
     )
+    res = cast("CursorResult[Any]", session.execute(stmt))
     if res.rowcount == 0:
         return None
     return session.get(Zone, zone_id, populate_existing=True)
@@ -32,7 +35,10 @@ def purge_telemetry(session: Session, zone_id: str) -> dict[str, int]:
     """Delete the zone's telemetry aggregates and step records; returns the row counts."""
     aggregates = session.execute(delete(TelemetryAggregate).where(TelemetryAggregate.zone_id == zone_id))
     steps = session.execute(delete(ActionStep).where(ActionStep.zone_id == zone_id))
-    return {"telemetry_aggregates": aggregates.rowcount, "step_records": steps.rowcount}
+    return {
+        "telemetry_aggregates": cast("CursorResult[Any]", aggregates).rowcount,
+        "step_records": cast("CursorResult[Any]", steps).rowcount,
+    }
 
 
 def add_event(session: Session, event: ZoneEvent) -> None:

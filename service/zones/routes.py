@@ -4,8 +4,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path, Query, Response
 
-from service.auth import Permission
-from service.deps import CacheDep, PrincipalFor, SessionDep, ZonesDep
+from service.deps import CacheDep, ReadPrincipal, SessionDep, SpecsPrincipal, ZonesDep
 from service.errors import InvalidInputError
 from service.schemas import ERROR_RESPONSES, ErrorResponse, ZoneId
 from service.zones import service, trust
@@ -27,7 +26,7 @@ def put_zone(
     response: Response,
     session: SessionDep,
     zones: ZonesDep,
-    principal: PrincipalFor(Permission.SPECS),
+    principal: SpecsPrincipal,
 ) -> ZoneOut:
     view, created = zones.put(session, zone_id, body, principal.name)
     response.status_code = 201 if created else 200
@@ -47,7 +46,7 @@ def archive_zone(
     zone_id: ZonePath,
     session: SessionDep,
     zones: ZonesDep,
-    principal: PrincipalFor(Permission.SPECS),
+    principal: SpecsPrincipal,
     reason: Annotated[str, Query(min_length=1, max_length=500, description="why (kept with who and when)")],
 ) -> ZoneArchived:
     if not reason.strip():
@@ -56,14 +55,14 @@ def archive_zone(
 
 
 @router.get("", response_model=ZoneList, summary="Every zone with its active spec")
-def list_zones(session: SessionDep, _: PrincipalFor(Permission.READ)) -> ZoneList:
+def list_zones(session: SessionDep, _: ReadPrincipal) -> ZoneList:
     return service.list_zones(session)
 
 
 @router.get(
     "/{zone_id}", response_model=ZoneOut, summary="One zone: active spec and policy, SLA, mu estimate"
 )
-def get_zone(zone_id: ZonePath, session: SessionDep, _: PrincipalFor(Permission.READ)) -> ZoneOut:
+def get_zone(zone_id: ZonePath, session: SessionDep, _: ReadPrincipal) -> ZoneOut:
     return service.get_zone(session, zone_id)
 
 
@@ -72,9 +71,7 @@ def get_zone(zone_id: ZonePath, session: SessionDep, _: PrincipalFor(Permission.
     response_model=PolicyTrustOut,
     summary="The zone's policy trust state and its registry (who distrusted or re-enabled it, and why)",
 )
-def get_policy_trust(
-    zone_id: ZonePath, session: SessionDep, _: PrincipalFor(Permission.READ)
-) -> PolicyTrustOut:
+def get_policy_trust(zone_id: ZonePath, session: SessionDep, _: ReadPrincipal) -> PolicyTrustOut:
     return trust.policy_trust(session, zone_id)
 
 
@@ -93,6 +90,6 @@ def post_policy_trust(
     body: PolicyTrustIn,
     session: SessionDep,
     cache: CacheDep,
-    principal: PrincipalFor(Permission.SPECS),
+    principal: SpecsPrincipal,
 ) -> PolicyTrustOut:
     return trust.re_enable(session, cache, zone_id, body.reason, principal.name)

@@ -107,6 +107,7 @@ class ZoneService:
                 zone.version += 1  # other processes reload the zone (time of day) within the cache TTL
             zone.title, zone.auto_mu, zone.time_zone = body.title, body.auto_mu, body.time_zone
             zone.updated_at = now
+        rev: SpecRevision | None
         if body.spec is not None:
             rev = self._specs.post_operator_spec(session, zone, body.spec, actor, where="spec.")
         else:
