@@ -28,12 +28,13 @@ def test_service_imports_no_plant_offline_or_rl():
 
 
 def test_policy_artefact_imports_no_torch_plant_offline_or_service():
-    """The artefact contract sits below both its writer (offline) and its reader (service)."""
+    """The artefact contract (every module of it) sits below its writer (offline) and its reader (service)."""
     forbidden = ("torch", "plant", "offline", "service", "gymnasium", "stable_baselines3")
     code = (
         "import json, sys\n"
-        "import policy_artefact, policy_artefact.artefact, policy_artefact.numpy_runtime\n"
-        "import policy_artefact.architecture, policy_artefact.fallback_law\n"
+        "import importlib, pkgutil, policy_artefact\n"
+        "for m in pkgutil.iter_modules(policy_artefact.__path__):\n"
+        "    importlib.import_module('policy_artefact.' + m.name)\n"
         f"print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in {forbidden!r})))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
