@@ -99,10 +99,6 @@ def test_prometheus_scrapes_the_service() -> None:
     assert job["static_configs"][0]["targets"] == ["service:8000"]
 
 
-# metrics that another part of the service is adding; the dashboard reads them under this documented name
-AWAITED_METRICS = {"dcopilot_zone_policy_distrusted"}
-
-
 def _dashboard() -> dict:
     return json.loads((DOCKER / "grafana" / "dashboards" / "dcopilot.json").read_text())
 
@@ -132,7 +128,7 @@ def test_dashboard_queries_use_metrics_the_service_defines() -> None:
         for target in panel["targets"]:
             for name in re.findall(r"dcopilot_[a-z_]+", target["expr"]):
                 base = re.sub(r"_(bucket|count|sum|total)$", "", name)
-                assert base in defined or name in AWAITED_METRICS, (
+                assert base in defined, (
                     f"panel {panel['title']!r} queries {name}, not defined in service/metrics.py"
                 )
     ds = yaml.safe_load((DOCKER / "grafana" / "provisioning" / "datasources" / "prometheus.yml").read_text())

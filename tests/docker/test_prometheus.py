@@ -66,12 +66,11 @@ def _dashboard_queries_answer(prom: str) -> None:
             expr = target["expr"].replace("$zone", ".*").replace("$__range", "1h")
             if not _query(prom, expr):  # _query asserts status == success: the expression parsed
                 empty.append(panel["title"])
-    # these need a humidity family, water meters, an HTTP error or the distrust gauge: the others must answer
+    # these need a humidity family, water meters or an HTTP error: every other panel must answer
     allowed_empty = {
         "Humidity SLA violation (last step)",
         "WUE",
         "HTTP errors (per second)",
-        "Policy distrusted",
     }
     assert set(empty) <= allowed_empty, empty
 
