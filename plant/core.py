@@ -31,7 +31,12 @@ class PlantError(ValueError):
 
 
 class DCManager:
-    """Batched simulation of `n` scenes of one family (see plant.physics for the physics)."""
+    """Batched simulation of `n` scenes of one family (see plant.physics for the physics).
+
+    The plant is the family's scene, or `scene` (a Scene or scene name/path), or the shipped plant variant
+    `variant` (plant.variants). `physical_obs()` is what the controller sees (zone readings through the
+    scene's sensors: `measured`), `metrics` and `out` are the true values.
+    """
 
     def __init__(
         self,
@@ -185,6 +190,11 @@ class DCManager:
     def step(self) -> dict[str, np.ndarray]:
         """Advance every scene one control step with the actions set; returns metrics by name."""
         rows = np.arange(self.n)
+        if self.step_idx.max() >= self.schedule.shape[1]:
+            i = int(np.argmax(self.step_idx >= self.schedule.shape[1]))
+            raise PlantError(
+                f"scene {i}: its {self.days:g}-day episode ({self.episode_steps} steps) is over; reset it first"
+            )
         util = self.schedule[rows, self.step_idx]
         physics.dc_step(
             self.params,

@@ -545,6 +545,7 @@ def dc_step(
     """
     h = dt_step / n_sub
     nb = state.shape[0]
+    inlet_model = p[P_IT_SENS] > 0.0 or p[P_SFAN_POWER] > 0.0
     for i in range(nb):
         ta = state[i, S_TA]
         tm = state[i, S_TM]
@@ -570,8 +571,11 @@ def dc_step(
             t_sa, cool_on, coil_wet, w_adp = crac_coil(p, ta, w, t_sa_set, t_chw, pres)
             g_dh, w_dh, vapour, p_dh = humidity_unit(p, act[i, A_DH], w, pres)
             # servers breathe the room air: inlet-dependent power frozen at the sub-step start
-            p_chip, p_sfan, v_sfan = server_inlet_power(p, servers[i], p_base, ta)
-            k_mass = mass_air_conductance(p, v_sfan)
+            if inlet_model:
+                p_chip, p_sfan, v_sfan = server_inlet_power(p, servers[i], p_base, ta)
+                k_mass = mass_air_conductance(p, v_sfan)
+            else:
+                p_chip, p_sfan, k_mass = p_base, 0.0, p[P_K_MASS]
             p_it = p_chip + p_sfan
             cp = CP_AIR + CP_VAP * w
             g_sup = cool_on * m_sup * cp

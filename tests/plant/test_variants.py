@@ -275,3 +275,13 @@ def test_cli_lists_a_split(capsys) -> None:
     held = {v.name for v in variants("heldout")}
     listed = {line.split("`")[1] for line in out.splitlines() if line.startswith("| `")}
     assert listed == held and "held-out" in out and "| train |" not in out
+
+
+def test_stepping_past_the_episode_names_the_scene() -> None:
+    sim = DCManager("a", [120], [24.0], days=0.25)
+    sim.reset_one(0, np.random.default_rng(0))
+    sim.set_actions(np.array([[18.0, 0.7]]))
+    for _ in range(sim.episode_steps + 2):  # the schedule holds two look-ahead steps
+        sim.step()
+    with pytest.raises(plant.PlantError, match="scene 0: its 0.25-day episode .* is over; reset it first"):
+        sim.step()
