@@ -46,6 +46,7 @@ from service.settings import Settings
 from service.units import fahrenheit_hint
 
 REANCHOR_STEPS = 3  # zone clock: consecutive agreeing steps behind it that re-anchor it
+SUPPLY_HEADROOM_C = 1.0  # envelope: below this much supply-air headroom the policy may not cut airflow
 SLA_REASONS = ("sla_violation", "recovering")  # the steps that count towards the distrust share
 
 
@@ -141,6 +142,7 @@ class ZoneSafety:
     """What one process remembers of a zone between steps."""
 
     last_action: np.ndarray | None = None
+    prev_action: np.ndarray | None = None  # the setpoints applied the step before last
     last_t: float | None = None
     behind_t: float | None = None  # zone clock: the last step that was behind the zone's newest time
     behind_n: int = 0  # how many consecutive such steps agree with each other
@@ -252,7 +254,9 @@ class SafetyLayer:
             reasons.append("no_policy")
             messages.append(f"zone {zone_id!r} has no active spec; post one to /v1/zones/{zone_id}/specs")
         recent = state.last_t is not None and timestamp - state.last_t <= 2 * s.control_step_s
-        last = state.last_action if recent else None
+        # without a recent setpoint of its own, the layer starts from what the plant runs now: the measured
+        # supply air and the safe side elsewhere (a policy's first step is rate limited from there too)
+        last = state.last_action if recent and state.last_action is not None else self._plant_now(ctl, check)
         if reasons:
             setpoints = self._fallback(state, ctl, check, psi, last)
             setpoints, overrides = clamp_and_limit(art, setpoints, None, None)
@@ -260,8 +264,10 @@ class SafetyLayer:
             state.law = None
             max_step = s.rate_limit_fraction * (art.act_high - art.act_low)
             limited, overrides = clamp_and_limit(art, policy(), last, max_step)
-            setpoints, more = self._envelope(art, ctl, check, t_band, limited, last)
+            refs = [last] + ([state.prev_action] if recent and state.prev_action is not None else [])
+            setpoints, more = self._envelope(art, ctl, check, t_band, limited, refs)
             overrides += more
+        state.prev_action = state.last_action if recent else None
         state.last_action = setpoints
         state.last_t = timestamp if state.last_t is None else max(state.last_t, timestamp)
         return Decision(
@@ -358,23 +364,27 @@ class SafetyLayer:
             return share, True
         return share, False
 
+    @staticmethod
+    def _plant_now(ctl: Controls, check: ObservationCheck) -> np.ndarray:
+        lay, r = ctl.layout, ctl.roles
+        now = lay.conservative.copy()
+        sa = check.usable.get(r["supply_temperature"])
+        if sa is not None:
+            now[lay.supply] = np.clip(sa, lay.low[lay.supply], lay.high[lay.supply])
+        return now
+
     def _fallback(
         self,
         state: ZoneSafety,
         ctl: Controls,
         check: ObservationCheck,
         psi: Mapping[str, float],
-        last: np.ndarray | None,
+        last: np.ndarray,
     ) -> np.ndarray:
         """The fallback law from the setpoints last applied (or, cold, the measured supply air)."""
         lay, r, obs = ctl.layout, ctl.roles, check.usable
         if state.law is None:
-            start = lay.conservative.copy() if last is None else last.copy()
-            if last is None and r["supply_temperature"] in obs:
-                start[lay.supply] = np.clip(
-                    obs[r["supply_temperature"]], lay.low[lay.supply], lay.high[lay.supply]
-                )
-            state.law = FallbackState(start)
+            state.law = FallbackState(last.copy())
         nan = float("nan")
         x = LawInputs(
             zone_temperature=np.float64(obs.get(r["zone_temperature"], nan)),
@@ -397,35 +407,44 @@ class SafetyLayer:
         check: ObservationCheck,
         t_band: Band | None,
         proposed: np.ndarray,
-        last: np.ndarray | None,
+        refs: list[np.ndarray],
     ) -> tuple[np.ndarray, list[dict[str, float | str]]]:
         """Keep the (clamped, rate-limited) policy setpoints out of moves predicted to take the zone past
         ``envelope_margin_c`` inside its band edges (or further out, when it already is).
 
         Prediction (energy balance with the measured coil rise ``dT = zone - supply air``): the zone moves
-        one to one with the supply setpoint and ``dT`` scales with last / proposed airflow. Only the supply
-        setpoint is moved; the airflow is held at its last value when no supply setpoint could compensate.
+        one to one with the supply setpoint and ``dT`` scales with old / proposed airflow. The move is
+        counted from each of ``refs`` (the last setpoints and the ones before: the zone reading may not show
+        the last move yet -- equipment mass, a lagged sensor) and the stricter prediction holds. Only the
+        supply setpoint is moved; the airflow is held at its last value when no supply setpoint could
+        compensate.
         """
         lay, r, obs = ctl.layout, ctl.roles, check.usable
         temp, sa = obs.get(r["zone_temperature"]), obs.get(r["supply_temperature"])
-        if t_band is None or temp is None or last is None:
+        if t_band is None or temp is None or not refs:
             return proposed, []
         out = proposed.copy()
-        i, a = lay.supply, lay.airflow
+        i, a, last = lay.supply, lay.airflow, refs[0]
         d_t = max(0.0, temp - (sa if sa is not None else last[i]))
         m = self._s.envelope_margin_c
         cap, floor = max(t_band.high - m, temp), min(t_band.low + m, temp)  # never demand the impossible
 
-        def supply_range(ratio: float) -> tuple[float, float]:
-            shift = temp - last[i] + d_t * (ratio - 1.0)  # predicted zone = supply setpoint + shift
-            return floor - shift, cap - shift
+        def supply_range(f: float | None) -> tuple[float, float]:
+            lo, hi = -np.inf, np.inf
+            for ref in refs:
+                ratio = 1.0 if a is None or f is None else max(ref[a], 1e-3) / max(f, 1e-3)
+                shift = temp - ref[i] + d_t * (ratio - 1.0)  # predicted zone = supply setpoint + shift
+                lo, hi = max(lo, floor - shift), min(hi, cap - shift)
+            return lo, hi
 
-        ratio = 1.0 if a is None else max(last[a], 1e-3) / max(out[a], 1e-3)
-        u_lo, u_hi = supply_range(ratio)
-        if a is not None and u_hi < art.act_low[i] and out[a] < last[a]:
-            out[a], ratio = last[a], 1.0  # the supply air cannot make up for less airflow: keep the airflow
-            u_lo, u_hi = supply_range(ratio)
-        out[i] = min(max(out[i], u_lo), u_hi)
+        u_lo, u_hi = supply_range(None if a is None else out[a])
+        if a is not None and u_hi < art.act_low[i] + SUPPLY_HEADROOM_C:
+            # the supply air (nearly) cannot hold the zone alone: no less airflow, and more when it cannot
+            step = self._s.rate_limit_fraction * (art.act_high[a] - art.act_low[a])
+            more = last[a] + step if u_hi < art.act_low[i] else last[a]
+            out[a] = min(max(out[a], more), art.act_high[a])
+            u_lo, u_hi = supply_range(out[a])
+        out[i] = min(max(out[i], u_lo), u_hi)  # the hot side wins if the two cannot both hold
         out = np.clip(out, art.act_low, art.act_high)
         overrides = [
             _ov(art, int(j), "envelope", proposed[j], out[j])

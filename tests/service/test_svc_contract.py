@@ -107,17 +107,17 @@ def test_action_policy_mode_and_weights_roundtrip(shared_service):
     a = r.json()
     assert a["mode"] == "policy" and a["policy_id"] == spec["policy_id"] and a["spec_id"] == spec["spec_id"]
     assert set(a["setpoints"]) == {"supply_air_temperature_setpoint", "airflow_fraction"}
-    assert a["safety"] == {
-        "acted": False,
+    safety = a["safety"]  # a first step is limited from what the plant runs now (measured supply air)
+    assert {k: safety[k] for k in ("controller", "fallback", "fallback_reasons", "policy_distrusted")} == {
         "controller": "policy",
         "fallback": False,
         "fallback_reasons": [],
-        "overrides": [],
-        "messages": [],
-        "handoff": {"state": "policy", "in_band_steps": 0, "return_after_steps": 8},
         "policy_distrusted": False,
-        "fallback_share": 0.0,
     }
+    assert safety["acted"] == bool(safety["overrides"])
+    assert {o["kind"] for o in safety["overrides"]} <= {"rate_limit", "envelope"}
+    assert safety["handoff"] == {"state": "policy", "in_band_steps": 0, "return_after_steps": 8}
+    assert safety["fallback_share"] == 0.0
     assert a["sla"]["ok"] is True and a["compute_us"] > 0
     meta = c.get(f"/v1/policies/{spec['policy_id']}").json()
     assert meta["family"] == "a" and meta["artefact_loaded"] and meta["mu"] == {"server_units": 120.0}

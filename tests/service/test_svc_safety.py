@@ -72,7 +72,7 @@ def test_rate_limit_in_policy_mode(ic):
     d = np.abs(np.array([second["setpoints"][k] - first["setpoints"][k] for k in first["setpoints"]]))
     assert np.all(d <= max_delta + 1e-9)
     for o in ov:
-        assert o["kind"] in ("rate_limit", "clamp")
+        assert o["kind"] in ("rate_limit", "clamp", "envelope")
     assert second["safety"]["acted"] == bool(ov)
 
 
