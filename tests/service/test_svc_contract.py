@@ -139,7 +139,10 @@ def test_action_policy_mode_and_weights_roundtrip(shared_service):
     lo = np.array([v["low"] for v in js["actions"]])
     hi = np.array([v["high"] for v in js["actions"]])
     phys = lo + (mean + 1) / 2 * (hi - lo)
-    served = [a["setpoints"][v["name"]] for v in js["actions"]]
+    first_request = {}  # what the policy asked before the safety layer's first override of each action
+    for o in a["safety"]["overrides"]:
+        first_request.setdefault(o["action"], o["requested"])
+    served = [first_request.get(v["name"], a["setpoints"][v["name"]]) for v in js["actions"]]
     np.testing.assert_allclose(phys, served, atol=1e-4)
     assert json.loads(w.content[8 : 8 + int.from_bytes(w.content[:8], "little")])["__metadata__"]["format"]
     assert c.get("/v1/policies/pol_000000000000000000000000").status_code == 404
