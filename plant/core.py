@@ -106,7 +106,8 @@ class DCManager:
         self.ideal_sensors = self.sensor_lag == 0 and not self.sensor_noise.any()
         self._true_history = np.zeros((self.n, self.sensor_lag + 1, 2))
         self.measured = np.zeros((self.n, 2))  # [zone air temperature C, zone RH %] as the controller sees
-        self._noise_rngs: list[np.random.Generator | None] = [None] * self.n
+        # unit white noise per scene and step, drawn at reset from the scene's seeded generator
+        self._noise = np.zeros((self.n, self.schedule.shape[1], 2)) if self.sensor_noise.any() else None
 
     # --- spec changes (server installation, SLA change) ---------------------------------------------------
     def set_mu(self, i: int, mu: Any) -> None:
@@ -148,19 +149,16 @@ class DCManager:
         self._set_outdoor(i)
         for acc in self._accum.values():
             acc[i] = 0.0
-        if self.sensor_noise.any():  # drawn only for noisy sensors: ideal scenes keep their random stream
-            self._noise_rngs[i] = np.random.default_rng(rng.integers(2**63))
+        if self._noise is not None:  # drawn only for noisy sensors: ideal scenes keep their random stream
+            self._noise[i] = np.random.default_rng(rng.integers(2**63)).standard_normal(self._noise.shape[1:])
         self._true_history[i] = (ta, 100.0 * rh)
         self._measure(np.array([i]))
 
     def _measure(self, rows: np.ndarray) -> None:
         """Sensor readings of `rows` from the true-value history: lagged, plus seeded white noise."""
         self.measured[rows] = self._true_history[rows, self.sensor_lag]
-        if self.sensor_noise.any():
-            for i in rows:
-                rng = self._noise_rngs[i]
-                assert rng is not None
-                self.measured[i] += rng.normal(0.0, 1.0, 2) * self.sensor_noise
+        if self._noise is not None:
+            self.measured[rows] += self._noise[rows, self.step_idx[rows]] * self.sensor_noise
 
     def _set_outdoor(self, i: int) -> None:
         db, w, pres, wb = self.wx[int(self.minute[i] // 60) % self.wx.shape[0]]
