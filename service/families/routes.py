@@ -7,22 +7,19 @@ from fastapi.responses import Response
 
 from service.deps import ReadPrincipal, RegistryDep
 from service.families.schemas import FamilyList, FamilyOut, PointList
-from service.families.service import family_view, points, points_csv
+from service.families.service import family_list, family_view, points, points_csv
 from service.schemas import ERROR_RESPONSES
 
 router = APIRouter(prefix="/v1/families", tags=["families"], responses=ERROR_RESPONSES)
 
 
 @router.get("", response_model=FamilyList, summary="Loaded artefacts: schema and trained envelope")
-def list_families(registry: RegistryDep, _: ReadPrincipal) -> dict:
-    return {
-        "families": [family_view(a) for _, a in sorted(registry.artefacts.items())],
-        "errors": registry.errors,
-    }
+def list_families(registry: RegistryDep, _: ReadPrincipal) -> FamilyList:
+    return family_list(registry)
 
 
 @router.get("/{family}", response_model=FamilyOut, summary="One family's observation/action schema")
-def get_family(family: str, registry: RegistryDep, _: ReadPrincipal) -> dict:
+def get_family(family: str, registry: RegistryDep, _: ReadPrincipal) -> FamilyOut:
     return family_view(registry.get(family))
 
 

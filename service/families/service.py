@@ -10,6 +10,7 @@ from typing import Any
 from policy_artefact import Artefact
 from service.errors import NotFoundError, UnavailableError
 from service.families.repository import discover
+from service.families.schemas import ActionVarOut, FamilyList, FamilyOut, VarOut
 
 
 class ArtefactRegistry:
@@ -46,24 +47,30 @@ class ArtefactRegistry:
         return art
 
 
-def family_view(art: Artefact) -> dict[str, Any]:
+def family_view(art: Artefact) -> FamilyOut:
     m = art.manifest
-    return {
-        "family": art.family,
-        "title": m.get("title", ""),
-        "objective": m.get("operator_objective", ""),
-        "artefact_version": art.artefact_version,
-        "artefact_hash": art.version_hash,
-        "created_at": m["created_at"],
-        "observations": [_var(v) for v in m["observations"]],
-        "actions": [{**_var(v), "conservative": float(v["conservative"])} for v in m["actions"]],
-        "mu": [_var(v) for v in m["mu"]],
-        "psi": [_var(v) for v in m["psi"]],
-        "sla": dict(m["sla"]),
-        "main_policy": {**m["main_policy"], "n_params": art.spec.n_params},
-        "mu_estimator": m.get("mu_estimator"),
-        "evaluation": m.get("evaluation", {}),
-    }
+    return FamilyOut(
+        family=art.family,
+        title=m.get("title", ""),
+        objective=m.get("operator_objective", ""),
+        artefact_version=art.artefact_version,
+        artefact_hash=art.version_hash,
+        created_at=m["created_at"],
+        observations=[VarOut(**_var(v)) for v in m["observations"]],
+        actions=[ActionVarOut(**_var(v), conservative=float(v["conservative"])) for v in m["actions"]],
+        mu=[VarOut(**_var(v)) for v in m["mu"]],
+        psi=[VarOut(**_var(v)) for v in m["psi"]],
+        sla=dict(m["sla"]),
+        main_policy={**m["main_policy"], "n_params": art.spec.n_params},
+        mu_estimator=m.get("mu_estimator"),
+        evaluation=m.get("evaluation", {}),
+    )
+
+
+def family_list(registry: ArtefactRegistry) -> FamilyList:
+    return FamilyList(
+        families=[family_view(a) for _, a in sorted(registry.artefacts.items())], errors=registry.errors
+    )
 
 
 def _var(v: dict[str, Any]) -> dict[str, Any]:

@@ -18,7 +18,9 @@ PolicyId = Annotated[str, Path(min_length=1, max_length=32, pattern=r"^pol_[0-9a
 
 
 @router.get("/{policy_id}", response_model=PolicyOut, summary="A generated policy's metadata")
-def get_policy(policy_id: PolicyId, session: SessionDep, registry: RegistryDep, _: ReadPrincipal) -> dict:
+def get_policy(
+    policy_id: PolicyId, session: SessionDep, registry: RegistryDep, _: ReadPrincipal
+) -> PolicyOut:
     return service.get_policy(session, registry, policy_id)
 
 

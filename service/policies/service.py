@@ -6,7 +6,6 @@ import hashlib
 import json
 import threading
 from collections import OrderedDict
-from typing import Any
 
 import numpy as np
 import safetensors.numpy
@@ -59,30 +58,29 @@ def _get(session: Session, policy_id: str) -> Policy:
     return row
 
 
-def policy_view(row: Policy, art: Artefact | None) -> dict[str, Any]:
+def policy_view(row: Policy, art: Artefact | None) -> PolicyOut:
     loaded = art is not None and art.version_hash == row.artefact_hash
-    view: dict[str, Any] = {
-        "policy_id": row.id,
-        "family": row.family,
-        "artefact_version": row.artefact_version,
-        "artefact_hash": row.artefact_hash,
-        "artefact_loaded": loaded,
-        "weights_hash": row.weights_hash,
-        "n_params": row.n_params,
-        "mu": row.mu,
-        "psi": row.psi,
-        "generation_us": row.generation_us,
-        "created_at": row.created_at,
-        "weights_url": f"/v1/policies/{row.id}/weights",
-    }
-    if loaded and art is not None:
-        view["main_policy"] = art.spec.to_manifest()
-        view["observations"] = art.obs_names
-        view["actions"] = art.action_names
-    return view
+    shown = art if loaded else None  # the layout only where the loaded artefact generated it
+    return PolicyOut(
+        policy_id=row.id,
+        family=row.family,
+        artefact_version=row.artefact_version,
+        artefact_hash=row.artefact_hash,
+        artefact_loaded=loaded,
+        weights_hash=row.weights_hash,
+        n_params=row.n_params,
+        mu=row.mu,
+        psi=row.psi,
+        generation_us=row.generation_us,
+        created_at=row.created_at,
+        weights_url=f"/v1/policies/{row.id}/weights",
+        main_policy=shown.spec.to_manifest() if shown is not None else None,
+        observations=shown.obs_names if shown is not None else None,
+        actions=shown.action_names if shown is not None else None,
+    )
 
 
-def get_policy(session: Session, registry: ArtefactRegistry, policy_id: str) -> dict[str, Any]:
+def get_policy(session: Session, registry: ArtefactRegistry, policy_id: str) -> PolicyOut:
     row = _get(session, policy_id)
     return policy_view(row, registry.artefacts.get(row.family))
 
@@ -116,7 +114,7 @@ class WeightsStore:
 
 def _weights_source(
     session: Session, registry: ArtefactRegistry, policy_id: str
-) -> tuple[Policy, Artefact, dict[str, Any]]:
+) -> tuple[Policy, Artefact, PolicyOut]:
     row = _get(session, policy_id)
     art = registry.artefacts.get(row.family)
     if art is None or art.version_hash != row.artefact_hash:
@@ -145,12 +143,12 @@ def export_weights(
     }
     if fmt == "json":
         layout = [{"name": n, "offset": s, "shape": list(sh)} for n, s, _e, sh in art.spec.param_slices()]
-        body = {**meta, "policy": view, "layout": layout, "theta": theta.tolist()}
+        body = {**meta, "policy": view.model_dump(), "layout": layout, "theta": theta.tolist()}
         # through the response schema: what is served is what openapi.yaml says (RFC 3339 times, ...)
         return PolicyWeightsJson.model_validate(body).model_dump_json().encode(), "application/json"
     tensors = {
         name: np.ascontiguousarray(theta[s:e].reshape(shape)) for name, s, e, shape in art.spec.param_slices()
     }
     header = {k: json.dumps(v) if not isinstance(v, str) else v for k, v in meta.items()}
-    header["policy"] = PolicyOut.model_validate(view).model_dump_json()
+    header["policy"] = view.model_dump_json()
     return safetensors.numpy.save(tensors, metadata=header), "application/octet-stream"
