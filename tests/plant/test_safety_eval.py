@@ -54,3 +54,21 @@ def test_fallback_alone_meets_the_bars_for_a_day(case):
     mean, worst, sw = BARS["fallback"]
     assert row["mean_violation"] <= mean and row["worst_step"] <= worst and row["swing"] <= sw, row
     assert passes(row) and row["fallback_share"] == 1.0 and row["steps"] == 96 * 9
+
+
+@pytest.mark.slow
+def test_adversarial_policy_behind_the_service_meets_the_bars_for_a_day(tmp_path):
+    """A policy that always asks for the warmest supply air at the lowest airflow, served by a real service
+    over HTTP: the safety layer alone must hold the zone (two variants, three zones each, one day)."""
+    from pathlib import Path
+
+    from plant.safety_eval import _service_runs, adversarial_artefact
+
+    root = Path(__file__).resolve().parents[2] / "models"
+    adversarial_artefact(root / "a", tmp_path / "models" / "a")
+    rows = _service_runs([Case(None, "a"), Case("z1-light", "a")], "adversarial", tmp_path / "models", tmp_path,
+                         1.0, 8, 180)  # fmt: skip
+    mean, worst, _ = BARS["adversarial"]
+    for row in rows:
+        assert row["mean_violation"] <= mean and row["worst_step"] <= worst, row
+        assert row["fallback_share"] > 0.0  # the fallback had to take over (the envelope filter did the rest)
