@@ -264,7 +264,8 @@ class SafetyLayer:
             state.law = None
             max_step = s.rate_limit_fraction * (art.act_high - art.act_low)
             limited, overrides = clamp_and_limit(art, policy(), last, max_step)
-            refs = [last] + ([state.prev_action] if recent and state.prev_action is not None else [])
+            # the envelope needs a setpoint this process applied (a first reading's coil rise may be stale)
+            refs = [last] + ([state.prev_action] if state.prev_action is not None else []) if recent else []
             setpoints, more = self._envelope(art, ctl, check, t_band, limited, refs)
             overrides += more
         state.prev_action = state.last_action if recent else None
