@@ -1,9 +1,13 @@
-"""A BMS trend log from the plant: `days` of a scene under the PI controller with a documented excitation.
+"""A BMS trend log from the plant: `days` of a scene under the fallback (or PI) controller with a documented
+excitation.
 
 The excitation is what a commissioning engineer would run for identification: a pseudo-random binary
-sequence (random hold times) added to the PI's supply-air setpoint (+-`sat_prbs_c`, held 30 min..2 h) and
-the airflow switched between two levels (`airflow_levels`, held 1..4 h). The PI keeps the zone in its band;
-the PRBS only makes the thermal response observable.
+sequence (random hold times) added to the controller's supply-air setpoint (+-`sat_prbs_c`, held
+30 min..2 h) and the airflow switched between two levels (`airflow_levels`, held 1..4 h; a manual override
+the fallback law is told about, so its airflow compensation sees the real airflow). The controller keeps
+the zone in its band; the PRBS only makes the thermal response observable. The controller is the safety
+net's fallback law (`plant.controllers.FallbackController`, stable on every variant) by default, or the
+classical `PIController` (`controller="pi"`).
 
 The CSV has BMS-like column names and mixed units (zone and outdoor temperature in F, IT power in W, fan
 speed and utilisation in %), a few gaps, sensor noise and rounding, so the reader's conversion and gap
@@ -22,7 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from plant.controllers import PIController
+from plant.controllers import FallbackController, PIController
 from plant.core import STEP_SECONDS, DCManager
 from plant.scene import Scene
 from plant.spec import get_family
@@ -73,6 +77,7 @@ def simulate_log(
     seed: int = 0,
     start_day: int = 160,
     excitation: Excitation | None = Excitation(),
+    controller: str = "fallback",
 ) -> dict[str, np.ndarray]:
     """Run the plant; returns the true series (plant units) by quantity plus `time` (epoch s, row end)."""
     fs = get_family(family)
@@ -81,7 +86,12 @@ def simulate_log(
     rng = np.random.default_rng(seed)
     sim.reset_one(0, rng)
     n = sim.episode_steps
-    ctrl = PIController(family=fs)
+    if controller not in ("fallback", "pi"):
+        raise ValueError(f"controller must be 'fallback' or 'pi', got {controller!r}")
+    pi = PIController(family=fs)
+    fb = FallbackController(fs)
+    psi_arrays = {"temperature_setpoint": np.array([setpoint])}
+    i_flow = fs.action_names.index("airflow_fraction")
     sat_x = prbs(rng, n, excitation.sat_hold_steps) if excitation else np.zeros(n)
     flow_x = prbs(rng, n, excitation.airflow_hold_steps) if excitation else np.zeros(n)
     psi = {"temperature_setpoint": setpoint}
@@ -90,12 +100,17 @@ def simulate_log(
              "crac_fan_power", "temperature_violation")  # fmt: skip
     rec: dict[str, list[float]] = {k: [] for k in (*names, "time")}
     for k in range(n):
-        obs = dict(zip(fs.obs_names, sim.physical_obs()[0], strict=True))
-        act = ctrl.act(obs, psi)
+        phys = sim.physical_obs()
+        if controller == "pi":
+            act = pi.act(dict(zip(fs.obs_names, phys[0], strict=True)), psi)
+        else:
+            act = dict(zip(fs.action_names, fb.act_batch(phys, psi_arrays)[0], strict=True))
         if excitation:
             lo_f, hi_f = excitation.airflow_levels
             act["supply_air_temperature_setpoint"] += excitation.sat_prbs_c * sat_x[k]
             act["airflow_fraction"] = lo_f if flow_x[k] < 0 else hi_f
+            if controller == "fallback" and fb.state is not None:
+                fb.state.actions[..., i_flow] = act["airflow_fraction"]
         util = float(sim.schedule[0, sim.step_idx[0]])
         sim.set_actions(np.array([[act[a] for a in fs.action_names]]))
         m = sim.step()
