@@ -15,7 +15,15 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from plant.identify.greybox import INLET_REFERENCE_C, Inputs, RoomParams, it_power_model, simulate
+from plant.identify.greybox import (
+    INLET_REFERENCE_C,
+    Inputs,
+    RoomParams,
+    fit_it_power,
+    it_at_reference,
+    it_power_predict,
+    simulate,
+)
 from plant.identify.parameters import MU_PARAMETERS, PlantMu
 from plant.identify.trendlog import TrendLog, TrendLogError
 from plant.scene import Scene
@@ -42,7 +50,7 @@ class Identification:
     interval: dict[str, tuple[float, float]]  # 5..95 % bootstrap range
     identified: dict[str, bool]
     room: RoomParams
-    it_theta: tuple[float, float, float]
+    it_theta: tuple[float, ...]  # (a, b, c, d, knee) of plant.identify.greybox.fit_it_power
     train_days: list[int]
     holdout_days: list[int]
     holdout_rmse: list[float]  # 24-h free-run RMSE per held-out day, C
@@ -178,24 +186,21 @@ def _sensor_lag(log: TrendLog, days: np.ndarray, train: set[int], p0: RoomParams
     return int(np.argmin(costs))
 
 
-def _it_fit(p: np.ndarray, u: np.ndarray | None, t_in: np.ndarray, d0: float) -> np.ndarray:
+def _it_fit(p: np.ndarray, u: np.ndarray | None, t_in: np.ndarray) -> np.ndarray:
+    """(a, b, c, d, knee) of the IT power model; without utilisation only D's lower bound (NaN elsewhere)."""
     if u is None:
-        return np.array([np.percentile(p, 99), math.nan, math.nan])
-
-    def resid(th: np.ndarray) -> np.ndarray:
-        return (it_power_model(th, u, t_in) - p) / d0
-
-    sol = least_squares(resid, np.array([d0, 0.4, 0.01]), bounds=([1e-3, 0.0, -0.05], [1e6, 0.95, 0.3]))
-    return sol.x
+        return np.array([np.percentile(p, 99), 0.0, math.nan, math.nan, math.nan])
+    return fit_it_power(p, u, t_in)
 
 
 def _mu(room: RoomParams, it: np.ndarray) -> PlantMu:
+    load, idle, slope = it_at_reference(it) if math.isfinite(it[4]) else (float(it[0]), math.nan, math.nan)
     return PlantMu(
-        it_design_load=float(it[0]),
-        airflow_per_it_kw=room.m_design / float(it[0]),
+        it_design_load=load,
+        airflow_per_it_kw=room.m_design / load,
         thermal_capacity=(room.c_air + room.c_mass) / 1000.0,
-        inlet_sensitivity=100.0 * float(it[2]),
-        idle_fraction=float(it[1]),
+        inlet_sensitivity=100.0 * slope,
+        idle_fraction=idle,
     )
 
 
@@ -286,8 +291,7 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         u = None if util is None else util
         if u is not None:
             ok &= np.isfinite(u)
-        d0 = float(scene.server_units * scene.rack["server_peak_power"])
-        return _it_fit(log.values["it_power"][ok], None if u is None else u[ok], t_inlet[ok], d0)
+        return _it_fit(log.values["it_power"][ok], None if u is None else u[ok], t_inlet[ok])
 
     room = _room_fit(x_train, p0, tuple(free))
     # the servers' inlet over each interval: the fitted room's noise-free, exact interval-mean zone
@@ -343,14 +347,14 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         if rmse:
             break
         notes.append("no held-out day has a 24-h run without a gap: free-run RMSE over the shorter runs")
-    pred = it_power_model(it, util, t_inlet) if util is not None else np.full_like(tsa, it[0])
+    pred = it_power_predict(it, util, t_inlet) if util is not None else np.full_like(tsa, it[0])
     okp = np.isfinite(pred) & np.isfinite(log.values["it_power"]) & np.isin(days, hold)
     it_rmse = (
         float(np.sqrt(np.mean((pred[okp] - log.values["it_power"][okp]) ** 2))) if okp.any() else math.nan
     )
     return Identification(
         mu=mu, spread=spread, interval=interval, identified=identified, room=room,
-        it_theta=(float(it[0]), float(it[1]), float(it[2])), train_days=train, holdout_days=hold,
+        it_theta=tuple(float(v) for v in it), train_days=train, holdout_days=hold,
         holdout_rmse=rmse, it_rmse_kw=it_rmse, notes=notes,
     )  # fmt: skip
 

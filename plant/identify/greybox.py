@@ -12,13 +12,15 @@ log pins down is the airflow scale, the mass capacity and conductance, the envel
 the fan power is not logged, the fan's design power (its heat is P_fan = P_design x speed^3).
 
 The IT power model is fitted separately from its own measurements. Servers breathe the room air, so their
-inlet is the zone air temperature:  P_IT = D (phi + (1 - phi) u) (1 + s (T_zone - T_0)), with D, phi and s
-stated at the reference inlet T_0 = `INLET_REFERENCE_C` (a leakage or fan threshold below the operating
-range cannot be located from data that never cross it, so mu is stated where the data are).
+inlet is the zone air temperature:  P_IT = (a + b u) (1 + s max(0, T_zone - T_knee)), the knee profiled over
+the data (leakage and fans start at a threshold; one below the data is the linear model), and mu's D, phi
+and s are stated at the reference inlet T_0 = `INLET_REFERENCE_C` (a threshold below the operating range
+cannot be located from data that never cross it, so mu is stated where the data are).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -126,7 +128,37 @@ def simulate(
     return out
 
 
-def it_power_model(theta: np.ndarray, util: np.ndarray, t_inlet: np.ndarray) -> np.ndarray:
-    """P_IT = D (phi + (1 - phi) u) (1 + s (T_inlet - T_ref)); theta = (D kW, phi, s per K)."""
-    d, phi, s = theta
-    return d * (phi + (1.0 - phi) * util) * (1.0 + s * (t_inlet - INLET_REFERENCE_C))
+def _features(util: np.ndarray, t_inlet: np.ndarray, knee: float) -> np.ndarray:
+    h = np.maximum(0.0, t_inlet - knee)
+    return np.stack([np.ones_like(util), util, h, util * h], axis=1)
+
+
+def fit_it_power(p_it: np.ndarray, util: np.ndarray, t_inlet: np.ndarray) -> np.ndarray:
+    """Least squares of P = (a + b u) (1 + s max(0, T - knee)) as the linear [1, u, h, u h] in
+    h = max(0, T - knee), with the knee profiled on a 0.25 K grid over the inlet range (a knee below the
+    data is the linear model). Returns (a, b, c, d, knee)."""
+    lo, hi = np.percentile(t_inlet, [5, 95])
+    knees = np.concatenate([[float(t_inlet.min()) - 0.01], np.arange(np.floor(lo * 4) / 4, hi, 0.25)])
+    best, best_sse = None, math.inf
+    for knee in knees:
+        x = _features(util, t_inlet, float(knee))
+        coef, *_ = np.linalg.lstsq(x, p_it, rcond=None)
+        sse = float(np.sum((x @ coef - p_it) ** 2))
+        if sse < best_sse - 1e-9 * max(1.0, best_sse):
+            best, best_sse = np.append(coef, knee), sse
+    assert best is not None
+    return best
+
+
+def it_power_predict(theta: np.ndarray, util: np.ndarray, t_inlet: np.ndarray) -> np.ndarray:
+    return _features(util, t_inlet, float(theta[4])) @ theta[:4]
+
+
+def it_at_reference(theta: np.ndarray) -> tuple[float, float, float]:
+    """(design load kW, idle fraction, inlet sensitivity 1/K) at the reference inlet `INLET_REFERENCE_C`:
+    power at u = 1, power at u = 0 over it, and the slope at u = 1 (right derivative) over it."""
+    a, b, c, d, knee = (float(v) for v in theta)
+    h = max(0.0, INLET_REFERENCE_C - knee)
+    load = a + b + (c + d) * h
+    slope = (c + d) if knee <= INLET_REFERENCE_C else 0.0
+    return load, (a + c * h) / load, slope / load

@@ -22,7 +22,10 @@ from plant.spec import Var
 # varies with humidity ratio (1.006 + 1.86 W), W ~ 0.01 in a cooled room.
 CP_SUPPLY_AIR = 1.025
 AIR_DENSITY = 1.18  # kg/m3, as in plant.physics.params_from_scene
-INLET_REFERENCE_C = 24.0  # C: the server inlet at which mu's IT design load, idle floor and slope are stated
+# C: the server inlet at which mu's IT design load, idle floor and slope are stated: within reach of every
+# SLA band (setpoints 22-27 C +-1) and clear of the leakage / fan thresholds real servers and the variants
+# have (20-24 C), where a slope "at" the threshold would be ill-defined
+INLET_REFERENCE_C = 25.0
 
 MU_PARAMETERS: tuple[Var, ...] = (
     Var("it_design_load", "kW", 20.0, 2000.0, "IT power at full utilisation (server_units x peak kW)"),

@@ -71,7 +71,7 @@ def test_identifies_a_perturbed_scene_within_10_percent(trend):
     ident = identify(log, load_scene("zone1"), FitOptions(holdout_days=2, bootstrap=4))
     truth = mu_of_scene(perturbed_scene(), SERVERS).as_dict()
     est = ident.mu.as_dict()
-    assert abs(truth["inlet_sensitivity"] - 4.0 / 1.08) < 1e-9  # stated at the 24 C reference inlet
+    assert abs(truth["inlet_sensitivity"] - 4.0 / 1.12) < 1e-9  # stated at the 25 C reference inlet
     for name in (
         "it_design_load",
         "airflow_per_it_kw",
