@@ -139,14 +139,15 @@ def fit_it_power(p_it: np.ndarray, util: np.ndarray, t_inlet: np.ndarray) -> np.
     data is the linear model). Returns (a, b, c, d, knee)."""
     lo, hi = np.percentile(t_inlet, [5, 95])
     knees = np.concatenate([[float(t_inlet.min()) - 0.01], np.arange(np.floor(lo * 4) / 4, hi, 0.25)])
-    best, best_sse = None, math.inf
+    best: np.ndarray | None = None
+    best_sse = math.inf
     for knee in knees:
         x = _features(util, t_inlet, float(knee))
         coef, *_ = np.linalg.lstsq(x, p_it, rcond=None)
         sse = float(np.sum((x @ coef - p_it) ** 2))
-        if sse < best_sse - 1e-9 * max(1.0, best_sse):
+        if best is None or sse < best_sse * (1.0 - 1e-9):  # ties keep the lower knee
             best, best_sse = np.append(coef, knee), sse
-    assert best is not None
+    assert best is not None  # knees is never empty
     return best
 
 
