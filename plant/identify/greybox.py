@@ -135,19 +135,25 @@ def _features(util: np.ndarray, t_inlet: np.ndarray, knee: float) -> np.ndarray:
 
 def fit_it_power(p_it: np.ndarray, util: np.ndarray, t_inlet: np.ndarray) -> np.ndarray:
     """Least squares of P = (a + b u) (1 + s max(0, T - knee)) as the linear [1, u, h, u h] in
-    h = max(0, T - knee), with the knee profiled on a 0.25 K grid over the inlet range (a knee below the
-    data is the linear model). Returns (a, b, c, d, knee)."""
+    h = max(0, T - knee), with the knee profiled on a 0.25 K grid over the inlet range. A knee inside the
+    data is one more parameter: it is kept only if it pays for itself by BIC (n ln(SSE/n) + ln n) and
+    power rises above it (leakage and fans never lower it); otherwise the linear model (a knee below the
+    data). Returns (a, b, c, d, knee)."""
+    n = p_it.size
     lo, hi = np.percentile(t_inlet, [5, 95])
     knees = np.concatenate([[float(t_inlet.min()) - 0.01], np.arange(np.floor(lo * 4) / 4, hi, 0.25)])
     best: np.ndarray | None = None
-    best_sse = math.inf
-    for knee in knees:
+    best_score = math.inf
+    for i, knee in enumerate(knees):
         x = _features(util, t_inlet, float(knee))
         coef, *_ = np.linalg.lstsq(x, p_it, rcond=None)
-        sse = float(np.sum((x @ coef - p_it) ** 2))
-        if best is None or sse < best_sse * (1.0 - 1e-9):  # ties keep the lower knee
-            best, best_sse = np.append(coef, knee), sse
-    assert best is not None  # knees is never empty
+        if i > 0 and coef[2] + coef[3] <= 0.0:
+            continue
+        sse = max(float(np.sum((x @ coef - p_it) ** 2)), 1e-12)
+        score = n * math.log(sse / n) + (math.log(n) if i > 0 else 0.0)
+        if score < best_score:
+            best, best_score = np.append(coef, knee), score
+    assert best is not None  # the linear candidate is always scored
     return best
 
 
