@@ -1369,6 +1369,7 @@ paths:
         required: true
         schema:
           type: integer
+          maximum: 9223372036854775807
           minimum: 1
           description: per-zone revision number to re-activate
           title: Revision
@@ -1591,6 +1592,7 @@ paths:
         schema:
           anyOf:
           - type: integer
+            maximum: 9223372036854775807
             minimum: 0
           - type: 'null'
           description: records after this id (next_after)

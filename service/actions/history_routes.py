@@ -8,7 +8,7 @@ from fastapi.responses import Response
 from service.actions import history, kpi
 from service.actions.history_schemas import StepHistory, ZoneKpi
 from service.deps import ReadPrincipal, RegistryDep, SessionDep, SettingsDep
-from service.schemas import ERROR_RESPONSES, ZoneId
+from service.schemas import ERROR_RESPONSES, MAX_DB_INT, ZoneId
 from service.timestamps import QueryTimestamp
 from service.zones.service import live_zone
 
@@ -38,7 +38,9 @@ def get_history(
     t_to: Annotated[
         QueryTimestamp | None, Query(alias="to", description="steps at or before this time")
     ] = None,
-    after: Annotated[int | None, Query(ge=0, description="records after this id (next_after)")] = None,
+    after: Annotated[
+        int | None, Query(ge=0, le=MAX_DB_INT, description="records after this id (next_after)")
+    ] = None,
     limit: Annotated[int, Query(ge=1, le=5000)] = 1000,
     format: Annotated[Literal["json", "csv"], Query(description="csv: one row per step")] = "json",
 ) -> Any:

@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Path
 
 from service.deps import RegistryDep, SessionDep, SpecsDep, SpecsPrincipal
-from service.schemas import ERROR_RESPONSES, ErrorResponse, ZoneId
+from service.schemas import ERROR_RESPONSES, MAX_DB_INT, ErrorResponse, ZoneId
 from service.specs import revisions
 from service.specs.schemas import RollbackCreate, SpecDraft, SpecOut, SpecPreview
 
@@ -48,7 +48,9 @@ def preview_spec(
 )
 def rollback_spec(
     zone_id: ZonePath,
-    revision: Annotated[int, Path(ge=1, description="per-zone revision number to re-activate")],
+    revision: Annotated[
+        int, Path(ge=1, le=MAX_DB_INT, description="per-zone revision number to re-activate")
+    ],
     body: RollbackCreate,
     session: SessionDep,
     specs: SpecsDep,

@@ -127,15 +127,18 @@ def test_unparseable_json_is_422_invalid_request(shared_service, body) -> None:
 
 
 @pytest.mark.parametrize(
-    ("path", "field"),
+    ("method", "path", "field"),
     [
-        ("/v1/specs/9223372036854775808", "spec_id"),
-        ("/v1/zones/guard-json/specs?before=9223372036854775808", "before"),
+        ("GET", "/v1/specs/9223372036854775808", "spec_id"),
+        ("GET", "/v1/zones/guard-json/specs?before=9223372036854775808", "before"),
+        ("GET", "/v1/zones/guard-json/history?after=9223372036854775808", "after"),
+        ("POST", "/v1/zones/guard-json/specs/9223372036854775808/rollback", "revision"),
     ],
 )
-def test_ids_past_64_bits_are_422_naming_the_field(shared_service, path, field) -> None:
-    with shared_service.client("viewer") as c:
-        r = c.get(path)
+def test_ids_past_64_bits_are_422_naming_the_field(shared_service, method, path, field) -> None:
+    with shared_service.client("admin") as c:
+        make_zone(c, "guard-json")
+        r = c.request(method, path, json={"reason": "overflow probe"} if method == "POST" else None)
     assert r.status_code == 422, r.text
     assert r.json()["error"] == {
         "code": "invalid_request",
