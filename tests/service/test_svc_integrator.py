@@ -55,15 +55,22 @@ def test_time_of_day_from_the_zone_time_zone_and_the_forecast_default(svc):
     assert out["derived"]["time_of_day_cos"] == pytest.approx(math.cos(2 * math.pi * 8 / 24), abs=1e-12)
     assert out["derived"]["workload_next"] == bare["workload_utilisation"]
     assert out["valid_until"] == T0 + 1800.0
-    # the same step with the derived values sent explicitly gives the same setpoints; sent values win
-    full = {**bare, **out["derived"]}
-    again = _act(it, "sg1", T0 + 900, full)
+    # the first step of a twin zone with the derived values sent explicitly gives the same setpoints (each
+    # comparison is a zone's first step: the safety layer's rate limits depend on the step before)
+    spec = {"mu": {"server_units": 120}, "psi": {"temperature_setpoint": 24}, "reason": "commissioning"}
+    for zid, tz in (("sg2", "Asia/Singapore"), ("sg3", "Asia/Singapore"), ("utc1", "UTC")):
+        assert (
+            op.put(f"/v1/zones/{zid}", json={"family": "a", "time_zone": tz, "spec": spec}).status_code == 201
+        )
+    again = _act(it, "sg2", T0, {**bare, **out["derived"]})
     assert again["derived"] == {} and again["setpoints"] == pytest.approx(out["setpoints"], abs=0)
-    # a UTC zone at the same instant is at midnight: different inputs, so (generally) different setpoints
-    make_zone(op, "utc1")
+    # a UTC zone at the same instant is at midnight; sent values win over the derivation
     utc = _act(it, "utc1", T0, bare)
     assert utc["derived"]["time_of_day_sin"] == pytest.approx(0.0, abs=1e-12)
     assert utc["derived"]["time_of_day_cos"] == pytest.approx(1.0)
+    sent = _act(it, "sg3", T0, {**bare, "time_of_day_sin": 0.0, "time_of_day_cos": 1.0})
+    assert set(sent["derived"]) == {"workload_next"}
+    assert sent["setpoints"] == pytest.approx(utc["setpoints"], abs=0)
     # an unknown time zone is refused and changes nothing
     r = op.put("/v1/zones/sg1", json={"family": "a", "time_zone": "Mars/Olympus"})
     assert r.status_code == 422 and r.json()["error"]["field"] == "time_zone"
@@ -78,7 +85,8 @@ def test_units_are_converted_and_fahrenheit_without_a_unit_is_named(svc):
     # the same readings in F and W (and a spelling of C) give the same setpoints
     obs_us = obs_a(zone_air_temperature=24.0 * 9 / 5 + 32, it_power=90_000.0, supply_air_temperature=18.0)
     units = {"zone_air_temperature": "°F", "it_power": "W", "supply_air_temperature": "degC"}
-    conv = _act(it, "units1", T0 + 900, obs_us, units=units)
+    make_zone(op, "units2")  # a twin zone's first step, as base is units1's
+    conv = _act(it, "units2", T0, obs_us, units=units)
     assert conv["setpoints"] == pytest.approx(base["setpoints"], abs=1e-9)
     # Fahrenheit with no unit: the error says so, for the action and for a spec
     r = it.post("/v1/zones/units1/actions",
