@@ -19,7 +19,7 @@ router = APIRouter(tags=["keys"], responses=ERROR_RESPONSES)
     summary="The caller's name, role and permissions",
     description="What the presented key is recorded as and may do (the console signs in with it).",
 )
-def get_me(principal: Annotated[Principal, Depends(require(Permission.READ))]) -> dict:
+def get_me(principal: Annotated[Principal, Depends(require(Permission.READ))]) -> Me:
     return service.me(principal)
 
 
@@ -30,5 +30,5 @@ def get_me(principal: Annotated[Principal, Depends(require(Permission.READ))]) -
     description="Keys from DCOPILOT_API_KEYS (by name) and keys made with `python -m service create-key` "
     "(by prefix). Secrets and hashes are never returned.",
 )
-def list_keys(session: SessionDep, settings: SettingsDep, _: KeysPrincipal) -> dict:
+def list_keys(session: SessionDep, settings: SettingsDep, _: KeysPrincipal) -> KeyList:
     return service.list_keys(session, settings)

@@ -105,12 +105,13 @@ def test_service_serves_committed_artefacts_with_torch_blocked(torch_free_run: d
     art = load_artefact(MODELS / "a")
     for name, lo, hi in zip(art.action_names, art.act_low, art.act_high, strict=True):
         assert lo <= act["setpoints"][name] <= hi, (name, act["setpoints"][name])
-    # The served setpoints are the generated policy's own output wherever the safety layer did not act.
-    overridden = {o["action"] for o in act["safety"]["overrides"]}
-    assert set(run["expected"]) - overridden, "every setpoint was overridden: nothing to compare"
+    # What the policy asked for is the generated policy's own output: the served setpoint where the safety
+    # layer did not act, else the first override's `requested` (the value before clamps and limits).
+    asked = dict(act["setpoints"])
+    for o in reversed(act["safety"]["overrides"]):
+        asked[o["action"]] = o["requested"]
     for name, value in run["expected"].items():
-        if name not in overridden:
-            assert act["setpoints"][name] == pytest.approx(value, abs=1e-6), name
+        assert asked[name] == pytest.approx(value, abs=1e-6), name
 
 
 @pytest.mark.parametrize("family", FAMILIES)
