@@ -16,7 +16,7 @@ from plant.envs import ENV_IDS, DataCenterEnv, family_doc, register_envs
 from plant.rewards import RewardFn, reference_reward
 from plant.scene import Scene, SceneError, load_scene
 from plant.spec import FAMILIES, METRICS, FamilySpec, SpecError, Var, get_family
-from plant.variants import Variant, get_variant, variant_scene, variants
+from plant.variants import Variant, assert_not_heldout, get_variant, variant_scene, variants
 
 __all__ = [
     "ENV_IDS",
@@ -32,6 +32,7 @@ __all__ = [
     "SpecError",
     "Var",
     "Variant",
+    "assert_not_heldout",
     "family_doc",
     "get_family",
     "get_variant",

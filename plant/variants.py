@@ -15,7 +15,8 @@ overrides: {acu: {design_airflow: {scale: 0.6}}}
 `variants("train" | "heldout" | "all")` lists them; `variant_scene(name, family)` loads one for a family;
 `plant.make_env(..., variant=name)`, `make_vec_env(..., variant=name)`, `DCManager(..., variant=name)` and
 a scenario zone's `variant:` run on it. The held-out split is the transfer bench: nothing in this repository
-may train, tune or select on it (`assert_not_heldout` guards the offline entry points that take variants).
+may train, tune or select on it; code that trains or tunes over variants calls `assert_not_heldout` on its
+names. (`plant.variants` at package level is the function; import helpers from `plant.variants` the module.)
 """
 
 from __future__ import annotations
