@@ -88,15 +88,20 @@ def convert(
     return out
 
 
-def fahrenheit_hint(name: str, value: float, unit: str, low: float, high: float) -> str:
-    """For a temperature in C that is out of [low, high]: a sentence saying it looks like Fahrenheit
-    (and how to send it) when its Celsius reading would be plausible; else ''."""
-    if unit != "C" or low <= value <= high:
+def unit_hint(name: str, value: float, unit: str, low: float, high: float) -> str:
+    """For a value out of [low, high] in its family unit: a sentence saying it looks like another common
+    unit (a temperature in Fahrenheit, a power in W) and how to declare it, when the converted reading would
+    be plausible; else ''."""
+    if low <= value <= high:
         return ""
-    as_c = (value - 32.0) * 5.0 / 9.0
-    if not low <= as_c <= high:
-        return ""
-    return (
-        f"; {value:g} looks like Fahrenheit ({value:g} F = {as_c:.1f} C): send degrees Celsius, or declare "
-        f'the unit with "units": {{"{name}": "F"}} and the service converts it'
-    )
+    for family_unit, other, fn in (("C", "F", _CONVERT[("F", "C")]), ("kW", "W", _CONVERT[("W", "kW")])):
+        if unit != family_unit:
+            continue
+        converted = fn(value)
+        if low <= converted <= high:
+            word = "Fahrenheit" if other == "F" else "watts"
+            return (
+                f"; {value:g} looks like {word} ({value:g} {other} = {converted:.1f} {unit}): send {unit}, or "
+                f'declare the unit with "units": {{"{name}": "{other}"}} and the service converts it'
+            )
+    return ""

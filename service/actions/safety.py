@@ -43,7 +43,7 @@ from policy_artefact.fallback_law import (
 )
 from service.errors import InvalidInputError
 from service.settings import Settings
-from service.units import fahrenheit_hint
+from service.units import unit_hint
 
 REANCHOR_STEPS = 3  # zone clock: consecutive agreeing steps behind it that re-anchor it
 SUPPLY_HEADROOM_C = 1.0  # envelope: below this much supply-air headroom the policy may not cut airflow
@@ -84,7 +84,7 @@ def check_observation(art: Artefact, observation: Mapping[str, float | None]) ->
         elif not math.isfinite(x):
             out.problems.append(("non_finite", where, f"{where}={x} must be a finite number in {rng}"))
         elif not lo <= x <= hi:
-            hint = fahrenheit_hint(name, x, unit, lo, hi)
+            hint = unit_hint(name, x, unit, lo, hi)
             out.problems.append(
                 ("out_of_range", where, f"{where}={x:g} is outside the plausible range {rng}{hint}")
             )

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from service.errors import InvalidInputError
-from service.units import fahrenheit_hint
+from service.units import unit_hint
 
 TEMPERATURE_C = (10.0, 40.0)  # a zone or supply setpoint outside this is not a data-center setpoint
 HUMIDITY_RH = (1.0, 99.0)
@@ -44,7 +44,7 @@ def check_hard_limits(manifest: Mapping[str, Any], mu: Mapping[str, float], psi:
                 continue
             where = f"{section}.{name}"
             interval = f"{'(' if open_lo else '['}{lo:g}, {hi:g}] {unit}"
-            hint = fahrenheit_hint(name, x, unit, *TEMPERATURE_C)
+            hint = unit_hint(name, x, unit, *TEMPERATURE_C)
             raise InvalidInputError(
                 f"{where}={x:g} {unit} is physically implausible: hard limit {interval}, which applies "
                 f"even with allow_extrapolation{hint}",

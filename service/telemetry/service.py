@@ -21,7 +21,7 @@ from service.telemetry.estimator import Bucket, PowerModel, decide, estimate
 from service.telemetry.estimator import Policy as ChangePolicy
 from service.telemetry.schemas import Sample, TelemetryOut, TelemetryPost
 from service.timestamps import valid_time
-from service.units import convert, fahrenheit_hint
+from service.units import convert, unit_hint
 from service.zones import repository as zones_repo
 
 MU = specs.ESTIMATED_MU
@@ -46,8 +46,9 @@ def _check_samples(art: Artefact, samples: list[Sample]) -> None:
     for i, s in enumerate(samples):
         lo, hi = bounds.get("it_power", (0.0, math.inf))
         if not lo <= s.it_power <= hi:
+            hint = unit_hint("it_power", s.it_power, "kW", lo, hi)
             raise InvalidInputError(
-                f"samples.{i}.it_power={s.it_power:g} kW is outside the plausible range [{lo:g}, {hi:g}]",
+                f"samples.{i}.it_power={s.it_power:g} kW is outside the plausible range [{lo:g}, {hi:g}]{hint}",
                 f"samples.{i}.it_power",
             )
         for name, x in (s.extra or {}).items():
@@ -58,7 +59,7 @@ def _check_samples(art: Artefact, samples: list[Sample]) -> None:
                 )
             lo, hi = bounds[name]
             if not lo <= x <= hi:
-                hint = fahrenheit_hint(name, x, units[name], lo, hi)
+                hint = unit_hint(name, x, units[name], lo, hi)
                 raise InvalidInputError(
                     f"samples.{i}.extra.{name}={x:g} is outside the plausible range [{lo:g}, {hi:g}]{hint}",
                     f"samples.{i}.extra.{name}",

@@ -113,6 +113,7 @@ def test_units_are_converted_and_fahrenheit_without_a_unit_is_named(svc):
     r = it.post("/v1/zones/units1/telemetry", json={
         "samples": [{"timestamp": T0, "it_power": 90_000.0, "workload_utilisation": 0.5}]})  # fmt: skip
     assert r.status_code == 422 and r.json()["error"]["field"] == "samples.0.it_power"
+    assert "looks like watts (90000 W = 90.0 kW)" in r.json()["error"]["message"]
     # a unit that is neither the family's nor convertible
     r = it.post("/v1/zones/units1/actions",
                 json={"timestamp": T0 + 2700, "observation": obs_a(), "units": {"it_power": "A"}})  # fmt: skip
