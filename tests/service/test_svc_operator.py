@@ -43,7 +43,12 @@ def test_preview_validates_diffs_and_writes_nothing(svc):
         "/v1/zones/opz/actions",
         json={"timestamp": time.time(), "observation": obs_a(zone_air_temperature=26.0)},
     ).json()
-    assert served["mode"] == "policy" and not served["safety"]["overrides"], served
+    assert served["mode"] == "policy", served
+    # what the policy asked before the safety layer's clamps and rate limits (a first step is rate-limited
+    # from what the plant runs now)
+    requested = dict(served["setpoints"]) | {
+        o["action"]: o["requested"] for o in served["safety"]["overrides"]
+    }
     deadline = time.monotonic() + 5
     while not svc.client("viewer").get("/v1/zones/opz/history").json()["steps"]:
         assert time.monotonic() < deadline
@@ -51,7 +56,7 @@ def test_preview_validates_diffs_and_writes_nothing(svc):
     out = op.post("/v1/zones/opz/specs/preview", json={"psi": {"temperature_setpoint": 23.5}}).json()[
         "policy_output"
     ]
-    assert out["t"] == served["timestamp"] and out["active"] == pytest.approx(served["setpoints"], abs=1e-9)
+    assert out["t"] == served["timestamp"] and out["active"] == pytest.approx(requested, abs=1e-9)
     assert set(out["proposed"]) == set(served["setpoints"]) and out["proposed"] != out["active"]
     same = op.post("/v1/zones/opz/specs/preview", json={"psi": {"temperature_setpoint": 26.0}}).json()
     assert same["changes"] == [] and same["policy_output"]["proposed"] == same["policy_output"]["active"]
