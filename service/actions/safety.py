@@ -146,6 +146,7 @@ class ZoneSafety:
     last_t: float | None = None
     behind_t: float | None = None  # zone clock: the last step that was behind the zone's newest time
     behind_n: int = 0  # how many consecutive such steps agree with each other
+    jumped_from: float | None = None  # zone clock: its time before its last jump ahead (a possible slip)
     law: FallbackState | None = None  # the fallback law's state while it is in charge
     on_fallback: bool = False  # the SLA hand-off latch
     in_band_steps: int = 0
@@ -270,6 +271,8 @@ class SafetyLayer:
             overrides += more
         state.prev_action = state.last_action if recent else None
         state.last_action = setpoints
+        if state.last_t is not None and timestamp - state.last_t > self._s.stale_after_s:
+            state.jumped_from = state.last_t  # a jump ahead: a later run of agreeing steps may re-anchor
         state.last_t = timestamp if state.last_t is None else max(state.last_t, timestamp)
         return Decision(
             setpoints,
@@ -294,9 +297,10 @@ class SafetyLayer:
         self, state: ZoneSafety, ts: float, now: float, reasons: list[str], messages: list[str]
     ) -> None:
         """``server`` clock: the age against the wall clock. ``zone`` clock: the age against the zone's
-        newest timestamp; when one bad timestamp pushed the zone clock ahead, :data:`REANCHOR_STEPS`
-        consecutive steps that agree with each other (in order, less than ``stale_after_s`` apart)
-        re-anchor it instead of pinning the zone in fallback."""
+        newest timestamp; when one bad timestamp made the zone clock jump ahead, :data:`REANCHOR_STEPS`
+        consecutive steps that agree with each other (in order, less than ``stale_after_s`` apart) and
+        carry on from the clock before the jump re-anchor it instead of pinning the zone in fallback. Old
+        readings behind a clock that advanced step by step (a gateway replaying a buffer) stay stale."""
         s = self._s
         why = None
         if s.staleness_clock == "server":
@@ -314,8 +318,12 @@ class SafetyLayer:
             else:
                 state.behind_n = 1
             state.behind_t = ts
-            if state.behind_n >= REANCHOR_STEPS:
-                state.last_t, state.behind_t, state.behind_n = ts, None, 0
+            # only a clock that jumped ahead re-anchors, and only to steps that carry on from where it was
+            # before the jump: a gateway replaying old readings behind a clock that advanced step by step
+            # stays stale for as long as it does so
+            slipped = state.jumped_from is not None and ts >= state.jumped_from
+            if slipped and state.behind_n >= REANCHOR_STEPS:
+                state.last_t, state.behind_t, state.behind_n, state.jumped_from = ts, None, 0, None
             else:
                 why = (
                     f"timestamp is {state.last_t - ts:.0f} s older than the zone's newest observation (stale "

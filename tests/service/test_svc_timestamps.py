@@ -127,3 +127,21 @@ def test_zone_clock_is_not_pinned_by_one_far_future_step(start_service, sqlite_u
     assert ["stale" in r for r in reasons] == [True, True, False, False, False]
     _, old = act(c, "ts-pin", t - 7200.0)  # a single replayed old step is still stale
     assert "stale" in old["safety"]["fallback_reasons"]
+
+
+def test_zone_clock_stays_stale_for_a_gateway_replaying_old_readings(
+    start_service, sqlite_url, models_dir
+) -> None:
+    """No jump ahead, so nothing to re-anchor: readings two hours old stay stale however many arrive."""
+    svc = start_service(sqlite_url, models_dir, DCOPILOT_STALENESS_CLOCK="zone")
+    c = svc.client("admin")
+    make_zone(c, "ts-replay")
+    t = time.time() - 86400.0
+    for k in range(8):
+        assert "stale" not in act(c, "ts-replay", t + 900.0 * k)[1]["safety"]["fallback_reasons"]
+    newest = t + 900.0 * 7
+    reasons = [
+        act(c, "ts-replay", newest - 7200.0 + 900.0 * k)[1]["safety"]["fallback_reasons"] for k in range(1, 6)
+    ]
+    assert all("stale" in r for r in reasons)
+    assert "stale" not in act(c, "ts-replay", newest + 900.0)[1]["safety"]["fallback_reasons"]
