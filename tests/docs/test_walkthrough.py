@@ -9,6 +9,7 @@ import os
 import re
 import secrets
 import subprocess
+import time
 from pathlib import Path
 
 import httpx
@@ -64,8 +65,16 @@ def test_walkthrough_runs_verbatim(page: Path, tmp_path: Path) -> None:
             f"{page.name} walk-through failed:\n{out.stdout[-3000:]}\n{out.stderr[-3000:]}"
         )
         assert '"valid_until"' in out.stdout and '"derived"' in out.stdout
-        # what the walk-through did is in the service: the zone, its converted readings, one KPI step
         auth = {"Authorization": f"Bearer {keys['operator']}"}
+        # every page: each zone it created served a step that the history records
+        zones = httpx.get(f"{svc.url}/v1/zones", headers=auth).json()["zones"]
+        assert zones, f"{page.name}: the walk-through created no zone"
+        for z in zones:
+            steps = _wait_for_steps(svc.url, z["id"], auth)
+            assert steps and steps[0]["mode"] in ("policy", "fallback"), (page.name, z["id"], steps)
+        if page.name != "integration.md":
+            return
+        # the integration guide: its zone, its converted readings, one KPI step
         zone = httpx.get(f"{svc.url}/v1/zones/dc1-zone1", headers=auth).json()
         assert zone["time_zone"] == "Europe/Berlin"
         hist = httpx.get(f"{svc.url}/v1/zones/dc1-zone1/history", params={"format": "csv"}, headers=auth)
@@ -73,3 +82,13 @@ def test_walkthrough_runs_verbatim(page: Path, tmp_path: Path) -> None:
         assert float(row["obs_zone_air_temperature"]) == pytest.approx((75.6 - 32) / 1.8)
         kpi = httpx.get(f"{svc.url}/v1/zones/dc1-zone1/kpi", headers=auth).json()
         assert kpi["steps"] == 1 and kpi["hvac_energy_kwh"] == pytest.approx(21.4 * 0.25)
+
+
+def _wait_for_steps(url: str, zone_id: str, auth: dict[str, str]) -> list[dict[str, object]]:
+    """The zone's step records (written ~0.2 s after the answer), waiting up to 5 s for the first."""
+    deadline = time.monotonic() + 5.0
+    while True:
+        steps = httpx.get(f"{url}/v1/zones/{zone_id}/history", headers=auth).json()["steps"]
+        if steps or time.monotonic() > deadline:
+            return steps
+        time.sleep(0.05)
