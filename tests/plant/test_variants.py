@@ -283,5 +283,5 @@ def test_stepping_past_the_episode_names_the_scene() -> None:
     sim.set_actions(np.array([[18.0, 0.7]]))
     for _ in range(sim.episode_steps + 2):  # the schedule holds two look-ahead steps
         sim.step()
-    with pytest.raises(plant.PlantError, match="scene 0: its 0.25-day episode .* is over; reset it first"):
+    with pytest.raises(plant.PlantError, match=r"scene 0: its 0\.25-day episode .* is over; reset it first"):
         sim.step()
