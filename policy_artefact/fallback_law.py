@@ -192,7 +192,7 @@ def fallback_step(
         f_new = np.where(f_new > f_prev, np.minimum(f_new, f_cap), f_new)
         out[..., a] = f_new
         # compensated in full at or below the target, fading out 1 C above it (a hot zone keeps the cooling)
-        hot = np.clip(np.where(np.isfinite(temp), temp - target, 0.0), 0.0, 1.0)
+        hot = _clip(np.where(np.isfinite(temp), temp - target, 0.0), 0.0, 1.0)
         ff += (1.0 - hot) * d_t * (1.0 - f_prev / f_new)
     fit = state.load_fit
     if x.utilisation is not None and state.utilisation is not None:
@@ -205,21 +205,21 @@ def fallback_step(
     e_prev = err if state.error is None else np.where(np.isfinite(state.error), state.error, err)
     move = -(tuning.gain * err + tuning.damping * (err - e_prev)) + ff
     move = np.where(np.isfinite(err), move, 0.0)
-    move = np.clip(move, -tuning.max_supply_step_c, tuning.max_supply_step_c)
-    base = np.clip(u_prev, sa - tuning.tracking_window_c, sa + tuning.tracking_window_c)
-    out[..., s] = np.clip(base + move, layout.low[s], layout.high[s])
+    move = _clip(move, -tuning.max_supply_step_c, tuning.max_supply_step_c)
+    base = _clip(u_prev, sa - tuning.tracking_window_c, sa + tuning.tracking_window_c)
+    out[..., s] = _clip(base + move, layout.low[s], layout.high[s])
     # humidity unit: proportional on RH above its setpoint, rate limited; no humidity SLA -> safe side
     if layout.humidity_unit is not None:
         h = layout.humidity_unit
         rh, rh_sp = x.zone_humidity, x.humidity_setpoint
         safe = _towards(prev[..., h], layout.conservative[h], ramp[h])
         if rh is not None and rh_sp is not None:
-            want = np.clip(tuning.humidity_gain * (np.asarray(rh) - np.asarray(rh_sp)), -1.0, 1.0)
-            want = np.clip(prev[..., h] + np.clip(want - prev[..., h], -2 * ramp[h], 2 * ramp[h]), -1, 1)
+            want = _clip(tuning.humidity_gain * (np.asarray(rh) - np.asarray(rh_sp)), -1.0, 1.0)
+            want = _clip(prev[..., h] + _clip(want - prev[..., h], -2 * ramp[h], 2 * ramp[h]), -1, 1)
             out[..., h] = np.where(np.isfinite(want), want, safe)
         else:
             out[..., h] = safe
-    out = np.clip(out, layout.low, layout.high)
+    out = _clip(out, layout.low, layout.high)
     new_state = FallbackState(
         out,
         np.where(np.isfinite(err), err, np.nan),
@@ -237,7 +237,8 @@ def _update_fit(
         return fit
     p = np.asarray(power, dtype=np.float64)
     ok = np.isfinite(p) & np.isfinite(u)
-    row = np.stack(np.broadcast_arrays(np.ones_like(p), u, p, u * u, u * p), axis=-1)
+    row = np.empty((*np.broadcast_shapes(p.shape, u.shape), 5))  # [1, u, P, uu, uP]
+    row[..., 0], row[..., 1], row[..., 2], row[..., 3], row[..., 4] = 1.0, u, p, u * u, u * p
     fit = np.zeros_like(row) if fit is None else fit
     return np.where(ok[..., None], memory * fit + np.where(ok[..., None], row, 0.0), fit)
 
@@ -259,11 +260,17 @@ def _load_ratio(
         a = mp - b * mu
         fitted = (a + b * u_now) / (a + b * u_old)
     good = (n > 8) & (var > 4e-4) & np.isfinite(fitted) & (a + b * u_old > 0)
-    return np.where(good, np.clip(fitted, 0.5, 2.0), prior)
+    return np.where(good, _clip(fitted, 0.5, 2.0), prior)
+
+
+def _clip(x: Any, lo: Any, hi: Any) -> np.ndarray:
+    """``np.clip`` (NaN propagates) without its Python-level wrapper: the service calls the law on
+    scalars, where the wrapper cost more than the arithmetic."""
+    return np.minimum(np.maximum(x, lo), hi)
 
 
 def _towards(x: np.ndarray, goal: float, step: float) -> np.ndarray:
-    return x + np.clip(goal - x, -step, step)
+    return x + _clip(goal - x, -step, step)
 
 
 def _finite_or(x: np.ndarray | float | None, default: np.ndarray) -> np.ndarray:

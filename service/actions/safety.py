@@ -379,7 +379,7 @@ class SafetyLayer:
         now = lay.conservative.copy()
         sa = check.usable.get(r["supply_temperature"])
         if sa is not None:
-            now[lay.supply] = np.clip(sa, lay.low[lay.supply], lay.high[lay.supply])
+            now[lay.supply] = min(max(sa, lay.low[lay.supply]), lay.high[lay.supply])  # sa is finite
         return now
 
     def _fallback(
@@ -454,7 +454,7 @@ class SafetyLayer:
             out[a] = min(max(out[a], more), art.act_high[a])
             u_lo, u_hi = supply_range(out[a])
         out[i] = min(max(out[i], u_lo), u_hi)  # the hot side wins if the two cannot both hold
-        out = np.clip(out, art.act_low, art.act_high)
+        out = np.minimum(np.maximum(out, art.act_low), art.act_high)  # np.clip, without its wrapper
         overrides = [
             _ov(art, int(j), "envelope", proposed[j], out[j])
             for j in np.flatnonzero(np.abs(out - proposed) > 1e-9)
@@ -467,11 +467,11 @@ def clamp_and_limit(
 ) -> tuple[np.ndarray, list[dict[str, float | str]]]:
     """Clamp to actuator bounds, then limit the change from ``previous`` to ``max_step`` per action."""
     overrides: list[dict[str, float | str]] = []
-    out = np.clip(requested, art.act_low, art.act_high)
+    out = np.minimum(np.maximum(requested, art.act_low), art.act_high)  # np.clip, without its wrapper
     for i in np.flatnonzero(out != requested):
         overrides.append(_ov(art, int(i), "clamp", requested[i], out[i]))
     if previous is not None and max_step is not None:
-        limited = np.clip(out, previous - max_step, previous + max_step)
+        limited = np.minimum(np.maximum(out, previous - max_step), previous + max_step)
         for i in np.flatnonzero(np.abs(limited - out) > 1e-9):
             overrides.append(_ov(art, int(i), "rate_limit", out[i], limited[i]))
         out = limited

@@ -6,6 +6,7 @@ background job) and the step record is queued for the background writer.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from typing import Any
@@ -92,7 +93,7 @@ class ActionService:
                 "overrides": ",".join(sorted({f"{o['kind']}:{o['action']}" for o in d.overrides})),
                 "temperature_violation": t_v,
                 "humidity_violation": h_v,
-                "observation": {k: v for k, v in observation.items() if v is None or np.isfinite(v)},
+                "observation": {k: v for k, v in observation.items() if v is None or math.isfinite(v)},
                 "action": out_setpoints,
                 "compute_us": compute_s * 1e6,
                 "meters": req.meters.model_dump(exclude_none=True) or None if req.meters else None,
