@@ -50,6 +50,19 @@ def time_of_day(timestamp: float, zone: str) -> dict[str, float]:
     return {"time_of_day_sin": math.sin(angle), "time_of_day_cos": math.cos(angle)}
 
 
+_FAMILY: dict[int, tuple[Artefact, dict[str, str], frozenset[str]]] = {}
+
+
+def _family(art: Artefact) -> tuple[dict[str, str], frozenset[str]]:
+    """(observation name -> unit, the observation names) of an artefact, built once per artefact (the
+    entry holds the artefact, so its id is not reused while the entry lives)."""
+    hit = _FAMILY.get(id(art))
+    if hit is None or hit[0] is not art:
+        units = {v["name"]: v["unit"] for v in art.manifest["observations"]}
+        hit = _FAMILY[id(art)] = (art, units, frozenset(art.obs_names))
+    return hit[1], hit[2]
+
+
 def complete(
     art: Artefact,
     observation: Mapping[str, float | None],
@@ -58,10 +71,9 @@ def complete(
     zone_tz: str,
 ) -> tuple[dict[str, float | None], dict[str, float]]:
     """(the observation in family units with the derivable values filled in, what was filled in)."""
-    family_units = {v["name"]: v["unit"] for v in art.manifest["observations"]}
+    family_units, names = _family(art)
     obs = convert(observation, units, family_units, "observation")
     derived: dict[str, float] = {}
-    names = set(art.obs_names)
     if any(n in names and n not in obs for n in TIME_OF_DAY):
         for name, value in time_of_day(timestamp, zone_tz).items():
             if name in names and name not in obs:

@@ -59,17 +59,17 @@ class ObservationCheck:
 
 def check_observation(art: Artefact, observation: Mapping[str, float | None]) -> ObservationCheck:
     """Unknown names raise (a contract error); missing / non-finite / out-of-range readings are listed."""
-    unknown = sorted(set(observation) - set(art.obs_names))
+    unknown = sorted(set(observation) - _obs_constants(art)[4])
     if unknown:
         raise InvalidInputError(
             f"observation has unknown name(s) {unknown}; family {art.family!r} observes {art.obs_names}",
             f"observation.{unknown[0]}",
         )
-    vec = 0.5 * (art.obs_low + art.obs_high)
+    mid, lows, highs, names, _ = _obs_constants(art)
+    vec = mid.copy()
     out = ObservationCheck(vec, {})
     units = art.manifest["observations"]
-    lows, highs = art.obs_low.tolist(), art.obs_high.tolist()  # python floats: cheap comparisons
-    for i, name in enumerate(art.obs_names):
+    for i, name in enumerate(names):
         x = observation.get(name)
         lo, hi = lows[i], highs[i]
         if x is not None and lo <= x <= hi:  # the common case first, with no message built
@@ -92,6 +92,25 @@ def check_observation(art: Artefact, observation: Mapping[str, float | None]) ->
             vec[i] = x
             out.usable[name] = float(x)
     return out
+
+
+_OBS_CONSTANTS: dict[int, tuple[Artefact, tuple[Any, ...]]] = {}
+
+
+def _obs_constants(art: Artefact) -> tuple[Any, ...]:
+    """(bound mid-points, lows and highs as Python floats, names, name set) of an artefact, computed once
+    (the entry holds the artefact, so its id cannot be reused while the entry lives)."""
+    hit = _OBS_CONSTANTS.get(id(art))
+    if hit is None or hit[0] is not art:
+        consts = (
+            0.5 * (art.obs_low + art.obs_high),
+            art.obs_low.tolist(),
+            art.obs_high.tolist(),
+            tuple(art.obs_names),
+            frozenset(art.obs_names),
+        )
+        hit = _OBS_CONSTANTS[id(art)] = (art, consts)
+    return hit[1]
 
 
 @dataclass(frozen=True)
