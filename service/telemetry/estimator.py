@@ -14,8 +14,9 @@ the idle floor and the inlet slope are identified rather than assumed. ``server_
 Confidence: the standard error of D from the fit's residuals, inflated for serially correlated buckets (one
 independent bucket per `INDEPENDENT_S` of sample time). Windows: three nested windows ending now (1/24, 1/4
 and all of ``DCOPILOT_MU_WINDOW_MINUTES``); the estimate is the longest window that agrees with every
-shorter one, so a stationary plant gets the long, quiet window and a real change (servers installed) is
-seen within the short one. Without enough utilisation spread in any window, the artefact's ratio model is
+shorter one, so a stationary plant gets the long, quiet window. A real change (servers installed) scales
+the whole line: the last hour's power against the line of the window before it (one parameter) reports it
+within an hour, where the nested windows alone need hours of new data. Without enough utilisation spread in any window, the artefact's ratio model is
 used and the status says so. Pure numpy: the service imports neither plant nor offline.
 """
 
@@ -33,6 +34,9 @@ MIN_BUCKETS = 8
 MIN_UTIL_STD = 0.03  # below this spread the line through (u, P) cannot be extrapolated to u = 1
 WINDOW_FRACTIONS = (1.0 / 24.0, 0.25, 1.0)
 AGREE_Z = 3.0
+# the rescale check: the newest buckets (all within the last hour) against the line of the window before
+RECENT_BUCKETS = 3
+RECENT_S = 3600.0
 # The ratio model cannot see its own misfit (a proportional plant at night reads ~65 % of its size), so a
 # change it reports must persist a whole day before it regenerates; by then the regression usually has it.
 RATIO_SUSTAIN_S = 86400.0
@@ -79,17 +83,31 @@ class Estimate:
     idle_fraction: float | None  # a / (a + b) of the fit
 
 
-def _regression(b: list[Bucket], peak: float) -> Estimate | None:
+@dataclass(frozen=True)
+class _Line:
+    """The fitted power line ``P = a + b u [+ c (T - t_mean)]`` of a window of buckets."""
+
+    coef: np.ndarray  # a, b[, c] in kW, kW per unit utilisation[, kW/K]
+    t_mean: float | None  # the zone-temperature centre of the c term (None: no c term)
+    sigma: float  # residual standard deviation of one bucket mean, kW
+    var_design: float  # variance of the design load a + b, kW^2 (serial correlation included)
+    span: float  # sample time the window covers, s
+    n: int
+
+
+def _fit_line(b: list[Bucket]) -> _Line | None:
     n = np.array([x.n for x in b], dtype=np.float64)
     p = np.array([x.it_power_sum for x in b]) / n
     u = np.array([x.utilisation_sum for x in b]) / n
     if len(b) < MIN_BUCKETS or float(np.sqrt(np.cov(u, aweights=n))) < MIN_UTIL_STD:
         return None
     cols = [np.ones_like(u), u]
+    t_mean = None
     if all(x.zone_temperature_sum is not None for x in b):
         t = np.array([x.zone_temperature_sum for x in b]) / n
         if float(np.std(t)) > 0.05:
-            cols.append(t - float(np.average(t, weights=n)))
+            t_mean = float(np.average(t, weights=n))
+            cols.append(t - t_mean)
     x = np.stack(cols, axis=1)
     w = n / n.sum()
     xtwx = x.T @ (x * w[:, None])
@@ -106,17 +124,64 @@ def _regression(b: list[Bucket], peak: float) -> Estimate | None:
     g = np.zeros(x.shape[1])
     g[:2] = 1.0
     var = float(g @ inv @ g) * s2 / len(b) * (len(b) / n_eff)
-    design = float(coef[0] + coef[1])
+    return _Line(coef, t_mean, math.sqrt(max(s2, 0.0)), max(var, 0.0), span, len(b))
+
+
+def _regression(b: list[Bucket], peak: float) -> Estimate | None:
+    line = _fit_line(b)
+    if line is None:
+        return None
+    design = float(line.coef[0] + line.coef[1])
     if design <= 0:
         return None
     return Estimate(
         server_units=design / peak,
-        stderr=math.sqrt(max(var, 0.0)) / peak,
+        stderr=math.sqrt(line.var_design) / peak,
         method="regression",
-        window_s=span,
-        n_buckets=len(b),
-        idle_fraction=float(coef[0] / design),
+        window_s=line.span,
+        n_buckets=line.n,
+        idle_fraction=float(line.coef[0] / design),
     )
+
+
+def _predict(line: _Line, x: Bucket) -> float | None:
+    """The line's power for one bucket's mean utilisation (and zone temperature), kW."""
+    u = x.utilisation_sum / x.n
+    p = float(line.coef[0] + line.coef[1] * u)
+    if line.t_mean is not None:
+        if x.zone_temperature_sum is None:
+            return None
+        p += float(line.coef[2]) * (x.zone_temperature_sum / x.n - line.t_mean)
+    return p
+
+
+def _rescaled(inside: list[Bucket], t_end: float, peak: float) -> Estimate | None:
+    """Servers installed or removed scale the site's whole power line (idle floor, slope and inlet term
+    alike): the newest `RECENT_BUCKETS` buckets' power against the line fitted on the window before them
+    gives that scale, one parameter, so three samples suffice where a fresh three-parameter fit needs many
+    hours. Returns the rescaled estimate only when they disagree with the line; else None."""
+    recent = inside[-RECENT_BUCKETS:]
+    if len(recent) < RECENT_BUCKETS or recent[0].start < t_end - RECENT_S:
+        return None
+    ref = _fit_line([x for x in inside if x.start < recent[0].start])
+    if ref is None:
+        return None
+    maybe = [_predict(ref, x) for x in recent]
+    pred = [q for q in maybe if q is not None and q > 0]
+    if len(pred) < len(recent):
+        return None
+    k = sum(x.it_power_sum for x in recent) / sum(x.n * q for x, q in zip(recent, pred, strict=True))
+    design = float(ref.coef[0] + ref.coef[1])
+    if design <= 0:
+        return None
+    # the newest buckets count as one independent bucket (they are serially correlated), so the scale's
+    # error is the line's relative residual of one bucket
+    se_k = ref.sigma / (sum(pred) / len(pred))
+    se = math.hypot(k * math.sqrt(ref.var_design), design * se_k) / peak
+    if abs(k - 1.0) * design / peak <= AGREE_Z * se + 1.0:
+        return None
+    span = max(x.start for x in recent) - min(x.start for x in recent)
+    return Estimate(k * design / peak, se, "regression", span, len(recent), float(ref.coef[0] / design))
 
 
 def _ratio(b: list[Bucket]) -> Estimate | None:
@@ -138,6 +203,9 @@ def estimate(buckets: Iterable[Bucket], t_end: float, window_s: float, model: Po
     )
     if not inside:
         return None
+    changed = _rescaled(inside, t_end, model.peak)
+    if changed is not None:
+        return changed
     fits: list[Estimate] = []
     for frac in WINDOW_FRACTIONS:
         sel = [x for x in inside if x.start >= t_end - frac * window_s]

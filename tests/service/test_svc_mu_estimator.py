@@ -90,7 +90,8 @@ def test_a_real_installation_of_35_servers_is_picked_up():
     assert abs(active - 145.0) <= 4.0, active
     assert 1 <= len(regen) <= 3, len(regen)
     first = (regen[0] - t[0]) / 3600.0 - 48.0
-    assert first < 12.0, f"picked up {first:.1f} h after the installation"
+    # the rescale check: three new samples and the 30-minute sustain, not hours of a fresh fit
+    assert first <= 1.0, f"picked up {first:.1f} h after the installation"
 
 
 def test_outside_envelope_is_flagged_and_only_the_edge_used():
