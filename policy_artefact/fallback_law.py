@@ -165,8 +165,14 @@ def fallback_step(
 
     Without a usable zone temperature the supply setpoint holds its last value (and still ramps nothing
     else towards danger: every other actuator moves towards its conservative value).
+
+    One zone with scalar readings (the service's case) runs :func:`_fallback_step_one`, the same
+    arithmetic in Python floats (numpy's per-call overhead on 0-d values cost more than the law itself);
+    tests/policy_artefact checks the two agree bit for bit.
     """
     prev = np.asarray(state.actions, dtype=np.float64)
+    if prev.ndim == 1 and _scalars(x, state):
+        return _fallback_step_one(x, state, layout, tuning, prev.tolist())
     out = prev.copy()
     span = layout.high - layout.low
     ramp = tuning.ramp_fraction * span
@@ -278,3 +284,150 @@ def _finite_or(x: np.ndarray | float | None, default: np.ndarray) -> np.ndarray:
         return default
     x = np.asarray(x, dtype=np.float64)
     return np.where(np.isfinite(x), x, default)
+
+
+# --- one zone, Python floats -------------------------------------------------------------------------------
+# Line for line the arithmetic of :func:`fallback_step` (same operations in the same order, so the same
+# IEEE doubles); numpy's NaN-propagating maximum/minimum/clip are :func:`_max` / :func:`_min` / :func:`_cl`.
+_SCALAR = (float, int, np.floating, np.integer)
+_NAN = float("nan")
+_INF = float("inf")
+
+
+def _scalars(x: LawInputs, state: FallbackState) -> bool:
+    for v in (
+        x.zone_temperature,
+        x.temperature_setpoint,
+        x.supply_temperature,
+        x.utilisation,
+        x.it_power,
+        x.zone_humidity,
+        x.humidity_setpoint,
+        state.error,
+        state.utilisation,
+    ):
+        if v is not None and not isinstance(v, _SCALAR) and not (isinstance(v, np.ndarray) and v.ndim == 0):
+            return False
+    return state.load_fit is None or np.ndim(state.load_fit) == 1
+
+
+def _f(v: Any) -> float:
+    return _NAN if v is None else float(v)  # np.asarray(None, dtype=float64) is NaN too
+
+
+def _max(a: float, b: float) -> float:
+    """``np.maximum``: NaN propagates, ties keep ``a``."""
+    return a if a >= b or a != a else b
+
+
+def _min(a: float, b: float) -> float:
+    """``np.minimum``: NaN propagates, ties keep ``a``."""
+    return a if a <= b or a != a else b
+
+
+def _cl(x: float, lo: float, hi: float) -> float:
+    return _min(_max(x, lo), hi)
+
+
+def _fin(v: float) -> bool:
+    return v - v == 0.0  # finite: inf - inf and nan - nan are nan
+
+
+def _div(a: float, b: float) -> float:
+    """IEEE division (numpy's result where Python raises)."""
+    if b != 0.0:
+        return a / b
+    if a != a or a == 0.0:
+        return _NAN
+    return _INF if (a > 0) == (np.copysign(1.0, b) > 0) else -_INF
+
+
+def _towards_one(x: float, goal: float, step: float) -> float:
+    return x + _cl(goal - x, -step, step)
+
+
+def _fallback_step_one(
+    x: LawInputs, state: FallbackState, layout: ActionLayout, tuning: FallbackTuning, prev: list[float]
+) -> tuple[np.ndarray, FallbackState]:
+    low, high, cons = layout.low.tolist(), layout.high.tolist(), layout.conservative.tolist()
+    out = list(prev)
+    ramp = [tuning.ramp_fraction * (h - lo) for lo, h in zip(low, high, strict=True)]
+    for i in layout.others:
+        out[i] = _towards_one(prev[i], cons[i], ramp[i])
+    temp = _f(x.zone_temperature)
+    s = layout.supply
+    u_prev = prev[s]
+    sa = u_prev if x.supply_temperature is None else _f(x.supply_temperature)
+    sa = sa if _fin(sa) else u_prev
+    d_t = _max(temp - sa if _fin(temp) else 0.0, 0.0)
+    ff = 0.0
+    target = _f(x.temperature_setpoint) - tuning.target_offset_c
+    if layout.airflow is not None:
+        a = layout.airflow
+        f_prev = _max(prev[a], 1e-3)
+        f_new = _towards_one(f_prev, cons[a], ramp[a])
+        budget = 0.5 * tuning.max_supply_step_c
+        f_cap = _div(f_prev * d_t, _max(d_t - budget, 1e-9)) if d_t > budget else _INF
+        f_new = _min(f_new, f_cap) if f_new > f_prev else f_new
+        out[a] = f_new
+        hot = _cl(temp - target if _fin(temp) else 0.0, 0.0, 1.0)
+        ff = ff + (1.0 - hot) * d_t * (1.0 - _div(f_prev, f_new))
+    fit = None if state.load_fit is None else np.asarray(state.load_fit, dtype=np.float64).tolist()
+    if x.utilisation is not None and state.utilisation is not None:
+        u_now, u_old = _f(x.utilisation), _f(state.utilisation)
+        if x.it_power is not None:
+            p = _f(x.it_power)
+            fit = [0.0] * 5 if fit is None else fit
+            if _fin(p) and _fin(u_old):
+                row = (1.0, u_old, p, u_old * u_old, u_old * p)
+                fit = [tuning.load_memory * f + r for f, r in zip(fit, row, strict=True)]
+        ratio = _load_ratio_one(fit, u_now, u_old, tuning.idle_share)
+        ff = ff - tuning.load_feedforward * d_t * (ratio - 1.0 if _fin(ratio) else 0.0)
+    err = temp - target
+    e_prev = err if state.error is None else _f(state.error)
+    e_prev = e_prev if _fin(e_prev) else err
+    move = -(tuning.gain * err + tuning.damping * (err - e_prev)) + ff
+    move = move if _fin(err) else 0.0
+    move = _cl(move, -tuning.max_supply_step_c, tuning.max_supply_step_c)
+    base = _cl(u_prev, sa - tuning.tracking_window_c, sa + tuning.tracking_window_c)
+    out[s] = _cl(base + move, low[s], high[s])
+    if layout.humidity_unit is not None:
+        h = layout.humidity_unit
+        rh, rh_sp = x.zone_humidity, x.humidity_setpoint
+        safe = _towards_one(prev[h], cons[h], ramp[h])
+        if rh is not None and rh_sp is not None:
+            want = _cl(tuning.humidity_gain * (_f(rh) - _f(rh_sp)), -1.0, 1.0)
+            want = _cl(prev[h] + _cl(want - prev[h], -2 * ramp[h], 2 * ramp[h]), -1.0, 1.0)
+            out[h] = want if _fin(want) else safe
+        else:
+            out[h] = safe
+    out = [_cl(v, lo, hi) for v, lo, hi in zip(out, low, high, strict=True)]
+    arr = np.array(out, dtype=np.float64)
+    new_state = FallbackState(
+        arr,
+        np.float64(err if _fin(err) else _NAN),  # type: ignore[arg-type]
+        None if x.utilisation is None else np.float64(x.utilisation),  # type: ignore[arg-type]
+        None if fit is None else np.array(fit, dtype=np.float64),
+    )
+    return arr, new_state
+
+
+def _load_ratio_one(fit: list[float] | None, u_now: float, u_old: float, idle_share: float) -> float:
+    phi = idle_share
+    prior = (phi + (1 - phi) * u_now) / _max(phi + (1 - phi) * u_old, 1e-6)
+    if fit is None:
+        return prior
+    n, su, sp, suu, sup = fit
+    if not n > 8:
+        return prior
+    mu, mp = su / n, sp / n
+    var = suu / n - mu * mu
+    if not var > 4e-4:
+        return prior
+    b = (sup / n - mu * mp) / var
+    a = mp - b * mu
+    den = a + b * u_old
+    if not den > 0:
+        return prior
+    fitted = (a + b * u_now) / den
+    return _cl(fitted, 0.5, 2.0) if _fin(fitted) else prior
