@@ -288,7 +288,7 @@ def _finite_or(x: np.ndarray | float | None, default: np.ndarray) -> np.ndarray:
 
 # --- one zone, Python floats -------------------------------------------------------------------------------
 # Line for line the arithmetic of :func:`fallback_step` (same operations in the same order, so the same
-# IEEE doubles); numpy's NaN-propagating maximum/minimum/clip are :func:`_max` / :func:`_min` / :func:`_cl`.
+# IEEE doubles); numpy's NaN-propagating maximum/minimum/clip are :func:`_max` / :func:`_min` / :func:`clip_float`.
 _SCALAR = (float, int, np.floating, np.integer)
 _NAN = float("nan")
 _INF = float("inf")
@@ -325,7 +325,8 @@ def _min(a: float, b: float) -> float:
     return a if a <= b or a != a else b
 
 
-def _cl(x: float, lo: float, hi: float) -> float:
+def clip_float(x: float, lo: float, hi: float) -> float:
+    """``np.clip`` of one Python float (NaN propagates): ``min(max(x, lo), hi)`` as numpy rounds it."""
     return _min(_max(x, lo), hi)
 
 
@@ -343,7 +344,7 @@ def _div(a: float, b: float) -> float:
 
 
 def _towards_one(x: float, goal: float, step: float) -> float:
-    return x + _cl(goal - x, -step, step)
+    return x + clip_float(goal - x, -step, step)
 
 
 def _fallback_step_one(
@@ -370,7 +371,7 @@ def _fallback_step_one(
         f_cap = _div(f_prev * d_t, _max(d_t - budget, 1e-9)) if d_t > budget else _INF
         f_new = _min(f_new, f_cap) if f_new > f_prev else f_new
         out[a] = f_new
-        hot = _cl(temp - target if _fin(temp) else 0.0, 0.0, 1.0)
+        hot = clip_float(temp - target if _fin(temp) else 0.0, 0.0, 1.0)
         ff = ff + (1.0 - hot) * d_t * (1.0 - _div(f_prev, f_new))
     fit = None if state.load_fit is None else np.asarray(state.load_fit, dtype=np.float64).tolist()
     if x.utilisation is not None and state.utilisation is not None:
@@ -388,20 +389,20 @@ def _fallback_step_one(
     e_prev = e_prev if _fin(e_prev) else err
     move = -(tuning.gain * err + tuning.damping * (err - e_prev)) + ff
     move = move if _fin(err) else 0.0
-    move = _cl(move, -tuning.max_supply_step_c, tuning.max_supply_step_c)
-    base = _cl(u_prev, sa - tuning.tracking_window_c, sa + tuning.tracking_window_c)
-    out[s] = _cl(base + move, low[s], high[s])
+    move = clip_float(move, -tuning.max_supply_step_c, tuning.max_supply_step_c)
+    base = clip_float(u_prev, sa - tuning.tracking_window_c, sa + tuning.tracking_window_c)
+    out[s] = clip_float(base + move, low[s], high[s])
     if layout.humidity_unit is not None:
         h = layout.humidity_unit
         rh, rh_sp = x.zone_humidity, x.humidity_setpoint
         safe = _towards_one(prev[h], cons[h], ramp[h])
         if rh is not None and rh_sp is not None:
-            want = _cl(tuning.humidity_gain * (_f(rh) - _f(rh_sp)), -1.0, 1.0)
-            want = _cl(prev[h] + _cl(want - prev[h], -2 * ramp[h], 2 * ramp[h]), -1.0, 1.0)
+            want = clip_float(tuning.humidity_gain * (_f(rh) - _f(rh_sp)), -1.0, 1.0)
+            want = clip_float(prev[h] + clip_float(want - prev[h], -2 * ramp[h], 2 * ramp[h]), -1.0, 1.0)
             out[h] = want if _fin(want) else safe
         else:
             out[h] = safe
-    out = [_cl(v, lo, hi) for v, lo, hi in zip(out, low, high, strict=True)]
+    out = [clip_float(v, lo, hi) for v, lo, hi in zip(out, low, high, strict=True)]
     arr = np.array(out, dtype=np.float64)
     new_state = FallbackState(
         arr,
@@ -430,4 +431,4 @@ def _load_ratio_one(fit: list[float] | None, u_now: float, u_old: float, idle_sh
     if not den > 0:
         return prior
     fitted = (a + b * u_now) / den
-    return _cl(fitted, 0.5, 2.0) if _fin(fitted) else prior
+    return clip_float(fitted, 0.5, 2.0) if _fin(fitted) else prior

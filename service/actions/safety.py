@@ -38,6 +38,7 @@ from policy_artefact.fallback_law import (
     FallbackState,
     FallbackTuning,
     LawInputs,
+    clip_float,
     control_roles,
     fallback_step,
 )
@@ -134,12 +135,14 @@ class Controls:
 
     roles: dict[str, str]
     layout: ActionLayout
+    low: list[float]  # actuator bounds as Python floats (the per-step arithmetic runs on floats)
+    high: list[float]
 
     @classmethod
     def of(cls, art: Artefact) -> Controls:
         roles = control_roles(art.manifest)
         layout = ActionLayout.build(art.action_names, art.act_low, art.act_high, art.act_conservative, roles)
-        return cls(roles, layout)
+        return cls(roles, layout, art.act_low.tolist(), art.act_high.tolist())
 
     def bands(self, art: Artefact, psi: Mapping[str, float]) -> tuple[Band | None, Band | None]:
         sla, r = art.manifest.get("sla", {}), self.roles
@@ -282,7 +285,7 @@ class SafetyLayer:
             setpoints, overrides = clamp_and_limit(art, setpoints, None, None)
         else:
             state.law = None
-            max_step = s.rate_limit_fraction * (art.act_high - art.act_low)
+            max_step = [s.rate_limit_fraction * (h - lo) for lo, h in zip(ctl.low, ctl.high, strict=True)]
             limited, overrides = clamp_and_limit(art, policy(), last, max_step)
             # the envelope needs a setpoint this process applied (a first reading's coil rise may be stale)
             refs = [last] + ([state.prev_action] if state.prev_action is not None else []) if recent else []
@@ -451,50 +454,62 @@ class SafetyLayer:
         temp, sa = obs.get(r["zone_temperature"]), obs.get(r["supply_temperature"])
         if t_band is None or temp is None or not refs:
             return proposed, []
-        out = proposed.copy()
-        i, a, last = lay.supply, lay.airflow, refs[0]
+        # Python floats (2-element numpy arrays cost more per operation than the arithmetic)
+        want, low, high = proposed.tolist(), ctl.low, ctl.high
+        out, refs_f = list(want), [ref.tolist() for ref in refs]
+        i, a, last = lay.supply, lay.airflow, refs_f[0]
         d_t = max(0.0, temp - (sa if sa is not None else last[i]))
         m = self._s.envelope_margin_c
         cap, floor = max(t_band.high - m, temp), min(t_band.low + m, temp)  # never demand the impossible
 
         def supply_range(f: float | None) -> tuple[float, float]:
-            lo, hi = -np.inf, np.inf
-            for ref in refs:
+            lo, hi = -math.inf, math.inf
+            for ref in refs_f:
                 ratio = 1.0 if a is None or f is None else max(ref[a], 1e-3) / max(f, 1e-3)
                 shift = temp - ref[i] + d_t * (ratio - 1.0)  # predicted zone = supply setpoint + shift
                 lo, hi = max(lo, floor - shift), min(hi, cap - shift)
             return lo, hi
 
         u_lo, u_hi = supply_range(None if a is None else out[a])
-        if a is not None and u_hi < art.act_low[i] + SUPPLY_HEADROOM_C:
+        if a is not None and u_hi < low[i] + SUPPLY_HEADROOM_C:
             # the supply air (nearly) cannot hold the zone alone: no less airflow, and more when it cannot
-            step = self._s.rate_limit_fraction * (art.act_high[a] - art.act_low[a])
-            more = last[a] + step if u_hi < art.act_low[i] else last[a]
-            out[a] = min(max(out[a], more), art.act_high[a])
+            step = self._s.rate_limit_fraction * (high[a] - low[a])
+            more = last[a] + step if u_hi < low[i] else last[a]
+            out[a] = min(max(out[a], more), high[a])
             u_lo, u_hi = supply_range(out[a])
         out[i] = min(max(out[i], u_lo), u_hi)  # the hot side wins if the two cannot both hold
-        out = np.minimum(np.maximum(out, art.act_low), art.act_high)  # np.clip, without its wrapper
+        out = [clip_float(v, lo, hi) for v, lo, hi in zip(out, low, high, strict=True)]
         overrides = [
-            _ov(art, int(j), "envelope", proposed[j], out[j])
-            for j in np.flatnonzero(np.abs(out - proposed) > 1e-9)
+            _ov(art, j, "envelope", want[j], out[j]) for j in range(len(out)) if abs(out[j] - want[j]) > 1e-9
         ]
-        return out, overrides
+        return np.array(out), overrides
 
 
 def clamp_and_limit(
-    art: Artefact, requested: np.ndarray, previous: np.ndarray | None, max_step: np.ndarray | None
+    art: Artefact,
+    requested: np.ndarray | list[float],
+    previous: np.ndarray | None,
+    max_step: np.ndarray | list[float] | None,
 ) -> tuple[np.ndarray, list[dict[str, float | str]]]:
-    """Clamp to actuator bounds, then limit the change from ``previous`` to ``max_step`` per action."""
+    """Clamp to actuator bounds, then limit the change from ``previous`` to ``max_step`` per action
+    (in Python floats, with numpy's clip semantics: NaN propagates)."""
     overrides: list[dict[str, float | str]] = []
-    out = np.minimum(np.maximum(requested, art.act_low), art.act_high)  # np.clip, without its wrapper
-    for i in np.flatnonzero(out != requested):
-        overrides.append(_ov(art, int(i), "clamp", requested[i], out[i]))
+    req = requested.tolist() if isinstance(requested, np.ndarray) else list(requested)
+    low, high = art.act_low.tolist(), art.act_high.tolist()
+    out = [clip_float(v, lo, hi) for v, lo, hi in zip(req, low, high, strict=True)]
+    for i, (r, o) in enumerate(zip(req, out, strict=True)):
+        if o != r:
+            overrides.append(_ov(art, i, "clamp", r, o))
     if previous is not None and max_step is not None:
-        limited = np.minimum(np.maximum(out, previous - max_step), previous + max_step)
-        for i in np.flatnonzero(np.abs(limited - out) > 1e-9):
-            overrides.append(_ov(art, int(i), "rate_limit", out[i], limited[i]))
+        steps = max_step.tolist() if isinstance(max_step, np.ndarray) else max_step
+        limited = [
+            clip_float(o, p - m, p + m) for o, p, m in zip(out, previous.tolist(), steps, strict=True)
+        ]
+        for i, (o, v) in enumerate(zip(out, limited, strict=True)):
+            if abs(v - o) > 1e-9:
+                overrides.append(_ov(art, i, "rate_limit", o, v))
         out = limited
-    return out, overrides
+    return np.array(out, dtype=np.float64), overrides
 
 
 def _ov(art: Artefact, i: int, kind: str, requested: float, applied: float) -> dict[str, float | str]:
