@@ -193,6 +193,7 @@ class Decision:
     distrusted: bool
     newly_distrusted: bool
     handoff: dict[str, Any]
+    bands: tuple[Band | None, Band | None]  # the zone's SLA bands this step (temperature, humidity)
 
 
 class SafetyLayer:
@@ -312,6 +313,7 @@ class SafetyLayer:
                 "in_band_steps": state.in_band_steps,
                 "return_after_steps": s.handoff_return_steps,
             },
+            (t_band, h_band),
         )
 
     # --- the parts --------------------------------------------------------------------------------------
@@ -502,9 +504,7 @@ def clamp_and_limit(
             overrides.append(_ov(art, i, "clamp", r, o))
     if previous is not None and max_step is not None:
         steps = max_step.tolist() if isinstance(max_step, np.ndarray) else max_step
-        limited = [
-            clip_float(o, p - m, p + m) for o, p, m in zip(out, previous.tolist(), steps, strict=True)
-        ]
+        limited = [clip_float(o, p - m, p + m) for o, p, m in zip(out, previous.tolist(), steps, strict=True)]
         for i, (o, v) in enumerate(zip(out, limited, strict=True)):
             if abs(v - o) > 1e-9:
                 overrides.append(_ov(art, i, "rate_limit", o, v))

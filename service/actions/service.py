@@ -17,7 +17,7 @@ from starlette.concurrency import run_in_threadpool
 from policy_artefact import Artefact
 from service.actions.inputs import complete
 from service.actions.recorder import StepRecorder
-from service.actions.safety import Decision, SafetyLayer, check_observation
+from service.actions.safety import Band, Decision, SafetyLayer, check_observation
 from service.actions.schemas import ActionRequest
 from service.errors import InvalidInputError, UnavailableError
 from service.metrics import ServiceMetrics
@@ -77,7 +77,7 @@ class ActionService:
             self._recorder.distrust(zone_id, entry.version, d.fallback_share, req.timestamp)
         compute_s = time.perf_counter() - t0
         self._observe(art, zone_id, d, check.usable, req, compute_s)
-        self._observe_band(art, zone_id, check.usable, psi)
+        self._observe_band(zone_id, check.usable, d.bands)
         out_setpoints = dict(zip(art.action_names, d.setpoints.tolist(), strict=True))
         valid_until = req.timestamp + self._s.setpoint_validity_s
         t_v, h_v = d.temperature_violation, d.humidity_violation
@@ -127,11 +127,10 @@ class ActionService:
         }
 
     def _observe_band(
-        self, art: Artefact, zone_id: str, usable: Mapping[str, float], psi: Mapping[str, float]
+        self, zone_id: str, usable: Mapping[str, float], bands: tuple[Band | None, Band | None]
     ) -> None:
         """Zone readings and SLA band edges, so a dashboard can draw temperature against the band."""
         zone = self._m.zone(zone_id)
-        bands = self.safety.controls(art).bands(art, psi)
         for kind, band in zip(("temperature", "humidity"), bands, strict=True):
             if band is None:
                 continue
