@@ -2,8 +2,9 @@
 
 Serves 10,000 steps of zones inside their band (the policy acts: forward, clamp, rate limit, envelope)
 and 10,000 of zones held hot (the fallback law acts), against the committed ``models/a`` artefact, and
-prints the best 400-step chunk's mean per step in thread CPU time (the least disturbed by other jobs on a shared machine)
-beside the mean over all. ``--profile`` adds the cProfile top functions of each path.
+prints the best 400-step chunk's mean per step in thread CPU time (the least disturbed by other jobs on a
+shared machine) beside the mean over all. ``--profile`` adds the cProfile top functions of each path (over
+2,000 further steps, so the policy path stays on the policy).
 
     PYTHONPATH=$PWD .venv/bin/python scripts/profile_actions.py [--profile]
 """
@@ -42,7 +43,7 @@ def requests(zones: tuple[str, ...], temp: float) -> list[tuple[str, Any]]:
                 }
             ),
         )
-        for k in range(2500)
+        for k in range(3000)
         for z in zones
     ]
 
@@ -68,12 +69,12 @@ def main() -> int:
     paths = {"policy": requests(policy_zones, 24.0), "fallback": requests(hot_zones, 27.0)}
     with action_replay.action_service() as actions:
         for name, reqs in paths.items():
-            best, mean = timed(actions, reqs)
+            best, mean = timed(actions, reqs[:10_000])
             print(f"{name} path: {best:.1f} us/step best {CHUNK}-step chunk, {mean:.1f} us/step mean")
             if args.profile:
                 prof = cProfile.Profile()
                 prof.enable()
-                for zone, req in reqs[:2000]:
+                for zone, req in reqs[10_000:]:
                     actions.act(zone, req)
                 prof.disable()
                 pstats.Stats(prof).sort_stats("tottime").print_stats(20)
