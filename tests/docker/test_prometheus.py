@@ -127,6 +127,10 @@ def test_prometheus_scrapes_demo_metrics(tmp_path: Path) -> None:
             while (_value(prom_url, "sum(dcopilot_actions_total)") or 0) < steps:
                 assert time.monotonic() < deadline, "Prometheus never saw every action"
                 time.sleep(0.5)
+            # and one scrape more: a rate needs two samples, and a fast run can fit between two scrapes
+            while (_value(prom_url, "min(count_over_time(dcopilot_actions_total[5m]))") or 0) < 2:
+                assert time.monotonic() < deadline, "Prometheus never scraped the counters twice"
+                time.sleep(0.5)
             up = _value(prom_url, f'up{{job="dcopilot",instance="127.0.0.1:{svc.port}"}}')
             assert up == 1.0
             assert (
