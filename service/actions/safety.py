@@ -202,7 +202,7 @@ class SafetyLayer:
     def __init__(self, settings: Settings) -> None:
         self._s = settings
         self._zones: dict[str, ZoneSafety] = {}
-        self._controls: dict[int, Controls] = {}
+        self._controls: dict[int, tuple[Artefact, Controls]] = {}
         self.tuning = FallbackTuning(
             gain=settings.fallback_gain,
             damping=settings.fallback_damping,
@@ -213,11 +213,12 @@ class SafetyLayer:
         self.window_steps = max(1, round(settings.distrust_window_s / settings.control_step_s))
 
     def controls(self, art: Artefact) -> Controls:
-        key = id(art)
-        c = self._controls.get(key)
-        if c is None:
-            c = self._controls[key] = Controls.of(art)
-        return c
+        """The artefact's controls, computed once; the entry holds the artefact, so a reloaded artefact
+        can never be served another one's bounds through a reused id."""
+        hit = self._controls.get(id(art))
+        if hit is None or hit[0] is not art:
+            hit = self._controls[id(art)] = (art, Controls.of(art))
+        return hit[1]
 
     def zone(self, zone_id: str) -> ZoneSafety:
         return self._zones.setdefault(zone_id, ZoneSafety())
