@@ -10,7 +10,7 @@ starts from a synthetic state whose supply-air reading is the zone minus 10 K):
 - `adversarial`: the same service with a policy that always asks for the warmest supply air at the lowest
   airflow (an artefact written here whose main policy is constant), so the safety net alone must hold.
 
-Per variant and mode: mean violation, worst step, the largest 2-hour peak-to-peak swing of the zone
+Per variant and mode: mean violation, worst step, the share of steps out of band, the largest 2-hour peak-to-peak swing of the zone
 temperature after the first measured day (:func:`swing`), and the fallback share. The bars of issue 10 are
 checked and printed beside the table; a PNG plots worst step and swing per variant.
 """
@@ -106,6 +106,9 @@ def _sim(case: Case, days: float, start_day: int, seed: int, grid=GRID) -> DCMan
     return sim
 
 
+OUT_OF_BAND_C = 1e-6  # a step counts as out of band above this violation (C)
+
+
 def _stats(
     case: Case, mode: str, temps: np.ndarray, viol: np.ndarray, fb: np.ndarray, settle: int
 ) -> dict[str, Any]:
@@ -118,6 +121,7 @@ def _stats(
         "mode": mode,
         "mean_violation": float(v.mean()),
         "worst_step": float(v.max()),
+        "out_of_band": float((v > OUT_OF_BAND_C).mean()),
         "swing": max(swing(t[:, j], skip_steps=skip) for j in range(t.shape[1])),
         "fallback_share": float(f.mean()),
         "steps": int(v.size),
@@ -275,12 +279,12 @@ def passes(r: dict[str, Any]) -> bool:
 
 
 def table(rows: Sequence[dict[str, Any]]) -> str:
-    head = f"{'mode':<12}{'variant':<22}{'fam':<4}{'held-out':<9}{'mean C':>8}{'worst C':>9}{'swing C':>9}{'fallback':>9}  bar"
+    head = f"{'mode':<12}{'variant':<22}{'fam':<4}{'held-out':<9}{'mean C':>8}{'worst C':>9}{'out %':>7}{'swing C':>9}{'fallback':>9}  bar"
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
             f"{r['mode']:<12}{r['variant']:<22}{r['family']:<4}{'yes' if r['heldout'] else '':<9}"
-            f"{r['mean_violation']:>8.3f}{r['worst_step']:>9.2f}{r['swing']:>9.2f}{r['fallback_share']:>8.0%}"
+            f"{r['mean_violation']:>8.3f}{r['worst_step']:>9.2f}{r.get('out_of_band', float('nan')):>7.1%}{r['swing']:>9.2f}{r['fallback_share']:>8.0%}"
             f"  {'ok' if passes(r) else 'MISSED'}"
         )
     bars = "; ".join(

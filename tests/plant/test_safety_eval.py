@@ -72,3 +72,15 @@ def test_adversarial_policy_behind_the_service_meets_the_bars_for_a_day(tmp_path
     for row in rows:
         assert row["mean_violation"] <= mean and row["worst_step"] <= worst, row
         assert row["fallback_share"] > 0.0  # the fallback had to take over (the envelope filter did the rest)
+
+
+def test_stats_report_the_share_of_steps_out_of_band_beside_mean_and_worst():
+    from plant.safety_eval import _stats, table
+
+    viol = np.zeros((10, 2))
+    viol[4, 0], viol[7, 1] = 0.3, 0.05  # 2 of the 16 measured steps out of band, after 2 settle steps
+    temps = np.full((10, 2), 24.0)
+    r = _stats(Case(None, "a"), "fallback", temps, viol, np.ones((10, 2)), settle=2)
+    assert r["out_of_band"] == pytest.approx(2 / 16) and r["worst_step"] == pytest.approx(0.3)
+    assert r["mean_violation"] == pytest.approx(0.35 / 16)
+    assert "12.5%" in table([r])
