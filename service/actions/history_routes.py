@@ -15,6 +15,14 @@ from service.zones.service import live_zone
 router = APIRouter(tags=["actions"], responses=ERROR_RESPONSES)
 
 
+# the window of the history and KPI reads: the same query parameters, so the KPIs equal the history's sums
+WindowFrom = Annotated[
+    QueryTimestamp | None,
+    Query(alias="from", description="steps at or after this time (ISO 8601 or epoch s)"),
+]
+WindowTo = Annotated[QueryTimestamp | None, Query(alias="to", description="steps at or before this time")]
+
+
 @router.get(
     "/v1/zones/{zone_id}/history",
     response_model=StepHistory,
@@ -31,13 +39,8 @@ def get_history(
     session: SessionDep,
     registry: RegistryDep,
     _: ReadPrincipal,
-    t_from: Annotated[
-        QueryTimestamp | None,
-        Query(alias="from", description="steps at or after this time (ISO 8601 or epoch s)"),
-    ] = None,
-    t_to: Annotated[
-        QueryTimestamp | None, Query(alias="to", description="steps at or before this time")
-    ] = None,
+    t_from: WindowFrom = None,
+    t_to: WindowTo = None,
     after: Annotated[
         int | None, Query(ge=0, le=MAX_DB_INT, description="records after this id (next_after)")
     ] = None,
@@ -70,12 +73,7 @@ def get_kpi(
     session: SessionDep,
     settings: SettingsDep,
     _: ReadPrincipal,
-    t_from: Annotated[
-        QueryTimestamp | None,
-        Query(alias="from", description="steps at or after this time (ISO 8601 or epoch s)"),
-    ] = None,
-    t_to: Annotated[
-        QueryTimestamp | None, Query(alias="to", description="steps at or before this time")
-    ] = None,
+    t_from: WindowFrom = None,
+    t_to: WindowTo = None,
 ) -> dict:
     return kpi.kpi(session, zone_id, t_from, t_to, settings.control_step_s)
