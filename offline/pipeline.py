@@ -157,7 +157,13 @@ def roll_out(ctx: BuildContext, specs: SpecSets, experts: Experts) -> Pools:
     cfg, seed = ctx.cfg, ctx.cfg.seed
     with ctx.timer.stage("policy rollout"):
         pool = collect_pool(
-            ctx.fam, experts.train_specs, experts.thetas, ctx.mspec, cfg.rollouts, seed=seed * 100 + 10
+            ctx.fam,
+            experts.train_specs,
+            experts.thetas,
+            ctx.mspec,
+            cfg.rollouts,
+            seed=seed * 100 + 10,
+            plants=cfg.env.plants,
         )
         v_thetas = np.stack([e.theta for e in experts.validation])
         vpool = collect_pool(
@@ -168,6 +174,7 @@ def roll_out(ctx: BuildContext, specs: SpecSets, experts: Experts) -> Pools:
             cfg.rollouts,
             seed=seed * 100 + 60,
             noises=[0.0, max(cfg.rollouts.noise_std)],
+            plants=cfg.env.plants,
         )
         save_pool(pool, experts.train_specs, ctx.work, "pool")
         save_pool(vpool, specs.validation, ctx.work, "val_pool")
@@ -188,7 +195,13 @@ def distill(ctx: BuildContext, experts: Experts, pools: Pools) -> tuple[Distille
     with ctx.timer.stage("CPN training"):
         cpn = ctx.executor.map(distill_stage.train_model, [DistillTask(data, "cpn", s) for s in seeds], "CPN")
     inputs = DaggerInputs(
-        experts.train_specs, experts.thetas, ctx.mspec, data, ctx.cfg.rollouts, ctx.cfg.seed * 100 + 30
+        experts.train_specs,
+        experts.thetas,
+        ctx.mspec,
+        data,
+        ctx.cfg.rollouts,
+        ctx.cfg.seed * 100 + 30,
+        plants=ctx.cfg.env.plants,
     )
     models = run_dagger(ctx.fam, inputs, [*hyp, *cpn], ctx.executor, ctx.timer, log=ctx.log)
     out = Distilled(hyper=models[: len(hyp)], cpn=models[len(hyp) :])

@@ -11,12 +11,16 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from plant.core import DCManager, PlantError
 from plant.envs import episode_summary
+from plant.group import NOMINAL, PlantGroup
 from plant.rewards import RewardFn, reference_reward
 from plant.spec import get_family
 
 
 class PlantVecEnv(VecEnv):
     """Batched plant: `num_envs` scenes of one family, auto-reset at episode end (SB3 conventions).
+
+    `plants[i]` (optional) runs env i on that plant (`plant.group`: "nominal", a variant name or a scene
+    path), for training over several plants; otherwise every env runs on the family's (or `scene`'s) plant.
 
     `last_metrics` (dict of arrays) and `last_physical_obs` give fast access to the last step without infos.
     With `info_metrics=False` the per-env info dicts carry only what SB3 needs (terminal observation,
@@ -32,10 +36,17 @@ class PlantVecEnv(VecEnv):
         days: float = 1.0,
         reward_fn: RewardFn | None = None,
         info_metrics: bool = True,
+        plants: Sequence[str] | None = None,
         **sim_kwargs: Any,
     ) -> None:
         self.fs = get_family(family)
-        self.sim = DCManager(self.fs, mus, psis, days=days, **sim_kwargs)
+        self.sim: DCManager | PlantGroup
+        if plants is not None and any(p != NOMINAL for p in plants):
+            if "scene" in sim_kwargs or "variant" in sim_kwargs:
+                raise PlantError("give plants, or a scene/variant for the whole batch, not both")
+            self.sim = PlantGroup(self.fs, mus, psis, plants, days=days, **sim_kwargs)
+        else:
+            self.sim = DCManager(self.fs, mus, psis, days=days, **sim_kwargs)
         n = self.sim.n
         self.reward_fn = reward_fn or reference_reward(self.fs)
         self.info_metrics = info_metrics
@@ -170,7 +181,8 @@ def make_vec_env(
     info_metrics: bool = True,
     **sim_kwargs: Any,
 ) -> PlantVecEnv:
-    """Batched SB3 VecEnv of one family; mus[i], psis[i] is scene i's specification."""
+    """Batched SB3 VecEnv of one family; mus[i], psis[i] is scene i's specification (`plants=` per env
+    plant, see `PlantVecEnv`)."""
     return PlantVecEnv(
         family, mus, psis, seed=seed, days=days, reward_fn=reward_fn, info_metrics=info_metrics, **sim_kwargs
     )

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from plant.spec import SpecError, get_family
 
@@ -47,6 +47,20 @@ class EnvConfig(_Section):
     days: Days = Field(gt=0)  # episode length of training envs
     eval_days: Days = Field(gt=0)  # episode length for scoring / quality evaluation
     eval_seed: int  # workload/weather seed of evaluation episodes
+    # plants the experts train, are scored and rolled out on (plant.group: "nominal", a training variant or
+    # a scene path), cycled over each expert's envs; absent in configs written before it existed
+    plants: list[str] = Field(default=["nominal"], min_length=1)
+
+    @field_validator("plants")
+    @classmethod
+    def _no_heldout(cls, v: list[str]) -> list[str]:
+        from plant.variants import assert_not_heldout, get_variant
+
+        named = [p for p in v if p != "nominal" and not p.endswith((".yaml", ".yml"))]
+        for p in named:
+            get_variant(p)  # SpecError (a ValueError) names the shipped variants
+        assert_not_heldout(named, "env.plants (training)")
+        return v
 
 
 class SlaConfig(_Section):

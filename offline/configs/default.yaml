@@ -12,6 +12,8 @@ env:
   days: 1            # episode length of training envs (96 x 15-minute steps per day)
   eval_days: 1       # episode length for scoring / quality evaluation
   eval_seed: 1000    # workload/weather seed of evaluation episodes (never a training seed)
+  plants: [nominal]  # plants experts train/score/roll out on, cycled over their envs: nominal, training
+                     # variants (plant.variants("train")) or scene paths; held-out variants are refused
 sla:
   temperature_tolerance: 0.1   # C of mean violation an expert may have and still "meet the SLA"
   humidity_tolerance: 0.5      # %RH (family c)

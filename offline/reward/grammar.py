@@ -6,6 +6,10 @@ compiler's language. Term types:
 - ``temp_band``  band penalty ``-w * max(0, |T - T_sp| - (band - margin)) ** p``  (required)
 - ``temp_track`` squared error to an offset target inside the band ``-w * ((T - (T_sp + off)) / band) ** 2``
 - ``in_band``    bonus ``+w`` while ``|T - T_sp| <= band - margin``
+- ``band_slack`` value of band slack ``+w * min(max(T - T_sp, -band), band - margin)``: pays for running the
+  zone warm up to ``margin`` below the upper band edge, where the cooling costs least (issue 11: experts
+  without it held the zone 0.1-0.2 C above the setpoint and spent 5-13 % more than MPC; at family a's
+  nominal spec ``w=4, margin=0.2`` moved it to +0.79 C and cut HVAC energy 4.5 % at zero violation)
 - ``hum_band``   humidity band penalty (families with a humidity psi; required there)
 - ``energy``     ``-w * hvac_power / it_power``   (required for objective o1)
 - ``water``      ``-w * water / it_energy``       (required for objective o2)
@@ -37,6 +41,7 @@ _PARAMS: dict[str, dict[str, tuple[float, float, bool]]] = {
     "temp_band": {"w": (0.5, 50.0, True), "margin": (0.0, 0.6, False), "p": (1.0, 2.0, False)},
     "temp_track": {"w": (0.01, 2.0, True), "off": (-0.6, 0.9, False)},
     "in_band": {"w": (0.05, 1.0, True), "margin": (0.0, 0.5, False)},
+    "band_slack": {"w": (0.2, 8.0, True), "margin": (0.05, 0.6, False)},
     # humidity excess is in %RH (a few units where temperature excess is tenths of a C): below ~0.2 the
     # term is too weak to matter next to the energy term (family c build 1 selected w=0.02 and its
     # short policies ignored humidity), so the range starts there
@@ -49,7 +54,7 @@ _PARAMS: dict[str, dict[str, tuple[float, float, bool]]] = {
 def term_types(family: FamilySpec) -> tuple[list[str], list[str]]:
     """(required, optional) term types for ``family``."""
     required = ["temp_band"]
-    optional = ["temp_track", "in_band"]
+    optional = ["temp_track", "in_band", "band_slack"]
     if "humidity_setpoint" in family.psi_names:
         required.append("hum_band")
     if family.objective in ("energy", "energy+water"):
@@ -102,14 +107,16 @@ def seed_genomes(family: FamilySpec) -> list[Genome]:
         base["water"] = {"w": 0.5}
     tracked = copy.deepcopy(base)
     tracked["temp_track"] = {"w": 0.1, "off": 0.5}
-    return [base, tracked]
+    slack = copy.deepcopy(base)
+    slack["band_slack"] = {"w": 4.0, "margin": 0.2}
+    return [base, tracked, slack]
 
 
 def render(genome: Genome) -> str:
     """The reward-form source of ``genome`` (one named term per line, then their sum)."""
     lines: list[str] = []
     names: list[str] = []
-    for term in ("temp_band", "temp_track", "in_band", "hum_band", "energy", "water"):
+    for term in ("temp_band", "temp_track", "in_band", "band_slack", "hum_band", "energy", "water"):
         if term not in genome:
             continue
         p = genome[term]
@@ -131,6 +138,13 @@ def render(genome: Genome) -> str:
                 f" <= temperature_band - {p['margin']:g})"
             )
             names.append("bonus")
+        elif term == "band_slack":
+            lines.append(
+                "slack = "
+                f"{p['w']:g} * min(max(zone_air_temperature - temperature_setpoint, -temperature_band),"
+                f" temperature_band - {p['margin']:g})"
+            )
+            names.append("slack")
         elif term == "hum_band":
             lines.append(
                 f"hum_pen = -{p['w']:g} * max(0, abs(zone_relative_humidity - humidity_setpoint)"

@@ -52,6 +52,7 @@ class DaggerInputs:
     data: DistillData
     rollouts: RolloutsConfig
     seed: int
+    plants: Sequence[str] = ("nominal",)  # the build's env.plants (DAgger visits the same plants)
 
 
 def dagger_round(
@@ -75,6 +76,7 @@ def dagger_round(
             seed=inputs.seed + 1000 * rnd + j,
             executing=_executing(fam, r, inputs.mspec, e_n),
             noises=dc.dagger_noise,
+            plants=inputs.plants,
         )
         grown = pool.merged(extra)
         new_pools.append(grown)

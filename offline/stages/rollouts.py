@@ -71,21 +71,24 @@ def collect_pool(
     seed: int,
     executing: Callable[[np.ndarray], Callable[[np.ndarray], np.ndarray]] | None = None,
     noises: Sequence[float] | None = None,
+    plants: Sequence[str] = ("nominal",),
 ) -> Pool:
     """Roll out every spec x seed x noise level (``rollouts.noise_std`` unless ``noises``) at once; labels
     are the experts' clean actions.
 
     ``executing`` (DAgger): a factory ``env_spec_index (n_envs,) -> policy`` whose actions are executed
-    instead of the experts' (the experts still label the visited states)."""
+    instead of the experts' (the experts still label the visited states). ``plants`` are cycled over each
+    spec's episodes (seed x noise level), so every spec is seen on several plants."""
     n_seeds = rollouts.seeds
     levels = [float(x) for x in (rollouts.noise_std if noises is None else noises)]
-    env_spec, env_seed, env_noise = [], [], []
+    env_spec, env_seed, env_noise, env_plant = [], [], [], []
     for si in range(len(specs)):
         for k in range(n_seeds):
-            for nz in levels:
+            for li, nz in enumerate(levels):
                 env_spec.append(si)
                 env_seed.append(k)
                 env_noise.append(nz)
+                env_plant.append(plants[(si + k * len(levels) + li) % len(plants)])
     env_spec_a = np.array(env_spec)
     expert = theta_policy(thetas, env_spec_a, mspec)
     _, rec = run_episodes(
@@ -99,6 +102,7 @@ def collect_pool(
         noise_seed=seed + 1,
         env_seeds=[seed + k for k in env_seed],
         label_policy=None if executing is None else expert,
+        plants=env_plant,
     )
     assert rec is not None
     T, n = rec["obs"].shape[:2]

@@ -17,6 +17,7 @@ import plant
 from offline.common.config import BaselineSearchConfig, ObjectiveConfig, SlaConfig
 from offline.common.types import Spec
 from plant.baselines import ConstantScore, search_constant_action
+from plant.group import spread
 from plant.spec import FamilySpec
 
 Policy = Callable[[np.ndarray], np.ndarray]  # normalised obs (n, obs_dim) -> normalised action (n, act_dim)
@@ -84,7 +85,9 @@ def make_vec(
     seed: int,
     days: float,
     reward_fn: Any = None,
+    plants: Sequence[str] | None = None,
 ) -> Any:
+    """Vec env of one episode per spec; ``plants`` (cycled over the envs) picks each env's plant."""
     return plant.make_vec_env(
         family.name,
         mus=[s.mu_dict for s in specs],
@@ -93,6 +96,7 @@ def make_vec(
         days=days,
         reward_fn=reward_fn,
         info_metrics=False,
+        plants=None if plants is None else spread(plants, len(specs)),
     )
 
 
@@ -118,6 +122,7 @@ def run_episodes(
     noise_seed: int = 0,
     env_seeds: Sequence[int] | None = None,
     label_policy: Policy | None = None,
+    plants: Sequence[str] | None = None,
 ) -> tuple[EpisodeResult, dict[str, np.ndarray] | None]:
     """One episode per entry of ``specs``. Env ``i``'s workload/weather comes from ``env_seeds[i]`` when
     given (so different policies and specs can be compared on identical episodes), else from the vec env's
@@ -125,9 +130,10 @@ def run_episodes(
 
     The executed action is ``clip(policy(obs) + noise, -1, 1)``; with ``record`` the states and the clean
     policy actions (the labels) are returned as ``obs`` (T, n, obs_dim) and ``action`` (T, n, act_dim);
-    with ``label_policy`` the labels are its actions on the visited states instead (DAgger).
+    with ``label_policy`` the labels are its actions on the visited states instead (DAgger). ``plants``
+    (cycled over the envs, see ``make_vec``) runs env ``i`` on ``plants[i % len(plants)]``.
     """
-    venv = make_vec(family, specs, seed, days)
+    venv = make_vec(family, specs, seed, days, plants=plants)
     n = len(specs)
     if env_seeds is not None:
         set_env_seeds(venv, env_seeds)

@@ -55,6 +55,7 @@ class PPOTask:
     objective: ObjectiveConfig
     eval_episodes: int = 2
     tag: Any = None
+    plants: tuple[str, ...] = ("nominal",)  # cycled over the training envs and the evaluation episodes
 
     @classmethod
     def of(
@@ -75,6 +76,7 @@ class PPOTask:
             sla=cfg.sla,
             objective=cfg.objective,
             tag=tag,
+            plants=tuple(cfg.env.plants),
         )
 
 
@@ -108,7 +110,9 @@ def train_ppo(task: PPOTask) -> PPOResult:
     n_envs = task.n_envs
     reward = CompiledReward(task.reward_source, fam)
     t0 = time.perf_counter()
-    venv = make_vec(fam, [spec] * n_envs, seed=task.seed * 1000, days=task.days, reward_fn=reward)
+    venv = make_vec(
+        fam, [spec] * n_envs, seed=task.seed * 1000, days=task.days, reward_fn=reward, plants=task.plants
+    )
     batch = min(pc.batch_size, pc.n_steps * n_envs)
     model = PPO(
         "MlpPolicy",
@@ -138,7 +142,7 @@ def train_ppo(task: PPOTask) -> PPOResult:
     mspec = main_spec(fam, hidden)
     theta = sb3_actor_theta(model, mspec)
     t1 = time.perf_counter()
-    n_ep = task.eval_episodes
+    n_ep = max(task.eval_episodes, len(task.plants))  # every plant scored at least once
     res, _ = run_episodes(
         fam,
         [spec] * n_ep,
@@ -146,6 +150,7 @@ def train_ppo(task: PPOTask) -> PPOResult:
         seed=task.eval_seed,
         days=task.eval_days,
         env_seeds=[task.eval_seed + j for j in range(n_ep)],
+        plants=task.plants,
     )
     ew, ww = task.objective.energy_weight, task.objective.water_weight
     rows = [res.row(i, ew, ww) for i in range(n_ep)]

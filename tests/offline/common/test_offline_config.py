@@ -116,4 +116,16 @@ def test_resolved_config_round_trips_through_the_committed_artefacts():
         original = yaml.safe_load(path.read_text())
         dumped = cfg.as_dict()
         dumped["output"] = {k: v for k, v in dumped["output"].items() if k in original["output"]}
+        if "plants" not in original["env"]:  # built before env.plants: its default is what they trained on
+            assert dumped["env"].pop("plants") == ["nominal"]
         assert dumped == original
+
+
+def test_env_plants_refuse_heldout_and_unknown_variants():
+    """Training plants are checked when the config is read: held-out variants and typos are refused."""
+    cfg = load_config("a", overrides=["env.plants=[nominal, z1-heavy]"])
+    assert cfg.env.plants == ["nominal", "z1-heavy"]
+    with pytest.raises(ConfigError, match="held-out"):
+        load_config("a", overrides=["env.plants=[nominal, z1-independent]"])
+    with pytest.raises(ConfigError, match="unknown plant variant 'z1-hevy'"):
+        load_config("a", overrides=["env.plants=[z1-hevy]"])
