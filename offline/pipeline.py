@@ -164,6 +164,7 @@ def roll_out(ctx: BuildContext, specs: SpecSets, experts: Experts) -> Pools:
             cfg.rollouts,
             seed=seed * 100 + 10,
             plants=cfg.env.plants,
+            initial_spread=cfg.env.initial_spread,
         )
         v_thetas = np.stack([e.theta for e in experts.validation])
         vpool = collect_pool(
@@ -175,6 +176,7 @@ def roll_out(ctx: BuildContext, specs: SpecSets, experts: Experts) -> Pools:
             seed=seed * 100 + 60,
             noises=[0.0, max(cfg.rollouts.noise_std)],
             plants=cfg.env.plants,
+            initial_spread=cfg.env.initial_spread,
         )
         save_pool(pool, experts.train_specs, ctx.work, "pool")
         save_pool(vpool, specs.validation, ctx.work, "val_pool")
@@ -202,6 +204,7 @@ def distill(ctx: BuildContext, experts: Experts, pools: Pools) -> tuple[Distille
         ctx.cfg.rollouts,
         ctx.cfg.seed * 100 + 30,
         plants=ctx.cfg.env.plants,
+        initial_spread=ctx.cfg.env.initial_spread,
     )
     models = run_dagger(ctx.fam, inputs, [*hyp, *cpn], ctx.executor, ctx.timer, log=ctx.log)
     out = Distilled(hyper=models[: len(hyp)], cpn=models[len(hyp) :])

@@ -49,8 +49,17 @@ class DCManager:
         workload: WorkloadConfig | None = None,
         start_day: int | None = None,
         variant: str | None = None,
+        initial_spread: tuple[float, float] = (-0.5, 0.5),
     ) -> None:
         self.spec = family if isinstance(family, FamilySpec) else get_family(family)
+        lo, hi = (float(x) for x in initial_spread)
+        if not (np.isfinite(lo) and np.isfinite(hi) and -10.0 <= lo <= hi <= 10.0):
+            raise SpecError(
+                f"initial_spread must be (low, high) C with -10 <= low <= high <= 10, got {initial_spread!r}"
+            )
+        # C: range of the initial zone temperature around the setpoint; training widens it so that the
+        # experts (and the pool) see recoveries from outside the band, not only a zone kept in it
+        self.initial_spread = (lo, hi)
         if len(mus) != len(psis) or len(mus) == 0:
             raise SpecError(f"need as many mu as psi values (got {len(mus)} and {len(psis)}), at least one")
         self.n = len(mus)
@@ -127,7 +136,7 @@ class DCManager:
         self.step_idx[i] = 0
         self.schedule[i] = workload_schedule(rng, self.episode_steps + 2, day * 24.0, self.workload_cfg)
         sp = self.psi[i]["temperature_setpoint"]
-        ta = sp + rng.uniform(-0.5, 0.5)
+        ta = sp + rng.uniform(*self.initial_spread)
         p = self.params
         p_base = physics.rack_it_power(p, self.servers[i], self.schedule[i, 0])
         p_chip, p_sfan, v_sfan = physics.server_inlet_power(p, self.servers[i], p_base, ta)

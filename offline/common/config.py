@@ -50,6 +50,9 @@ class EnvConfig(_Section):
     # plants the experts train, are scored and rolled out on (plant.group: "nominal", a training variant or
     # a scene path), cycled over each expert's envs; absent in configs written before it existed
     plants: list[str] = Field(default=["nominal"], min_length=1)
+    # C: initial zone temperature offset from the setpoint, (low, high), of training and rollout episodes
+    # (evaluation keeps the plant's default +-0.5); wide, the experts learn to recover from off-band states
+    initial_spread: list[float] = Field(default=[-0.5, 0.5], min_length=2, max_length=2)
 
     @field_validator("plants")
     @classmethod
@@ -60,6 +63,13 @@ class EnvConfig(_Section):
         for p in named:
             get_variant(p)  # SpecError (a ValueError) names the shipped variants
         assert_not_heldout(named, "env.plants (training)")
+        return v
+
+    @field_validator("initial_spread")
+    @classmethod
+    def _spread(cls, v: list[float]) -> list[float]:
+        if not -10.0 <= v[0] <= v[1] <= 10.0:
+            raise ValueError(f"expected [low, high] C with -10 <= low <= high <= 10, got {v}")
         return v
 
 

@@ -14,6 +14,7 @@ env:
   eval_seed: 1000    # workload/weather seed of evaluation episodes (never a training seed)
   plants: [nominal]  # plants experts train/score/roll out on, cycled over their envs: nominal, training
                      # variants (plant.variants("train")) or scene paths; held-out variants are refused
+  initial_spread: [-0.5, 0.5]  # C, initial zone temperature around the setpoint in training and rollouts
 sla:
   temperature_tolerance: 0.1   # C of mean violation an expert may have and still "meet the SLA"
   humidity_tolerance: 0.5      # %RH (family c)

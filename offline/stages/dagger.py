@@ -53,6 +53,7 @@ class DaggerInputs:
     rollouts: RolloutsConfig
     seed: int
     plants: Sequence[str] = ("nominal",)  # the build's env.plants (DAgger visits the same plants)
+    initial_spread: Sequence[float] | None = None  # the build's env.initial_spread
 
 
 def dagger_round(
@@ -77,6 +78,7 @@ def dagger_round(
             executing=_executing(fam, r, inputs.mspec, e_n),
             noises=dc.dagger_noise,
             plants=inputs.plants,
+            initial_spread=inputs.initial_spread,
         )
         grown = pool.merged(extra)
         new_pools.append(grown)

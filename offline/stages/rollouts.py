@@ -72,6 +72,7 @@ def collect_pool(
     executing: Callable[[np.ndarray], Callable[[np.ndarray], np.ndarray]] | None = None,
     noises: Sequence[float] | None = None,
     plants: Sequence[str] = ("nominal",),
+    initial_spread: Sequence[float] | None = None,
 ) -> Pool:
     """Roll out every spec x seed x noise level (``rollouts.noise_std`` unless ``noises``) at once; labels
     are the experts' clean actions.
@@ -103,6 +104,7 @@ def collect_pool(
         env_seeds=[seed + k for k in env_seed],
         label_policy=None if executing is None else expert,
         plants=env_plant,
+        initial_spread=initial_spread,
     )
     assert rec is not None
     T, n = rec["obs"].shape[:2]

@@ -86,8 +86,11 @@ def make_vec(
     days: float,
     reward_fn: Any = None,
     plants: Sequence[str] | None = None,
+    initial_spread: Sequence[float] | None = None,
 ) -> Any:
-    """Vec env of one episode per spec; ``plants`` (cycled over the envs) picks each env's plant."""
+    """Vec env of one episode per spec; ``plants`` (cycled over the envs) picks each env's plant,
+    ``initial_spread`` (C, around the setpoint) the initial zone temperatures (plant default if None)."""
+    extra = {} if initial_spread is None else {"initial_spread": tuple(float(x) for x in initial_spread)}
     return plant.make_vec_env(
         family.name,
         mus=[s.mu_dict for s in specs],
@@ -97,6 +100,7 @@ def make_vec(
         reward_fn=reward_fn,
         info_metrics=False,
         plants=None if plants is None else spread(plants, len(specs)),
+        **extra,
     )
 
 
@@ -123,6 +127,7 @@ def run_episodes(
     env_seeds: Sequence[int] | None = None,
     label_policy: Policy | None = None,
     plants: Sequence[str] | None = None,
+    initial_spread: Sequence[float] | None = None,
 ) -> tuple[EpisodeResult, dict[str, np.ndarray] | None]:
     """One episode per entry of ``specs``. Env ``i``'s workload/weather comes from ``env_seeds[i]`` when
     given (so different policies and specs can be compared on identical episodes), else from the vec env's
@@ -133,7 +138,7 @@ def run_episodes(
     with ``label_policy`` the labels are its actions on the visited states instead (DAgger). ``plants``
     (cycled over the envs, see ``make_vec``) runs env ``i`` on ``plants[i % len(plants)]``.
     """
-    venv = make_vec(family, specs, seed, days, plants=plants)
+    venv = make_vec(family, specs, seed, days, plants=plants, initial_spread=initial_spread)
     n = len(specs)
     if env_seeds is not None:
         set_env_seeds(venv, env_seeds)

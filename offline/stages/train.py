@@ -56,6 +56,7 @@ class PPOTask:
     eval_episodes: int = 2
     tag: Any = None
     plants: tuple[str, ...] = ("nominal",)  # cycled over the training envs and the evaluation episodes
+    initial_spread: tuple[float, float] = (-0.5, 0.5)  # C, training episodes' initial zone offset
 
     @classmethod
     def of(
@@ -77,6 +78,7 @@ class PPOTask:
             objective=cfg.objective,
             tag=tag,
             plants=tuple(cfg.env.plants),
+            initial_spread=(cfg.env.initial_spread[0], cfg.env.initial_spread[1]),
         )
 
 
@@ -111,7 +113,13 @@ def train_ppo(task: PPOTask) -> PPOResult:
     reward = CompiledReward(task.reward_source, fam)
     t0 = time.perf_counter()
     venv = make_vec(
-        fam, [spec] * n_envs, seed=task.seed * 1000, days=task.days, reward_fn=reward, plants=task.plants
+        fam,
+        [spec] * n_envs,
+        seed=task.seed * 1000,
+        days=task.days,
+        reward_fn=reward,
+        plants=task.plants,
+        initial_spread=task.initial_spread,
     )
     batch = min(pc.batch_size, pc.n_steps * n_envs)
     model = PPO(

@@ -149,3 +149,22 @@ def test_sb3_ppo_trains_on_vec_env() -> None:
     model.learn(total_timesteps=256)
     act, _ = model.predict(venv.reset(), deterministic=True)
     assert act.shape == (4, 2)
+
+
+def test_initial_spread_sets_where_episodes_start():
+    """Training widens the initial zone temperature (recoveries from off-band states); the default stays."""
+    from plant.core import DCManager
+    from plant.spec import SpecError
+
+    psi = {"temperature_setpoint": 24.0}
+    wide = DCManager("a", [{"server_units": 120.0}] * 64, [psi] * 64, initial_spread=(-2.0, 5.0))
+    narrow = DCManager("a", [{"server_units": 120.0}] * 64, [psi] * 64)
+    for i in range(64):
+        wide.reset_one(i, np.random.default_rng(i))
+        narrow.reset_one(i, np.random.default_rng(i))
+    tw = wide.physical_obs()[:, 0] - 24.0
+    tn = narrow.physical_obs()[:, 0] - 24.0
+    assert tn.min() >= -0.5 and tn.max() <= 0.5
+    assert tw.min() >= -2.0 and tw.max() <= 5.0 and tw.max() > 3.0 and tw.min() < -1.0
+    with pytest.raises(SpecError, match="initial_spread"):
+        DCManager("a", [{"server_units": 120.0}], [psi], initial_spread=(3.0, 1.0))

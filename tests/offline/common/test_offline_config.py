@@ -116,8 +116,11 @@ def test_resolved_config_round_trips_through_the_committed_artefacts():
         original = yaml.safe_load(path.read_text())
         dumped = cfg.as_dict()
         dumped["output"] = {k: v for k, v in dumped["output"].items() if k in original["output"]}
-        if "plants" not in original["env"]:  # built before env.plants: its default is what they trained on
+        # built before env.plants / env.initial_spread: their defaults are what these were trained with
+        if "plants" not in original["env"]:
             assert dumped["env"].pop("plants") == ["nominal"]
+        if "initial_spread" not in original["env"]:
+            assert dumped["env"].pop("initial_spread") == [-0.5, 0.5]
         assert dumped == original
 
 
