@@ -27,6 +27,7 @@ import safetensors.numpy
 from policy_artefact.architecture import MainPolicySpec
 from policy_artefact.numpy_runtime import MainPolicy, NumpyHyperNetwork, normalise_spec
 from policy_artefact.pins import PINS_FILE, pin
+from policy_artefact.previous_action import previous_action_map
 
 SCHEMA_VERSION = 1
 MANIFEST = "manifest.json"
@@ -124,7 +125,16 @@ def validate_manifest(manifest: Any) -> None:
     if not isinstance(manifest["family"], str) or not manifest["family"]:
         raise ArtefactError("manifest: family must be a non-empty string", MANIFEST)
     obs = _vars(manifest, "observations")
-    _vars(manifest, "actions", extra=("conservative",))
+    acts = _vars(manifest, "actions", extra=("conservative",))
+    action_names = {a["name"] for a in acts}
+    for o in obs:
+        ref = o.get("previous_action")
+        if ref is not None and ref not in action_names:
+            raise ArtefactError(
+                f"manifest: observations.{o['name']}.previous_action={ref!r} is not one of the actions "
+                f"{sorted(action_names)}",
+                MANIFEST,
+            )
     _vars(manifest, "mu")
     _vars(manifest, "psi")
     sla = manifest["sla"]
@@ -234,6 +244,8 @@ class Artefact:
         m = self.manifest
         self.family: str = m["family"]
         self.obs_names = [v["name"] for v in m["observations"]]
+        # observation name -> action name for the previous-action inputs (policy_artefact.previous_action)
+        self.previous_actions = previous_action_map(m["observations"])
         self.action_names = [v["name"] for v in m["actions"]]
         self.mu_names = [v["name"] for v in m["mu"]]
         self.psi_names = [v["name"] for v in m["psi"]]
