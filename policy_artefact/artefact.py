@@ -13,6 +13,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import shutil
 import tempfile
 from collections.abc import Mapping
@@ -54,6 +55,12 @@ REQUIRED_FIELDS = (
     "library_versions",
     "files",
 )
+# A site artefact (trained on one site's calibrated scene) is the family ``<base>@<site>``.
+SITE_PATTERN = "[a-z0-9-]{1,40}"
+BASE_FAMILY_PATTERN = "[a-z0-9][a-z0-9_-]{0,19}"
+SITE_FIELDS = ("base_family", "site", "scene_file", "scene_sha256")
+_SITE_RE = re.compile(SITE_PATTERN)
+_BASE_RE = re.compile(BASE_FAMILY_PATTERN)
 # Fields the writer fills in when the caller leaves them out.
 _WRITER_DEFAULTS: dict[str, Any] = {"reward_form": {}, "seeds": {}, "timings": {}, "evaluation": {}}
 
@@ -61,9 +68,10 @@ _WRITER_DEFAULTS: dict[str, Any] = {"reward_form": {}, "seeds": {}, "timings": {
 class ArtefactError(Exception):
     """An artefact that is missing, malformed, tampered with or inconsistent; ``file`` names the culprit."""
 
-    def __init__(self, message: str, file: str | None = None) -> None:
+    def __init__(self, message: str, file: str | None = None, field: str | None = None) -> None:
         super().__init__(message)
         self.file = file
+        self.field = field  # the manifest field at fault, where one is (e.g. "site.scene_sha256")
 
 
 class SpecInputError(ValueError):
@@ -72,6 +80,37 @@ class SpecInputError(ValueError):
     def __init__(self, message: str, field: str | None = None) -> None:
         super().__init__(message)
         self.field = field
+
+
+# ---------------------------------------------------------------------------------------------------------
+# family ids
+
+
+def validate_site_name(site: Any) -> str:
+    """``site`` if it is a valid site id (``[a-z0-9-]{1,40}``), else :class:`ValueError` saying so."""
+    if not isinstance(site, str) or not _SITE_RE.fullmatch(site):
+        raise ValueError(
+            f"site id {site!r} is invalid: expected {SITE_PATTERN} (lower-case letters, digits, '-')"
+        )
+    return site
+
+
+def split_family_id(family: str) -> tuple[str, str | None]:
+    """``"a"`` -> ``("a", None)``; ``"a@site-x"`` -> ``("a", "site-x")``. A malformed site family id raises
+    :class:`ValueError` naming the part at fault."""
+    if "@" not in family:
+        return family, None
+    base, _, site = family.partition("@")
+    if not _BASE_RE.fullmatch(base):
+        raise ValueError(f"the base family {base!r} before '@' is invalid: expected {BASE_FAMILY_PATTERN}")
+    return base, validate_site_name(site)
+
+
+def site_family_id(base_family: str, site: str) -> str:
+    """The family id ``<base>@<site>`` of a site artefact (both parts validated)."""
+    family = f"{base_family}@{site}"
+    split_family_id(family)
+    return family
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -123,7 +162,7 @@ def validate_manifest(manifest: Any) -> None:
     if missing:
         raise ArtefactError(f"manifest is missing required fields {missing}", MANIFEST)
     if not isinstance(manifest["family"], str) or not manifest["family"]:
-        raise ArtefactError("manifest: family must be a non-empty string", MANIFEST)
+        raise ArtefactError("manifest: family must be a non-empty string", MANIFEST, "family")
     obs = _vars(manifest, "observations")
     acts = _vars(manifest, "actions", extra=("conservative",))
     action_names = {a["name"] for a in acts}
@@ -184,6 +223,64 @@ def validate_manifest(manifest: Any) -> None:
         _check_filename(name)
         if not isinstance(digest, str) or len(digest) != 64:
             raise ArtefactError(f"manifest: files[{name!r}] must be a sha256 hex digest", name)
+    _validate_site(manifest)
+
+
+def _validate_site(manifest: Mapping[str, Any]) -> None:
+    """A family ``<base>@<site>`` carries a ``site`` block naming its base family, site and the calibrated
+    scene it was trained on (a file of the artefact, pinned by ``files`` like any other); a plain family
+    carries none."""
+    family = manifest["family"]
+    try:
+        base, site = split_family_id(family)
+    except ValueError as exc:
+        raise ArtefactError(f"manifest: family {family!r}: {exc}", MANIFEST, "family") from None
+    block = manifest.get("site")
+    if block is None:
+        if site is not None:
+            raise ArtefactError(
+                f"manifest: site: family {family!r} is a site artefact and needs a site block "
+                f"{{{', '.join(SITE_FIELDS)}}}",
+                MANIFEST,
+                "site",
+            )
+        return
+    if site is None:
+        raise ArtefactError(
+            f"manifest: site: only a site family '<base>@<site>' carries a site block; family is {family!r}",
+            MANIFEST,
+            "site",
+        )
+    if not isinstance(block, dict):
+        raise ArtefactError(f"manifest: site must be an object with {list(SITE_FIELDS)}", MANIFEST, "site")
+    for k in SITE_FIELDS:
+        if not isinstance(block.get(k), str) or not block[k]:
+            raise ArtefactError(f"manifest: site.{k} must be a non-empty string", MANIFEST, f"site.{k}")
+    for k, want in (("base_family", base), ("site", site)):
+        if block[k] != want:
+            raise ArtefactError(
+                f"manifest: site.{k} is {block[k]!r}, the family id {family!r} says {want!r}",
+                MANIFEST,
+                f"site.{k}",
+            )
+    scene = block["scene_file"]
+    try:
+        _check_filename(scene)
+    except ArtefactError:
+        raise ArtefactError(
+            f"manifest: site.scene_file {scene!r} must be a plain file name of the artefact",
+            MANIFEST,
+            "site.scene_file",
+        ) from None
+    files = manifest["files"]
+    if scene not in files:
+        raise ArtefactError(
+            f"manifest: site.scene_file {scene!r} is not listed in files", MANIFEST, "site.scene_file"
+        )
+    if block["scene_sha256"].lower() != str(files[scene]).lower():
+        raise ArtefactError(
+            f"manifest: site.scene_sha256 does not match files[{scene!r}]", MANIFEST, "site.scene_sha256"
+        )
 
 
 def _check_filename(name: Any) -> None:
@@ -265,6 +362,25 @@ class Artefact:
     @property
     def artefact_version(self) -> str:
         return str(self.manifest["artefact_version"])
+
+    @property
+    def site(self) -> str | None:
+        """The site of a site artefact (family ``<base>@<site>``), else None."""
+        block = self.manifest.get("site")
+        return str(block["site"]) if block else None
+
+    @property
+    def base_family(self) -> str:
+        """The task family this artefact controls: its own family, or a site artefact's base family.
+        Anything keyed on the family letter (plant, units, roles) uses this, never :attr:`family`."""
+        block = self.manifest.get("site")
+        return str(block["base_family"]) if block else self.family
+
+    @property
+    def scene_path(self) -> Path | None:
+        """A site artefact's calibrated scene (a verified file of the artefact), else None."""
+        block = self.manifest.get("site")
+        return self.path / block["scene_file"] if block else None
 
     def _vector(self, values: Any, names: list[str], what: str) -> np.ndarray:
         if not isinstance(values, Mapping):
@@ -492,8 +608,8 @@ def write_artefact(
 
     ``tensors`` maps a weights file (``"hypernet"`` or ``"hypernet.safetensors"``, optional ``"cpn"``) to
     a ``name -> array/tensor`` dict. The writer fills ``schema_version``, ``created_at`` (if absent),
-    ``library_versions`` (if absent), empty ``reward_form``/``seeds``/``timings``/``evaluation`` (if absent)
-    and ``files``. The folder is built as a hidden temporary sibling, fsynced, verified with
+    ``library_versions`` (if absent), empty ``reward_form``/``seeds``/``timings``/``evaluation`` (if absent),
+    ``files`` and a site block's ``scene_sha256`` (if absent; the scene file comes in ``extra_files``). The folder is built as a hidden temporary sibling, fsynced, verified with
     :func:`load_artefact`, and only then swapped in; on any failure ``dest`` is untouched. The new
     manifest's hash is then pinned in ``artefact-pins.json`` beside ``dest`` (:mod:`policy_artefact.pins`).
     """
@@ -522,6 +638,9 @@ def write_artefact(
             _write_synced(tmp / fname, data)
             files[fname] = _sha256(data)
         m["files"] = files
+        site = m.get("site")
+        if isinstance(site, dict) and site.get("scene_file") in files:
+            site.setdefault("scene_sha256", files[site["scene_file"]])
         _write_synced(tmp / MANIFEST, (json.dumps(m, indent=2) + "\n").encode())
         _fsync_dir(tmp)
         load_artefact(tmp)  # never swap in something the service would refuse

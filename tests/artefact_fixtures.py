@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 from policy_artefact import Artefact, MainPolicySpec, write_artefact
@@ -24,6 +25,8 @@ def make_test_artefact(
     embed_dim: int = 32,
     head_scale: float = 0.05,
     mu_estimator: Mapping[str, Any] | None = None,
+    site: str | None = None,
+    scene: bytes | str | os.PathLike[str] | None = None,
 ) -> Artefact:
     """A randomly initialised (untrained) artefact for tests and demos before real artefacts exist.
 
@@ -31,6 +34,9 @@ def make_test_artefact(
     mu, psi, sla). Observation normalisation comes from the bounds (mean = mid-point, std = half-range);
     action ``conservative`` values default to the offline pipeline's (else the mid-point). The head
     weights are drawn uniformly in ``+-head_scale`` so different specs give visibly different policies.
+
+    ``site`` makes it a site artefact of family ``<name>@<site>`` whose ``site`` block pins ``scene`` (a
+    scene YAML, bytes or path; default ``plant/scenes/zone1.yaml``) copied in as ``scene.yaml``.
     """
     import torch
 
@@ -57,8 +63,8 @@ def make_test_artefact(
         net = HyperNetwork(len(fam["mu"]), len(fam["psi"]), spec, embed_dim=embed_dim, hidden=hyper_hidden)
         with torch.no_grad():
             torch.nn.init.uniform_(net.head.weight, -head_scale, head_scale)
-    manifest = {
-        "family": fam["name"],
+    manifest: dict[str, Any] = {
+        "family": fam["name"] if site is None else f"{fam['name']}@{site}",
         "artefact_version": f"test-{seed}",
         "title": fam.get("title", ""),
         "observations": obs,
@@ -80,4 +86,10 @@ def make_test_artefact(
         "timings": {},
         "evaluation": {"note": "untrained test artefact"},
     }
-    return write_artefact(dest, manifest, {"hypernet": net.state_dict()})
+    extra: dict[str, bytes | os.PathLike[str]] = {}
+    if site is not None:
+        if scene is None:
+            scene = Path(__file__).resolve().parents[1] / "plant" / "scenes" / "zone1.yaml"
+        extra["scene.yaml"] = scene if isinstance(scene, bytes) else Path(scene)
+        manifest["site"] = {"base_family": fam["name"], "site": site, "scene_file": "scene.yaml"}
+    return write_artefact(dest, manifest, {"hypernet": net.state_dict()}, extra_files=extra)
