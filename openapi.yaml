@@ -2527,6 +2527,20 @@ components:
         family:
           type: string
           title: Family
+          description: 'the family id: a task family (a..e) or a site artefact''s ''<base>@<site>'' (exact,
+            case-sensitive)'
+          examples:
+          - a
+          - a@site-x
+        base_family:
+          type: string
+          title: Base Family
+          description: the task family the artefact controls (its own id, or a site artefact's base)
+        site:
+          anyOf:
+          - $ref: '#/components/schemas/SiteOut'
+          - type: 'null'
+          description: only for a site artefact (trained on one site's scene)
         title:
           type: string
           title: Title
@@ -2588,6 +2602,7 @@ components:
       type: object
       required:
       - family
+      - base_family
       - title
       - artefact_version
       - artefact_hash
@@ -3176,6 +3191,26 @@ components:
       - it_power
       - workload_utilisation
       title: Sample
+    SiteOut:
+      properties:
+        site:
+          type: string
+          title: Site
+          description: the site id (the part of the family id after '@')
+        scene_file:
+          type: string
+          title: Scene File
+          description: the calibrated scene YAML inside the artefact (pinned)
+        scene_sha256:
+          type: string
+          title: Scene Sha256
+      type: object
+      required:
+      - site
+      - scene_file
+      - scene_sha256
+      title: SiteOut
+      description: 'A site artefact''s provenance: the site and the calibrated scene it was trained on.'
     SlaState:
       properties:
         state:
@@ -3249,10 +3284,10 @@ components:
         family:
           anyOf:
           - type: string
-            maxLength: 32
+            maxLength: 64
           - type: 'null'
           title: Family
-          description: 'optional guard: refused unless it is the zone''s family'
+          description: 'optional guard: refused unless it is the zone''s family (exact id)'
         mu:
           anyOf:
           - patternProperties:
@@ -3324,10 +3359,10 @@ components:
         family:
           anyOf:
           - type: string
-            maxLength: 32
+            maxLength: 64
           - type: 'null'
           title: Family
-          description: 'optional guard: refused unless it is the zone''s family'
+          description: 'optional guard: refused unless it is the zone''s family (exact id)'
         mu:
           anyOf:
           - patternProperties:
@@ -4123,9 +4158,11 @@ components:
       properties:
         family:
           type: string
-          maxLength: 32
+          maxLength: 64
           minLength: 1
           title: Family
+          description: 'a loaded family id (GET /v1/families): a task family such as ''a'', or a site
+            artefact''s ''<base>@<site>''; exact (case-sensitive)'
           examples:
           - a
         title:

@@ -31,6 +31,16 @@ ZoneId = Annotated[
         examples=["dc1-zone1"],
     ),
 ]
+FamilyId = Annotated[
+    str,
+    Field(
+        min_length=1,
+        max_length=64,
+        description="a loaded family id (GET /v1/families): a task family such as 'a', or a site artefact's "
+        "'<base>@<site>'; exact (case-sensitive)",
+        examples=["a"],
+    ),
+]
 Units = Annotated[
     dict[VarName, Annotated[str, Field(max_length=16)]] | None,
     Field(

@@ -72,7 +72,7 @@ class ApiKey(Base):
 class Zone(Base):
     __tablename__ = "zones"
     id: Mapped[str] = mapped_column(String(64), primary_key=True)
-    family: Mapped[str] = mapped_column(String(32))
+    family: Mapped[str] = mapped_column(String(64))  # family id, e.g. a@site-x
     title: Mapped[str] = mapped_column(String(200), default="")
     auto_mu: Mapped[bool] = mapped_column(Boolean, default=True)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
@@ -122,7 +122,7 @@ class Policy(Base):
 
     __tablename__ = "policies"
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
-    family: Mapped[str] = mapped_column(String(32))
+    family: Mapped[str] = mapped_column(String(64))  # family id, e.g. a@site-x
     artefact_version: Mapped[str] = mapped_column(String(100))
     artefact_hash: Mapped[str] = mapped_column(String(64))
     weights_hash: Mapped[str] = mapped_column(String(64))
@@ -141,7 +141,7 @@ class SpecRevision(Base):
     id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
     zone_id: Mapped[str] = mapped_column(ForeignKey("zones.id", ondelete="CASCADE"), index=True)
     revision: Mapped[int] = mapped_column(Integer)
-    family: Mapped[str] = mapped_column(String(32))
+    family: Mapped[str] = mapped_column(String(64))  # family id, e.g. a@site-x
     mu: Mapped[dict[str, float]] = mapped_column(JSON)
     psi: Mapped[dict[str, float]] = mapped_column(JSON)
     source: Mapped[str] = mapped_column(String(16))  # operator | telemetry

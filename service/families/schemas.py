@@ -17,8 +17,24 @@ class ActionVarOut(VarOut):
     conservative: float
 
 
+class SiteOut(BaseModel):
+    """A site artefact's provenance: the site and the calibrated scene it was trained on."""
+
+    site: str = Field(description="the site id (the part of the family id after '@')")
+    scene_file: str = Field(description="the calibrated scene YAML inside the artefact (pinned)")
+    scene_sha256: str
+
+
 class FamilyOut(BaseModel):
-    family: str
+    family: str = Field(
+        description="the family id: a task family (a..e) or a site artefact's '<base>@<site>' (exact, "
+        "case-sensitive)",
+        examples=["a", "a@site-x"],
+    )
+    base_family: str = Field(
+        description="the task family the artefact controls (its own id, or a site artefact's base)"
+    )
+    site: SiteOut | None = Field(None, description="only for a site artefact (trained on one site's scene)")
     title: str
     objective: str = Field("", description="what the family's policies minimise (operator objective)")
     artefact_version: str

@@ -10,7 +10,7 @@ from typing import Any
 from policy_artefact import Artefact
 from service.errors import NotFoundError, UnavailableError
 from service.families.repository import discover
-from service.families.schemas import ActionVarOut, FamilyList, FamilyOut, VarOut
+from service.families.schemas import ActionVarOut, FamilyList, FamilyOut, SiteOut, VarOut
 
 
 class ArtefactRegistry:
@@ -30,10 +30,13 @@ class ArtefactRegistry:
         return cls(found.artefacts, found.errors, found.reasons)
 
     def get(self, family: str) -> Artefact:
+        """The artefact of the family id ``family`` (exact: ids are case-sensitive, unlike zone ids)."""
         art = self.artefacts.get(family)
         if art is None:
+            close = [f for f in self.artefacts if f.lower() == family.lower()]
+            hint = f" (family ids are case-sensitive: did you mean {close[0]!r}?)" if close else ""
             raise NotFoundError(
-                f"family {family!r} has no loaded artefact; loaded families: {sorted(self.artefacts)}",
+                f"family {family!r} has no loaded artefact{hint}; loaded families: {sorted(self.artefacts)}",
                 "family",
             )
         return art
@@ -49,8 +52,13 @@ class ArtefactRegistry:
 
 def family_view(art: Artefact) -> FamilyOut:
     m = art.manifest
+    site = m.get("site")
     return FamilyOut(
         family=art.family,
+        base_family=art.base_family,
+        site=SiteOut(site=site["site"], scene_file=site["scene_file"], scene_sha256=site["scene_sha256"])
+        if site
+        else None,
         title=m.get("title", ""),
         objective=m.get("operator_objective", ""),
         artefact_version=art.artefact_version,

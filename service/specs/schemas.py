@@ -28,7 +28,7 @@ class SpecDraft(StrictModel):
     """A spec as an operator drafts it: what the preview checks (no reason needed yet)."""
 
     family: str | None = Field(
-        None, max_length=32, description="optional guard: refused unless it is the zone's family"
+        None, max_length=64, description="optional guard: refused unless it is the zone's family (exact id)"
     )
     mu: dict[VarName, FiniteFloat] | None = Field(
         None,

@@ -5,12 +5,12 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
-from service.schemas import StrictModel
+from service.schemas import FamilyId, StrictModel
 from service.specs.schemas import SpecCreate, SpecOut
 
 
 class ZonePut(StrictModel):
-    family: str = Field(min_length=1, max_length=32, examples=["a"])
+    family: FamilyId
     title: str = Field("", max_length=200)
     auto_mu: bool = Field(True, description="let telemetry re-estimate mu and regenerate the policy")
     time_zone: str = Field(

@@ -143,6 +143,8 @@ function renderFacts() {
     ["mu estimate", muText(z)], ["estimate at (sample time)", when(z.mu_estimate_at)],
     ["auto mu", z.auto_mu ? "on" : "off"], ["family", `${z.family}: ${state.family ? state.family.title : ""}`],
   ];
+  const site = state.family && state.family.site;
+  if (site) facts.push(["site artefact", `${site.site}: base family ${state.family.base_family}, trained on ${site.scene_file} (sha256 ${site.scene_sha256.slice(0, 12)})`]);
   if (s && s.extrapolated) facts.push(["envelope", badge("extrapolated", "warn")]);
   if (t) {
     facts.push(["policy trust", trustBadge(z)]);
