@@ -1,17 +1,22 @@
-"""``python -m offline build --family {a..e|all}`` and ``python -m offline evaluate`` (console script
-``dcopilot-offline``). Paths: artefacts go to ``--out`` (default ``models/<family>``), pools and reports to
-``--work-dir`` (default ``runs/build_<family>``); ``evaluate --build-work`` reads the latter."""
+"""``python -m offline build --family {a..e|all} [--scene FILE [--site NAME]]`` and ``python -m offline
+evaluate`` (console script ``dcopilot-offline``). Paths: artefacts go to ``--out`` (default
+``models/<family>``), pools and reports to ``--work-dir`` (default ``runs/build_<family>``); ``evaluate
+--build-work`` reads the latter. With ``--scene`` the build is a site artefact ``<family>@<site>`` trained
+on that calibrated scene (``models/<family>@<site>``, ``runs/build_<family>@<site>``)."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import sys
 import time
 from pathlib import Path
 
 from offline.common.config import DEFAULT_WORK_DIR, ConfigError, load_config
+from offline.manifest import SiteBuild
 from plant.spec import FAMILIES
+from policy_artefact import SITE_PATTERN, validate_site_name
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -40,6 +45,17 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--work-dir",
         help=f"scratch folder for pools and logs (default {DEFAULT_WORK_DIR}); with --family all, a parent",
+    )
+    b.add_argument(
+        "--scene",
+        metavar="FILE",
+        help="a calibrated scene YAML (python -m plant identify --out): build the site artefact "
+        "<family>@<site> trained on it (env.plants=[FILE]); one family only",
+    )
+    b.add_argument(
+        "--site",
+        metavar="NAME",
+        help=f"with --scene: the site id, {SITE_PATTERN} (default: the scene file's stem, lower-cased)",
     )
     from offline.evaluation.cli import register
 
@@ -74,6 +90,36 @@ def _overrides(args: argparse.Namespace) -> list[str]:
     return o
 
 
+def site_build(args: argparse.Namespace) -> SiteBuild | None:
+    """The site of ``--scene``/``--site`` (None without ``--scene``); :class:`ConfigError` naming the flag."""
+    if args.scene is None:
+        if args.site is not None:
+            raise ConfigError("--site: needs --scene (the calibrated scene the site artefact trains on)")
+        return None
+    if args.family == "all":
+        raise ConfigError("--scene: a site artefact is built for one family (--family a..e), not 'all'")
+    if any(o.strip().startswith("env.plants=") for o in args.set):
+        raise ConfigError("--set env.plants: --scene sets env.plants to the scene; drop one of the two")
+    scene = Path(args.scene).resolve()
+    from plant.scene import SceneError, load_scene
+
+    try:
+        if scene.suffix not in (".yaml", ".yml"):
+            raise SceneError(f"expected a .yaml scene file, got {scene.name!r}")
+        load_scene(scene)
+    except SceneError as exc:
+        raise ConfigError(f"--scene {args.scene}: {exc}") from None
+    name = args.site if args.site is not None else scene.stem.lower()
+    try:
+        validate_site_name(name)
+    except ValueError as exc:
+        flag = (
+            "--site" if args.site is not None else f"--site (default from the scene file name {scene.name!r})"
+        )
+        raise ConfigError(f"{flag}: {exc}; pass --site NAME") from None
+    return SiteBuild(site=name, scene=scene)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
@@ -85,9 +131,17 @@ def main(argv: list[str] | None = None) -> int:
     command = "python -m offline " + " ".join(shlex.quote(a) for a in argv)
     results = []
     t0 = time.perf_counter()
+    try:
+        site = site_build(args)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    overrides = _overrides(args)
+    if site is not None:  # the plants the build trains on: the site's scene only
+        overrides.append(f"env.plants={json.dumps([str(site.scene)])}")
     for f in fams:
         try:
-            cfg = load_config(f, args.config, _overrides(args), budget=args.budget)
+            cfg = load_config(f, args.config, overrides, budget=args.budget)
         except ConfigError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
@@ -97,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         work = None
         if args.work_dir:
             work = Path(args.work_dir) / f if args.family == "all" else Path(args.work_dir)
-        results.append(build_family(f, cfg, out_dir=out, work_dir=work, command=command))
+        results.append(build_family(f, cfg, out_dir=out, work_dir=work, command=command, site=site))
     if len(results) > 1:
         print(f"built {len(results)} families in {time.perf_counter() - t0:.0f} s:")
         for r in results:

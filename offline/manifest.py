@@ -9,6 +9,7 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -25,6 +26,21 @@ from policy_artefact.artefact import library_versions
 from policy_artefact.fallback_law import SAFE_SIDE
 
 CONSERVATIVE = SAFE_SIDE  # the manifest's "conservative" actuator values (the contract's safe side)
+SITE_SCENE_FILE = "scene.yaml"  # a site artefact's copy of its calibrated scene
+
+
+@dataclass(frozen=True)
+class SiteBuild:
+    """A site artefact's build (``--scene``/``--site``): the site id and the calibrated scene it trains on
+    (``env.plants == [str(scene)]``). The artefact's family id is ``<base>@<site>``."""
+
+    site: str
+    scene: Path
+
+    def family_id(self, base: str) -> str:
+        from policy_artefact import site_family_id
+
+        return site_family_id(base, self.site)
 
 
 @dataclass(frozen=True)
@@ -42,12 +58,13 @@ class BuildRecord:
     command: str | None
 
 
-def _mu_estimator(family: FamilySpec) -> dict[str, Any] | None:
+def _mu_estimator(family: FamilySpec, scene: str | Path | None = None) -> dict[str, Any] | None:
+    """The telemetry estimator's per-server power line, from ``scene`` (default: the family's own)."""
     try:
         from plant import physics
         from plant.scene import load_scene
 
-        p = load_scene(family.scene).params()
+        p = load_scene(scene if scene is not None else family.scene).params()
         return {
             "kind": "linear_power",
             "idle_kw_per_unit": float(p[physics.P_IDLE]),
@@ -68,16 +85,24 @@ def _var(v: Var, conservative: bool = False) -> dict[str, Any]:
 
 
 def build_manifest(
-    fam: FamilySpec, cfg: BuildConfig, mspec: MainPolicySpec, rec: BuildRecord, timer: Timer
+    fam: FamilySpec,
+    cfg: BuildConfig,
+    mspec: MainPolicySpec,
+    rec: BuildRecord,
+    timer: Timer,
+    site: SiteBuild | None = None,
 ) -> dict[str, Any]:
+    """The manifest of a build; with ``site`` that of the site artefact ``<family>@<site>``, whose ``site``
+    block names the scene file the writer copies in (:data:`SITE_SCENE_FILE`)."""
     sel, evo = rec.evolution.selected, rec.evolution
     hyp0, cpn0 = rec.distilled.hyper[0], rec.distilled.cpn[0]
     qrows, evaluation = rec.quality.rows, rec.evaluation
-    version = f"{fam.name}-{datetime.now(UTC).strftime('%Y%m%dT%H%M%SZ')}"
-    m = {
-        "family": fam.name,
+    family_id = fam.name if site is None else site.family_id(fam.name)
+    version = f"{family_id}-{datetime.now(UTC).strftime('%Y%m%dT%H%M%SZ')}"
+    m: dict[str, Any] = {
+        "family": family_id,
         "artefact_version": version,
-        "title": fam.title,
+        "title": fam.title if site is None else f"{fam.title} (site {site.site})",
         "objective": fam.objective,
         "operator_objective": fam.operator_objective,
         "observations": [_var(v) for v in fam.observations],
@@ -155,7 +180,10 @@ def build_manifest(
             "numpy", "torch", "stable_baselines3", "gymnasium", "numba", "safetensors", "scipy"
         ),
     }
-    est = _mu_estimator(fam)
+    if site is not None:  # scene_sha256 is filled by the writer from the copied file's hash
+        m["site"] = {"base_family": fam.name, "site": site.site, "scene_file": SITE_SCENE_FILE}
+        m["build"]["plants"] = list(cfg.env.plants)
+    est = _mu_estimator(fam, site.scene if site is not None else None)
     if est:
         m["mu_estimator"] = est
     return m

@@ -14,12 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from offline.common.config import DEFAULT_WORK_DIR, BuildConfig, config_yaml
+from offline.common.config import DEFAULT_WORK_DIR, BuildConfig, ConfigError, config_yaml
 from offline.common.policy import main_policy_spec
 from offline.common.timing import Timer
 from offline.common.types import Log, Spec, boundary_set, make_grid, random_interior
 from offline.executors import Executor, make_executor
-from offline.manifest import BuildRecord, build_manifest, format_evaluation
+from offline.manifest import SITE_SCENE_FILE, BuildRecord, SiteBuild, build_manifest, format_evaluation
 from offline.stages import distill as distill_stage
 from offline.stages.dagger import DaggerInputs, run_dagger
 from offline.stages.distill import DistillData, Distilled, DistillTask
@@ -43,13 +43,19 @@ class BuildContext:
     timer: Timer
     work: Path
     log: Log
+    site: SiteBuild | None = None
 
     @property
     def mspec(self) -> MainPolicySpec:
         return main_policy_spec(self.fam, self.cfg.distill.main_hidden)
 
+    @property
+    def family_id(self) -> str:
+        """The artefact's family id: the family, or a site artefact's ``<family>@<site>``."""
+        return self.fam.name if self.site is None else self.site.family_id(self.fam.name)
+
     def say(self, text: str) -> None:
-        self.log(f"[{self.fam.name}] {text}")
+        self.log(f"[{self.family_id}] {text}")
 
 
 @dataclass(frozen=True)
@@ -233,10 +239,12 @@ def write(ctx: BuildContext, record: BuildRecord, curve_files: list[str], out_di
 
     work = ctx.work
     with ctx.timer.stage("artefact write"):
-        manifest = build_manifest(ctx.fam, ctx.cfg, ctx.mspec, record, ctx.timer)
-        (work / "makespan.txt").write_text(ctx.timer.table(f"makespan, family {ctx.fam.name}") + "\n")
+        manifest = build_manifest(ctx.fam, ctx.cfg, ctx.mspec, record, ctx.timer, ctx.site)
+        (work / "makespan.txt").write_text(ctx.timer.table(f"makespan, family {ctx.family_id}") + "\n")
         names = ["resolved_config.yaml", "quality_table.csv", "evaluation.json", "reward_evolution.json"]
         extra: dict[str, bytes | Path] = {f: (work / f).read_bytes() for f in [*names, *curve_files]}
+        if ctx.site is not None:  # the calibrated scene travels with (and is pinned by) the artefact
+            extra[SITE_SCENE_FILE] = ctx.site.scene.read_bytes()
         if (work / "pool.npz").stat().st_size <= ctx.cfg.output.max_pool_mb * 1e6:
             extra["pool.npz"] = work / "pool.npz"  # small pools travel with the artefact
             extra["pool_specs.json"] = work / "pool_specs.json"
@@ -259,17 +267,28 @@ def build_family(
     work_dir: str | Path | None = None,
     log: Log = print,
     command: str | None = None,
+    site: SiteBuild | None = None,
 ) -> BuildResult:
     """Build and write the artefact of one family (default: ``<output.dir>/<family>``), keeping the
-    intermediate files in ``work_dir`` (default :func:`default_work_dir`)."""
+    intermediate files in ``work_dir`` (default :func:`default_work_dir`). With ``site``, the site
+    artefact ``<family>@<site>`` (default folders ``<output.dir>/<family>@<site>``,
+    ``runs/build_<family>@<site>``), trained on ``site.scene``: ``cfg.env.plants`` must be exactly it."""
     fam = get_family(family_name)
-    out = Path(out_dir or Path(cfg.output.dir) / fam.name)
-    work = Path(work_dir or default_work_dir(fam.name))
+    family_id = fam.name
+    if site is not None:
+        family_id = site.family_id(fam.name)
+        if list(cfg.env.plants) != [str(site.scene)]:
+            raise ConfigError(
+                f"env.plants: a site artefact trains on its scene only, expected [{str(site.scene)!r}], "
+                f"got {list(cfg.env.plants)}"
+            )
+    out = Path(out_dir or Path(cfg.output.dir) / family_id)
+    work = Path(work_dir or default_work_dir(family_id))
     work.mkdir(parents=True, exist_ok=True)
     (work / "resolved_config.yaml").write_text(config_yaml(cfg))
     ex = cfg.executor
     executor = make_executor(ex.kind, ex.workers, ex.address)
-    ctx = BuildContext(fam, cfg, executor, Timer(), work, log)
+    ctx = BuildContext(fam, cfg, executor, Timer(), work, log, site)
     ctx.say(f"executor: {executor.describe()}")
     try:
         specs = select_specs(ctx)
@@ -293,8 +312,8 @@ def build_family(
     finally:
         executor.close()
     timings = ctx.timer.as_dict()
-    (work / "makespan.txt").write_text(ctx.timer.table(f"makespan, family {fam.name}") + "\n")
-    log(ctx.timer.table(f"[{fam.name}] makespan"))
+    (work / "makespan.txt").write_text(ctx.timer.table(f"makespan, family {family_id}") + "\n")
+    log(ctx.timer.table(f"[{family_id}] makespan"))
     return BuildResult(
-        fam.name, str(out), version_hash, timings, evaluation, experts.quality.rows, experts.quality.failed
+        family_id, str(out), version_hash, timings, evaluation, experts.quality.rows, experts.quality.failed
     )
