@@ -132,11 +132,10 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     t0 = time.perf_counter()
     try:
-        site = site_build(args)
+        site, overrides = site_build(args), _overrides(args)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    overrides = _overrides(args)
     if site is not None:  # the plants the build trains on: the site's scene only
         overrides.append(f"env.plants={json.dumps([str(site.scene)])}")
     for f in fams:
