@@ -20,7 +20,7 @@ from offline.common.types import Spec
 from offline.stages.distill import Distilled
 from offline.stages.experts import QualityTable
 from offline.stages.reward_evolution import EvolutionResult
-from plant.spec import FamilySpec, Var
+from plant.spec import PREVIOUS_PREFIX, FamilySpec, Var
 from policy_artefact.architecture import MainPolicySpec
 from policy_artefact.artefact import library_versions
 from policy_artefact.fallback_law import SAFE_SIDE
@@ -74,6 +74,14 @@ def _mu_estimator(family: FamilySpec, scene: str | Path | None = None) -> dict[s
         return None
 
 
+def _obs_var(v: Var, fam: FamilySpec) -> dict[str, Any]:
+    """An observation entry; a previous action says which action it is (policy_artefact.previous_action)."""
+    d = _var(v)
+    if v.name in fam.previous_action_names:
+        d["previous_action"] = v.name.removeprefix(PREVIOUS_PREFIX)
+    return d
+
+
 def _var(v: Var, conservative: bool = False) -> dict[str, Any]:
     d: dict[str, Any] = {"name": v.name, "unit": v.unit, "low": float(v.low), "high": float(v.high)}
     if v.description:
@@ -105,7 +113,7 @@ def build_manifest(
         "title": fam.title if site is None else f"{fam.title} (site {site.site})",
         "objective": fam.objective,
         "operator_objective": fam.operator_objective,
-        "observations": [_var(v) for v in fam.observations],
+        "observations": [_obs_var(v, fam) for v in fam.observations],
         "actions": [_var(v, True) for v in fam.actions],
         "mu": [_var(v) for v in fam.mu],
         "psi": [_var(v) for v in fam.psi],

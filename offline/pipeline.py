@@ -28,7 +28,7 @@ from offline.stages.experts import QualityTable, format_quality, quality_table, 
 from offline.stages.reward_evolution import EvolutionResult, evolve
 from offline.stages.rollouts import Pool, collect_pool, save_pool
 from offline.stages.train import PPOResult
-from plant.spec import FamilySpec, get_family
+from plant.spec import FamilySpec
 from policy_artefact.architecture import MainPolicySpec
 
 
@@ -273,7 +273,7 @@ def build_family(
     intermediate files in ``work_dir`` (default :func:`default_work_dir`). With ``site``, the site
     artefact ``<family>@<site>`` (default folders ``<output.dir>/<family>@<site>``,
     ``runs/build_<family>@<site>``), trained on ``site.scene``: ``cfg.env.plants`` must be exactly it."""
-    fam = get_family(family_name)
+    fam = cfg.env.family(family_name)  # the policy interface (with previous-action inputs if configured)
     family_id = fam.name
     if site is not None:
         family_id = site.family_id(fam.name)

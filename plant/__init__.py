@@ -66,7 +66,7 @@ def make_env(
     return DataCenterEnv(family=family, mu=mu, psi=psi, seed=seed, days=days, reward_fn=reward_fn, **kwargs)
 
 
-def make_vec_env(family: str, mus: Any, psis: Any, seed: int | None = 0, **kwargs: Any):
+def make_vec_env(family: str | FamilySpec, mus: Any, psis: Any, seed: int | None = 0, **kwargs: Any):
     """Batched stable-baselines3 VecEnv (imports SB3 lazily so the plant core does not need it).
 
     `variant=<name>` (passed on to `DCManager`) runs every scene of the batch on that plant variant.

@@ -14,9 +14,10 @@ import numpy as np
 
 from plant import physics, psychro
 from plant.scene import Scene, load_scene
-from plant.spec import FamilySpec, SpecError, get_family
+from plant.spec import PREVIOUS_PREFIX, FamilySpec, SpecError, get_family
 from plant.weather import load_weather
 from plant.workload import WorkloadConfig, workload_schedule
+from policy_artefact.previous_action import initial_previous_action
 
 STEP_SECONDS = 900.0
 STEPS_PER_DAY = 96
@@ -108,6 +109,11 @@ class DCManager:
         ]
         self.metrics: dict[str, np.ndarray] = {}
         self._accum: dict[str, np.ndarray] = {}
+        # the physical actions applied during the last step (family order); what `previous_<action>`
+        # observations report when the spec lists them (FamilySpec.with_previous_actions)
+        self.prev_actions = np.zeros((self.n, len(self.spec.actions)))
+        self._action_dicts = [v.as_dict() for v in self.spec.actions]
+        self.applied_actions = np.zeros_like(self.prev_actions)
         # zone sensors the controller reads: true value `lag` steps old plus white noise (scene.sensors)
         sn = self.scene.sensors
         self.sensor_noise = np.array([sn["zone_temperature_noise"], sn["zone_humidity_noise"]])
@@ -162,6 +168,8 @@ class DCManager:
             self._noise[i] = np.random.default_rng(rng.integers(2**63)).standard_normal(self._noise.shape[1:])
         self._true_history[i] = (ta, 100.0 * rh)
         self._measure(np.array([i]))
+        first = initial_previous_action(self._action_dicts, {"supply_air_temperature": ta - 10.0})
+        self.prev_actions[i] = [first[v.name] for v in self.spec.actions]
 
     def _measure(self, rows: np.ndarray) -> None:
         """Sensor readings of `rows` from the true-value history: lagged, plus seeded white noise."""
@@ -218,6 +226,7 @@ class DCManager:
         )
         self.minute += STEP_SECONDS / 60.0
         self.step_idx += 1
+        self.prev_actions[:] = self.applied_actions
         if not self.ideal_sensors:
             h = self._true_history
             h[:, 1:] = h[:, :-1].copy()
@@ -288,6 +297,8 @@ class DCManager:
             "chilled_water_temperature": o[:, ix["chilled_water_temperature"]],
             "condenser_water_temperature": o[:, ix["condenser_water_temperature"]],
         }
+        for j, a in enumerate(self.spec.action_names):
+            values[PREVIOUS_PREFIX + a] = self.prev_actions[:, j]
         return np.stack([values[n] for n in self.spec.obs_names], axis=1)
 
     def done(self) -> np.ndarray:

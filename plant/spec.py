@@ -7,10 +7,12 @@ interface lives here, so names and bounds are defined once.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+
+from policy_artefact.previous_action import PREFIX as PREVIOUS_PREFIX
 
 
 class SpecError(ValueError):
@@ -200,6 +202,23 @@ class FamilySpec:
                 raise SpecError(f"{what} is missing {missing}; expected names {[v.name for v in vars_]}")
             return np.array([float(x[v.name]) for v in vars_], dtype=np.float64)
         return np.asarray(x, dtype=np.float64)
+
+    # previous-action observations (policy_artefact.previous_action) -----------------------------------------
+    @property
+    def previous_action_names(self) -> list[str]:
+        """The observations that are previous actions (empty for the plain family interface)."""
+        return [v.name for v in self.observations if v.name.startswith(PREVIOUS_PREFIX)]
+
+    def with_previous_actions(self) -> FamilySpec:
+        """This interface with every action's previous value appended to the observations (idempotent):
+        a policy that sees the setpoints of the last step can act in velocity form (integral action)."""
+        if self.previous_action_names:
+            return self
+        prev = tuple(
+            Var(PREVIOUS_PREFIX + a.name, a.unit, a.low, a.high, f"{a.name} in force during the last step")
+            for a in self.actions
+        )
+        return replace(self, observations=(*self.observations, *prev))
 
     # envelope ---------------------------------------------------------------------------------------------
     def parse_mu(self, mu: Any) -> dict[str, float]:

@@ -13,7 +13,7 @@ from plant.core import DCManager, PlantError
 from plant.envs import episode_summary
 from plant.group import NOMINAL, PlantGroup
 from plant.rewards import RewardFn, reference_reward
-from plant.spec import get_family
+from plant.spec import FamilySpec, get_family
 
 
 class PlantVecEnv(VecEnv):
@@ -29,7 +29,7 @@ class PlantVecEnv(VecEnv):
 
     def __init__(
         self,
-        family: str,
+        family: str | FamilySpec,
         mus: Sequence[Any],
         psis: Sequence[Any],
         seed: int | None = 0,
@@ -39,7 +39,8 @@ class PlantVecEnv(VecEnv):
         plants: Sequence[str] | None = None,
         **sim_kwargs: Any,
     ) -> None:
-        self.fs = get_family(family)
+        # a FamilySpec may carry previous-action observations (FamilySpec.with_previous_actions)
+        self.fs = family if isinstance(family, FamilySpec) else get_family(family)
         self.sim: DCManager | PlantGroup
         if plants is not None and any(p != NOMINAL for p in plants):
             if "scene" in sim_kwargs or "variant" in sim_kwargs:
@@ -172,7 +173,7 @@ class PlantVecEnv(VecEnv):
 
 
 def make_vec_env(
-    family: str,
+    family: str | FamilySpec,
     mus: Sequence[Any],
     psis: Sequence[Any],
     seed: int | None = 0,

@@ -18,7 +18,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from plant.spec import SpecError, get_family
+from plant.spec import FamilySpec, SpecError, get_family
 
 # A family's build work folder (pools, reports, the resolved configuration) unless ``--work-dir`` says
 # otherwise; the evaluation reads it (``--build-work``) while that family's artefact does not exist yet.
@@ -53,6 +53,14 @@ class EnvConfig(_Section):
     # C: initial zone temperature offset from the setpoint, (low, high), of training and rollout episodes
     # (evaluation keeps the plant's default +-0.5); wide, the experts learn to recover from off-band states
     initial_spread: list[float] = Field(default=[-0.5, 0.5], min_length=2, max_length=2)
+    # the policy also observes the setpoints of the last step (policy_artefact.previous_action): velocity-form
+    # feedback that removes the steady offset a proportional policy has on a plant unlike its training plant
+    previous_action: bool = False
+
+    def family(self, name: str) -> FamilySpec:
+        """The policy interface of family `name` under these settings (its observations)."""
+        fam = get_family(name)
+        return fam.with_previous_actions() if self.previous_action else fam
 
     @field_validator("plants")
     @classmethod

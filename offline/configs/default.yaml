@@ -15,6 +15,7 @@ env:
   plants: [nominal]  # plants experts train/score/roll out on, cycled over their envs: nominal, training
                      # variants (plant.variants("train")) or scene paths; held-out variants are refused
   initial_spread: [-0.5, 0.5]  # C, initial zone temperature around the setpoint in training and rollouts
+  previous_action: false  # the policy also observes the last step's setpoints (previous_<action> inputs)
 sla:
   temperature_tolerance: 0.1   # C of mean violation an expert may have and still "meet the SLA"
   humidity_tolerance: 0.5      # %RH (family c)

@@ -63,6 +63,7 @@ def make_context(
     if art is not None and not (adir / "resolved_config.yaml").exists():
         cfg_file = None
     cfg = read_config(cfg_file) if cfg_file else load_config(fam.name, None, [], budget="fast")
+    fam = cfg.env.family(fam.name)  # the artefact's policy interface (previous-action inputs if built so)
     source = ""
     if art is not None:
         source = (art.manifest.get("reward_form") or {}).get("source") or ""

@@ -92,7 +92,7 @@ def make_vec(
     ``initial_spread`` (C, around the setpoint) the initial zone temperatures (plant default if None)."""
     extra = {} if initial_spread is None else {"initial_spread": tuple(float(x) for x in initial_spread)}
     return plant.make_vec_env(
-        family.name,
+        family,
         mus=[s.mu_dict for s in specs],
         psis=[s.psi_dict for s in specs],
         seed=int(seed),

@@ -57,6 +57,7 @@ class PPOTask:
     tag: Any = None
     plants: tuple[str, ...] = ("nominal",)  # cycled over the training envs and the evaluation episodes
     initial_spread: tuple[float, float] = (-0.5, 0.5)  # C, training episodes' initial zone offset
+    previous_action: bool = False  # the policy observes the last step's setpoints (EnvConfig.previous_action)
 
     @classmethod
     def of(
@@ -79,6 +80,7 @@ class PPOTask:
             tag=tag,
             plants=tuple(cfg.env.plants),
             initial_spread=(cfg.env.initial_spread[0], cfg.env.initial_spread[1]),
+            previous_action=cfg.env.previous_action,
         )
 
 
@@ -106,6 +108,8 @@ def train_ppo(task: PPOTask) -> PPOResult:
 
     torch.set_num_threads(1)
     fam = get_family(task.family)
+    if task.previous_action:
+        fam = fam.with_previous_actions()
     spec = task.spec
     pc = task.ppo
     hidden = list(pc.net_arch)

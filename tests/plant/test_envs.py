@@ -168,3 +168,23 @@ def test_initial_spread_sets_where_episodes_start():
     assert tw.min() >= -2.0 and tw.max() <= 5.0 and tw.max() > 3.0 and tw.min() < -1.0
     with pytest.raises(SpecError, match="initial_spread"):
         DCManager("a", [{"server_units": 120.0}], [psi], initial_spread=(3.0, 1.0))
+
+
+def test_previous_action_observations_report_the_applied_setpoints():
+    """With previous-action inputs the observation carries the setpoints in force during the last step:
+    the clipped applied action, and at reset the contract's initial rule (supply = supply-air reading)."""
+    from plant.vec_env import PlantVecEnv
+
+    fam = get_family("a").with_previous_actions()
+    assert fam.with_previous_actions() is fam
+    assert fam.obs_names[-2:] == ["previous_supply_air_temperature_setpoint", "previous_airflow_fraction"]
+    assert fam.previous_action_names == fam.obs_names[-2:]
+    v = PlantVecEnv(fam, [{"server_units": 125.0}] * 2, [{"temperature_setpoint": 24.0}] * 2, seed=3)
+    assert v.observation_space.shape == (11,)
+    phys = fam.obs_to_physical(v.reset())
+    np.testing.assert_allclose(phys[:, -2], phys[:, 1], atol=1e-5)  # = supply-air reading
+    np.testing.assert_allclose(phys[:, -1], 0.65, atol=1e-6)  # mid-range airflow
+    obs, *_ = v.step(np.array([[0.25, -0.5], [2.0, -3.0]], dtype=np.float32))  # 2nd row out of range
+    phys = fam.obs_to_physical(obs)
+    np.testing.assert_allclose(phys[:, -2:], [[22.0, 0.475], [28.0, 0.3]], atol=1e-5)
+    assert get_family("a").obs_names == fam.obs_names[:-2]  # the plain interface is unchanged
