@@ -99,7 +99,8 @@ def evaluate_policies(
     cfg: BuildConfig,
     n_ep: int = 2,
 ) -> dict[str, list[MetricRow]]:
-    """Per-spec metrics of every policy; every policy sees the same ``n_ep`` episodes per spec."""
+    """Per-spec metrics of every policy; every policy sees the same ``n_ep`` episodes per spec, on the
+    build's reference plant ``env.plants[0]`` (the family's nominal scene, or a site build's scene)."""
     ew, ww = cfg.objective.energy_weight, cfg.objective.water_weight
     seed = cfg.env.eval_seed + 500
     days = float(cfg.env.eval_days)
@@ -108,7 +109,9 @@ def evaluate_policies(
     env_seeds = [seed + j for _ in specs for j in range(n_ep)]
     out = {}
     for name, factory in policies.items():
-        res, _ = run_episodes(family, env_specs, factory(env_which), seed, days, env_seeds=env_seeds)
+        res, _ = run_episodes(
+            family, env_specs, factory(env_which), seed, days, env_seeds=env_seeds, plants=cfg.env.plants[:1]
+        )
         out[name] = _summ(res, len(specs), n_ep, ew, ww)
     return out
 

@@ -74,12 +74,15 @@ class ConstantSearchTask:
     sla: SlaConfig
     days: float
     seed: int
+    plant: str = "nominal"  # the build's reference plant, env.plants[0]
 
 
 def constant_search(task: ConstantSearchTask) -> tuple[np.ndarray, MetricRow]:
     """Worker task: :func:`best_constant_action` at ``task.spec``."""
     fam = get_family(task.family)
-    return best_constant_action(fam, task.spec, task.search, task.objective, task.sla, task.days, task.seed)
+    return best_constant_action(
+        fam, task.spec, task.search, task.objective, task.sla, task.days, task.seed, plant=task.plant
+    )
 
 
 @dataclass(frozen=True)
@@ -111,6 +114,7 @@ def quality_table(
             cfg.sla,
             float(cfg.env.eval_days),
             cfg.env.eval_seed,
+            plant=cfg.env.plants[0],
         )
         for s in specs
     ]

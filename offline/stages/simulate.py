@@ -229,8 +229,9 @@ def best_constant_action(
     sla: SlaConfig,
     days: float,
     seed: int,
+    plant: str = "nominal",
 ) -> tuple[np.ndarray, MetricRow]:
-    """The best constant (normalised) action at ``spec`` by :func:`plant.baselines.search_constant_action`
+    """The best constant (normalised) action at ``spec`` on ``plant`` by :func:`plant.baselines.search_constant_action`
     (``search.levels`` per dimension, ``search.refine`` rounds), each candidate scored by the mean over
     ``search.episodes`` episodes of this module's runner. Best = lowest objective among SLA-meeting
     actions, else lowest violation."""
@@ -246,6 +247,7 @@ def best_constant_action(
             seed,
             days,
             env_seeds=[seed + j for _ in range(len(grid)) for j in range(n_ep)],
+            plants=[plant],
         )
         per = [res.row(i, ew, ww) for i in range(len(acts))]
         out = []
