@@ -365,8 +365,9 @@ FAMILIES: dict[str, FamilySpec] = {
 
 
 def get_family(name: str) -> FamilySpec:
-    """Return the family spec or raise SpecError listing the valid names."""
+    """Return the family spec or raise SpecError listing the valid names. A site artefact's family id
+    ``<family>@<site>`` (policy_artefact FORMAT.md) has its base family's interface, so it names that."""
     try:
-        return FAMILIES[str(name).lower()]
+        return FAMILIES[str(name).split("@", 1)[0].lower()]
     except KeyError:
         raise SpecError(f"unknown family {name!r}; valid families are {sorted(FAMILIES)}") from None

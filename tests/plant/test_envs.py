@@ -188,3 +188,9 @@ def test_previous_action_observations_report_the_applied_setpoints():
     phys = fam.obs_to_physical(obs)
     np.testing.assert_allclose(phys[:, -2:], [[22.0, 0.475], [28.0, 0.3]], atol=1e-5)
     assert get_family("a").obs_names == fam.obs_names[:-2]  # the plain interface is unchanged
+
+
+def test_site_family_ids_have_their_base_family_interface():
+    assert get_family("a@site-x") is get_family("a")
+    with pytest.raises(SpecError, match="unknown family 'q@site-x'"):
+        get_family("q@site-x")
