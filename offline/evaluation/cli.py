@@ -127,5 +127,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m offline.evaluation", description="DCoPilot evaluation")
     sub = p.add_subparsers(dest="cmd", required=True)
     register(sub)
+    from offline.evaluation import transfer
+
+    transfer.register(sub)
     args = p.parse_args(argv)
     return args.func(args, argv[1:])

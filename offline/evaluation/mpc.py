@@ -58,6 +58,7 @@ class MPCController:
             [m for m in sim.mu for _ in range(K)],
             [p for p in sim.psi for _ in range(K)],
             days=sim.days + extra_days,
+            scene=sim.scene,  # plans on the plant it controls (a variant's, too)
         )
         self.mean = np.zeros((n, self.nb, self.A))
         self.t = 0

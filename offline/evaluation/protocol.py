@@ -20,6 +20,7 @@ import yaml
 from offline.common.types import Spec, draw_interior, make_grid
 from offline.stages.simulate import EpisodeResult
 from plant.core import DCManager
+from plant.group import plant_kwargs
 from plant.spec import FAMILIES, FamilySpec
 
 HELDOUT_FILE = Path(__file__).with_name("heldout.yaml")
@@ -112,6 +113,7 @@ class Rollout(EpisodeResult):
     specs: list[Spec]
     seeds: list[int]
     traces: dict[str, np.ndarray] | None = None
+    out_of_band: np.ndarray | None = None  # share of steps with the zone out of its SLA band (per env)
 
     def rows(self, ew: float, ww: float) -> list[dict[str, Any]]:
         return [
@@ -134,18 +136,25 @@ def simulate(
     events: Sequence[Event] = (),
     trace: bool = False,
     start_day: int | None = None,
+    plant: str = "nominal",
 ) -> Rollout:
-    """Run one episode per ``(specs[i], seeds[i])`` in one batched plant under ``controller``."""
+    """Run one episode per ``(specs[i], seeds[i])`` in one batched plant under ``controller``, on
+    ``plant`` (``plant.group``: "nominal", a variant name or a scene path)."""
     if len(specs) != len(seeds):
         raise ValueError("need one seed per spec")
     sim = DCManager(
-        fam, [s.mu_dict for s in specs], [s.psi_dict for s in specs], days=days, start_day=start_day
+        fam,
+        [s.mu_dict for s in specs],
+        [s.psi_dict for s in specs],
+        days=days,
+        start_day=start_day,
+        **plant_kwargs(plant, fam.name),
     )
     for i, sd in enumerate(seeds):
         sim.reset_one(i, np.random.default_rng(int(sd)))
     controller.reset(sim)
     n = sim.n
-    acc = {k: np.zeros(n) for k in ("tv", "hv", "mae", "hvac", "water", "it", "tmax")}
+    acc = {k: np.zeros(n) for k in ("tv", "hv", "mae", "hvac", "water", "it", "tmax", "oob")}
     tr: dict[str, list[np.ndarray]] = {k: [] for k in TRACE_KEYS}
     by_step: dict[int, list[tuple[int, Callable]]] = {}
     for step, i, fn in events:
@@ -163,6 +172,7 @@ def simulate(
         acc["water"] += m["water"]
         acc["it"] += m["it_energy"]
         acc["tmax"] = np.maximum(acc["tmax"], m["temperature_violation"])
+        acc["oob"] += (m["temperature_violation"] > 0.0) | (m["humidity_violation"] > 0.0)
         if trace:
             for k in TRACE_KEYS:
                 tr[k].append(m[k].copy())
@@ -179,6 +189,7 @@ def simulate(
         it_energy=acc["it"],
         steps=T,
         traces={k: np.stack(v) for k, v in tr.items()} if trace else None,
+        out_of_band=acc["oob"] / T,
     )
 
 
