@@ -27,6 +27,7 @@ def make_test_artefact(
     mu_estimator: Mapping[str, Any] | None = None,
     site: str | None = None,
     scene: bytes | str | os.PathLike[str] | None = None,
+    previous_actions: bool = False,
 ) -> Artefact:
     """A randomly initialised (untrained) artefact for tests and demos before real artefacts exist.
 
@@ -37,11 +38,17 @@ def make_test_artefact(
 
     ``site`` makes it a site artefact of family ``<name>@<site>`` whose ``site`` block pins ``scene`` (a
     scene YAML, bytes or path; default ``plant/scenes/zone1.yaml``) copied in as ``scene.yaml``.
+
+    ``previous_actions`` declares the previous-action observations of every action (the contract's
+    :func:`policy_artefact.previous_action.previous_observations`, after the others; ones the family dict
+    already lists, e.g. from ``FamilySpec.with_previous_actions``, are replaced by them), normalised by their
+    bounds like the rest.
     """
     import torch
 
     from offline.common.hypernet import HyperNetwork
     from offline.manifest import CONSERVATIVE
+    from policy_artefact.previous_action import previous_observations
 
     fam = family_spec_dict
 
@@ -57,6 +64,9 @@ def make_test_artefact(
         )
         d["conservative"] = min(max(d["conservative"], d["low"]), d["high"])
         acts.append(d)
+    if previous_actions:
+        prev = previous_observations(acts)
+        obs = [v for v in obs if v["name"] not in {p["name"] for p in prev}] + prev
     spec = MainPolicySpec(len(obs), len(acts), tuple(hidden))
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)

@@ -7,17 +7,28 @@
   client sends wins (sent as is; the response's `derived` lists only what the service filled in).
 - **Workload forecast**: an absent `workload_next` defaults to the reading of `workload_utilisation`
   (persistence: the next 15 minutes look like the current ones), as a BMS has no scheduler forecast.
+- **Previous actions** (observations with ``previous_action`` in the manifest,
+  :mod:`policy_artefact.previous_action`): a value the client sends wins (a BMS reading back its active
+  setpoint; converted and range-checked like any reading); absent or null, the setpoints the service last
+  served the zone (policy or fallback) when they are recent by the safety layer's rule
+  (:meth:`SafetyLayer.recent_setpoints`), else `initial_previous_action` (supply-air setpoint = the
+  supply-air reading, other actions mid-range).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from functools import lru_cache
+from typing import Any
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
+import numpy as np
+
 from policy_artefact import Artefact
+from policy_artefact.previous_action import initial_previous_action
 from service.errors import InvalidInputError
 from service.units import convert
 
@@ -50,17 +61,41 @@ def time_of_day(timestamp: float, zone: str) -> dict[str, float]:
     return {"time_of_day_sin": math.sin(angle), "time_of_day_cos": math.cos(angle)}
 
 
-_FAMILY: dict[int, tuple[Artefact, dict[str, str], frozenset[str]]] = {}
+@dataclass(frozen=True)
+class _Family:
+    """What :func:`complete` needs of an artefact, built once per artefact."""
+
+    units: dict[str, str]  # observation name -> unit
+    names: frozenset[str]  # the observation names
+    previous: tuple[tuple[str, str, int], ...]  # (observation, action, action index) of previous actions
+    actions: Sequence[Mapping[str, Any]]  # the manifest's action entries (the initial rule's input)
 
 
-def _family(art: Artefact) -> tuple[dict[str, str], frozenset[str]]:
-    """(observation name -> unit, the observation names) of an artefact, built once per artefact (the
-    entry holds the artefact, so its id is not reused while the entry lives)."""
+_FAMILY: dict[int, tuple[Artefact, _Family]] = {}
+
+
+def _family(art: Artefact) -> _Family:
+    """The artefact's :class:`_Family` (the entry holds the artefact, so its id is not reused while the
+    entry lives)."""
     hit = _FAMILY.get(id(art))
     if hit is None or hit[0] is not art:
-        units = {v["name"]: v["unit"] for v in art.manifest["observations"]}
-        hit = _FAMILY[id(art)] = (art, units, frozenset(art.obs_names))
-    return hit[1], hit[2]
+        m = art.manifest
+        index = {name: i for i, name in enumerate(art.action_names)}
+        previous = tuple((o, a, index[a]) for o, a in art.previous_actions.items())
+        fam = _Family(
+            {v["name"]: v["unit"] for v in m["observations"]},
+            frozenset(art.obs_names),
+            previous,
+            m["actions"],
+        )
+        hit = _FAMILY[id(art)] = (art, fam)
+    return hit[1]
+
+
+def optional_observations(art: Artefact) -> frozenset[str]:
+    """The artefact's observations a client may leave out (the service fills them in)."""
+    names = _family(art).names
+    return frozenset(n for n in (*TIME_OF_DAY, FORECAST, *art.previous_actions) if n in names)
 
 
 def complete(
@@ -69,10 +104,16 @@ def complete(
     units: Mapping[str, str] | None,
     timestamp: float,
     zone_tz: str,
+    last_served: np.ndarray | None = None,
 ) -> tuple[dict[str, float | None], dict[str, float]]:
-    """(the observation in family units with the derivable values filled in, what was filled in)."""
-    family_units, names = _family(art)
-    obs = convert(observation, units, family_units, "observation")
+    """(the observation in family units with the derivable values filled in, what was filled in).
+
+    ``last_served``: the setpoints the service last served the zone, in manifest action order, when they
+    are recent (None: no recent step); used for the previous-action observations the client left out.
+    """
+    fam = _family(art)
+    names = fam.names
+    obs = convert(observation, units, fam.units, "observation")
     derived: dict[str, float] = {}
     if any(n in names and n not in obs for n in TIME_OF_DAY):
         for name, value in time_of_day(timestamp, zone_tz).items():
@@ -80,5 +121,25 @@ def complete(
                 derived[name] = value
     if FORECAST in names and FORECAST not in obs and obs.get(FORECAST_DEFAULT_FROM) is not None:
         derived[FORECAST] = float(obs[FORECAST_DEFAULT_FROM])  # type: ignore[arg-type]
+    if fam.previous:
+        _previous(fam, obs, last_served, derived)
     obs.update(derived)
     return obs, derived
+
+
+def _previous(
+    fam: _Family, obs: Mapping[str, float | None], last_served: np.ndarray | None, derived: dict[str, float]
+) -> None:
+    """Fill the previous-action observations the client did not send (or sent as null) into ``derived``."""
+    todo = [p for p in fam.previous if obs.get(p[0]) is None]
+    if not todo:
+        return
+    if last_served is not None:
+        served = last_served.tolist()
+        for name, _, i in todo:
+            derived[name] = float(served[i])
+        return
+    readings = {k: v for k, v in obs.items() if v is not None and math.isfinite(v)}
+    initial = initial_previous_action(fam.actions, readings)
+    for name, action, _ in todo:
+        derived[name] = initial[action]

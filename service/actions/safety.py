@@ -49,6 +49,7 @@ from service.units import unit_hint
 REANCHOR_STEPS = 3  # zone clock: consecutive agreeing steps behind it that re-anchor it
 SUPPLY_HEADROOM_C = 1.0  # envelope: below this much supply-air headroom the policy may not cut airflow
 SLA_REASONS = ("sla_violation", "recovering")  # the steps that count towards the distrust share
+RECENT_STEPS = 2  # the last served setpoints describe the plant for this many control steps
 
 
 @dataclass
@@ -223,6 +224,19 @@ class SafetyLayer:
     def zone(self, zone_id: str) -> ZoneSafety:
         return self._zones.setdefault(zone_id, ZoneSafety())
 
+    def recent(self, state: ZoneSafety, timestamp: float) -> bool:
+        """Whether the zone's last served setpoints still describe the plant at ``timestamp``: served
+        within :data:`RECENT_STEPS` control steps (the one rule for ``last_action``)."""
+        return state.last_t is not None and timestamp - state.last_t <= RECENT_STEPS * self._s.control_step_s
+
+    def recent_setpoints(self, zone_id: str, timestamp: float) -> np.ndarray | None:
+        """The setpoints last served the zone (policy or fallback, after the safety layer) if recent at
+        ``timestamp``, else None; what a previous-action observation is filled with."""
+        state = self._zones.get(zone_id)
+        if state is None or state.last_action is None or not self.recent(state, timestamp):
+            return None
+        return state.last_action
+
     def sync_trust(self, state: ZoneSafety, version: int, distrusted: bool) -> None:
         """Adopt the zone row's trust flag when its version moves (re-enable, new revision, another process)."""
         if state.version == version:
@@ -278,7 +292,7 @@ class SafetyLayer:
         if not has_policy:
             reasons.append("no_policy")
             messages.append(f"zone {zone_id!r} has no active spec; post one to /v1/zones/{zone_id}/specs")
-        recent = state.last_t is not None and timestamp - state.last_t <= 2 * s.control_step_s
+        recent = self.recent(state, timestamp)
         # without a recent setpoint of its own, the layer starts from what the plant runs now: the measured
         # supply air and the safe side elsewhere (a policy's first step is rate limited from there too)
         last = state.last_action if recent and state.last_action is not None else self._plant_now(ctl, check)

@@ -54,7 +54,9 @@ class ActionService:
         art = entry.artefact
         if art is None:
             raise UnavailableError(f"the artefact of family {entry.family!r} is not loaded", "family")
-        observation, derived = complete(art, req.observation, req.units, req.timestamp, entry.time_zone)
+        # previous-action observations: the setpoints this layer last served the zone, when recent
+        last = self.safety.recent_setpoints(zone_id, req.timestamp) if art.previous_actions else None
+        observation, derived = complete(art, req.observation, req.units, req.timestamp, entry.time_zone, last)
         check = check_observation(art, observation)
         on_invalid = req.on_invalid or self._s.actions_on_invalid
         if check.problems and on_invalid == "reject":
