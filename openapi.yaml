@@ -1878,9 +1878,10 @@ paths:
         with the flat theta and its layout. Run it as: obs_n = (obs - obs_mean) / obs_std; h = tanh(W
         h + b) per hidden layer; mean = mu.weight h + mu.bias; then the action mapping. The observation
         order is the metadata''s ''observations'' list (as in GET /v1/families/{family}); the derived
-        inputs (time of day in the zone''s time zone, workload_next) must be computed by the edge device.
-        Running the weights at the edge bypasses the service''s safety layer (clamps, rate limits, sensor
-        and SLA fallback, distrust): the BMS must bound and supervise the outputs itself.'
+        inputs (time of day in the zone''s time zone, workload_next, previous_<action>: the setpoints
+        applied during the last step) must be computed by the edge device. Running the weights at the
+        edge bypasses the service''s safety layer (clamps, rate limits, sensor and SLA fallback, distrust):
+        the BMS must bound and supervise the outputs itself.'
       operationId: get_weights_v1_policies__policy_id__weights_get
       security:
       - HTTPBearer: []
@@ -2229,7 +2230,8 @@ components:
           type: object
           title: Derived
           description: observations the service filled in (time of day from timestamp and the zone's time
-            zone; workload_next from workload_utilisation)
+            zone; workload_next from workload_utilisation; previous_<action> from the setpoints last served
+            or the initial rule)
       type: object
       required:
       - zone_id
@@ -2271,7 +2273,10 @@ components:
           title: Observation
           description: 'the family''s observations by name, physical units (see /v1/families/{family});
             null marks a failed sensor. time_of_day_sin/cos may be left out (derived from timestamp in
-            the zone''s time_zone; sent values win) and so may workload_next (default: workload_utilisation)'
+            the zone''s time_zone; sent values win), workload_next (default: workload_utilisation) and
+            the previous_<action> observations of artefacts that declare them (absent or null: the setpoints
+            the service last served the zone within 2 control steps, else supply-air setpoint = the supply-air
+            reading, other actions mid-range; a sent value, e.g. the BMS''s active setpoint, wins)'
           examples:
           - it_power: 96.0
             zone_air_temperature: 24.1
@@ -2427,7 +2432,10 @@ components:
           title: Observation
           description: 'the family''s observations by name, physical units (see /v1/families/{family});
             null marks a failed sensor. time_of_day_sin/cos may be left out (derived from timestamp in
-            the zone''s time_zone; sent values win) and so may workload_next (default: workload_utilisation)'
+            the zone''s time_zone; sent values win), workload_next (default: workload_utilisation) and
+            the previous_<action> observations of artefacts that declare them (absent or null: the setpoints
+            the service last served the zone within 2 control steps, else supply-air setpoint = the supply-air
+            reading, other actions mid-range; a sent value, e.g. the BMS''s active setpoint, wins)'
           examples:
           - it_power: 96.0
             zone_air_temperature: 24.1

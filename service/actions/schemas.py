@@ -4,6 +4,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
+from service.actions.safety import RECENT_STEPS
 from service.schemas import ErrorDetail, NonNegativeFloat, StrictModel, Units, VarName, ZoneId
 from service.timestamps import Timestamp
 
@@ -21,7 +22,10 @@ class ActionRequest(StrictModel):
     observation: dict[VarName, Reading] = Field(
         description="the family's observations by name, physical units (see /v1/families/{family}); null "
         "marks a failed sensor. time_of_day_sin/cos may be left out (derived from timestamp in the zone's "
-        "time_zone; sent values win) and so may workload_next (default: workload_utilisation)",
+        "time_zone; sent values win), workload_next (default: workload_utilisation) and the previous_<action> "
+        "observations of artefacts that declare them (absent or null: the setpoints the service last served "
+        f"the zone within {RECENT_STEPS} control steps, else supply-air setpoint = the supply-air reading, other actions "
+        "mid-range; a sent value, e.g. the BMS's active setpoint, wins)",
         examples=[{"zone_air_temperature": 24.1, "it_power": 96.0}],
     )
     units: Units = None
@@ -91,7 +95,8 @@ class ActionOut(BaseModel):
     derived: dict[str, float] = Field(
         default_factory=dict,
         description="observations the service filled in (time of day from timestamp and the zone's time "
-        "zone; workload_next from workload_utilisation)",
+        "zone; workload_next from workload_utilisation; previous_<action> from the setpoints last served or "
+        "the initial rule)",
     )
 
 

@@ -8,6 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from policy_artefact import Artefact
+from policy_artefact.previous_action import SUPPLY_READING, SUPPLY_SETPOINT
+from service.actions.inputs import optional_observations
+from service.actions.safety import RECENT_STEPS
 from service.errors import NotFoundError, UnavailableError
 from service.families.repository import discover
 from service.families.schemas import ActionVarOut, FamilyList, FamilyOut, SiteOut, VarOut
@@ -97,6 +100,21 @@ DERIVED = {
     "time_of_day_cos": "optional: derived from the step timestamp in the zone's time zone",
     "workload_next": "optional: defaults to workload_utilisation (no scheduler forecast)",
 }
+
+
+def derived_note(art: Artefact, name: str) -> str | None:
+    """How the service fills observation ``name`` when a request leaves it out (None: the client must send
+    it)."""
+    action = art.previous_actions.get(name)
+    if action is None:
+        return DERIVED.get(name)
+    initial = f"the {SUPPLY_READING} reading" if action == SUPPLY_SETPOINT else "the middle of its range"
+    return (
+        f"optional: the active {action} read back from the plant; else the value the service last served "
+        f"this zone (within {RECENT_STEPS} control steps), else {initial}"
+    )
+
+
 METERS = (
     ("hvac_power", "kW", "cooling electrical power (optional; PUE and HVAC energy KPIs)"),
     ("water", "L", "water consumed over the last step (optional; WUE and water KPIs)"),
@@ -116,14 +134,15 @@ def points(art: Artefact) -> list[dict[str, Any]]:
     setpoint), a direct actuator command (fan speed, airflow, dehumidifier stage) an Analog Output.
     """
     m = art.manifest
-    out = []
+    out, optional = [], optional_observations(art)
     for v in m["observations"]:
         name = v["name"]
-        scheduled = name in DERIVED or name.startswith("workload_")
+        note = derived_note(art, name)
+        scheduled = note is not None or name.startswith("workload_")
         out.append({
             "name": name, "section": "observation", "direction": "read", "unit": v["unit"],
-            "min": float(v["low"]), "max": float(v["high"]), "required": name not in DERIVED,
-            "description": v.get("description", "") + (f" ({DERIVED[name]})" if name in DERIVED else ""),
+            "min": float(v["low"]), "max": float(v["high"]), "required": name not in optional,
+            "description": v.get("description", "") + (f" ({note})" if note else ""),
             "bacnet_object_type": "analog-value" if scheduled else "analog-input",
             "bacnet_units": _bacnet_units(v["unit"]),
         })  # fmt: skip

@@ -33,7 +33,8 @@ def get_policy(
     "flat theta and its layout. Run it as: obs_n = (obs - obs_mean) / obs_std; h = tanh(W h + b) per "
     "hidden layer; mean = mu.weight h + mu.bias; then the action mapping. The observation order is the "
     "metadata's 'observations' list (as in GET /v1/families/{family}); the derived inputs (time of day in the "
-    "zone's time zone, workload_next) must be computed by the edge device. Running the weights at the edge "
+    "zone's time zone, workload_next, previous_<action>: the setpoints applied during the last step) must be "
+    "computed by the edge device. Running the weights at the edge "
     "bypasses the service's safety layer (clamps, rate limits, sensor and SLA fallback, distrust): the BMS "
     "must bound and supervise the outputs itself.",
     responses={

@@ -3,6 +3,8 @@ layer's rule), else the initial rule; a client's value wins; optional for the cl
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 from collections.abc import Iterator
 from pathlib import Path
@@ -153,6 +155,20 @@ def test_batch_serves_like_the_single_endpoint(client: TestClient) -> None:
         (got,) = r.json()["results"]
         for key in ("setpoints", "derived", "mode", "safety", "sla"):
             assert got[key] == one[key], key
+
+
+def test_points_list_previous_actions_as_optional(client: TestClient) -> None:
+    rows = {p["name"]: p for p in client.get("/v1/families/a/points").json()["points"]}
+    for name in PREVIOUS:
+        assert rows[name]["required"] is False and rows[name]["section"] == "observation"
+        assert "optional" in rows[name]["description"] and "last served" in rows[name]["description"]
+    assert "supply_air_temperature reading" in rows[PREV_SA]["description"]
+    assert rows["zone_air_temperature"]["required"] is True
+    text = client.get("/v1/families/a/points", params={"format": "csv"}).text
+    by_name = {r["name"]: r for r in csv.DictReader(io.StringIO(text))}
+    assert by_name[PREV_AF]["required"] == "False" and by_name["it_power"]["required"] == "True"
+    old = {p["name"] for p in client.get("/v1/families/c/points").json()["points"]}
+    assert not any(n.startswith("previous_") for n in old)
 
 
 def _artefact(client: TestClient, family: str) -> Artefact:
