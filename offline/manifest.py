@@ -161,8 +161,12 @@ def build_manifest(
             "experts": {
                 "n": len(qrows),
                 "sla_failed": rec.quality.failed,
-                "mean_violation": float(np.mean([r["expert_temperature_violation"] for r in qrows])),
-                "mean_objective_vs_const": float(np.mean([r["objective_vs_const"] for r in qrows])),
+                "mean_violation": (
+                    float(np.mean([r["expert_temperature_violation"] for r in qrows])) if qrows else None
+                ),
+                "mean_objective_vs_const": (
+                    float(np.mean([r["objective_vs_const"] for r in qrows])) if qrows else None
+                ),
             },
             "distillation": {
                 "hyper_best_epoch": hyp0.best_epoch,
@@ -171,6 +175,7 @@ def build_manifest(
             },
             "files": ["evaluation.json", "quality_table.csv", "curves.png"],
         },
+        "teacher": cfg.teacher.model_dump(mode="python"),
         "build": {
             "command": rec.command or " ".join(shlex.quote(a) for a in sys.argv),
             "executor": rec.executor,

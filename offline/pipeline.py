@@ -27,6 +27,7 @@ from offline.stages.evaluate import heldout_evaluation
 from offline.stages.experts import QualityTable, format_quality, quality_table, train_experts, write_csv
 from offline.stages.reward_evolution import EvolutionResult, evolve
 from offline.stages.rollouts import Pool, collect_pool, save_pool
+from offline.stages.teacher import teacher_pool
 from offline.stages.train import PPOResult
 from plant.spec import FamilySpec
 from policy_artefact.architecture import MainPolicySpec
@@ -134,6 +135,10 @@ def select_reward(ctx: BuildContext) -> EvolutionResult:
 
 def train_all_experts(ctx: BuildContext, specs: SpecSets, source: str) -> Experts:
     fam, cfg = ctx.fam, ctx.cfg
+    if cfg.teacher.kind == "mpc":  # the MPC teacher labels the pools: no experts (offline.stages.teacher)
+        ctx.say("teacher: MPC on each training plant (no PPO experts, no expert quality table)")
+        write_csv([], ctx.work / "quality_table.csv")
+        return Experts([], [], [], QualityTable([]), list(specs.grid), np.zeros((len(specs.grid), 0)))
     n_grid, n_val = len(specs.grid), len(specs.validation)
     with ctx.timer.stage("policy training"):
         experts = train_experts(
@@ -159,8 +164,31 @@ def train_all_experts(ctx: BuildContext, specs: SpecSets, source: str) -> Expert
     )
 
 
+def _teacher_pools(ctx: BuildContext, specs: SpecSets) -> tuple[Pool, Pool]:
+    cfg, seed, ro = ctx.cfg, ctx.cfg.seed, ctx.cfg.rollouts
+    weights = (cfg.objective.energy_weight, cfg.objective.water_weight)
+    common = (cfg.env.previous_action, cfg.env.plants)
+    pool = teacher_pool(
+        ctx.fam.name, common[0], specs.grid, common[1], ro.seeds, ro.noise_std, float(ro.days),
+        cfg.env.initial_spread, cfg.teacher, weights, seed * 100 + 10, ctx.executor,
+    )  # fmt: skip
+    vpool = teacher_pool(
+        ctx.fam.name, common[0], specs.validation, common[1], ro.seeds, [0.0, max(ro.noise_std)],
+        float(ro.days), cfg.env.initial_spread, cfg.teacher, weights, seed * 100 + 60, ctx.executor,
+        desc="teacher rollouts (validation)",
+    )  # fmt: skip
+    return pool, vpool
+
+
 def roll_out(ctx: BuildContext, specs: SpecSets, experts: Experts) -> Pools:
     cfg, seed = ctx.cfg, ctx.cfg.seed
+    if cfg.teacher.kind == "mpc":
+        with ctx.timer.stage("policy rollout"):
+            pool, vpool = _teacher_pools(ctx, specs)
+            save_pool(pool, specs.grid, ctx.work, "pool")
+            save_pool(vpool, specs.validation, ctx.work, "val_pool")
+        ctx.say(f"teacher pool: {len(pool)} samples ({len(specs.grid)} specs), validation {len(vpool)}")
+        return Pools(pool, vpool)
     with ctx.timer.stage("policy rollout"):
         pool = collect_pool(
             ctx.fam,
@@ -211,6 +239,8 @@ def distill(ctx: BuildContext, experts: Experts, pools: Pools) -> tuple[Distille
         ctx.cfg.seed * 100 + 30,
         plants=ctx.cfg.env.plants,
         initial_spread=ctx.cfg.env.initial_spread,
+        teacher=ctx.cfg.teacher if ctx.cfg.teacher.kind == "mpc" else None,
+        weights=(ctx.cfg.objective.energy_weight, ctx.cfg.objective.water_weight),
     )
     models = run_dagger(ctx.fam, inputs, [*hyp, *cpn], ctx.executor, ctx.timer, log=ctx.log)
     out = Distilled(hyper=models[: len(hyp)], cpn=models[len(hyp) :])

@@ -192,6 +192,21 @@ class OutputConfig(_Section):
     max_pool_mb: int | float = 5  # older artefacts' resolved configs predate this key
 
 
+class TeacherConfig(_Section):
+    """Who labels the trajectory pools (offline.stages.teacher): the PPO experts, or the MPC planning on
+    each training plant's own model (no experts are trained then)."""
+
+    kind: Literal["experts", "mpc"] = "experts"
+    margin: float = Field(default=0.15, ge=0.0, lt=1.0)  # C inside the band edge the MPC plans to
+    horizon: int = Field(default=16, ge=1)  # steps of look-ahead
+    block: int = Field(default=16, ge=1)  # steps per constant action of the plan
+    replan: int = Field(default=4, ge=1)  # steps between plans
+    samples: int = Field(default=48, ge=2)  # CEM samples per iteration
+    iters: int = Field(default=4, ge=1)
+    elites: int = Field(default=6, ge=1)
+    dagger_seeds: int = Field(default=1, ge=1)  # episode seeds per spec of a DAgger round (teacher kind mpc)
+
+
 class BuildConfig(_Section):
     """The whole build configuration (``offline/configs/default.yaml`` documents every key)."""
 
@@ -209,6 +224,7 @@ class BuildConfig(_Section):
     evaluation: EvaluationConfig
     executor: ExecutorConfig
     output: OutputConfig
+    teacher: TeacherConfig = TeacherConfig()  # absent in configs written before it existed
 
     def as_dict(self) -> dict[str, Any]:
         """The plain nested mapping (the YAML layout)."""

@@ -91,3 +91,13 @@ executor:
 output:
   dir: models
   max_pool_mb: 5      # the trajectory pool is copied into the artefact when at most this size
+teacher:                # who labels the pools (offline/stages/teacher.py)
+  kind: experts         # experts (PPO experts, the paper) | mpc (MPC on each training plant; no experts)
+  margin: 0.15          # C inside the band edge the MPC plans to (sensor noise and the student's error)
+  horizon: 16           # MPC look-ahead, steps
+  block: 16             # steps per constant action of a plan
+  replan: 4             # steps between plans
+  samples: 48           # CEM samples per iteration
+  iters: 4
+  elites: 6
+  dagger_seeds: 1       # episode seeds per spec of each DAgger round with the MPC teacher

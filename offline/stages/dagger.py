@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from offline.common.config import RolloutsConfig
+from offline.common.config import RolloutsConfig, TeacherConfig
 from offline.common.policy import theta_policy
 from offline.common.timing import Timer
 from offline.common.types import Log, Spec
@@ -41,6 +41,44 @@ def _executing(
     )
 
 
+def _teacher_round(
+    fam: FamilySpec,
+    inputs: DaggerInputs,
+    r: DistilledModel,
+    e_n: np.ndarray,
+    seed: int,
+    executor: Executor,
+    noises: Sequence[float],
+) -> Pool:
+    """The states ``r`` visits on the training plants, labelled by the MPC teacher."""
+    from offline.stages.teacher import Student, teacher_pool
+
+    assert inputs.teacher is not None
+    n_mu, n_psi = len(fam.mu), len(fam.psi)
+    if r.kind == "hyper":
+        th = hyper_thetas(r.state, r.config, inputs.mspec, n_mu, n_psi, e_n)
+        student = Student("hyper", mspec=inputs.mspec, thetas=th)
+    else:
+        dims = (n_mu, n_psi, len(fam.observations), len(fam.actions))
+        student = Student("cpn", state=dict(r.state), config=dict(r.config), e_n=e_n, dims=dims)
+    return teacher_pool(
+        fam.name,
+        bool(fam.previous_action_names),
+        inputs.specs,
+        inputs.plants,
+        inputs.teacher.dagger_seeds,
+        noises,
+        float(inputs.rollouts.days),
+        inputs.initial_spread if inputs.initial_spread is not None else (-0.5, 0.5),
+        inputs.teacher,
+        inputs.weights,
+        seed,
+        executor,
+        student=student,
+        desc=f"DAgger teacher rollouts ({r.kind} {r.seed})",
+    )
+
+
 @dataclass(frozen=True)
 class DaggerInputs:
     """What DAgger rolls out and labels: the training specs with their experts' thetas, and the data
@@ -54,6 +92,8 @@ class DaggerInputs:
     seed: int
     plants: Sequence[str] = ("nominal",)  # the build's env.plants (DAgger visits the same plants)
     initial_spread: Sequence[float] | None = None  # the build's env.initial_spread
+    teacher: TeacherConfig | None = None  # the MPC teacher labels DAgger states (teacher.kind mpc)
+    weights: tuple[float, float] = (1.0, 0.0)  # objective weights the teacher plans with
 
 
 def dagger_round(
@@ -62,24 +102,31 @@ def dagger_round(
     models: Sequence[DistilledModel],
     pools: Sequence[Pool],
     rnd: int,
+    executor: Executor | None = None,
 ) -> tuple[list[Pool], list[DistillTask]]:
     """Roll out ``models`` (one DAgger round); returns the grown pools and the refit tasks."""
     dc = inputs.data.distill
     e_n = normalise_spec(np.stack([s.vector() for s in inputs.specs]), inputs.data.low, inputs.data.high)
     new_pools, tasks = [], []
     for j, (r, pool) in enumerate(zip(models, pools, strict=True)):
-        extra = collect_pool(
-            fam,
-            inputs.specs,
-            inputs.thetas,
-            inputs.mspec,
-            inputs.rollouts,
-            seed=inputs.seed + 1000 * rnd + j,
-            executing=_executing(fam, r, inputs.mspec, e_n),
-            noises=dc.dagger_noise,
-            plants=inputs.plants,
-            initial_spread=inputs.initial_spread,
-        )
+        if inputs.teacher is not None:
+            assert executor is not None
+            extra = _teacher_round(
+                fam, inputs, r, e_n, inputs.seed + 1000 * rnd + j, executor, dc.dagger_noise
+            )
+        else:
+            extra = collect_pool(
+                fam,
+                inputs.specs,
+                inputs.thetas,
+                inputs.mspec,
+                inputs.rollouts,
+                seed=inputs.seed + 1000 * rnd + j,
+                executing=_executing(fam, r, inputs.mspec, e_n),
+                noises=dc.dagger_noise,
+                plants=inputs.plants,
+                initial_spread=inputs.initial_spread,
+            )
         grown = pool.merged(extra)
         new_pools.append(grown)
         tasks.append(
@@ -122,7 +169,7 @@ def run_dagger(
     pools = [inputs.data.pool] * len(models)
     for rnd in range(1, inputs.data.distill.dagger_rounds + 1):
         with timer.stage("policy rollout"):
-            pools, tasks = dagger_round(fam, inputs, models, pools, rnd)
+            pools, tasks = dagger_round(fam, inputs, models, pools, rnd, executor)
         refits: list[DistilledModel | None] = [None] * len(tasks)
         for kind, stage in (("hyper", "hypernetwork training"), ("cpn", "CPN training")):
             idx = [i for i, t in enumerate(tasks) if t.kind == kind]
