@@ -99,7 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from plant.identify.cli import run_trendlog
 
         return run_trendlog(args.out, args.family, args.scene, args.server_units, args.days, args.seed,
-                            args.variant)  # fmt: skip
+                            variant=args.variant)  # fmt: skip
     return 0
 
 

@@ -11,7 +11,8 @@ from plant.identify.parameters import mu_of_scene
 from plant.identify.report import format_identification, write_scene
 from plant.identify.trendlog import TrendLogError, load_point_map, read_trend_log
 from plant.scene import SceneError, load_scene
-from plant.spec import get_family
+from plant.spec import SpecError, get_family
+from plant.variants import variant_scene
 
 
 def run_identify(
@@ -45,10 +46,30 @@ def _peak(scene: str) -> float:
 
 
 def run_trendlog(
-    out: Path, family: str, scene: str | None, server_units: float, days: float, seed: int
+    out: Path,
+    family: str,
+    scene: str | None,
+    server_units: float,
+    days: float,
+    seed: int,
+    variant: str | None = None,
 ) -> int:
-    """Simulate and write a trend log plus its point map; print the scene's true mu."""
-    sc = load_scene(scene or get_family(family).scene)
+    """Simulate and write a trend log plus its point map; print the scene's true mu.
+
+    The plant is `variant` (a shipped plant variant for `family`), else `scene`, else the family's scene.
+    Exit 2 when both are given or the variant is unknown or not for `family`.
+    """
+    if variant is not None and scene is not None:
+        print("trendlog: give --scene or --variant, not both", file=sys.stderr)
+        return 2
+    try:
+        if variant is not None:
+            sc = variant_scene(variant, family)
+        else:
+            sc = load_scene(scene or get_family(family).scene)
+    except (SpecError, SceneError) as exc:
+        print(f"trendlog: {exc}", file=sys.stderr)
+        return 2
     series = simulate_log(family, sc, server_units, days=days, seed=seed)
     path = write_log(series, out, seed=seed)
     print(f"wrote {path} and {path.with_suffix('.points.yaml')}")

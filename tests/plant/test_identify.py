@@ -179,3 +179,35 @@ def test_cli_refusal_exits_2(trend, tmp_path, capsys):
     p = _points(points, tmp_path / "p.yaml", outdoor_dry_bulb=None)
     assert run_identify(path, p, "a", None) == 2
     assert "point outdoor_dry_bulb: missing" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("variant", [None, "z1-light"])
+def test_trendlog_cli_writes_the_plant_it_names(variant, tmp_path, capsys):
+    """`python -m plant trendlog [--variant NAME]`: the log of that plant, its true mu printed."""
+    from plant.__main__ import main
+    from plant.variants import variant_scene
+
+    argv = ["trendlog", "--out", str(tmp_path / "cli.csv"), "--days", "1", "--seed", "2"]
+    assert main(argv + (["--variant", variant] if variant else [])) == 0
+    scene = variant_scene(variant, "a") if variant else load_scene("zone1")
+    ref = write_log(simulate_log("a", scene, 120.0, days=1.0, seed=2), tmp_path / "ref.csv", seed=2)
+    assert (tmp_path / "cli.csv").read_bytes() == ref.read_bytes()
+    assert (tmp_path / "cli.points.yaml").is_file()
+    c = mu_of_scene(scene, 120.0).as_dict()["thermal_capacity"]
+    assert f"thermal_capacity={c:.4g}" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--variant", "z1-light", "--scene", "zone1"], "not both"),
+        (["--variant", "z2-leakage"], "is for families ['b', 'c'], not 'a'"),
+        (["--variant", "no-such-variant"], "unknown plant variant 'no-such-variant'"),
+    ],
+)
+def test_trendlog_cli_refusals_exit_2(extra, message, tmp_path, capsys):
+    from plant.__main__ import main
+
+    assert main(["trendlog", "--out", str(tmp_path / "x.csv"), "--days", "1", *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x.csv").exists()
