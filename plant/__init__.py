@@ -9,7 +9,7 @@ Public API::
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from plant.core import DCManager, PlantError
 from plant.envs import ENV_IDS, DataCenterEnv, family_doc, register_envs
@@ -17,6 +17,9 @@ from plant.rewards import RewardFn, reference_reward
 from plant.scene import Scene, SceneError, load_scene
 from plant.spec import FAMILIES, METRICS, FamilySpec, SpecError, Var, get_family
 from plant.variants import Variant, assert_not_heldout, get_variant, variant_scene, variants
+
+if TYPE_CHECKING:  # stable-baselines3 is imported lazily, by make_vec_env
+    from plant.vec_env import PlantVecEnv
 
 __all__ = [
     "ENV_IDS",
@@ -66,7 +69,9 @@ def make_env(
     return DataCenterEnv(family=family, mu=mu, psi=psi, seed=seed, days=days, reward_fn=reward_fn, **kwargs)
 
 
-def make_vec_env(family: str | FamilySpec, mus: Any, psis: Any, seed: int | None = 0, **kwargs: Any):
+def make_vec_env(
+    family: str | FamilySpec, mus: Any, psis: Any, seed: int | None = 0, **kwargs: Any
+) -> PlantVecEnv:
     """Batched stable-baselines3 VecEnv (imports SB3 lazily so the plant core does not need it).
 
     `variant=<name>` (passed on to `DCManager`) runs every scene of the batch on that plant variant.

@@ -143,7 +143,7 @@ class FallbackController:
             return obs[:, names.index(name)] if name in names else None
 
         x = LawInputs(
-            zone_temperature=col("zone_temperature"),
+            zone_temperature=obs[:, names.index(DEFAULT_ROLES["zone_temperature"])],
             temperature_setpoint=np.asarray(psi[DEFAULT_ROLES["temperature_setpoint"]], dtype=np.float64),
             supply_temperature=col("supply_temperature"),
             utilisation=col("utilisation"),

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import re
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -33,7 +33,13 @@ COLUMNS = (
 )
 
 
-def run_day(family: str, seed: int = 0, days: float = 1.0, mu: dict | None = None, psi: dict | None = None):
+def run_day(
+    family: str,
+    seed: int = 0,
+    days: float = 1.0,
+    mu: dict[str, float] | None = None,
+    psi: dict[str, float] | None = None,
+) -> dict[str, Any]:
     """Run `days` of `family` under `PIController`; returns the row of the summary table."""
     fs = get_family(family)
     mu = mu or {v.name: 0.5 * (v.low + v.high) for v in fs.mu}
@@ -67,7 +73,7 @@ def run_day(family: str, seed: int = 0, days: float = 1.0, mu: dict | None = Non
 
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
-    widths = [int(re.search(r">(\d+)", fmt).group(1)) for _, fmt in COLUMNS]
+    widths = [_width(fmt) for _, fmt in COLUMNS]
     head = " ".join(f"{name:>{w}}" for (name, _), w in zip(COLUMNS, widths, strict=True))
     lines = [head, "-" * len(head)]
     for r in rows:
@@ -75,7 +81,15 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def main(families: Sequence[str] = FAMILIES, seed: int = 0, days: float = 1.0) -> list[dict[str, Any]]:
+def _width(fmt: str) -> int:
+    """The field width of a right-aligned column format such as `{:>7.2f}`."""
+    m = re.search(r">(\d+)", fmt)
+    if m is None:
+        raise ValueError(f"column format {fmt!r}: expected a right-aligned width such as '{{:>7.2f}}'")
+    return int(m.group(1))
+
+
+def main(families: Iterable[str] = FAMILIES, seed: int = 0, days: float = 1.0) -> list[dict[str, Any]]:
     t0 = time.perf_counter()
     rows = []
     for f in families:

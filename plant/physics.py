@@ -23,6 +23,7 @@ Units: temperatures C, power kW, heat capacity kJ/K, mass flow kg/s, time s, hum
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -37,6 +38,9 @@ from plant.psychro import (
     saturated_temperature_from_enthalpy,
     saturation_humidity_ratio,
 )
+
+if TYPE_CHECKING:
+    from plant.scene import Scene
 
 # --- parameter vector layout ------------------------------------------------------------------------------
 P_C_AIR = 0  # kJ/K, room air node heat capacity
@@ -169,7 +173,7 @@ O_TM = OUT["mass_temperature"]
 O_SFAN = OUT["server_fan_power"]
 
 
-def params_from_scene(scene) -> np.ndarray:
+def params_from_scene(scene: Scene) -> np.ndarray:
     """Flatten a validated Scene into the kernel parameter vector."""
     r, k, a, pl, ch, cp, cw, tw = (
         scene.room,

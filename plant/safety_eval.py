@@ -92,14 +92,15 @@ def cases(names: Sequence[str] | None = None) -> list[Case]:
     return out
 
 
-def _sim(case: Case, days: float, start_day: int, seed: int, grid=GRID) -> DCManager:
+def _sim(
+    case: Case, days: float, start_day: int, seed: int, grid: Sequence[tuple[float, float]] = GRID
+) -> DCManager:
     fs = get_family(case.family)
     mus = [{"server_units": m} for m, _ in grid]
     psis: list[dict[str, float]] = [{"temperature_setpoint": s} for _, s in grid]
     if "humidity_setpoint" in fs.psi_names:
         psis = [dict(p, humidity_setpoint=55.0) for p in psis]
-    extra = {"variant": case.variant} if case.variant else {}
-    sim = DCManager(case.family, mus, psis, days=days, start_day=start_day, **extra)
+    sim = DCManager(case.family, mus, psis, days=days, start_day=start_day, variant=case.variant or None)
     rng = np.random.default_rng(seed)
     for i in range(sim.n):
         sim.reset_one(i, np.random.default_rng(rng.integers(2**32)))
@@ -130,7 +131,7 @@ def _stats(
 
 def run_fallback(
     case: Case, days: float = 7.0, settle_steps: int = SETTLE_STEPS, start_day: int = 180, seed: int = 0
-):
+) -> dict[str, Any]:
     """The fallback law alone on the case's batch of scenes."""
     sim = _sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed)
     ctl = FallbackController(sim.spec)
@@ -241,7 +242,7 @@ def evaluate(
 
 def _service_runs(
     chosen: list[Case], mode: str, models: Path, tmp: Path, days: float, settle: int, start: int
-):
+) -> list[dict[str, Any]]:
     from plant.bms.client import ServiceClient
     from plant.bms.service_process import ServiceProcess
 
@@ -364,9 +365,13 @@ def step_response(case: Case, steps: int = 48, delta_c: float = 1.0, start_day: 
     psi = {"temperature_setpoint": 24.5}
     if "humidity_setpoint" in fs.psi_names:
         psi["humidity_setpoint"] = 55.0
-    extra = {"variant": case.variant} if case.variant else {}
     sim = DCManager(
-        case.family, [{"server_units": 125.0}] * 2, [psi] * 2, days=3.0, start_day=start_day, **extra
+        case.family,
+        [{"server_units": 125.0}] * 2,
+        [psi] * 2,
+        days=3.0,
+        start_day=start_day,
+        variant=case.variant or None,
     )
     for i in range(2):
         sim.reset_one(i, np.random.default_rng(11))

@@ -57,7 +57,8 @@ class ServiceClient:
 
     # --- transport ----------------------------------------------------------------------------------------
     def _request(self, method: str, path: str, role: str | None, json: Any = None) -> Any:
-        headers = {"X-API-Key": self.keys[role]} if role and self.keys.get(role) else {}
+        key = self.keys.get(role) if role else None
+        headers = {"X-API-Key": key} if key else {}
         start = time.monotonic()
         delay, attempts = 0.05, 0
         while True:
@@ -138,7 +139,11 @@ class ServiceClient:
     def post_telemetry(
         self, zone_id: str, timestamp: float, it_power: float, utilisation: float, extra: Mapping[str, float]
     ) -> dict[str, Any]:
-        sample = {"timestamp": timestamp, "it_power": it_power, "workload_utilisation": utilisation}
+        sample: dict[str, Any] = {
+            "timestamp": timestamp,
+            "it_power": it_power,
+            "workload_utilisation": utilisation,
+        }
         if extra:
             sample["extra"] = dict(extra)
         return self._request("POST", f"/v1/zones/{zone_id}/telemetry", "integrator", {"samples": [sample]})

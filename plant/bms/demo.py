@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from plant.bms.client import ServiceClient
-from plant.bms.emulator import Emulator, RunResult
+from plant.bms.emulator import Emulator, EmulatorMode, RunResult
 from plant.bms.report import write_report
 from plant.bms.scenario import Scenario, load_scenario
 from plant.bms.service_process import ServiceProcess
@@ -69,7 +69,7 @@ def run_demo(
     with ServiceProcess(env, report_dir / "service.log") as svc:
         client = ServiceClient(svc.url, keys["operator"], keys["integrator"])
         info = run_info(client.families(), sc.name, {z.family for z in sc.zones})
-        modes = ["dcopilot", "retrain"] if baseline else ["dcopilot"]
+        modes: list[EmulatorMode] = ["dcopilot", "retrain"] if baseline else ["dcopilot"]
         for mode in modes:
             log.info("running scenario %s (%g days, %d zones) with %s", sc.name, sc.days, len(sc.zones), mode)
             emu = Emulator(

@@ -30,6 +30,7 @@ STALE_LAG_S = 7200.0  # a `stale` gateway fault delivers readings this old
 TELEMETRY_FIELDS = ("it_power", "workload_utilisation", "zone_air_temperature", "zone_relative_humidity")
 TELEMETRY_EXTRA = ("zone_air_temperature", "zone_relative_humidity", "supply_air_temperature")
 TELEMETRY_METRICS = ("hvac_power", "water")
+EmulatorMode = Literal["dcopilot", "retrain"]  # DCoPilot's policy, or the retraining baseline
 
 
 @dataclass
@@ -94,7 +95,7 @@ class Emulator:
         self,
         scenario: Scenario,
         client: ServiceClient,
-        mode: Literal["dcopilot", "retrain"] = "dcopilot",
+        mode: EmulatorMode = "dcopilot",
         retrain_window_days: float = 3.0,
         step_wall_s: float = 0.0,
         restart_service: Callable[[], None] | None = None,
@@ -204,9 +205,9 @@ class Emulator:
         # telemetry carries only readings inside their physical range (a BMS drops failed meters there);
         # the action request carries everything and the service's safety layer judges it
         ok = {
-            v.name: obs[v.name]
+            v.name: val
             for v in fs.observations
-            if obs[v.name] is not None and v.low <= obs[v.name] <= v.high
+            if (val := obs[v.name]) is not None and v.low <= val <= v.high
         }
         # the IT power reading is the mean over the step just ended, whose utilisation the scheduler reported
         # one step ago: telemetry pairs the two (the observation's utilisation is the step about to start)

@@ -178,14 +178,14 @@ def parse_scenario(doc: Any, source: str = "<scenario>") -> Scenario:
         if etype not in PLANT_WIDE and zone not in ids:
             raise ScenarioError(f"{where}.zone: expected one of {ids}, got {zone!r}")
         kw: dict[str, Any] = {"reason": str(e.get("reason", ""))}
-        fs = get_family(next(z.family for z in zones if z.id == zone)) if zone in ids else None
+        zone_fs = get_family(next(z.family for z in zones if z.id == zone)) if zone in ids else None
         try:
             if etype == "sla_change":
-                assert fs is not None
-                kw["psi"] = fs.parse_psi(_params(_req(e, "psi", where, dict), f"{where}.psi"))
+                assert zone_fs is not None
+                kw["psi"] = zone_fs.parse_psi(_params(_req(e, "psi", where, dict), f"{where}.psi"))
             elif etype == "server_installation":
-                assert fs is not None
-                kw["mu"] = fs.parse_mu(_params(_req(e, "mu", where, dict), f"{where}.mu"))
+                assert zone_fs is not None
+                kw["mu"] = zone_fs.parse_mu(_params(_req(e, "mu", where, dict), f"{where}.mu"))
         except SpecError as exc:
             raise ScenarioError(f"{where}: {exc}") from exc
         if etype == "network_outage":
@@ -194,12 +194,14 @@ def parse_scenario(doc: Any, source: str = "<scenario>") -> Scenario:
                 raise ScenarioError(f"{where}.hours: expected a positive duration, got {hours}")
             kw.update(steps=max(1, round(hours * 4)))
         if etype == "sensor_fault":
-            assert fs is not None
+            assert zone_fs is not None
             mode = str(e.get("mode", "missing"))
-            fld = _req(e, "field", where, str) if mode != "stale" else str(e.get("field", fs.obs_names[0]))
-            if fld not in fs.obs_names:
+            fld = (
+                _req(e, "field", where, str) if mode != "stale" else str(e.get("field", zone_fs.obs_names[0]))
+            )
+            if fld not in zone_fs.obs_names:
                 raise ScenarioError(
-                    f"{where}.field: expected an observation of family {fs.name}: {fs.obs_names}"
+                    f"{where}.field: expected an observation of family {zone_fs.name}: {zone_fs.obs_names}"
                 )
             mode = str(e.get("mode", "missing"))
             if mode not in FAULT_MODES:

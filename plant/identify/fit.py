@@ -325,7 +325,7 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
     for v in MU_PARAMETERS:
         vals = np.array([s[v.name] for s in samples]) if samples else np.array([])
         est = mu.as_dict()[v.name]
-        ok = math.isfinite(est) and vals.size > 0 and np.all(np.isfinite(vals))
+        ok = math.isfinite(est) and vals.size > 0 and bool(np.all(np.isfinite(vals)))
         identified[v.name] = ok
         if ok:
             spread[v.name] = float(np.std(vals))

@@ -54,7 +54,9 @@ class RoomParams:
     f_air: float  # 1 (template)
 
 
-def _expm2(a11, a12, a21, a22, h):
+def _expm2(
+    a11: np.ndarray, a12: float, a21: float, a22: float, h: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Elementwise exp(A h) of 2x2 matrices with real distinct eigenvalues (Sylvester's formula)."""
     tr = a11 + a22
     det = a11 * a22 - a12 * a21
@@ -70,7 +72,7 @@ def _expm2(a11, a12, a21, a22, h):
     )
 
 
-def _terms(p: RoomParams, x: Inputs, j: int):
+def _terms(p: RoomParams, x: Inputs, j: int) -> tuple[np.ndarray, np.ndarray]:
     m = x.flow[:, j] if x.absolute else x.flow[:, j] * p.m_design
     g_sup = m * CP_SUPPLY_AIR
     fan = (
