@@ -7,6 +7,6 @@ bash scripts/install_prometheus.sh
 bash scripts/install_chromium.sh
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
-# type checker (config: [tool.mypy] in pyproject.toml); add a package here once it is clean
-.venv/bin/mypy offline service policy_artefact
+# type checker (config: [tool.mypy] in pyproject.toml): the four packages, each one clean
+.venv/bin/mypy offline service policy_artefact plant
 exec .venv/bin/python -m pytest "$@"
