@@ -116,11 +116,14 @@ def test_resolved_config_round_trips_through_the_committed_artefacts():
         original = yaml.safe_load(path.read_text())
         dumped = cfg.as_dict()
         dumped["output"] = {k: v for k, v in dumped["output"].items() if k in original["output"]}
-        # built before env.plants / env.initial_spread: their defaults are what these were trained with
-        if "plants" not in original["env"]:
-            assert dumped["env"].pop("plants") == ["nominal"]
-        if "initial_spread" not in original["env"]:
-            assert dumped["env"].pop("initial_spread") == [-0.5, 0.5]
+        # keys added after a build default to what that build did (nominal plant, +-0.5 C starts, plain
+        # observations, PPO-expert teacher)
+        later = {"plants": ["nominal"], "initial_spread": [-0.5, 0.5], "previous_action": False}
+        for key, default in later.items():
+            if key not in original["env"]:
+                assert dumped["env"].pop(key) == default
+        if "teacher" not in original:
+            assert dumped.pop("teacher")["kind"] == "experts"
         assert dumped == original
 
 
