@@ -8,6 +8,15 @@ env:
   days: 1
   eval_days: 1
   eval_seed: 1000
+  plants:
+  - nominal
+  - z2-airflow-low-sensors
+  - z2-heavy-humid
+  - z2-leakage
+  initial_spread:
+  - -2.0
+  - 5.0
+  previous_action: true
 sla:
   temperature_tolerance: 0.1
   humidity_tolerance: 0.5
@@ -21,7 +30,15 @@ reward:
   candidates: 4
   top_k: 3
   train_steps: 60000
-  fixed_source: null
+  fixed_source: 'temp_pen = -6.8542 * max(0, abs(zone_air_temperature - temperature_setpoint)
+    - (temperature_band - 0.2)) ** 2
+
+    slack = 3 * min(max(zone_air_temperature - temperature_setpoint, -temperature_band),
+    temperature_band - 0.2)
+
+    energy = -4 * hvac_power / max(it_power, 1)
+
+    temp_pen + slack + energy'
   seed: 0
   llm:
     url: null
@@ -94,8 +111,18 @@ evaluation:
   retrain_experts: 8
 executor:
   kind: local
-  workers: 2
+  workers: null
   address: null
 output:
   dir: models
   max_pool_mb: 5
+teacher:
+  kind: mpc
+  margin: 0.25
+  horizon: 16
+  block: 16
+  replan: 4
+  samples: 48
+  iters: 4
+  elites: 6
+  dagger_seeds: 1
