@@ -62,6 +62,20 @@ class Pool:
         return Pool(**{f.name: np.concatenate([getattr(p, f.name) for p in pools]) for f in fields(self)})
 
 
+def episode_plan(
+    n_specs: int, n_seeds: int, noises: Sequence[float], plants: Sequence[str]
+) -> list[tuple[int, int, float, str]]:
+    """(spec index, seed index, noise level, plant) of every episode of a pool: each spec x seed x noise
+    level once, the plants cycled so that every spec is seen on several of them (one definition for the
+    expert rollouts and the MPC teacher's)."""
+    out = []
+    for si in range(n_specs):
+        for k in range(n_seeds):
+            for li, nz in enumerate(noises):
+                out.append((si, k, float(nz), plants[(si + k * len(noises) + li) % len(plants)]))
+    return out
+
+
 def collect_pool(
     family: FamilySpec,
     specs: Sequence[Spec],
@@ -82,14 +96,11 @@ def collect_pool(
     spec's episodes (seed x noise level), so every spec is seen on several plants."""
     n_seeds = rollouts.seeds
     levels = [float(x) for x in (rollouts.noise_std if noises is None else noises)]
-    env_spec, env_seed, env_noise, env_plant = [], [], [], []
-    for si in range(len(specs)):
-        for k in range(n_seeds):
-            for li, nz in enumerate(levels):
-                env_spec.append(si)
-                env_seed.append(k)
-                env_noise.append(nz)
-                env_plant.append(plants[(si + k * len(levels) + li) % len(plants)])
+    plan = episode_plan(len(specs), n_seeds, levels, plants)
+    env_spec = [si for si, _, _, _ in plan]
+    env_seed = [k for _, k, _, _ in plan]
+    env_noise = [nz for _, _, nz, _ in plan]
+    env_plant = [p for _, _, _, p in plan]
     env_spec_a = np.array(env_spec)
     expert = theta_policy(thetas, env_spec_a, mspec)
     _, rec = run_episodes(

@@ -26,7 +26,7 @@ from offline.common.config import TeacherConfig
 from offline.common.policy import theta_policy
 from offline.common.types import Spec
 from offline.executors import Executor
-from offline.stages.rollouts import Pool
+from offline.stages.rollouts import Pool, episode_plan
 from offline.stages.simulate import Policy
 from plant.core import DCManager
 from plant.group import plant_kwargs
@@ -162,11 +162,8 @@ def teacher_pool(
     """Every spec x seed x noise level once, the episodes cycled over ``plants`` as in
     ``offline.stages.rollouts.collect_pool``; one worker task per plant (the MPC batches its envs)."""
     by_plant: dict[str, list[tuple[int, int, float]]] = {}
-    for si in range(len(specs)):
-        for k in range(n_seeds):
-            for li, nz in enumerate(noises):
-                p = plants[(si + k * len(noises) + li) % len(plants)]
-                by_plant.setdefault(p, []).append((si, k, float(nz)))
+    for si, k, nz, p in episode_plan(len(specs), n_seeds, noises, plants):
+        by_plant.setdefault(p, []).append((si, k, nz))
     tasks = [
         TeacherTask(
             family=family,
