@@ -8,6 +8,20 @@ env:
   days: 1
   eval_days: 1
   eval_seed: 1000
+  plants:
+  - nominal
+  - z1-airflow-high
+  - z1-airflow-low
+  - z1-envelope
+  - z1-heavy
+  - z1-light
+  - z1-no-idle-floor
+  - z1-sensors
+  - z1-server-fans
+  initial_spread:
+  - -2.0
+  - 5.0
+  previous_action: true
 sla:
   temperature_tolerance: 0.1
   humidity_tolerance: 0.5
@@ -17,11 +31,19 @@ objective:
 reward:
   proposer: grammar
   scoring: boundary
-  iterations: 2
+  iterations: 3
   candidates: 4
   top_k: 3
   train_steps: 60000
-  fixed_source: null
+  fixed_source: 'temp_pen = -10 * max(0, abs(zone_air_temperature - temperature_setpoint)
+    - (temperature_band - 0.2)) ** 2
+
+    slack = 3 * min(max(zone_air_temperature - temperature_setpoint, -temperature_band),
+    temperature_band - 0.2)
+
+    water_pen = -0.5 * water / max(it_energy, 0.1)
+
+    temp_pen + slack + water_pen'
   seed: 0
   llm:
     url: null
@@ -33,7 +55,7 @@ reward:
     max_tokens: 1200
 experts:
   algo: ppo
-  total_steps: 200000
+  total_steps: 300000
   n_envs: 16
   distil_failed: false
   retries: 1
@@ -76,7 +98,7 @@ distill:
   cpn_hidden:
   - 256
   - 256
-  epochs: 100
+  epochs: 150
   batch_size: 2048
   lr: 0.001
   weight_decay: 1.0e-05
@@ -87,15 +109,25 @@ distill:
   dagger_noise:
   - 0.0
   - 0.15
-  dagger_epochs: 30
+  dagger_epochs: 40
 evaluation:
   heldout_specs: 20
   heldout_seed: 4242
   retrain_experts: 8
 executor:
   kind: local
-  workers: 2
+  workers: null
   address: null
 output:
   dir: models
   max_pool_mb: 5
+teacher:
+  kind: mpc
+  margin: 0.25
+  horizon: 16
+  block: 16
+  replan: 4
+  samples: 48
+  iters: 4
+  elites: 6
+  dagger_seeds: 1
