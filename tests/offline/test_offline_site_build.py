@@ -51,12 +51,28 @@ def test_build_family_refuses_plants_other_than_the_site_scene(tmp_path: Path) -
         build_family("a", cfg, site=SiteBuild("site", scene), out_dir=tmp_path / "o", log=lambda *a: None)
 
 
-@pytest.mark.slow  # a tiny build: ~40 s on the shared 2-core machine
+@pytest.mark.slow  # a tiny build: ~50 s on the shared 2-core machine
 def test_tiny_site_build(tmp_path: Path, monkeypatch) -> None:
+    """A site build with the committed artefacts' recipe (MPC teacher, previous-action inputs)."""
     scene = _calibrated_scene(tmp_path / "Site-X.yaml")
     monkeypatch.chdir(tmp_path)  # default folders: models/a@site-x, runs/build_a@site-x
+    recipe = ["--set", "teacher.kind=mpc", "--set", "env.previous_action=true"]
     assert (
-        main(["build", "--family", "a", "--scene", "Site-X.yaml", "--budget", "tiny", "--workers", "2"]) == 0
+        main(
+            [
+                "build",
+                "--family",
+                "a",
+                "--scene",
+                "Site-X.yaml",
+                "--budget",
+                "tiny",
+                "--workers",
+                "2",
+                *recipe,
+            ]
+        )
+        == 0
     )
     folder = tmp_path / "models" / "a@site-x"
     art = load_artefact(folder)
@@ -73,6 +89,11 @@ def test_tiny_site_build(tmp_path: Path, monkeypatch) -> None:
     assert read_pins(tmp_path / "models" / PINS_FILE) == {"a@site-x": art.version_hash}
     assert (tmp_path / "runs" / "build_a@site-x" / "makespan.txt").is_file()
     assert m["evaluation"]["summary"]["hyper_s0"]["mean_temperature_violation"] >= 0
+    assert m["teacher"]["kind"] == "mpc" and resolved["teacher"]["kind"] == "mpc"
+    assert art.previous_actions == {
+        "previous_supply_air_temperature_setpoint": "supply_air_temperature_setpoint",
+        "previous_airflow_fraction": "airflow_fraction",
+    }
 
     from service.families.repository import discover
 
