@@ -76,7 +76,10 @@ def _resolve(
     source = mu_source(zone, art, current, mu)
     if mu is None:
         if source == "telemetry_estimate":
-            mu = {ESTIMATED_MU: round(float(zone.mu_estimate or 0.0), 2)}
+            est = float(zone.mu_estimate or 0.0)
+            if zone.mu_estimate_status == "outside_envelope":  # flagged: only the envelope edge is used
+                est = min(max(est, float(art.mu_low[0])), float(art.mu_high[0]))
+            mu = {ESTIMATED_MU: round(est, 2)}
         elif current is not None:
             mu = dict(current.mu)
         else:
