@@ -165,19 +165,19 @@ def train_all_experts(ctx: BuildContext, specs: SpecSets, source: str) -> Expert
 
 
 def _teacher_pools(ctx: BuildContext, specs: SpecSets) -> tuple[Pool, Pool]:
-    cfg, seed, ro = ctx.cfg, ctx.cfg.seed, ctx.cfg.rollouts
+    cfg, seed, ro, env = ctx.cfg, ctx.cfg.seed, ctx.cfg.rollouts, ctx.cfg.env
     weights = (cfg.objective.energy_weight, cfg.objective.water_weight)
-    common = (cfg.env.previous_action, cfg.env.plants)
-    pool = teacher_pool(
-        ctx.fam.name, common[0], specs.grid, common[1], ro.seeds, ro.noise_std, float(ro.days),
-        cfg.env.initial_spread, cfg.teacher, weights, seed * 100 + 10, ctx.executor,
-    )  # fmt: skip
-    vpool = teacher_pool(
-        ctx.fam.name, common[0], specs.validation, common[1], ro.seeds, [0.0, max(ro.noise_std)],
-        float(ro.days), cfg.env.initial_spread, cfg.teacher, weights, seed * 100 + 60, ctx.executor,
-        desc="teacher rollouts (validation)",
-    )  # fmt: skip
-    return pool, vpool
+
+    def pool(specs_: list[Spec], noises: list[float], seed_: int, desc: str) -> Pool:
+        return teacher_pool(
+            ctx.fam.name, env.previous_action, specs_, env.plants, ro.seeds, noises, float(ro.days),
+            env.initial_spread, cfg.teacher, weights, seed_, ctx.executor, desc=desc,
+        )  # fmt: skip
+
+    return (
+        pool(specs.grid, ro.noise_std, seed * 100 + 10, "teacher rollouts"),
+        pool(specs.validation, [0.0, max(ro.noise_std)], seed * 100 + 60, "teacher rollouts (validation)"),
+    )
 
 
 def roll_out(ctx: BuildContext, specs: SpecSets, experts: Experts) -> Pools:

@@ -31,6 +31,7 @@ from offline.evaluation.dcopilot import artefact_thetas
 from offline.evaluation.pid import VectorPI, default_gains
 from offline.evaluation.protocol import episodes, simulate
 from plant.spec import FamilySpec, get_family
+from policy_artefact import Artefact, load_artefact
 
 SUMMER_START_DAY = 180  # late June: the hottest, most humid weeks of the Tampa weather file
 CORNERS = ((0.0, 0.0), (0.5, 0.5), (1.0, 1.0))  # (mu, psi) positions in the envelope, 0 = low, 1 = high
@@ -67,11 +68,9 @@ def _pid_gains(family: str, results: Path) -> dict[str, float]:
     return default_gains()
 
 
-def _artefact_controller(folder: Path, specs: Sequence[Spec]) -> tuple[FamilySpec, Any]:
-    from policy_artefact import load_artefact
-
-    art = load_artefact(folder)
-    fam = get_family(art.base_family if hasattr(art, "base_family") else art.family)
+def _artefact_controller(art: Artefact, specs: Sequence[Spec]) -> tuple[FamilySpec, Any]:
+    """The artefact's policy interface and a controller generating its policies at ``specs``."""
+    fam = get_family(art.base_family)
     if art.previous_actions:
         fam = fam.with_previous_actions()
     return fam, ThetaController(fam, art.spec, specs, lambda ss: artefact_thetas(art, ss))
@@ -91,12 +90,12 @@ def run_transfer(
     base = get_family(family)
     ew, ww = base.objective_weights
     specs, env_seeds = episodes(transfer_specs(base), seeds)
+    arts = {"dcopilot": load_artefact(models / family)}
+    if compare is not None:
+        arts["before"] = load_artefact(compare / family)
     rows: list[dict[str, Any]] = []
     for plant_name, split_name in plants_of(family, split):
-        methods: dict[str, tuple[FamilySpec, Any]] = {}
-        methods["dcopilot"] = _artefact_controller(models / family, specs)
-        if compare is not None:
-            methods["before"] = _artefact_controller(compare / family, specs)
+        methods = {key: _artefact_controller(art, specs) for key, art in arts.items()}
         methods["pid"] = (base, VectorPI(base, _pid_gains(family, results)))
         if with_mpc:
             from offline.evaluation.mpc import MPCController

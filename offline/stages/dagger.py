@@ -9,36 +9,22 @@ hypernetwork and the CPN get the same treatment, so the comparison between them 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from offline.common.config import RolloutsConfig, TeacherConfig
-from offline.common.policy import theta_policy
 from offline.common.timing import Timer
 from offline.common.types import Log, Spec
 from offline.executors import Executor
 from offline.stages import distill as distill_stage
 from offline.stages.distill import DistillData, DistilledModel, DistillTask
-from offline.stages.evaluate import cpn_policy, hyper_thetas
 from offline.stages.rollouts import Pool, collect_pool
-from offline.stages.simulate import Policy
+from offline.stages.teacher import Student, teacher_pool
 from plant.spec import FamilySpec
 from policy_artefact.architecture import MainPolicySpec
 from policy_artefact.numpy_runtime import normalise_spec
-
-
-def _executing(
-    fam: FamilySpec, r: DistilledModel, mspec: MainPolicySpec, e_n: np.ndarray
-) -> Callable[[np.ndarray], Policy]:
-    n_mu, n_psi = len(fam.mu), len(fam.psi)
-    if r.kind == "hyper":
-        th = hyper_thetas(r.state, r.config, mspec, n_mu, n_psi, e_n)
-        return lambda which: theta_policy(th, which, mspec)
-    return lambda which: cpn_policy(
-        r.state, r.config, n_mu, n_psi, len(fam.observations), len(fam.actions), e_n[which]
-    )
 
 
 def _teacher_round(
@@ -51,16 +37,7 @@ def _teacher_round(
     noises: Sequence[float],
 ) -> Pool:
     """The states ``r`` visits on the training plants, labelled by the MPC teacher."""
-    from offline.stages.teacher import Student, teacher_pool
-
     assert inputs.teacher is not None
-    n_mu, n_psi = len(fam.mu), len(fam.psi)
-    if r.kind == "hyper":
-        th = hyper_thetas(r.state, r.config, inputs.mspec, n_mu, n_psi, e_n)
-        student = Student("hyper", mspec=inputs.mspec, thetas=th)
-    else:
-        dims = (n_mu, n_psi, len(fam.observations), len(fam.actions))
-        student = Student("cpn", state=dict(r.state), config=dict(r.config), e_n=e_n, dims=dims)
     return teacher_pool(
         fam.name,
         bool(fam.previous_action_names),
@@ -74,7 +51,7 @@ def _teacher_round(
         inputs.weights,
         seed,
         executor,
-        student=student,
+        student=Student.of(fam, r, inputs.mspec, e_n),
         desc=f"DAgger teacher rollouts ({r.kind} {r.seed})",
     )
 
@@ -122,7 +99,7 @@ def dagger_round(
                 inputs.mspec,
                 inputs.rollouts,
                 seed=inputs.seed + 1000 * rnd + j,
-                executing=_executing(fam, r, inputs.mspec, e_n),
+                executing=Student.of(fam, r, inputs.mspec, e_n).policy,
                 noises=dc.dagger_noise,
                 plants=inputs.plants,
                 initial_spread=inputs.initial_spread,

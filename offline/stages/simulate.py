@@ -104,6 +104,12 @@ def make_vec(
     )
 
 
+def episode_rng(seed: int) -> np.random.Generator:
+    """The episode random stream (workload, start day, sensor noise) of episode seed ``seed``, whatever
+    the env's position in its batch: the same seed gives the same episode to every method."""
+    return np.random.default_rng([int(seed), 7919])
+
+
 def set_env_seeds(venv: Any, env_seeds: Sequence[int]) -> None:
     """Give env ``i`` the episode random stream of ``env_seeds[i]``, independent of its index.
 
@@ -111,7 +117,7 @@ def set_env_seeds(venv: Any, env_seeds: Sequence[int]) -> None:
     seed whatever the env's position, so this replaces the per-env generators before the first reset."""
     if len(env_seeds) != venv.num_envs:
         raise ValueError(f"need {venv.num_envs} env seeds, got {len(env_seeds)}")
-    venv._rngs = [np.random.default_rng([int(s), 7919]) for s in env_seeds]
+    venv._rngs = [episode_rng(s) for s in env_seeds]
     venv._seeds = [None] * venv.num_envs
 
 

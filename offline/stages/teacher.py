@@ -10,8 +10,8 @@ student sees only what a deployed policy sees (the plant's observations and the 
 teacher also sees the plant's state, model and forecasts, which is why it is a teacher and not a policy.
 
 Measured at family a's nominal spec (1 spec, 16 teacher episodes + 8 DAgger, 2 days): the cloned 64x64
-policy used 893 kWh where the MPC used 891 and the tuned PI 892, at zero violation (``/work`` note in
-docs/offline.md, "Teacher").
+policy used 893 kWh where the MPC used 891 and the tuned PI 892, at zero violation (docs/offline.md,
+"Training for transfer and energy").
 """
 
 from __future__ import annotations
@@ -26,11 +26,13 @@ from offline.common.config import TeacherConfig
 from offline.common.policy import theta_policy
 from offline.common.types import Spec
 from offline.executors import Executor
+from offline.stages.distill import DistilledModel
+from offline.stages.evaluate import cpn_policy, hyper_thetas
 from offline.stages.rollouts import Pool, episode_plan
-from offline.stages.simulate import Policy
+from offline.stages.simulate import Policy, episode_rng
 from plant.core import DCManager
 from plant.group import plant_kwargs
-from plant.spec import get_family
+from plant.spec import FamilySpec, get_family
 from policy_artefact.architecture import MainPolicySpec
 
 
@@ -46,12 +48,19 @@ class Student:
     e_n: np.ndarray | None = None  # (n_specs, n_mu + n_psi) normalised specs, cpn
     dims: tuple[int, int, int, int] = (0, 0, 0, 0)  # n_mu, n_psi, obs_dim, act_dim (cpn)
 
+    @classmethod
+    def of(cls, fam: FamilySpec, r: DistilledModel, mspec: MainPolicySpec, e_n: np.ndarray) -> Student:
+        """Distilled model ``r`` at the normalised specs ``e_n`` (a hypernetwork's thetas are generated here)."""
+        n_mu, n_psi = len(fam.mu), len(fam.psi)
+        if r.kind == "hyper":
+            return cls("hyper", mspec=mspec, thetas=hyper_thetas(r.state, r.config, mspec, n_mu, n_psi, e_n))
+        dims = (n_mu, n_psi, len(fam.observations), len(fam.actions))
+        return cls("cpn", state=dict(r.state), config=dict(r.config), e_n=e_n, dims=dims)
+
     def policy(self, which: np.ndarray) -> Policy:
         if self.kind == "hyper":
             assert self.thetas is not None and self.mspec is not None
             return theta_policy(self.thetas, which, self.mspec)
-        from offline.stages.evaluate import cpn_policy
-
         assert self.state is not None and self.config is not None and self.e_n is not None
         n_mu, n_psi, obs_dim, act_dim = self.dims
         return cpn_policy(self.state, self.config, n_mu, n_psi, obs_dim, act_dim, self.e_n[which])
@@ -112,7 +121,7 @@ def run_teacher(task: TeacherTask) -> dict[str, np.ndarray]:
         **plant_kwargs(task.plant, base.name),
     )
     for i, sd in enumerate(task.seeds):
-        sim.reset_one(i, np.random.default_rng([int(sd), 7919]))
+        sim.reset_one(i, episode_rng(sd))
     mpc = teacher_controller(task)
     mpc.reset(sim)
     which = np.asarray(task.spec_index)
