@@ -7,7 +7,9 @@ each parameter (identifiability, effect on the policy) are in docs/plant.md, sec
 parameters".
 
 Reading ``Scene`` -> mu (the truth of a scene or variant) and mu -> ``Scene`` (a calibrated scene) is done here,
-once, so the identification, the trend-log generator and the evaluation agree on the definitions.
+once, so the identification, the trend-log generator and the evaluation agree on the definitions. The
+parameter table itself (names, units, ranges, the reference inlet) is the contract's `policy_artefact.plant_mu`,
+which the service's online estimator reads too.
 """
 
 from __future__ import annotations
@@ -16,25 +18,9 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
 from plant.scene import Scene
-from plant.spec import Var
+from policy_artefact.plant_mu import CP_SUPPLY_AIR, INLET_REFERENCE_C, MU_NAMES, MU_PARAMETERS
 
-# Moist-air specific heat used by the identification's heat balance (kJ/(kg K)); the plant's own value
-# varies with humidity ratio (1.006 + 1.86 W), W ~ 0.01 in a cooled room.
-CP_SUPPLY_AIR = 1.025
 AIR_DENSITY = 1.18  # kg/m3, as in plant.physics.params_from_scene
-# C: the server inlet at which mu's IT design load, idle floor and slope are stated: within reach of every
-# SLA band (setpoints 22-27 C +-1) and clear of the leakage / fan thresholds real servers and the variants
-# have (20-24 C), where a slope "at" the threshold would be ill-defined
-INLET_REFERENCE_C = 25.0
-
-MU_PARAMETERS: tuple[Var, ...] = (
-    Var("it_design_load", "kW", 20.0, 2000.0, "IT power at full utilisation (server_units x peak kW)"),
-    Var("airflow_per_it_kw", "kg/s/kW", 0.05, 0.6, "cooling-unit design airflow per kW of IT design load"),
-    Var("thermal_capacity", "MJ/K", 5.0, 2000.0, "room air + equipment/structure heat capacity"),
-    Var("inlet_sensitivity", "%/K", 0.0, 15.0, "IT power rise per K of server inlet temperature"),
-    Var("idle_fraction", "1", 0.0, 0.95, "server idle power as a fraction of peak"),
-)
-MU_NAMES = tuple(v.name for v in MU_PARAMETERS)
 
 
 @dataclass(frozen=True)
@@ -111,3 +97,16 @@ def check_mu(values: Mapping[str, float]) -> PlantMu:
         if not v.low <= x <= v.high:
             raise ValueError(f"mu.{v.name}={x:g} {v.unit} outside the physical range [{v.low:g}, {v.high:g}]")
     return PlantMu(**{n: float(values[n]) for n in MU_NAMES})
+
+
+__all__ = [
+    "AIR_DENSITY",
+    "CP_SUPPLY_AIR",
+    "INLET_REFERENCE_C",
+    "MU_NAMES",
+    "MU_PARAMETERS",
+    "PlantMu",
+    "check_mu",
+    "mu_from_server_units",
+    "mu_of_scene",
+]
