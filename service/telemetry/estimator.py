@@ -91,11 +91,12 @@ class _Line:
     t_mean: float | None  # the zone-temperature centre of the c term (None: no c term)
     sigma: float  # residual standard deviation of one bucket mean, kW
     var_design: float  # variance of the design load a + b, kW^2 (serial correlation included)
+    cov: np.ndarray  # covariance of `coef` (serial correlation included)
     span: float  # sample time the window covers, s
     n: int
 
 
-def _fit_line(b: list[Bucket]) -> _Line | None:
+def fit_line(b: list[Bucket]) -> _Line | None:
     n = np.array([x.n for x in b], dtype=np.float64)
     p = np.array([x.it_power_sum for x in b]) / n
     u = np.array([x.utilisation_sum for x in b]) / n
@@ -123,12 +124,13 @@ def _fit_line(b: list[Bucket]) -> _Line | None:
     n_eff = max(2.0, min(float(len(b)), span / INDEPENDENT_S + 1.0))
     g = np.zeros(x.shape[1])
     g[:2] = 1.0
-    var = float(g @ inv @ g) * s2 / len(b) * (len(b) / n_eff)
-    return _Line(coef, t_mean, math.sqrt(max(s2, 0.0)), max(var, 0.0), span, len(b))
+    cov = inv * (s2 / len(b) * (len(b) / n_eff))
+    var = float(g @ cov @ g)
+    return _Line(coef, t_mean, math.sqrt(max(s2, 0.0)), max(var, 0.0), cov, span, len(b))
 
 
 def _regression(b: list[Bucket], peak: float) -> Estimate | None:
-    line = _fit_line(b)
+    line = fit_line(b)
     if line is None:
         return None
     design = float(line.coef[0] + line.coef[1])
@@ -163,7 +165,7 @@ def _rescaled(inside: list[Bucket], t_end: float, peak: float) -> Estimate | Non
     recent = inside[-RECENT_BUCKETS:]
     if len(recent) < RECENT_BUCKETS or recent[0].start < t_end - RECENT_S:
         return None
-    ref = _fit_line([x for x in inside if x.start < recent[0].start])
+    ref = fit_line([x for x in inside if x.start < recent[0].start])
     if ref is None:
         return None
     maybe = [_predict(ref, x) for x in recent]

@@ -1,0 +1,334 @@
+"""The whole identified mu (policy_artefact.plant_mu) from a zone's telemetry and its served actions.
+
+Two fits over the stored buckets of the estimator's window (the mu window, a day by default):
+
+* **IT terms** from the power line of :mod:`service.telemetry.estimator`,
+  ``P_IT = a + b u + c (T_zone - T_mean)``, restated at the reference inlet ``INLET_REFERENCE_C`` (25 C) as
+  the offline identification states them: design load ``D = a + b + c (25 - T_mean)``, idle fraction
+  ``(a + c (25 - T_mean)) / D``, inlet sensitivity ``100 c / D`` %/K. The zone air temperature stands in for
+  the server inlet (servers breathe the room air; a hot-aisle leak or a lagging sensor flattens the slope).
+  A linear c is the slope over the window's temperatures: a leakage or fan knee inside them is averaged.
+* **Room terms** from the room's heat balance over each interval between consecutive samples (trapezoid
+  means, intervals up to `MAX_GAP_S`):
+
+      P_IT = m_design y - F f^3 - G (T_out - T_zone) + C dT_zone/dt,    y = c_p f (T_zone - T_supply)
+
+  with f the airflow fraction the service served (the step record before each sample), the coil's heat
+  m_design y, the CRAC fan's heat F f^3 (affinity law), the envelope G and the storage C; no intercept.
+  ``airflow_per_it_kw = m_design / D``, ``thermal_capacity = C``. Unmodelled heat (a humidity unit's) biases
+  m_design; a zone sensor lagging the supply air biases C most.
+
+Each parameter has a standard error (least squares, residuals inflated for serial correlation: one
+independent bucket per `INDEPENDENT_S` of sample time, as the server-unit estimate) and a status:
+``not_identifiable`` (too few buckets or intervals, no excitation, a fit that cannot separate it, or an
+error beyond `UNIDENTIFIED` of the range scale), ``uncertain`` (error beyond `OK` of it),
+``outside_envelope`` (a confident estimate outside the envelope: the artefact's trained server units x peak
+kW for the design load, the physical range otherwise) or ``ok``. The vector is reported only; the
+regeneration stays driven by the server-unit estimate (:func:`service.telemetry.estimator.decide`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from policy_artefact.plant_mu import CP_SUPPLY_AIR, INLET_REFERENCE_C, MU_BY_NAME, MU_NAMES
+from service.telemetry.estimator import INDEPENDENT_S, MIN_BUCKETS, MIN_UTIL_STD, Bucket
+
+MAX_GAP_S = 1800.0  # two samples further apart than this do not form a heat-balance interval
+MIN_INTERVALS = 24  # six hours of 15-minute intervals
+STORAGE_LAGS = 8  # the storage FIR spans 2 h of 15-minute intervals (the mass lags the air by 10-60 min)
+MIN_ZONE_STD = 0.05  # K: below this zone-temperature spread no inlet slope is fitted
+MIN_COIL_SPREAD_KW = 2.0  # std of the coil heat term m y (at the fitted m) below which m is not separable
+MIN_RATE_K_PER_H = 0.05  # std of dT_zone/dt below which the storage term is not identifiable
+# status by the standard error: relative to the estimate (or an absolute scale where the truth may be 0)
+OK = {"it_design_load": 0.05, "airflow_per_it_kw": 0.1, "thermal_capacity": 0.2,
+      "inlet_sensitivity": 0.5, "idle_fraction": 0.05}  # fmt: skip
+ABSOLUTE = {"inlet_sensitivity", "idle_fraction"}  # OK in %/K and in the fraction, not relative
+UNIDENTIFIED = 5.0  # an error beyond this many OK-scales: not identifiable (a number would mislead)
+
+
+@dataclass(frozen=True)
+class CoilBucket:
+    """Sums over one bucket's samples that carried the served airflow and the zone, supply and outdoor
+    temperatures (what the heat balance needs)."""
+
+    start: float
+    n: int
+    time_offset_sum: float  # sum of (sample time - start), s
+    it_power_sum: float  # kW
+    heat_sum: float  # sum of f (T_zone - T_supply), K
+    fan_sum: float  # sum of f^3
+    envelope_sum: float  # sum of (T_out - T_zone), K
+    zone_temperature_sum: float  # C
+
+
+@dataclass(frozen=True)
+class ParameterEstimate:
+    name: str
+    unit: str
+    estimate: float | None
+    stderr: float | None
+    status: str  # ok | uncertain | not_identifiable | outside_envelope
+    low: float  # the envelope the status is judged against
+    high: float
+    reason: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "unit": self.unit,
+            "estimate": self.estimate,
+            "stderr": self.stderr,
+            "status": self.status,
+            "envelope": [self.low, self.high],
+            "reason": self.reason,
+        }
+
+
+@dataclass(frozen=True)
+class MuVector:
+    t: float  # sample time of the estimate
+    window_s: float
+    n_buckets: int
+    n_intervals: int
+    parameters: list[ParameterEstimate] = field(default_factory=list)
+    nuisance: dict[str, float] = field(default_factory=dict)  # F kW, G kW/K, m_design kg/s
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "t": self.t,
+            "window_s": self.window_s,
+            "n_buckets": self.n_buckets,
+            "n_intervals": self.n_intervals,
+            "inlet": "zone_air_temperature stands in for the server inlet",
+            "parameters": [p.as_dict() for p in self.parameters],
+            "nuisance": self.nuisance,
+        }
+
+    def by_name(self) -> dict[str, ParameterEstimate]:
+        return {p.name: p for p in self.parameters}
+
+
+def _judge(
+    name: str, x: float | None, se: float | None, envelope: tuple[float, float], reason: str = ""
+) -> ParameterEstimate:
+    v = MU_BY_NAME[name]
+    lo, hi = envelope
+    if x is None or se is None or not (math.isfinite(x) and math.isfinite(se)):
+        return ParameterEstimate(name, v.unit, None, None, "not_identifiable", lo, hi, reason)
+    scale = OK[name] if name in ABSOLUTE else OK[name] * max(abs(x), 1e-9)
+    if se > UNIDENTIFIED * scale:
+        why = reason or f"standard error {se:.3g} {v.unit} exceeds {UNIDENTIFIED * scale:.3g}"
+        return ParameterEstimate(name, v.unit, None, None, "not_identifiable", lo, hi, why)
+    if not lo <= x <= hi:
+        why = f"{x:.4g} {v.unit} outside [{lo:g}, {hi:g}]: flagged, not used"
+        return ParameterEstimate(name, v.unit, x, se, "outside_envelope", lo, hi, why)
+    status = "ok" if se <= scale else "uncertain"
+    return ParameterEstimate(name, v.unit, x, se, status, lo, hi, reason if status != "ok" else "")
+
+
+def _n_eff(n: int, span: float) -> float:
+    return max(2.0, min(float(n), span / INDEPENDENT_S + 1.0))
+
+
+@dataclass(frozen=True)
+class _RoomFit:
+    coef: np.ndarray  # m_design kg/s, F kW, G kW/K, then the storage FIR c_0..c_{L-1} kJ/K
+    cov: np.ndarray
+    n: int
+    coil_std: float  # std of the coil term y (kW per kg/s)
+    rate_std: float  # std of dT_zone/dt over the intervals, K/h
+
+
+def _room_fit(coil: list[CoilBucket]) -> _RoomFit | str:
+    """Least squares of the interval heat balance, or the reason it cannot be fitted. The storage is
+    ``sum_j c_j dT_zone/dt(interval k - j)`` over `STORAGE_LAGS` intervals: the equipment mass follows the
+    zone air with a lag of tens of minutes, so the air's own rate alone reads a fraction of the capacity
+    (~a third at 15-minute samples); the FIR's sum is the capacity."""
+    c = sorted((x for x in coil if x.n > 0), key=lambda x: x.start)
+    ivals: list[tuple[float, float, float, float, float, float] | None] = []
+    for p, q in itertools.pairwise(c):
+        tp, tq = p.start + p.time_offset_sum / p.n, q.start + q.time_offset_sum / q.n
+        dt = tq - tp
+        if not 0.0 < dt <= MAX_GAP_S:
+            ivals.append(None)
+            continue
+
+        def mean(attr: str, p: CoilBucket = p, q: CoilBucket = q) -> float:
+            return 0.5 * (getattr(p, attr) / p.n + getattr(q, attr) / q.n)
+
+        rate = (q.zone_temperature_sum / q.n - p.zone_temperature_sum / p.n) / dt
+        ivals.append(
+            (tq, mean("it_power_sum"), mean("heat_sum"), mean("fan_sum"), mean("envelope_sum"), rate)
+        )
+    rows: list[list[float]] = []
+    times: list[float] = []
+    for k in range(STORAGE_LAGS - 1, len(ivals)):
+        here = ivals[k]
+        lagged = ivals[k - STORAGE_LAGS + 1 : k + 1]
+        if here is None or any(x is None for x in lagged):
+            continue
+        rates = [x[5] for x in reversed(lagged) if x is not None]
+        rows.append([here[1], CP_SUPPLY_AIR * here[2], -here[3], -here[4], *rates])
+        times.append(here[0])
+    if len(rows) < MIN_INTERVALS:
+        return (
+            f"{len(rows)} heat-balance intervals with {STORAGE_LAGS - 1} before them (need {MIN_INTERVALS}; "
+            "each needs the served airflow and the zone, supply and outdoor temperatures)"
+        )
+    a = np.array(rows)
+    p_it, x = a[:, 0], a[:, 1:]
+    xtx = x.T @ x
+    if not np.all(np.isfinite(xtx)) or np.linalg.cond(xtx) > 1e14:
+        return "the served airflow, the coil temperature difference and the outdoor temperature are collinear"
+    inv = np.linalg.inv(xtx)
+    coef = inv @ (x.T @ p_it)
+    resid = p_it - x @ coef
+    s2 = float(resid @ resid) / max(1, len(rows) - x.shape[1])
+    n_eff = _n_eff(len(rows), max(times) - min(times))
+    cov = inv * s2 * (len(rows) / n_eff)
+    return _RoomFit(coef, cov, len(rows), float(np.std(x[:, 0])), float(np.std(x[:, 3])) * 3600.0)
+
+
+@dataclass(frozen=True)
+class _ItFit:
+    coef: np.ndarray  # a, b, c, d of P = a + b u + (c + d u)(T - T_mean)
+    cov: np.ndarray
+    t_mean: float | None  # None: no temperature terms (too little spread)
+
+
+def _it_fit(b: list[Bucket]) -> _ItFit | str:
+    """Weighted least squares of ``P = a + b u + (c + d u)(T_zone - T_mean)`` on bucket means: the inlet
+    scales the whole power line (leakage and fans multiply it), so the slope has a u term, as in
+    ``plant.identify.greybox.fit_it_power`` with its knee below the data."""
+    if len(b) < MIN_BUCKETS:
+        return f"{len(b)} buckets (need {MIN_BUCKETS})"
+    n = np.array([x.n for x in b], dtype=np.float64)
+    p = np.array([x.it_power_sum for x in b]) / n
+    u = np.array([x.utilisation_sum for x in b]) / n
+    if float(np.sqrt(np.cov(u, aweights=n))) < MIN_UTIL_STD:
+        return f"utilisation spread {float(np.sqrt(np.cov(u, aweights=n))):.3f} < {MIN_UTIL_STD}: the power line cannot be extrapolated to u = 1"
+    cols = [np.ones_like(u), u]
+    t_mean = None
+    if all(x.zone_temperature_sum is not None for x in b):
+        t = np.array([x.zone_temperature_sum for x in b]) / n
+        if float(np.std(t)) > MIN_ZONE_STD:
+            t_mean = float(np.average(t, weights=n))
+            cols += [t - t_mean, u * (t - t_mean)]
+    x = np.stack(cols, axis=1)
+    w = n / n.sum()
+    xtwx = x.T @ (x * w[:, None])
+    if np.linalg.cond(xtwx) > 1e12:
+        return "utilisation and zone temperature are collinear in the window"
+    inv = np.linalg.inv(xtwx)
+    coef = inv @ (x.T @ (w * p))
+    resid = p - x @ coef
+    s2 = float(np.sum(w * resid**2)) * len(b) / max(1, len(b) - x.shape[1])
+    span = max(x_.start for x_ in b) - min(x_.start for x_ in b)
+    cov = inv * (s2 / _n_eff(len(b), span))
+    if t_mean is None:
+        coef, full = np.append(coef, [0.0, 0.0]), np.zeros((4, 4))
+        full[:2, :2] = cov
+        cov = full
+    return _ItFit(coef, cov, t_mean)
+
+
+def estimate_mu_vector(
+    buckets: Iterable[Bucket],
+    coil: Iterable[CoilBucket],
+    t_end: float,
+    window_s: float,
+    design_envelope: tuple[float, float] | None = None,
+) -> MuVector:
+    """mu's five parameters from the buckets starting in [t_end - window, t_end). `design_envelope`: the
+    artefact's trained design load range, kW (server units x peak kW); else the physical range."""
+    inside = [x for x in buckets if t_end - window_s <= x.start < t_end and x.n > 0]
+    coil_in = [x for x in coil if t_end - window_s <= x.start < t_end and x.n > 0]
+    env = {n: (MU_BY_NAME[n].low, MU_BY_NAME[n].high) for n in MU_NAMES}
+    if design_envelope is not None:
+        env["it_design_load"] = design_envelope
+    out: dict[str, ParameterEstimate] = {}
+    it = _it_fit(sorted(inside, key=lambda x: x.start))
+    design = se_design = None
+    if isinstance(it, str):
+        for n in ("it_design_load", "idle_fraction", "inlet_sensitivity"):
+            out[n] = _judge(n, None, None, env[n], it)
+    else:
+        a, b, c, d_ = (float(v) for v in it.coef)
+        h = 0.0 if it.t_mean is None else INLET_REFERENCE_C - it.t_mean
+        load = a + b + (c + d_) * h
+        if load <= 0:
+            for n in ("it_design_load", "idle_fraction", "inlet_sensitivity"):
+                out[n] = _judge(n, None, None, env[n], "the power line does not rise with utilisation")
+        else:
+            phi = (a + c * h) / load
+            s = 100.0 * (c + d_) / load
+            g_d = np.array([1.0, 1.0, h, h])
+            g_phi = np.array([1.0, 0.0, h, 0.0]) / load - phi * g_d / load
+            g_s = 100.0 * np.array([0.0, 0.0, 1.0, 1.0]) / load - s * g_d / load
+
+            def se(g: np.ndarray) -> float:
+                return math.sqrt(max(float(g @ it.cov @ g), 0.0))
+
+            design, se_design = load, se(g_d)
+            out["it_design_load"] = _judge("it_design_load", load, se_design, env["it_design_load"])
+            out["idle_fraction"] = _judge("idle_fraction", phi, se(g_phi), env["idle_fraction"])
+            if it.t_mean is None:
+                out["inlet_sensitivity"] = _judge(
+                    "inlet_sensitivity", None, None, env["inlet_sensitivity"],
+                    f"zone temperature spread < {MIN_ZONE_STD} K in the window (or not posted): no slope to fit",
+                )  # fmt: skip
+            else:
+                out["inlet_sensitivity"] = _judge(
+                    "inlet_sensitivity", s, se(g_s), env["inlet_sensitivity"],
+                    f"restated at {INLET_REFERENCE_C:g} C from a window around {it.t_mean:.1f} C",
+                )  # fmt: skip
+    room = _room_fit(coil_in)
+    nuisance: dict[str, float] = {}
+    n_int = 0
+    if isinstance(room, str):
+        out["airflow_per_it_kw"] = _judge("airflow_per_it_kw", None, None, env["airflow_per_it_kw"], room)
+        out["thermal_capacity"] = _judge("thermal_capacity", None, None, env["thermal_capacity"], room)
+    else:
+        n_int = room.n
+        m, se_m = float(room.coef[0]), math.sqrt(max(float(room.cov[0, 0]), 0.0))
+        nuisance = {
+            "m_design_kg_s": m,
+            "crac_fan_kw": float(room.coef[1]),
+            "envelope_kw_per_k": float(room.coef[2]),
+        }
+        spread = m * room.coil_std
+        if design is None or se_design is None:
+            out["airflow_per_it_kw"] = _judge(
+                "airflow_per_it_kw", None, None, env["airflow_per_it_kw"], "no design load to divide by"
+            )
+        elif spread < MIN_COIL_SPREAD_KW or m <= 0:
+            out["airflow_per_it_kw"] = _judge(
+                "airflow_per_it_kw", None, None, env["airflow_per_it_kw"],
+                f"the coil heat varies by {max(spread, 0.0):.2g} kW (std): too little to separate the airflow scale",
+            )  # fmt: skip
+        else:
+            r = m / design
+            se_r = abs(r) * math.hypot(se_m / m, se_design / design)
+            out["airflow_per_it_kw"] = _judge("airflow_per_it_kw", r, se_r, env["airflow_per_it_kw"])
+        g_c = np.zeros(len(room.coef))
+        g_c[3:] = 1.0 / 1000.0
+        cap, se_cap = float(g_c @ room.coef), math.sqrt(max(float(g_c @ room.cov @ g_c), 0.0))
+        if room.rate_std < MIN_RATE_K_PER_H:
+            out["thermal_capacity"] = _judge(
+                "thermal_capacity", None, None, env["thermal_capacity"],
+                f"the zone temperature moves {room.rate_std:.2g} K/h (std): too little to see the storage",
+            )  # fmt: skip
+        else:
+            out["thermal_capacity"] = _judge(
+                "thermal_capacity", cap, se_cap, env["thermal_capacity"],
+                "the zone air's rate stands in for the mass's (15-minute samples, a lagging sensor)",
+            )  # fmt: skip
+    span = (max(x.start for x in inside) - min(x.start for x in inside)) if inside else 0.0
+    return MuVector(t_end, span, len(inside), n_int, [out[n] for n in MU_NAMES], nuisance)
