@@ -2748,6 +2748,102 @@ components:
       additionalProperties: false
       type: object
       title: Meters
+    MuParameterOut:
+      properties:
+        name:
+          type: string
+          title: Name
+          description: a policy_artefact.plant_mu parameter
+        unit:
+          type: string
+          title: Unit
+        estimate:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Estimate
+          description: None when not identifiable
+        stderr:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Stderr
+          description: standard error (serial correlation included), same unit
+        status:
+          type: string
+          enum:
+          - ok
+          - uncertain
+          - not_identifiable
+          - outside_envelope
+          title: Status
+          description: 'ok | uncertain (error beyond the parameter''s tolerance) | not_identifiable (no
+            number: see reason) | outside_envelope (flagged, not used)'
+        envelope:
+          items:
+            type: number
+          type: array
+          title: Envelope
+          description: '[low, high] the status is judged against: the trained server units x peak kW for
+            it_design_load, the physical range otherwise'
+        reason:
+          type: string
+          title: Reason
+          default: ''
+      type: object
+      required:
+      - name
+      - unit
+      - estimate
+      - stderr
+      - status
+      - envelope
+      title: MuParameterOut
+    MuVectorOut:
+      properties:
+        at:
+          type: number
+          title: At
+          description: sample time of the estimate (epoch s)
+        window_s:
+          type: number
+          title: Window S
+          description: sample time the fitted buckets span
+        n_buckets:
+          type: integer
+          title: N Buckets
+        n_intervals:
+          type: integer
+          title: N Intervals
+          description: heat-balance intervals in the room fit
+        inlet:
+          type: string
+          title: Inlet
+          description: what stands in for the server inlet temperature
+        parameters:
+          items:
+            $ref: '#/components/schemas/MuParameterOut'
+          type: array
+          title: Parameters
+        nuisance:
+          additionalProperties:
+            type: number
+          type: object
+          title: Nuisance
+          description: 'fitted, not in mu: m_design_kg_s, crac_fan_kw, envelope_kw_per_k'
+      type: object
+      required:
+      - at
+      - window_s
+      - n_buckets
+      - n_intervals
+      - inlet
+      - parameters
+      title: MuVectorOut
+      description: 'The whole identified mu from telemetry and the served airflow (docs/service.md, "mu
+        estimator").
+
+        Reported only: regeneration follows the server-unit estimate.'
     Override:
       properties:
         action:
@@ -3799,6 +3895,11 @@ components:
           anyOf:
           - $ref: '#/components/schemas/SpecOut'
           - type: 'null'
+        mu_vector:
+          anyOf:
+          - $ref: '#/components/schemas/MuVectorOut'
+          - type: 'null'
+          description: the whole identified mu (reported, not used)
         note:
           type: string
           title: Note
@@ -4144,6 +4245,11 @@ components:
           - type: 'null'
           title: Mu Pending Since
           description: sample time a sustained mu change began
+        mu_vector:
+          anyOf:
+          - $ref: '#/components/schemas/MuVectorOut'
+          - type: 'null'
+          description: the whole identified mu with a standard error and status per parameter
         policy_trust:
           $ref: '#/components/schemas/PolicyTrust'
       type: object

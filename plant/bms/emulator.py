@@ -28,7 +28,12 @@ log = logging.getLogger("plant.bms")
 EPOCH = datetime(2026, 1, 1, tzinfo=UTC)
 STALE_LAG_S = 7200.0  # a `stale` gateway fault delivers readings this old
 TELEMETRY_FIELDS = ("it_power", "workload_utilisation", "zone_air_temperature", "zone_relative_humidity")
-TELEMETRY_EXTRA = ("zone_air_temperature", "zone_relative_humidity", "supply_air_temperature")
+TELEMETRY_EXTRA = (
+    "zone_air_temperature",
+    "zone_relative_humidity",
+    "supply_air_temperature",
+    "outdoor_dry_bulb",
+)
 TELEMETRY_METRICS = ("hvac_power", "water")
 EmulatorMode = Literal["dcopilot", "retrain"]  # DCoPilot's policy, or the retraining baseline
 

@@ -26,6 +26,7 @@ from service.metrics import ServiceMetrics
 log = logging.getLogger("dcopilot.actions")
 BATCH = 5000
 MAX_BACKOFF_S = 5.0
+RECENT_PER_ZONE = 16  # served steps per zone kept in memory for telemetry (written ones are read back)
 
 
 class StepRecorder:
@@ -38,16 +39,26 @@ class StepRecorder:
         self._wake = threading.Event()
         self._thread: threading.Thread | None = None
         self._failing = False
+        self._recent: dict[str, collections.deque[tuple[float, dict[str, float]]]] = {}
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self._run, name="dcopilot-step-recorder", daemon=True)
         self._thread.start()
 
     def record(self, row: dict[str, Any]) -> None:
+        recent = self._recent.get(row["zone_id"])
+        if recent is None:
+            recent = self._recent.setdefault(row["zone_id"], collections.deque(maxlen=RECENT_PER_ZONE))
+        recent.append((float(row["t"]), dict(row["action"])))
         if len(self._queue) >= self._max:
             self._metrics.step_records_dropped.inc()
             return
         self._queue.append(row)
+
+    def recent(self, zone_id: str) -> list[tuple[float, dict[str, float]]]:
+        """This process's last served steps of a zone (step time, setpoints), including any not yet
+        written: telemetry pairs each sample with the airflow served before it, often milliseconds ago."""
+        return list(self._recent.get(zone_id, ()))
 
     @property
     def buffered(self) -> int:

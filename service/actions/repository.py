@@ -29,6 +29,18 @@ def steps(
     return list(session.scalars(q.order_by(ActionStep.id).limit(limit)))
 
 
+def served_between(
+    session: Session, zone_id: str, t0: float, t1: float
+) -> list[tuple[float, dict[str, float]]]:
+    """(step time, served setpoints) of a zone's stored steps with t0 <= t <= t1, in time order."""
+    q = (
+        select(ActionStep.t, ActionStep.action)
+        .where(ActionStep.zone_id == zone_id, ActionStep.t >= t0, ActionStep.t <= t1)
+        .order_by(ActionStep.t)
+    )
+    return [(float(t), dict(a or {})) for t, a in session.execute(q)]
+
+
 def mark_distrusted(engine: Engine, zone_id: str, version: int, share: float, reason: str) -> bool:
     """Set the zone's distrust flag unless the zone changed since ``version`` (a re-enable or a new
     revision won the race) or it is already set; records the event. True when it was set."""

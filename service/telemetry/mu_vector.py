@@ -44,7 +44,7 @@ MAX_GAP_S = 1800.0  # two samples further apart than this do not form a heat-bal
 MIN_INTERVALS = 24  # six hours of 15-minute intervals
 STORAGE_LAGS = 8  # the storage FIR spans 2 h of 15-minute intervals (the mass lags the air by 10-60 min)
 MIN_ZONE_STD = 0.05  # K: below this zone-temperature spread no inlet slope is fitted
-MIN_COIL_SPREAD_KW = 2.0  # std of the coil heat term m y (at the fitted m) below which m is not separable
+MIN_COIL_SPREAD_KW = 5.0  # std of the coil heat term m y (at the fitted m) below which m is not separable
 MIN_RATE_K_PER_H = 0.05  # std of dT_zone/dt below which the storage term is not identifiable
 # status by the standard error: relative to the estimate (or an absolute scale where the truth may be 0)
 OK = {"it_design_load": 0.05, "airflow_per_it_kw": 0.1, "thermal_capacity": 0.2,

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from typing import Any, Literal
+
 from pydantic import BaseModel, Field
 
 from service.schemas import FiniteFloat, NonNegativeFloat, StrictModel, Units, VarName
@@ -23,6 +25,41 @@ class TelemetryPost(StrictModel):
     units: Units = None
 
 
+class MuParameterOut(BaseModel):
+    name: str = Field(description="a policy_artefact.plant_mu parameter")
+    unit: str
+    estimate: float | None = Field(description="None when not identifiable")
+    stderr: float | None = Field(description="standard error (serial correlation included), same unit")
+    status: Literal["ok", "uncertain", "not_identifiable", "outside_envelope"] = Field(
+        description="ok | uncertain (error beyond the parameter's tolerance) | not_identifiable (no number: "
+        "see reason) | outside_envelope (flagged, not used)"
+    )
+    envelope: list[float] = Field(
+        description="[low, high] the status is judged against: the trained server units x peak kW for "
+        "it_design_load, the physical range otherwise"
+    )
+    reason: str = ""
+
+
+class MuVectorOut(BaseModel):
+    """The whole identified mu from telemetry and the served airflow (docs/service.md, "mu estimator").
+    Reported only: regeneration follows the server-unit estimate."""
+
+    at: float = Field(description="sample time of the estimate (epoch s)")
+    window_s: float = Field(description="sample time the fitted buckets span")
+    n_buckets: int
+    n_intervals: int = Field(description="heat-balance intervals in the room fit")
+    inlet: str = Field(description="what stands in for the server inlet temperature")
+    parameters: list[MuParameterOut]
+    nuisance: dict[str, float] = Field(
+        default_factory=dict, description="fitted, not in mu: m_design_kg_s, crac_fan_kw, envelope_kw_per_k"
+    )
+
+    @classmethod
+    def of(cls, stored: dict[str, Any]) -> MuVectorOut:
+        return cls(**{**{k: v for k, v in stored.items() if k != "t"}, "at": stored["t"]})
+
+
 class TelemetryOut(BaseModel):
     zone_id: str
     accepted: int
@@ -36,4 +73,5 @@ class TelemetryOut(BaseModel):
     pending_since: float | None = Field(description="sample time a sustained change began (epoch s)")
     regenerated: bool = Field(description="a telemetry-driven revision was activated by this post")
     spec: SpecOut | None = None
+    mu_vector: MuVectorOut | None = Field(None, description="the whole identified mu (reported, not used)")
     note: str = ""

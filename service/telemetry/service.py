@@ -3,12 +3,15 @@ generate and activate a new policy (a ``source=telemetry`` revision)."""
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
+from collections.abc import Callable
 
 from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact
+from service.actions import repository as actions_repo
 from service.db.models import SpecRevision, TelemetryAggregate, Zone
 from service.db.unit_of_work import after_commit
 from service.errors import InvalidInputError, NotFoundError
@@ -19,12 +22,16 @@ from service.specs import service as specs
 from service.telemetry import repository as repo
 from service.telemetry.estimator import Bucket, PowerModel, decide, estimate
 from service.telemetry.estimator import Policy as ChangePolicy
-from service.telemetry.schemas import Sample, TelemetryOut, TelemetryPost
+from service.telemetry.mu_vector import CoilBucket, estimate_mu_vector
+from service.telemetry.schemas import MuVectorOut, Sample, TelemetryOut, TelemetryPost
 from service.timestamps import valid_time
 from service.units import convert, unit_hint
 from service.zones import repository as zones_repo
 
 MU = specs.ESTIMATED_MU
+AIRFLOW = "airflow_fraction"  # the served action the heat balance pairs with each sample
+COIL_READINGS = ("zone_air_temperature", "supply_air_temperature", "outdoor_dry_bulb")
+RecentSteps = Callable[[str], list[tuple[float, dict[str, float]]]]
 
 
 def _in_family_units(art: Artefact, units: dict[str, str] | None, samples: list[Sample]) -> list[Sample]:
@@ -67,15 +74,21 @@ def _check_samples(art: Artefact, samples: list[Sample]) -> None:
 
 
 def _aggregate(
-    session: Session, zone_id: str, samples: list[Sample], model: PowerModel | None, settings: Settings
+    session: Session,
+    zone_id: str,
+    samples: list[Sample],
+    model: PowerModel | None,
+    settings: Settings,
+    flows: list[float | None],
 ) -> dict[float, TelemetryAggregate]:
+    """Add the samples to their buckets; `flows[i]` is the airflow fraction served before sample i."""
     width = settings.telemetry_bucket_s
     window = settings.mu_window_minutes * 60.0
     t_min = min(s.timestamp for s in samples)
     t_max = max(s.timestamp for s in samples)
     rows = repo.buckets_between(session, zone_id, math.floor((t_min - window) / width) * width - width, t_max)
     now = time.time()
-    for s in sorted(samples, key=lambda s: s.timestamp):
+    for s, flow in sorted(zip(samples, flows, strict=True), key=lambda x: x[0].timestamp):
         start = math.floor(s.timestamp / width) * width
         row = rows.get(start)
         if row is None:
@@ -105,8 +118,31 @@ def _aggregate(
             for k, v in s.extra.items():
                 sums[k] = sums.get(k, 0.0) + v
             row.extra_sums = sums
+        ex = s.extra or {}
+        if flow is not None and all(k in ex for k in COIL_READINGS):
+            tz, ts, t_out = (ex[k] for k in COIL_READINGS)
+            row.coil_n = (row.coil_n or 0) + 1
+            row.coil_time_offset_sum = (row.coil_time_offset_sum or 0.0) + (s.timestamp - start)
+            row.coil_it_power_sum = (row.coil_it_power_sum or 0.0) + s.it_power
+            row.coil_heat_sum = (row.coil_heat_sum or 0.0) + flow * (tz - ts)
+            row.coil_fan_sum = (row.coil_fan_sum or 0.0) + flow**3
+            row.coil_envelope_sum = (row.coil_envelope_sum or 0.0) + (t_out - tz)
+            row.coil_zone_temperature_sum = (row.coil_zone_temperature_sum or 0.0) + tz
         row.updated_at = now
     return rows
+
+
+def _coil_buckets(rows: dict[float, TelemetryAggregate]) -> list[CoilBucket]:
+    out = []
+    for r in rows.values():
+        if r.coil_n:
+            sums = (r.coil_it_power_sum, r.coil_heat_sum, r.coil_fan_sum, r.coil_envelope_sum)
+            out.append(
+                CoilBucket(
+                    r.bucket_start, r.coil_n, r.coil_time_offset_sum, *sums, r.coil_zone_temperature_sum
+                )
+            )
+    return out
 
 
 def _buckets(rows: dict[float, TelemetryAggregate]) -> list[Bucket]:
@@ -120,8 +156,37 @@ def _buckets(rows: dict[float, TelemetryAggregate]) -> list[Bucket]:
 class TelemetryService:
     """Telemetry posts: aggregate, re-estimate mu, and regenerate the policy on a sustained change."""
 
-    def __init__(self, spec_service: specs.SpecService, metrics: ServiceMetrics, settings: Settings) -> None:
+    def __init__(
+        self,
+        spec_service: specs.SpecService,
+        metrics: ServiceMetrics,
+        settings: Settings,
+        recent_steps: RecentSteps | None = None,
+    ) -> None:
         self._specs, self._metrics, self._settings = spec_service, metrics, settings
+        self._recent_steps = recent_steps
+
+    def _served_airflow(
+        self, session: Session, zone_id: str, art: Artefact, samples: list[Sample]
+    ) -> list[float | None]:
+        """For each sample, the airflow fraction the service served for the step before it (the latest step
+        record strictly before the sample, at most two control steps old): the setpoint that ran while the
+        sample's IT power was averaged. None where there is none (a BMS on its local fallback, an outage)."""
+        if AIRFLOW not in art.action_names:
+            return [None] * len(samples)
+        max_age = 2.0 * self._settings.control_step_s
+        t0 = min(s.timestamp for s in samples) - max_age
+        t1 = max(s.timestamp for s in samples)
+        served = dict(actions_repo.served_between(session, zone_id, t0, t1))
+        if self._recent_steps is not None:
+            served.update((t, a) for t, a in self._recent_steps(zone_id) if t0 <= t <= t1)
+        times = sorted(t for t, a in served.items() if AIRFLOW in a)
+        out: list[float | None] = []
+        for s in samples:
+            i = bisect.bisect_left(times, s.timestamp) - 1
+            ok = i >= 0 and s.timestamp - times[i] <= max_age
+            out.append(float(served[times[i]][AIRFLOW]) if ok else None)
+        return out
 
     def ingest(self, session: Session, zone_id: str, body: TelemetryPost, actor: str) -> TelemetryOut:
         metrics, settings = self._metrics, self._settings
@@ -132,8 +197,10 @@ class TelemetryService:
         samples = _in_family_units(art, body.units, body.samples)
         _check_samples(art, samples)
         model = PowerModel.from_manifest(art.manifest.get("mu_estimator"))
-        rows = _aggregate(session, zone_id, samples, model, settings)
+        flows = self._served_airflow(session, zone_id, art, samples)
+        rows = _aggregate(session, zone_id, samples, model, settings, flows)
         session.flush()
+        vector = self._mu_vector(zone, art, rows, samples, model)
         metrics.telemetry_samples.labels(art.family).inc(len(samples))
         if model is None or MU not in art.mu_names:
             return TelemetryOut(
@@ -143,7 +210,8 @@ class TelemetryService:
                 mu_estimate=None,
                 mu_active=None,
                 pending_since=None,
-                note=f"family {art.family!r} has no mu estimator; samples stored only",
+                mu_vector=vector,
+                note=f"family {art.family!r} has no server-unit estimator; samples stored, mu vector reported",
             )
         revs = self._track(session, zone, art, rows, samples, actor, model)
         active = specs_repo.by_id(session, zone.active_spec_id)
@@ -160,7 +228,31 @@ class TelemetryService:
             mu_estimate_status=zone.mu_estimate_status,
             mu_active=float(active.mu[MU]) if active is not None else None,
             pending_since=valid_time(zone.mu_pending_since),
+            mu_vector=vector,
         )
+
+    def _mu_vector(
+        self,
+        zone: Zone,
+        art: Artefact,
+        rows: dict[float, TelemetryAggregate],
+        samples: list[Sample],
+        model: PowerModel | None,
+    ) -> MuVectorOut | None:
+        """The whole mu (service.telemetry.mu_vector) at the newest sample's bucket end, stored on the zone;
+        reported and flagged, never used: regeneration follows the server-unit estimate."""
+        width, window = self._settings.telemetry_bucket_s, self._settings.mu_window_minutes * 60.0
+        t_last = max(s.timestamp for s in samples)
+        if zone.mu_vector and float(zone.mu_vector.get("t", -math.inf)) > t_last:
+            return MuVectorOut.of(zone.mu_vector)  # late samples do not roll the estimate back
+        envelope = None
+        if model is not None and MU in art.mu_names:
+            i = art.mu_names.index(MU)
+            envelope = (float(art.mu_low[i]) * model.peak, float(art.mu_high[i]) * model.peak)
+        end = math.floor(t_last / width) * width + width
+        vec = estimate_mu_vector(_buckets(rows), _coil_buckets(rows), end, window, envelope)
+        zone.mu_vector = {**vec.as_dict(), "t": min(end, t_last)}
+        return MuVectorOut.of(zone.mu_vector)
 
     def _track(
         self,

@@ -7,6 +7,7 @@ from pydantic import BaseModel, Field
 
 from service.schemas import FamilyId, StrictModel
 from service.specs.schemas import SpecCreate, SpecOut
+from service.telemetry.schemas import MuVectorOut
 
 
 class ZonePut(StrictModel):
@@ -85,6 +86,9 @@ class ZoneOut(BaseModel):
     )
     mu_estimate_at: datetime | None = Field(None, description="sample time of that estimate")
     mu_pending_since: datetime | None = Field(None, description="sample time a sustained mu change began")
+    mu_vector: MuVectorOut | None = Field(
+        None, description="the whole identified mu with a standard error and status per parameter"
+    )
     policy_trust: PolicyTrust
 
 

@@ -12,6 +12,7 @@ from service.errors import ConflictError, NotFoundError
 from service.policies.cache import PolicyCache
 from service.specs import repository as specs_repo
 from service.specs import service as specs
+from service.telemetry.schemas import MuVectorOut
 from service.timestamps import to_datetime
 from service.zones import repository as repo
 from service.zones.schemas import SlaState, ZoneArchived, ZoneList, ZoneOut, ZonePut
@@ -51,6 +52,7 @@ def zone_view(session: Session, zone: Zone, active: SpecRevision | None, step: A
         mu_estimate_status=zone.mu_estimate_status,
         mu_estimate_at=to_datetime(zone.mu_estimate_time),
         mu_pending_since=to_datetime(zone.mu_pending_since),
+        mu_vector=MuVectorOut.of(zone.mu_vector) if zone.mu_vector else None,
         policy_trust=zone_trust(session, zone),
     )
 

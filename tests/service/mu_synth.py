@@ -52,38 +52,57 @@ class Room:
         }
 
 
-def simulate(room: Room, days: float, seed: int, excite: bool = True, t0: float = 1.7e9) -> dict[str, np.ndarray]:
-    """Samples every 15 minutes: t, it_power, utilisation, zone, supply, outdoor, airflow (served for the
-    step ending at t). `excite=False`: a flat load, fixed airflow and supply air (nothing to identify from)."""
+class RoomSim:
+    """The room stepped 15 minutes at a time under given setpoints (a closed loop can drive it)."""
+
+    def __init__(self, room: Room, t0: float = 1.7e9) -> None:
+        self.room, self.t0, self.t = room, t0, t0
+        self.tm = self.ta = 24.0
+
+    def step(self, flow: float, supply: float, u: float, t_out: float) -> dict[str, float]:
+        """Run `flow` and `supply` for one step; the sample at its end (IT power averaged over it)."""
+        r, p_sum = self.room, 0.0
+        for _ in range(int(STEP / SUB)):
+            g = r.m_design * flow * CP_SUPPLY_AIR
+            p = (r.idle_kw + r.dynamic_kw * u) * (1 + r.sensitivity * max(0.0, self.ta - r.knee))
+            fan = r.fan_kw * flow**3
+            self.ta = (r.f_air * p + fan + r.k_mass * self.tm + r.g_env * t_out + g * supply) / (
+                r.k_mass + r.g_env + g
+            )
+            self.tm += SUB * ((1 - r.f_air) * p - r.k_mass * (self.tm - self.ta)) / r.c_mass
+            p_sum += p
+        self.t += STEP
+        return {"t": self.t, "it_power": p_sum / (STEP / SUB), "util": u, "zone": self.ta, "supply": supply,
+                "outdoor": t_out, "airflow": flow}  # fmt: skip
+
+
+def load(hours: float, rng: np.random.Generator) -> float:
+    """Diurnal utilisation with noise."""
+    u = 0.62 + 0.2 * math.cos(2 * math.pi * (hours % 24 - 15) / 24) + rng.normal(0, 0.03)
+    return float(np.clip(u, 0.3, 0.95))
+
+
+def outdoor(hours: float) -> float:
+    return 27.0 + 4.0 * math.sin(2 * math.pi * (hours % 24 - 9) / 24)
+
+
+def simulate(
+    room: Room, days: float, seed: int, excite: bool = True, t0: float = 1.7e9
+) -> dict[str, np.ndarray]:
+    """Samples every 15 minutes: t, it_power, util, zone, supply, outdoor, airflow (served for the step ending
+    at t). `excite=False`: a flat load, fixed airflow and supply air (nothing to identify from)."""
     rng = np.random.default_rng(seed)
     n = int(days * 86400 / STEP)
-    out = {k: np.zeros(n) for k in ("t", "it_power", "util", "zone", "supply", "outdoor", "airflow")}
-    tm = ta = 24.0
+    sim = RoomSim(room, t0)
+    rows = []
     flow, supply, hold = 0.6, room.supply_c, 0
     for i in range(n):
-        t = t0 + STEP * (i + 1)
-        hours = (t - t0) / 3600.0
-        if excite:
-            u = 0.62 + 0.2 * math.cos(2 * math.pi * (hours % 24 - 15) / 24) + rng.normal(0, 0.03)
-            if hold <= 0:  # PRBS-like holds of 1-3 h on the served airflow and the supply air
-                flow = float(rng.choice([0.5, 0.6, 0.7, 0.8]))
-                supply = room.supply_c + float(rng.choice([-1.0, 0.0, 1.0]))
-                hold = int(rng.integers(4, 13))
-            hold -= 1
-        else:
-            u = 0.6
-        u = float(np.clip(u, 0.3, 0.95))
-        t_out = 27.0 + 4.0 * math.sin(2 * math.pi * (hours % 24 - 9) / 24)
-        p_sum = 0.0
-        for _ in range(int(STEP / SUB)):
-            g = room.m_design * flow * CP_SUPPLY_AIR
-            p = (room.idle_kw + room.dynamic_kw * u) * (1 + room.sensitivity * max(0.0, ta - room.knee))
-            fan = room.fan_kw * flow**3
-            ta = (room.f_air * p + fan + room.k_mass * tm + room.g_env * t_out + g * supply) / (
-                room.k_mass + room.g_env + g
-            )
-            tm += SUB * ((1 - room.f_air) * p - room.k_mass * (tm - ta)) / room.c_mass
-            p_sum += p
-        out["t"][i], out["it_power"][i], out["util"][i] = t, p_sum / (STEP / SUB), u
-        out["zone"][i], out["supply"][i], out["outdoor"][i], out["airflow"][i] = ta, supply, t_out, flow
-    return out
+        hours = STEP * i / 3600.0
+        if excite and hold <= 0:  # PRBS-like holds of 1-3 h on the served airflow and the supply air
+            flow = float(rng.choice([0.5, 0.6, 0.7, 0.8]))
+            supply = room.supply_c + float(rng.choice([-1.0, 0.0, 1.0]))
+            hold = int(rng.integers(4, 13))
+        hold -= 1
+        u = load(hours, rng) if excite else 0.6
+        rows.append(sim.step(flow, supply, u, outdoor(hours) if excite else 27.0))
+    return {k: np.array([r[k] for r in rows]) for k in rows[0]}

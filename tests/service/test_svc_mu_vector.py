@@ -1,0 +1,224 @@
+"""The whole identified mu online (service.telemetry.mu_vector): known parameters recovered from synthetic
+telemetry and served airflow, refusals without excitation, the view through the API, and migration 0008.
+
+The synthetic room (mu_synth) is the plant's two-node heat balance with known parameters, sampled every 15
+minutes as the BMS emulator posts; the buckets are built as the service stores them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from mu_synth import Room, RoomSim, load, outdoor, simulate
+from svc_testlib import make_zone
+
+from service.telemetry.estimator import Bucket
+from service.telemetry.mu_vector import CoilBucket, estimate_mu_vector
+
+BUCKET = 300.0
+DAY = 86400.0
+# tolerances the estimator meets on these rooms (2 days, 15-minute samples, PRBS on airflow and supply air)
+TOL = {"it_design_load": 0.01, "airflow_per_it_kw": 0.10, "thermal_capacity": 0.15}  # relative
+TOL_ABS = {"inlet_sensitivity": 0.5, "idle_fraction": 0.03}  # %/K, fraction
+
+ROOMS = {
+    "nominal": Room(),  # zone 1: 120 kW, 25 kg/s, 60 MJ/K, no leakage, 50 % idle
+    # z1-independent-like: no idle floor, +6.7 %/K above 20 C, 15.6 kg/s
+    "leaky": Room(
+        idle_kw=0.0, dynamic_kw=40.0, sensitivity=0.067, knee=20.0, m_design=15.6, fan_kw=9.4, supply_c=20.0
+    ),
+    "heavy": Room(c_mass=120000.0, m_design=22.5),  # z1-heavy-like: 2x mass, 0.9x airflow
+}
+
+
+def buckets(d: dict[str, np.ndarray]) -> tuple[list[Bucket], list[CoilBucket]]:
+    b, c = [], []
+    for i in range(len(d["t"])):
+        t = float(d["t"][i])
+        start = math.floor(t / BUCKET) * BUCKET
+        tz, p, f = float(d["zone"][i]), float(d["it_power"][i]), float(d["airflow"][i])
+        b.append(Bucket(start, 1, p, float(d["util"][i]), 0.0, tz))
+        c.append(
+            CoilBucket(start, 1, t - start, p, f * (tz - d["supply"][i]), f**3, d["outdoor"][i] - tz, tz)
+        )
+    return b, c
+
+
+@pytest.mark.parametrize("name", sorted(ROOMS))
+def test_known_parameters_are_recovered(name):
+    room = ROOMS[name]
+    d = simulate(room, days=2.0, seed=1)
+    b, c = buckets(d)
+    v = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY)
+    truth, got = room.truth(), v.by_name()
+    assert v.n_buckets == 96 and v.n_intervals == 96 - 8  # a day of intervals, less the storage FIR's lags
+    for k, t in truth.items():
+        p = got[k]
+        assert p.status == "ok", (k, p)
+        assert p.estimate is not None and p.stderr is not None and p.stderr > 0
+        if k in TOL:
+            assert abs(p.estimate - t) <= TOL[k] * t, (k, p.estimate, t)
+        else:
+            assert abs(p.estimate - t) <= TOL_ABS[k], (k, p.estimate, t)
+
+
+def test_no_excitation_is_refused_with_reasons():
+    """A flat load, fixed airflow and supply air: no number for what the data cannot separate."""
+    d = simulate(ROOMS["nominal"], days=1.2, seed=1, excite=False)
+    b, c = buckets(d)
+    got = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()
+    assert {p.status for p in got.values()} == {"not_identifiable"}
+    assert all(p.estimate is None and p.stderr is None for p in got.values())
+    assert "utilisation spread 0.000 < 0.03" in got["it_design_load"].reason
+    assert got["airflow_per_it_kw"].reason == got["thermal_capacity"].reason
+    assert got["airflow_per_it_kw"].reason.endswith("are collinear")
+
+
+def test_fixed_airflow_and_supply_air_refuse_the_airflow_scale():
+    """Load varies (IT terms fitted) but the served airflow and the supply air never move: the coil heat
+    then swings only 4.3 kW (std) and the airflow scale is refused, not guessed (a fit gave +9 %, sure of
+    itself); the storage is still seen through the load-driven zone swings."""
+    room, rng = Room(dynamic_kw=20.0, idle_kw=100.0), np.random.default_rng(3)
+    sim, rows = RoomSim(room), []
+    for i in range(120):
+        rows.append(sim.step(0.6, 17.0, load(i / 4.0, rng), outdoor(i / 4.0)))
+    d = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+    b, c = buckets(d)
+    got = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()
+    assert got["it_design_load"].status == "ok" and abs(got["it_design_load"].estimate - 120.0) < 0.5
+    assert got["idle_fraction"].status == "ok" and abs(got["idle_fraction"].estimate - 100.0 / 120.0) < 0.01
+    p = got["airflow_per_it_kw"]
+    assert p.status == "not_identifiable" and p.estimate is None
+    assert p.reason == "the coil heat varies by 4.3 kW (std): too little to separate the airflow scale"
+    assert got["thermal_capacity"].status == "ok" and abs(got["thermal_capacity"].estimate - 60.0) < 0.15 * 60
+
+
+def test_few_samples_and_missing_readings_are_not_identifiable():
+    d = simulate(ROOMS["nominal"], days=2.0, seed=1)
+    b, c = buckets(d)
+    t_end = float(d["t"][5]) + 1.0
+    got = estimate_mu_vector(b[:6], c[:6], t_end, DAY).by_name()
+    assert got["it_design_load"].status == "not_identifiable"
+    assert got["it_design_load"].reason == "6 buckets (need 8)"
+    assert got["thermal_capacity"].reason.startswith("0 heat-balance intervals")
+    # a day of IT power without the coil readings: the IT terms only
+    got = estimate_mu_vector(b, [], float(d["t"][-1]) + 1.0, DAY).by_name()
+    assert got["idle_fraction"].status == "ok" and got["airflow_per_it_kw"].status == "not_identifiable"
+
+
+def test_outside_the_envelope_is_flagged_with_the_number():
+    d = simulate(ROOMS["nominal"], days=1.5, seed=2)
+    b, c = buckets(d)
+    v = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY, design_envelope=(50.0, 100.0))
+    p = v.by_name()["it_design_load"]
+    assert (
+        p.status == "outside_envelope" and abs(p.estimate - 120.0) < 1.0 and (p.low, p.high) == (50.0, 100.0)
+    )
+    assert "outside [50, 100]: flagged, not used" in p.reason
+
+
+def test_zone_view_shows_the_vector_from_served_airflow(service):
+    """Closed loop through the API: the room runs the setpoints the service serves; telemetry pairs each
+    sample with the airflow served for the step before it (the action history) and the zone view shows the
+    same vector the estimator gives on those pairs."""
+    op, it = service.client("operator"), service.client("integrator")
+    make_zone(op, "muv1")
+    rng = np.random.default_rng(4)
+    sim = RoomSim(ROOMS["nominal"], t0=1.767e9)
+    flow = supply = None
+    obs = {"zone_air_temperature": 24.0, "supply_air_temperature": 17.0, "it_power": 90.0}
+    samples = []
+    for i in range(40):
+        hours = i / 4.0
+        if flow is not None and supply is not None:
+            s = sim.step(flow, supply, load(hours, rng), outdoor(hours))
+            samples.append(s)
+            obs = {
+                "zone_air_temperature": s["zone"],
+                "supply_air_temperature": s["supply"],
+                "it_power": s["it_power"],
+            }
+            extra = {"zone_air_temperature": s["zone"], "supply_air_temperature": s["supply"],
+                     "outdoor_dry_bulb": s["outdoor"]}  # fmt: skip
+            sample = {
+                "timestamp": s["t"],
+                "it_power": s["it_power"],
+                "workload_utilisation": s["util"],
+                "extra": extra,
+            }
+            r = it.post("/v1/zones/muv1/telemetry", json={"samples": [sample]})
+            assert r.status_code == 200, r.text
+        full = {**obs, "workload_utilisation": 0.6, "workload_next": 0.6, "outdoor_dry_bulb": outdoor(hours),
+                "outdoor_wet_bulb": 20.0}  # fmt: skip
+        r = it.post("/v1/zones/muv1/actions", json={"timestamp": sim.t, "observation": full})
+        assert r.status_code == 200, r.text
+        flow = float(r.json()["setpoints"]["airflow_fraction"])
+        supply = float(r.json()["setpoints"]["supply_air_temperature_setpoint"])
+
+    r = op.get("/v1/zones/muv1")
+    assert r.status_code == 200
+    vec = r.json()["mu_vector"]
+    assert vec is not None and vec["n_buckets"] == 39 and vec["inlet"].startswith("zone_air_temperature")
+    assert vec["at"] == samples[-1]["t"]
+    got = {p["name"]: p for p in vec["parameters"]}
+    assert list(got) == ["it_design_load", "airflow_per_it_kw", "thermal_capacity", "inlet_sensitivity",
+                         "idle_fraction"]  # fmt: skip
+    assert got["it_design_load"]["envelope"] == [100.0, 150.0]  # trained 100-150 units x 1 kW peak
+    assert abs(got["it_design_load"]["estimate"] - 120.0) < 3.0
+    # 39 samples, 38 intervals less the storage FIR's 7 lags: every sample found its served airflow
+    assert vec["n_intervals"] == 38 - 7
+    d = {k: np.array([x[k] for x in samples]) for k in samples[0]}
+    b, c = buckets(d)
+    local = estimate_mu_vector(b, c, math.floor(d["t"][-1] / BUCKET) * BUCKET + BUCKET, DAY, (100.0, 150.0))
+    for p in local.parameters:
+        assert got[p.name]["status"] == p.status, (p, got[p.name])
+        if p.estimate is not None:
+            assert got[p.name]["estimate"] == pytest.approx(p.estimate, rel=1e-9)
+            assert got[p.name]["stderr"] == pytest.approx(p.stderr, rel=1e-6)
+
+
+def test_migration_0008_keeps_existing_buckets(tmp_path):
+    _migration_keeps_rows(f"sqlite:///{tmp_path / 'old.db'}")
+
+
+def test_migration_0008_keeps_existing_buckets_on_postgresql():
+    from svc_testlib import postgres_url
+
+    _migration_keeps_rows(postgres_url())
+
+
+def _migration_keeps_rows(url: str) -> None:
+    from sqlalchemy import create_engine, text
+
+    from service.db.migrate import current, upgrade
+
+    engine = create_engine(url)
+    try:
+        upgrade(engine, "0007")
+        with engine.begin() as conn:
+            conn.execute(text(
+                "INSERT INTO zones (id, family, title, auto_mu, created_at, created_by, updated_at, version, "
+                "revision_seq, mu_estimate, time_zone) VALUES ('z1', 'a', '', true, '2026-12-16 00:00:00', "
+                "'t', '2026-12-16 00:00:00', 3, 1, 121.5, 'UTC')"
+            ))  # fmt: skip
+            conn.execute(text(
+                "INSERT INTO telemetry_aggregates (zone_id, bucket_start, n, it_power_sum, it_power_min, "
+                "it_power_max, utilisation_sum, per_unit_power_sum, extra_sums, updated_at) VALUES "
+                "('z1', 1767000000, 3, 270.0, 88.0, 92.0, 1.5, 2.25, '{\"zone_air_temperature\": 72.3}', 5.0)"
+            ))  # fmt: skip
+        upgrade(engine)
+        assert current(engine) == "0008"
+        with engine.connect() as conn:
+            row = conn.execute(text(
+                "SELECT n, it_power_sum, it_power_min, it_power_max, utilisation_sum, per_unit_power_sum, "
+                "extra_sums, coil_n, coil_heat_sum, coil_zone_temperature_sum FROM telemetry_aggregates"
+            )).one()  # fmt: skip
+            zone = conn.execute(text("SELECT mu_estimate, version, mu_vector FROM zones")).one()
+        extra = row[6] if isinstance(row[6], dict) else __import__("json").loads(row[6])
+        assert tuple(row[:6]) == (3, 270.0, 88.0, 92.0, 1.5, 2.25) and extra == {"zone_air_temperature": 72.3}
+        assert tuple(row[7:]) == (0, 0.0, 0.0)
+        assert tuple(zone) == (121.5, 3, None)
+    finally:
+        engine.dispose()
