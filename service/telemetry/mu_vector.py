@@ -44,13 +44,15 @@ MAX_GAP_S = 1800.0  # two samples further apart than this do not form a heat-bal
 MIN_INTERVALS = 24  # six hours of 15-minute intervals
 STORAGE_LAGS = 8  # the storage FIR spans 2 h of 15-minute intervals (the mass lags the air by 10-60 min)
 MIN_ZONE_STD = 0.05  # K: below this zone-temperature spread no inlet slope is fitted
-MIN_COIL_SPREAD_KW = 5.0  # std of the coil heat term m y (at the fitted m) below which m is not separable
+MIN_COIL_SPREAD = 0.05  # std of the coil heat m y over the design load below which m is not separable
 MIN_RATE_K_PER_H = 0.05  # std of dT_zone/dt below which the storage term is not identifiable
 # status by the standard error: relative to the estimate (or an absolute scale where the truth may be 0)
 OK = {"it_design_load": 0.05, "airflow_per_it_kw": 0.1, "thermal_capacity": 0.2,
       "inlet_sensitivity": 0.5, "idle_fraction": 0.05}  # fmt: skip
 ABSOLUTE = {"inlet_sensitivity", "idle_fraction"}  # OK in %/K and in the fraction, not relative
 UNIDENTIFIED = 5.0  # an error beyond this many OK-scales: not identifiable (a number would mislead)
+ENVELOPE_Z = 2.0  # outside the envelope (or not above zero) by more than this many standard errors
+REFERENCE_NEAR_K = 0.5  # IT terms without a fitted slope are stated at 25 C only when the window is this near
 
 
 @dataclass(frozen=True)
@@ -116,21 +118,36 @@ class MuVector:
 
 
 def _judge(
-    name: str, x: float | None, se: float | None, envelope: tuple[float, float], reason: str = ""
+    name: str,
+    x: float | None,
+    se: float | None,
+    envelope: tuple[float, float],
+    reason: str = "",
+    caveat: str = "",
 ) -> ParameterEstimate:
+    """The status of one estimate; `reason` explains a refusal or doubt, a `caveat` (a known bias) makes an
+    otherwise sure estimate `uncertain`."""
     v = MU_BY_NAME[name]
     lo, hi = envelope
     if x is None or se is None or not (math.isfinite(x) and math.isfinite(se)):
         return ParameterEstimate(name, v.unit, None, None, "not_identifiable", lo, hi, reason)
     scale = OK[name] if name in ABSOLUTE else OK[name] * max(abs(x), 1e-9)
     if se > UNIDENTIFIED * scale:
-        why = reason or f"standard error {se:.3g} {v.unit} exceeds {UNIDENTIFIED * scale:.3g}"
+        why = f"{x:.3g} +- {se:.3g} {v.unit}: the error exceeds {UNIDENTIFIED * scale:.3g}" + (
+            f" ({reason})" if reason else ""
+        )
         return ParameterEstimate(name, v.unit, None, None, "not_identifiable", lo, hi, why)
-    if not lo <= x <= hi:
-        why = f"{x:.4g} {v.unit} outside [{lo:g}, {hi:g}]: flagged, not used"
+    if (
+        name not in ABSOLUTE and x - ENVELOPE_Z * se <= 0.0
+    ):  # a positive quantity the data cannot bound above 0
+        why = f"{x:.3g} +- {se:.3g} {v.unit}: not bounded above zero" + (f" ({reason})" if reason else "")
+        return ParameterEstimate(name, v.unit, None, None, "not_identifiable", lo, hi, why)
+    if x < lo - ENVELOPE_Z * se or x > hi + ENVELOPE_Z * se:
+        why = f"{x:.4g} +- {se:.2g} {v.unit} outside [{lo:g}, {hi:g}]: flagged, not used"
         return ParameterEstimate(name, v.unit, x, se, "outside_envelope", lo, hi, why)
-    status = "ok" if se <= scale else "uncertain"
-    return ParameterEstimate(name, v.unit, x, se, status, lo, hi, reason if status != "ok" else "")
+    status = "ok" if se <= scale and not caveat else "uncertain"
+    why = caveat or (reason if status != "ok" else "")
+    return ParameterEstimate(name, v.unit, x, se, status, lo, hi, why)
 
 
 def _n_eff(n: int, span: float) -> float:
@@ -201,6 +218,7 @@ class _ItFit:
     coef: np.ndarray  # a, b, c, d of P = a + b u + (c + d u)(T - T_mean)
     cov: np.ndarray
     t_mean: float | None  # None: no temperature terms (too little spread)
+    t_window: float | None  # the window's mean zone temperature (None: not posted)
 
 
 def _it_fit(b: list[Bucket]) -> _ItFit | str:
@@ -215,9 +233,10 @@ def _it_fit(b: list[Bucket]) -> _ItFit | str:
     if float(np.sqrt(np.cov(u, aweights=n))) < MIN_UTIL_STD:
         return f"utilisation spread {float(np.sqrt(np.cov(u, aweights=n))):.3f} < {MIN_UTIL_STD}: the power line cannot be extrapolated to u = 1"
     cols = [np.ones_like(u), u]
-    t_mean = None
+    t_mean = t_window = None
     if all(x.zone_temperature_sum is not None for x in b):
         t = np.array([x.zone_temperature_sum for x in b]) / n
+        t_window = float(np.average(t, weights=n))
         if float(np.std(t)) > MIN_ZONE_STD:
             t_mean = float(np.average(t, weights=n))
             cols += [t - t_mean, u * (t - t_mean)]
@@ -236,7 +255,7 @@ def _it_fit(b: list[Bucket]) -> _ItFit | str:
         coef, full = np.append(coef, [0.0, 0.0]), np.zeros((4, 4))
         full[:2, :2] = cov
         cov = full
-    return _ItFit(coef, cov, t_mean)
+    return _ItFit(coef, cov, t_mean, t_window)
 
 
 def estimate_mu_vector(
@@ -277,8 +296,24 @@ def estimate_mu_vector(
                 return math.sqrt(max(float(g @ it.cov @ g), 0.0))
 
             design, se_design = load, se(g_d)
-            out["it_design_load"] = _judge("it_design_load", load, se_design, env["it_design_load"])
-            out["idle_fraction"] = _judge("idle_fraction", phi, se(g_phi), env["idle_fraction"])
+            caveat = ""
+            if it.t_mean is None and (
+                it.t_window is None or abs(it.t_window - INLET_REFERENCE_C) > REFERENCE_NEAR_K
+            ):
+                at = (
+                    "an unknown zone temperature"
+                    if it.t_window is None
+                    else f"the window's {it.t_window:.1f} C"
+                )
+                caveat = (
+                    f"stated at {at}, not at {INLET_REFERENCE_C:g} C: no temperature spread to restate it"
+                )
+            out["it_design_load"] = _judge(
+                "it_design_load", load, se_design, env["it_design_load"], caveat=caveat
+            )
+            out["idle_fraction"] = _judge(
+                "idle_fraction", phi, se(g_phi), env["idle_fraction"], caveat=caveat
+            )
             if it.t_mean is None:
                 out["inlet_sensitivity"] = _judge(
                     "inlet_sensitivity", None, None, env["inlet_sensitivity"],
@@ -308,10 +343,11 @@ def estimate_mu_vector(
             out["airflow_per_it_kw"] = _judge(
                 "airflow_per_it_kw", None, None, env["airflow_per_it_kw"], "no design load to divide by"
             )
-        elif spread < MIN_COIL_SPREAD_KW or m <= 0:
+        elif spread < MIN_COIL_SPREAD * design or m <= 0:
             out["airflow_per_it_kw"] = _judge(
                 "airflow_per_it_kw", None, None, env["airflow_per_it_kw"],
-                f"the coil heat varies by {max(spread, 0.0):.2g} kW (std): too little to separate the airflow scale",
+                f"the coil heat varies by {max(spread, 0.0):.2g} kW (std, < {100 * MIN_COIL_SPREAD:g} % of the design "
+                "load): too little to separate the airflow scale",
             )  # fmt: skip
         else:
             r = m / design

@@ -15,7 +15,7 @@ from mu_synth import Room, RoomSim, load, outdoor, simulate
 from svc_testlib import make_zone
 
 from service.telemetry.estimator import Bucket
-from service.telemetry.mu_vector import CoilBucket, estimate_mu_vector
+from service.telemetry.mu_vector import CoilBucket, _judge, estimate_mu_vector
 
 BUCKET = 300.0
 DAY = 86400.0
@@ -91,7 +91,9 @@ def test_fixed_airflow_and_supply_air_refuse_the_airflow_scale():
     assert got["idle_fraction"].status == "ok" and abs(got["idle_fraction"].estimate - 100.0 / 120.0) < 0.01
     p = got["airflow_per_it_kw"]
     assert p.status == "not_identifiable" and p.estimate is None
-    assert p.reason == "the coil heat varies by 4.3 kW (std): too little to separate the airflow scale"
+    assert p.reason == (
+        "the coil heat varies by 4.3 kW (std, < 5 % of the design load): too little to separate the airflow scale"
+    )
     assert got["thermal_capacity"].status == "ok" and abs(got["thermal_capacity"].estimate - 60.0) < 0.15 * 60
 
 
@@ -117,6 +119,37 @@ def test_outside_the_envelope_is_flagged_with_the_number():
         p.status == "outside_envelope" and abs(p.estimate - 120.0) < 1.0 and (p.low, p.high) == (50.0, 100.0)
     )
     assert "outside [50, 100]: flagged, not used" in p.reason
+
+
+def test_a_still_zone_away_from_25_c_makes_the_it_terms_uncertain():
+    """A zone held at 24 C (no temperature spread): the design load is the power at 24 C; a plant with
+    leakage above 24 C (z2-fans) draws more at 25 C, so the number is shown as uncertain with why."""
+    rng = np.random.default_rng(1)
+    b = [
+        Bucket(900.0 * i, 1, 120.0 * (0.5 + 0.5 * u), u, 0.0, 24.0)
+        for i, u in enumerate(rng.uniform(0.4, 0.9, 40))
+    ]
+    got = estimate_mu_vector(b, [], 900.0 * 40, DAY).by_name()
+    p = got["it_design_load"]
+    assert abs(p.estimate - 120.0) < 1e-6 and p.status == "uncertain"
+    assert p.reason == "stated at the window's 24.0 C, not at 25 C: no temperature spread to restate it"
+    assert got["inlet_sensitivity"].status == "not_identifiable"
+    b = [Bucket(x.start, 1, x.it_power_sum, x.utilisation_sum, 0.0, 25.2) for x in b]  # near 25 C: fine
+    assert estimate_mu_vector(b, [], 900.0 * 40, DAY).by_name()["it_design_load"].status == "ok"
+
+
+def test_status_rules():
+    # consistent with the range within two standard errors: not flagged
+    assert _judge("idle_fraction", -0.005, 0.03, (0.0, 0.95)).status == "ok"  # tolerance 0.05
+    assert _judge("idle_fraction", -0.01, 0.003, (0.0, 0.95)).status == "outside_envelope"
+    # a capacity the data cannot bound above zero is no number (a lagging sensor gave -39 +- 27 MJ/K)
+    p = _judge("thermal_capacity", -39.3, 27.0, (5.0, 2000.0))
+    assert p.status == "not_identifiable" and p.estimate is None
+    assert p.reason == "-39.3 +- 27 MJ/K: not bounded above zero"
+    assert _judge("thermal_capacity", 60.0, 6.0, (5.0, 2000.0)).status == "ok"  # 10 % error, tolerance 20 %
+    assert _judge("thermal_capacity", 60.0, 20.0, (5.0, 2000.0)).status == "uncertain"
+    assert _judge("thermal_capacity", 60.0, 61.0, (5.0, 2000.0)).status == "not_identifiable"  # > 5 x 20 %
+    assert _judge("it_design_load", 165.2, 0.5, (100.0, 150.0)).status == "outside_envelope"
 
 
 def test_zone_view_shows_the_vector_from_served_airflow(service):
