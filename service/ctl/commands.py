@@ -83,6 +83,10 @@ def zones_show(c: Client, args: argparse.Namespace) -> Any:
         ("mu change pending since", when(z.get("mu_pending_since"))),
         ("auto mu", z.get("auto_mu")),
     ]
+    for p in (z.get("mu_vector") or {}).get("parameters", []):
+        err = f" ± {fmt(p['stderr'])}" if p.get("stderr") is not None else ""
+        why = f" ({p['reason']})" if p.get("reason") else ""
+        items.append((f"mu {p['name']}", f"{fmt(p['estimate'])}{err} {p['unit']} [{p['status']}]{why}"))
     if trust:
         items.append(
             (

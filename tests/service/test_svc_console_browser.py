@@ -82,6 +82,13 @@ def live(tmp_path_factory, models_dir):
         r = ic.post("/v1/zones/hall-a1/actions", json=body)
         assert r.status_code == 200, r.text
         served.append(r.json())
+    # telemetry of a plant of exactly the active 120 units (no regeneration): the zone gets a mu vector
+    samples = [{"timestamp": T0 + 900 * i, "it_power": 120 * (0.5 + 0.5 * (0.4 + 0.04 * i)),
+                "workload_utilisation": 0.4 + 0.04 * i,
+                "extra": {"zone_air_temperature": _temperature(i), "supply_air_temperature": 18.0,
+                          "outdoor_dry_bulb": 25.0}} for i in range(12)]  # fmt: skip
+    r = ic.post("/v1/zones/hall-a1/telemetry", json={"samples": samples})
+    assert r.status_code == 200 and not r.json()["regenerated"], r.text
     viewer = svc.client("viewer")
     for _ in range(100):  # step records are written in batches
         if len(viewer.get("/v1/zones/hall-a1/history").json()["steps"]) == STEPS:
@@ -159,6 +166,15 @@ def test_console_sign_in_zone_chart_post_with_preview_and_rollback(browser, live
     summary = page.inner_text("#chart-summary")
     assert f"{STEPS} steps" in summary and f"fallback on {n_fallback} " in summary
     assert "outside the band on 4 steps (worst 0.9 C" in summary
+
+    # the identified plant: each parameter with its error and status, the reason as the tooltip
+    design = page.locator("#zone-facts [data-mu='it_design_load']")
+    assert design.inner_text().startswith("it_design_load: 120 ± ") and "kW" in design.inner_text()
+    airflow = page.locator("#zone-facts [data-mu='airflow_per_it_kw']")
+    assert airflow.inner_text() == "airflow_per_it_kw: — kg/s/kW not identifiable"
+    # samples 1-11 found the airflow served before them (sample 0 has no step before it): 10 intervals, 3
+    # of them with the storage FIR's 7 before them
+    assert airflow.get_attribute("title").startswith("3 heat-balance intervals with 7 before them (need 24;")
 
     # the excursion made the safety layer distrust the policy: shown, and an operator re-enables it here
     assert row.locator("td.trust").inner_text() == "distrusted"

@@ -90,6 +90,19 @@ function muText(z) {
     z.mu_pending_since ? badge("change pending", "warn") : null);
 }
 
+const MU_VECTOR_STATUS = { ok: "ok", uncertain: "warn", not_identifiable: "unknown", outside_envelope: "bad" };
+const sig = (v) => (v == null ? "—" : Number(v.toPrecision(3)).toString());
+/* The whole identified mu (reported, not used): estimate ± standard error and status per parameter, the
+   reason as the row's tooltip. */
+function muVectorText(z) {
+  const v = z.mu_vector;
+  if (!v) return h("span", { class: "muted" }, "no telemetry yet");
+  return h("span", { class: "mu-vector" }, ...v.parameters.map((p) =>
+    h("div", { "data-mu": p.name, title: p.reason || null },
+      `${p.name}: ${sig(p.estimate)}${p.stderr != null ? " ± " + sig(p.stderr) : ""} ${p.unit} `,
+      badge(p.status.replace(/_/g, " "), MU_VECTOR_STATUS[p.status] || "unknown"))));
+}
+
 async function loadZones(quiet) {
   try {
     state.zones = (await api("GET", "/v1/zones")).zones;
@@ -141,6 +154,7 @@ function renderFacts() {
     ["active revision", s ? `r${s.revision} by ${s.actor}, ${when(s.created_at)}` : "none"],
     ["active SLA", s ? kv(s.psi, "psi") : "—"], ["active mu", s ? kv(s.mu, "mu") : "—"],
     ["mu estimate", muText(z)], ["estimate at (sample time)", when(z.mu_estimate_at)],
+    ["identified plant (mu vector)", muVectorText(z)],
     ["auto mu", z.auto_mu ? "on" : "off"], ["family", `${z.family}: ${state.family ? state.family.title : ""}`],
   ];
   const site = state.family && state.family.site;
