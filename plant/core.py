@@ -152,11 +152,14 @@ class DCManager:
         w = float(psychro.humidity_ratio_from_rh(ta, rh, psychro.P_STD))
         _db, _, _, wb = (float(v) for v in self.wx[int(day * 24) % self.wx.shape[0]])
         self.state[i] = (ta, tm, w, wb + 4.0)
-        # the observation before the first step: a typical 10 K coil temperature drop
+        # the observation before the first step is that of a plant already running: the supply air a coil
+        # removing the present IT heat at the initial airflow delivers (a BMS's first reading is the coil's
+        # actual supply air; a fixed 10 K drop made velocity-form policies start ~5 K too cold)
+        supply = ta - self._initial_coil_drop(p_it)
         self.out[i] = 0.0
         self.out[i, physics.OUT["zone_air_temperature"]] = ta
         self.out[i, physics.OUT["zone_relative_humidity"]] = 100.0 * rh
-        self.out[i, physics.OUT["supply_air_temperature"]] = ta - 10.0
+        self.out[i, physics.OUT["supply_air_temperature"]] = supply
         self.out[i, physics.OUT["it_power"]] = p_it
         self.out[i, physics.OUT["chilled_water_temperature"]] = 10.0
         self.out[i, physics.OUT["condenser_water_temperature"]] = wb + 4.0
@@ -168,8 +171,16 @@ class DCManager:
             self._noise[i] = np.random.default_rng(rng.integers(2**63)).standard_normal(self._noise.shape[1:])
         self._true_history[i] = (ta, 100.0 * rh)
         self._measure(np.array([i]))
-        first = initial_previous_action(self._action_dicts, {"supply_air_temperature": ta - 10.0})
+        first = initial_previous_action(self._action_dicts, {"supply_air_temperature": supply})
         self.prev_actions[i] = [first[v.name] for v in self.spec.actions]
+
+    def _initial_coil_drop(self, p_it: float) -> float:
+        """K: supply below zone air when the coil removes `p_it` kW at the initial airflow (the previous-action
+        rule's mid-range fraction), bounded to what a CRAC coil does (2..15 K)."""
+        first = initial_previous_action(self._action_dicts, {})
+        frac = first.get("airflow_fraction", 1.0)
+        drop = p_it / (self.params[physics.P_M_CRAC] * frac * physics.CP_AIR)
+        return float(min(15.0, max(2.0, drop)))
 
     def _measure(self, rows: np.ndarray) -> None:
         """Sensor readings of `rows` from the true-value history: lagged, plus seeded white noise."""

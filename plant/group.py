@@ -8,8 +8,8 @@ distinct plant and maps the batch's env index `i` to (manager, row). It offers t
 `set_psi`, `reset_one`, `set_actions`, `step`, `done`, `physical_obs`), so a vec env over a group is an
 ordinary SB3 `VecEnv`.
 
-A plant reference is `"nominal"` (the family's own scene), a shipped variant name (`plant.variants()`) or
-a scene YAML path (e.g. a calibrated site scene from `python -m plant identify --out`).
+A plant reference is `"nominal"` (the family's own scene), a shipped variant name (`plant.variants()`), a
+mixture of the training variants `"mix:<k>"` (`plant.variants.mixture_overlay`) or a scene YAML path (e.g. a calibrated site scene from `python -m plant identify --out`).
 """
 
 from __future__ import annotations
@@ -34,8 +34,11 @@ def plant_kwargs(ref: str, family: str) -> dict[str, Any]:
         if not Path(ref).is_file():
             raise SpecError(f"plant {ref!r}: no such scene file")
         return {"scene": ref}
-    from plant.variants import variant_scene
+    from plant.variants import mixture_scene, parse_mixture, variant_scene
 
+    k = parse_mixture(ref)
+    if k is not None:
+        return {"scene": mixture_scene(k, family)}
     return {"scene": variant_scene(ref, family)}  # SpecError lists the shipped variants
 
 

@@ -26,6 +26,7 @@ from functools import cache
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 import yaml
 
 from plant.scene import SCENE_DIR, Scene, SceneError, load_scene
@@ -146,3 +147,94 @@ def variants_table(split: Split = "all") -> str:
             f"| {sn['zone_temperature_noise']:g}, {sn['zone_humidity_noise']:g} / {sn['measurement_lag']:g} |"
         )
     return "\n".join(rows)
+
+
+# Mixtures of the training variants (domain randomisation) ------------------------------------------------
+MIX_PREFIX = "mix:"
+MIX_SEED = 20261216  # the mixture stream's root seed: plant "mix:k" is the same scene in every build
+# overlay fields a mixture draws together: the room's heat capacity and its envelope are separate groups
+_ENVELOPE_FIELDS = ("envelope_ua", "outdoor_air_flow")
+
+
+def _mix_group(group: str, key: str) -> str:
+    if group == "room":
+        return "room.envelope" if key in _ENVELOPE_FIELDS else "room.capacity"
+    return group
+
+
+@cache
+def _mix_donors() -> dict[str, list[tuple[str, dict[str, dict[str, dict]]]]]:
+    """mixture group -> [(training variant, its overrides of that group)], over both base scenes.
+
+    Every override of a shipped variant is a scale of its base or a value of a rack / sensor field the two
+    base scenes define alike, so a donor applies to either base (server fans are a rack property whichever
+    zone the racks stand in)."""
+    out: dict[str, list[tuple[str, dict[str, dict[str, dict]]]]] = {}
+    for v in variants("train"):
+        doc = yaml.safe_load(v.path.read_text())
+        per: dict[str, dict[str, dict[str, dict]]] = {}
+        for group, fields in (doc.get("overrides") or {}).items():
+            for key, item in fields.items():
+                per.setdefault(_mix_group(group, key), {}).setdefault(group, {})[key] = dict(item)
+        for mg, overrides in per.items():
+            out.setdefault(mg, []).append((v.name, overrides))
+    return dict(sorted(out.items()))
+
+
+def mixture_overlay(k: int, family: str) -> dict:
+    """The overlay of plant ``mix:<k>`` for `family`: each mixture group (airflow, room heat capacity,
+    envelope, rack, sensors) independently keeps the nominal values or moves a uniform fraction t of the
+    way to one training variant's (geometric for a scale, linear for a value; a whole-step sensor lag is
+    taken at t >= 0.5). Every field stays on a segment from the nominal scene to a training variant, so the
+    mixtures span the training subset, while the combinations (low airflow with a heavy room and leaky
+    servers, say) are new. Deterministic in `k`; held-out variants are never donors."""
+    from plant.scene import SCENE_DIR, _base_value, _overlay_target
+
+    if k < 0:
+        raise SpecError(f"plant mixture index must be >= 0, got {k}")
+    fam = get_family(family)
+    base_doc = yaml.safe_load((SCENE_DIR / f"{fam.scene}.yaml").read_text())
+    rng = np.random.default_rng([MIX_SEED, int(k)])
+    overrides: dict[str, dict[str, dict]] = {}
+    picked: list[str] = []
+    for mg, donors in _mix_donors().items():
+        j = int(rng.integers(0, len(donors) + 1))  # len(donors): this group stays nominal
+        t = float(rng.uniform(0.0, 1.0))
+        if j == len(donors):
+            continue
+        name, groups = donors[j]
+        picked.append(f"{mg}<-{name}@{t:.2f}")
+        for group, fields in groups.items():
+            target = _overlay_target(base_doc, group, f"mix:{k}.{group}")
+            for key, item in fields.items():
+                if "scale" in item:
+                    new = {"scale": float(item["scale"]) ** t}
+                else:
+                    base, unit = _base_value(target, key, group, f"mix:{k}.{group}.{key}")
+                    x = float(item["value"])
+                    if key == "measurement_lag":
+                        new = {"value": x if t >= 0.5 else base, "unit": unit}
+                    elif unit == item["unit"]:
+                        new = {"value": base + t * (x - base), "unit": unit}
+                    else:  # a unit the base states differently: the donor's value as it is
+                        new = dict(item)
+                overrides.setdefault(group, {})[key] = new
+    overrides.setdefault("building", {})["name"] = f"{fam.scene} mix:{k} ({'; '.join(picked) or 'nominal'})"
+    return {"base": fam.scene, "overrides": overrides}
+
+
+def mixture_scene(k: int, family: str) -> Scene:
+    """The validated scene of plant ``mix:<k>`` for `family` (see `mixture_overlay`)."""
+    from plant.scene import apply_overlay, parse_scene
+
+    return parse_scene(apply_overlay(mixture_overlay(k, family), str(SCENE_DIR / "mix")), f"mix:{k}")
+
+
+def parse_mixture(ref: str) -> int | None:
+    """`k` of a plant reference ``mix:<k>``; None for any other reference; SpecError if malformed."""
+    if not ref.startswith(MIX_PREFIX):
+        return None
+    tail = ref[len(MIX_PREFIX) :]
+    if not tail.isdigit():
+        raise SpecError(f"plant {ref!r}: a mixture is 'mix:<k>' with k a whole number >= 0")
+    return int(tail)

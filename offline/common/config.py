@@ -47,8 +47,8 @@ class EnvConfig(_Section):
     days: Days = Field(gt=0)  # episode length of training envs
     eval_days: Days = Field(gt=0)  # episode length for scoring / quality evaluation
     eval_seed: int  # workload/weather seed of evaluation episodes
-    # plants the experts train, are scored and rolled out on (plant.group: "nominal", a training variant or
-    # a scene path), cycled over each expert's envs; absent in configs written before it existed
+    # plants the experts train, are scored and rolled out on (plant.group: "nominal", a training variant,
+    # a mixture of the training variants "mix:<k>" or a scene path), cycled over each expert's envs; absent in configs written before it existed
     plants: list[str] = Field(default=["nominal"], min_length=1)
     # C: initial zone temperature offset from the setpoint, (low, high), of training and rollout episodes
     # (evaluation keeps the plant's default +-0.5); wide, the experts learn to recover from off-band states
@@ -65,9 +65,11 @@ class EnvConfig(_Section):
     @field_validator("plants")
     @classmethod
     def _no_heldout(cls, v: list[str]) -> list[str]:
-        from plant.variants import assert_not_heldout, get_variant
+        from plant.variants import assert_not_heldout, get_variant, parse_mixture
 
-        named = [p for p in v if p != "nominal" and not p.endswith((".yaml", ".yml"))]
+        named = [
+            p for p in v if p != "nominal" and not p.endswith((".yaml", ".yml")) and parse_mixture(p) is None
+        ]
         for p in named:
             get_variant(p)  # SpecError (a ValueError) names the shipped variants
         assert_not_heldout(named, "env.plants (training)")

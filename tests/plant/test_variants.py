@@ -285,3 +285,61 @@ def test_stepping_past_the_episode_names_the_scene() -> None:
         sim.step()
     with pytest.raises(plant.PlantError, match=r"scene 0: its 0\.25-day episode .* is over; reset it first"):
         sim.step()
+
+
+# --- mixtures of the training variants (domain randomisation) --------------------------------------------
+def test_mixtures_stay_between_nominal_and_the_training_variants() -> None:
+    """Every field of plant ``mix:k`` lies between its nominal value and the most extreme training variant's
+    (so mixtures span the training subset), held-out variants are never donors, and ``mix:k`` is the same
+    scene every time."""
+    from plant.identify.parameters import mu_of_scene
+    from plant.variants import MIX_PREFIX, mixture_overlay, mixture_scene, parse_mixture
+
+    names = ("airflow_per_it_kw", "thermal_capacity", "inlet_sensitivity", "idle_fraction")
+    train = [mu_of_scene(load_scene(b)).as_dict() for b in ("zone1", "zone2")]
+    train += [mu_of_scene(v.scene()).as_dict() for v in variants("train")]
+    held = {v.name for v in variants("heldout")}
+    lo = {n: min(t[n] for t in train) for n in names}
+    hi = {n: max(t[n] for t in train) for n in names}
+    distinct = set()
+    for k in range(16):
+        overlay = mixture_overlay(k, "a")
+        assert not any(h in overlay["overrides"]["building"]["name"] for h in held), k
+        scene = mixture_scene(k, "a")
+        mu = mu_of_scene(scene).as_dict()
+        for n in names:
+            assert lo[n] - 1e-9 <= mu[n] <= hi[n] + 1e-9, f"mix:{k}: {n}={mu[n]:g} outside [{lo[n]}, {hi[n]}]"
+        assert scene.sensors["measurement_lag"] in (0.0, 1.0)
+        assert 0.0 <= scene.sensors["zone_temperature_noise"] <= 0.15 + 1e-12
+        assert np.array_equal(scene.params(), mixture_scene(k, "a").params())
+        distinct.add(tuple(np.round(scene.params(), 9)))
+    assert len(distinct) >= 14  # the stream really varies the plant
+    assert mixture_scene(3, "c").dehumidifier is not None  # a zone-2 family keeps its own base
+    assert parse_mixture(MIX_PREFIX + "7") == 7 and parse_mixture("nominal") is None
+    with pytest.raises(SpecError, match="whole number"):
+        parse_mixture("mix:x")
+
+
+def test_a_mixture_runs_and_builds_configs_accept_it() -> None:
+    from offline.common.config import EnvConfig
+    from plant.group import PlantGroup
+
+    grp = PlantGroup("a", [{"server_units": 120.0}] * 2, [{"temperature_setpoint": 24.0}] * 2, ["mix:1", "nominal"])
+    assert len(grp.sims) == 2 and not np.array_equal(grp.sims[0].params, grp.sims[1].params)
+    env = EnvConfig(days=1, eval_days=1, eval_seed=0, plants=["nominal", "mix:0", "z1-heavy"])
+    assert env.plants[1] == "mix:0"
+    with pytest.raises(ValueError, match="held-out"):
+        EnvConfig(days=1, eval_days=1, eval_seed=0, plants=["mix:0", "z1-combined"])
+
+
+def test_first_supply_reading_is_the_coil_removing_the_it_heat() -> None:
+    """Before the first step the supply-air reading is what a coil removing the IT heat at the initial
+    airflow delivers (zone - P_IT / (m f cp)), and the previous supply setpoint starts there."""
+    m = DCManager("a", [{"server_units": 120.0}], [{"temperature_setpoint": 24.0}], days=1)
+    m.reset_one(0, np.random.default_rng(3))
+    out = m.out[0]
+    zone, supply, p_it = (out[ph.OUT[k]] for k in ("zone_air_temperature", "supply_air_temperature", "it_power"))
+    expect = zone - p_it / (m.params[ph.P_M_CRAC] * 0.65 * ph.CP_AIR)
+    assert supply == pytest.approx(expect, abs=1e-9)
+    assert 3.0 < zone - supply < 8.0  # ~90 kW over 25 kg/s x 0.65: ~5.5 K, not the old fixed 10 K
+    assert m.prev_actions[0][0] == pytest.approx(supply)
