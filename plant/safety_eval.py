@@ -1,8 +1,9 @@
 """`python -m plant safety-eval`: the safety net measured on every plant variant, held-out ones included.
 
 Three modes, each on a batch of scenes per variant (server units x SLA setpoint corners and middle),
-Tampa summer weather from `--start-day`, `--days` measured days after a 2-hour settle (the simulator
-starts from a synthetic state whose supply-air reading is the zone minus 10 K):
+Tampa summer weather from `--start-day`, `--days` measured days after a 2-hour settle (kept from when the
+simulator started from a synthetic supply-air reading 10 K below the zone, so the figures stay comparable;
+`--settle-steps 0` measures from the first step):
 
 - `fallback`: the fallback law alone (`plant.controllers.FallbackController`, the service's own law);
 - `policy`: the committed generated policy behind the service's safety layer, over HTTP (a service this
@@ -46,7 +47,7 @@ SERVERS = (100.0, 125.0, 150.0)
 SETPOINTS = (22.0, 24.5, 27.0)
 GRID = tuple((m, s) for m in SERVERS for s in SETPOINTS)  # fallback alone: 9 scenes per variant
 SERVICE_GRID = ((100.0, 22.0), (125.0, 24.5), (150.0, 27.0))  # over HTTP: the diagonal (3 zones)
-SETTLE_STEPS = 8  # the simulator starts from a synthetic state (supply air reading = zone - 10 K): 2 h out
+SETTLE_STEPS = 8  # 2 h left out (the plant once started from a synthetic zone - 10 K supply reading)
 EPOCH = datetime(2026, 1, 1, tzinfo=UTC)
 
 

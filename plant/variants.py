@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import yaml
@@ -195,7 +195,7 @@ def mixture_overlay(k: int, family: str) -> dict:
     fam = get_family(family)
     base_doc = yaml.safe_load((SCENE_DIR / f"{fam.scene}.yaml").read_text())
     rng = np.random.default_rng([MIX_SEED, int(k)])
-    overrides: dict[str, dict[str, dict]] = {}
+    overrides: dict[str, dict[str, Any]] = {}
     picked: list[str] = []
     for mg, donors in _mix_donors().items():
         j = int(rng.integers(0, len(donors) + 1))  # len(donors): this group stays nominal

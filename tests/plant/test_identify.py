@@ -38,7 +38,10 @@ def perturbed_scene():
 
 @pytest.fixture(scope="module")
 def trend(tmp_path_factory) -> tuple[Path, Path, dict]:
-    series = simulate_log("a", perturbed_scene(), SERVERS, days=6.0, seed=3)
+    # 8 days (the bar's logs are 14): from 6 days the inlet slope's sampling error reached 11 % on one seed
+    # (-11 %, +5 % on seeds 3, 4; -3.5 % from 8 days of seed 3), once the plant stopped starting from a
+    # synthetic 10 K-too-cold supply reading whose first-hour dip happened to excite the slope
+    series = simulate_log("a", perturbed_scene(), SERVERS, days=8.0, seed=3)
     path = write_log(series, tmp_path_factory.mktemp("log") / "site.csv", seed=3, gaps=1)
     return path, path.with_suffix(".points.yaml"), series
 

@@ -324,7 +324,9 @@ def test_a_mixture_runs_and_builds_configs_accept_it() -> None:
     from offline.common.config import EnvConfig
     from plant.group import PlantGroup
 
-    grp = PlantGroup("a", [{"server_units": 120.0}] * 2, [{"temperature_setpoint": 24.0}] * 2, ["mix:1", "nominal"])
+    grp = PlantGroup(
+        "a", [{"server_units": 120.0}] * 2, [{"temperature_setpoint": 24.0}] * 2, ["mix:1", "nominal"]
+    )
     assert len(grp.sims) == 2 and not np.array_equal(grp.sims[0].params, grp.sims[1].params)
     env = EnvConfig(days=1, eval_days=1, eval_seed=0, plants=["nominal", "mix:0", "z1-heavy"])
     assert env.plants[1] == "mix:0"
@@ -338,7 +340,9 @@ def test_first_supply_reading_is_the_coil_removing_the_it_heat() -> None:
     m = DCManager("a", [{"server_units": 120.0}], [{"temperature_setpoint": 24.0}], days=1)
     m.reset_one(0, np.random.default_rng(3))
     out = m.out[0]
-    zone, supply, p_it = (out[ph.OUT[k]] for k in ("zone_air_temperature", "supply_air_temperature", "it_power"))
+    zone, supply, p_it = (
+        out[ph.OUT[k]] for k in ("zone_air_temperature", "supply_air_temperature", "it_power")
+    )
     expect = zone - p_it / (m.params[ph.P_M_CRAC] * 0.65 * ph.CP_AIR)
     assert supply == pytest.approx(expect, abs=1e-9)
     assert 3.0 < zone - supply < 8.0  # ~90 kW over 25 kg/s x 0.65: ~5.5 K, not the old fixed 10 K

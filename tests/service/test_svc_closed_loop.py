@@ -64,12 +64,9 @@ def test_one_day_closed_loop(start_service, sqlite_url, artefact_models):
             break
     assert len(viol) == 96
     assert np.mean(viol) <= mean_fig + 0.05, (np.mean(viol), mean_fig, modes)
-    # The simulator starts from a synthetic state whose supply-air reading is the zone minus 10 K (as
-    # plant.safety_eval's settle); the service's rate limit and the policy's previous-action input both start
-    # from that reading, so the first steps run cold (docs/operations.md, the demo's commissioning step).
-    # After 2 hours the served day must stay within the artefact's own figure; the transient is bounded too.
-    settle = 8
-    assert np.max(viol[settle:]) <= max(worst_fig, 0.5) + 0.25, viol
-    assert np.max(viol[:settle]) <= 1.0, viol[:settle]
+    # The plant starts as a running one (its first supply-air reading is what the coil delivers), so the
+    # whole served day, commissioning included, must stay within the artefact's own figure. (With the old
+    # synthetic start, a reading 10 K below the zone, the first steps ran 0.88 C cold.)
+    assert np.max(viol) <= max(worst_fig, 0.5) + 0.25, viol
     m = svc.client(None).get("/metrics").text
     assert 'dcopilot_actions_total{family="a",mode="policy"}' in m
