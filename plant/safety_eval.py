@@ -13,7 +13,9 @@ simulator started from a synthetic supply-air reading 10 K below the zone, so th
 
 Per variant and mode: mean violation, worst step, the share of steps out of band, the largest 2-hour peak-to-peak swing of the zone
 temperature after the first measured day (:func:`swing`), and the fallback share. The bars of issue 10 are
-checked and printed beside the table; a PNG plots worst step and swing per variant.
+checked and printed beside the table; a PNG plots worst step and swing per variant. `--family c` runs the
+zone-2 plants on family c (temperature and humidity SLA; each scene's humidity setpoint one of 50/55/60
+%RH, every temperature setpoint with each) and adds the same three figures for relative humidity (%RH).
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ SERVERS = (100.0, 125.0, 150.0)
 SETPOINTS = (22.0, 24.5, 27.0)
 GRID = tuple((m, s) for m in SERVERS for s in SETPOINTS)  # fallback alone: 9 scenes per variant
 SERVICE_GRID = ((100.0, 22.0), (125.0, 24.5), (150.0, 27.0))  # over HTTP: the diagonal (3 zones)
+HUMIDITY_SETPOINTS = (50.0, 55.0, 60.0)  # family c: the band's low, middle and high setpoints (%RH)
 SETTLE_STEPS = 8  # 2 h left out (the plant once started from a synthetic zone - 10 K supply reading)
 EPOCH = datetime(2026, 1, 1, tzinfo=UTC)
 
@@ -78,12 +81,17 @@ class Case:
         return self.variant or f"nominal-{get_family(self.family).scene}"
 
 
-def cases(names: Sequence[str] | None = None) -> list[Case]:
-    """The nominal scenes and every shipped variant (first family each), or the named ones."""
+def cases(names: Sequence[str] | None = None, family: str | None = None) -> list[Case]:
+    """The nominal scenes and every shipped variant (first family each), or the named ones; with ``family``,
+    only the plants that family runs on, on that family."""
     from plant.variants import variants
 
-    out = [Case(None, "a"), Case(None, "b")]
-    out += [Case(v.name, v.families[0], v.heldout) for v in variants("all")]
+    if family is None:
+        out = [Case(None, "a"), Case(None, "b")]
+        out += [Case(v.name, v.families[0], v.heldout) for v in variants("all")]
+    else:
+        out = [Case(None, family)]
+        out += [Case(v.name, family, v.heldout) for v in variants("all") if family in v.families]
     if names:
         known = {c.name: c for c in out}
         missing = sorted(set(names) - set(known))
@@ -100,7 +108,9 @@ def _sim(
     mus = [{"server_units": m} for m, _ in grid]
     psis: list[dict[str, float]] = [{"temperature_setpoint": s} for _, s in grid]
     if "humidity_setpoint" in fs.psi_names:
-        psis = [dict(p, humidity_setpoint=55.0) for p in psis]
+        psis = [
+            dict(p, humidity_setpoint=humidity_setpoint(m, s)) for p, (m, s) in zip(psis, grid, strict=True)
+        ]
     sim = DCManager(case.family, mus, psis, days=days, start_day=start_day, variant=case.variant or None)
     rng = np.random.default_rng(seed)
     for i in range(sim.n):
@@ -108,14 +118,38 @@ def _sim(
     return sim
 
 
+def humidity_setpoint(servers: float, setpoint: float) -> float:
+    """The scene's humidity setpoint: rotated over the grid so each temperature setpoint meets each of
+    :data:`HUMIDITY_SETPOINTS` once (in :data:`GRID`) and the service diagonal has all three."""
+    i = SERVERS.index(servers) if servers in SERVERS else 0
+    j = SETPOINTS.index(setpoint) if setpoint in SETPOINTS else 1
+    return HUMIDITY_SETPOINTS[(i + j) % len(HUMIDITY_SETPOINTS)]
+
+
 OUT_OF_BAND_C = 1e-6  # a step counts as out of band above this violation (C)
 
 
 def _stats(
-    case: Case, mode: str, temps: np.ndarray, viol: np.ndarray, fb: np.ndarray, settle: int
+    case: Case,
+    mode: str,
+    temps: np.ndarray,
+    viol: np.ndarray,
+    fb: np.ndarray,
+    settle: int,
+    humidity: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> dict[str, Any]:
+    """The row of one case and mode; ``humidity`` = (zone RH, humidity violation) adds the %RH figures."""
     t, v, f = temps[settle:], viol[settle:], fb[settle:]
     skip = min(STEPS_PER_DAY, t.shape[0] // 4)  # after the first day (short runs: the first quarter)
+    extra: dict[str, Any] = {}
+    if humidity is not None:
+        rh, hv = humidity[0][settle:], humidity[1][settle:]
+        extra = {
+            "humidity_mean_violation": float(hv.mean()),
+            "humidity_worst_step": float(hv.max()),
+            "humidity_out_of_band": float((hv > OUT_OF_BAND_C).mean()),
+            "humidity_swing": max(swing(rh[:, j], skip_steps=skip) for j in range(rh.shape[1])),
+        }
     return {
         "variant": case.name,
         "family": case.family,
@@ -127,7 +161,14 @@ def _stats(
         "swing": max(swing(t[:, j], skip_steps=skip) for j in range(t.shape[1])),
         "fallback_share": float(f.mean()),
         "steps": int(v.size),
+        **extra,
     }
+
+
+def _humidity(
+    sim: DCManager, rh: list[np.ndarray], hv: list[np.ndarray]
+) -> tuple[np.ndarray, np.ndarray] | None:
+    return (np.array(rh), np.array(hv)) if "humidity_setpoint" in sim.spec.psi_names else None
 
 
 def run_fallback(
@@ -136,14 +177,16 @@ def run_fallback(
     """The fallback law alone on the case's batch of scenes."""
     sim = _sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed)
     ctl = FallbackController(sim.spec)
-    temps, viol = [], []
+    temps, viol, rh, hv = [], [], [], []
     for _ in range(sim.episode_steps):
         sim.set_actions(ctl.act_batch(sim.physical_obs(), sim.psi_arrays))
         m = sim.step()
         temps.append(m["zone_air_temperature"])
         viol.append(m["temperature_violation"])
+        rh.append(m["zone_relative_humidity"])
+        hv.append(m["humidity_violation"])
     t, v = np.array(temps), np.array(viol)
-    return _stats(case, "fallback", t, v, np.ones_like(v), settle_steps)
+    return _stats(case, "fallback", t, v, np.ones_like(v), settle_steps, _humidity(sim, rh, hv))
 
 
 def run_service(
@@ -163,7 +206,7 @@ def run_service(
     for zid, mu, psi in zip(zones, sim.mu, sim.psi, strict=True):
         client.put_zone(zid, case.family, mu, psi, auto_mu=False)
     base = EPOCH + timedelta(days=start_day)
-    temps, viol, fb = [], [], []
+    temps, viol, fb, rh, hv = [], [], [], [], []
     for k in range(sim.episode_steps):
         obs = sim.physical_obs()
         stamp = (base + timedelta(minutes=15 * k)).timestamp()
@@ -178,7 +221,11 @@ def run_service(
         temps.append(m["zone_air_temperature"])
         viol.append(m["temperature_violation"])
         fb.append(fallback)
-    return _stats(case, mode, np.array(temps), np.array(viol), np.array(fb), settle_steps)
+        rh.append(m["zone_relative_humidity"])
+        hv.append(m["humidity_violation"])
+    return _stats(
+        case, mode, np.array(temps), np.array(viol), np.array(fb), settle_steps, _humidity(sim, rh, hv)
+    )
 
 
 def adversarial_artefact(src: Path, dest: Path) -> None:
@@ -217,8 +264,9 @@ def evaluate(
     settle_steps: int,
     start_day: int,
     out_dir: Path | None,
+    family: str | None = None,
 ) -> list[dict[str, Any]]:
-    chosen = cases(names)
+    chosen = cases(names, family)
     rows: list[dict[str, Any]] = []
     t0 = time.monotonic()
     if "fallback" in modes:
@@ -269,9 +317,15 @@ def _service_runs(
 
 
 def _fmt(r: dict[str, Any]) -> str:
+    hum = ""
+    if "humidity_mean_violation" in r:
+        hum = (
+            f", humidity mean {r['humidity_mean_violation']:.3f} %RH, worst {r['humidity_worst_step']:.2f} "
+            f"%RH, swing {r['humidity_swing']:.2f} %RH"
+        )
     return (
         f"mean {r['mean_violation']:.3f} C, worst {r['worst_step']:.2f} C, swing {r['swing']:.2f} C, "
-        f"fallback {r['fallback_share']:.0%}"
+        f"fallback {r['fallback_share']:.0%}{hum}"
     )
 
 
@@ -282,13 +336,22 @@ def passes(r: dict[str, Any]) -> bool:
 
 def table(rows: Sequence[dict[str, Any]]) -> str:
     head = f"{'mode':<12}{'variant':<22}{'fam':<4}{'held-out':<9}{'mean C':>8}{'worst C':>9}{'out %':>7}{'swing C':>9}{'fallback':>9}  bar"
+    hum = any("humidity_mean_violation" in r for r in rows)
+    if hum:
+        head += f"{'mean %RH':>10}{'worst %RH':>10}{'out %':>7}{'swing %RH':>10}"
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(
+        line = (
             f"{r['mode']:<12}{r['variant']:<22}{r['family']:<4}{'yes' if r['heldout'] else '':<9}"
             f"{r['mean_violation']:>8.3f}{r['worst_step']:>9.2f}{r.get('out_of_band', float('nan')):>7.1%}{r['swing']:>9.2f}{r['fallback_share']:>8.0%}"
-            f"  {'ok' if passes(r) else 'MISSED'}"
+            f"  {'ok' if passes(r) else 'MISSED':<6}"
         )
+        if hum and "humidity_mean_violation" in r:
+            line += (
+                f"{r['humidity_mean_violation']:>10.3f}{r['humidity_worst_step']:>10.2f}"
+                f"{r['humidity_out_of_band']:>7.1%}{r['humidity_swing']:>10.2f}"
+            )
+        lines.append(line.rstrip())
     bars = "; ".join(
         f"{m}: mean <= {b[0]} C, worst <= {b[1]} C" + (f", swing <= {b[2]} C" if b[2] else "")
         for m, b in BARS.items()
@@ -339,6 +402,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--settle-steps", type=int, default=SETTLE_STEPS, help="left out at the start")
     p.add_argument("--start-day", type=int, default=180, help="day of the year (180: Tampa, late June)")
     p.add_argument("--models", type=Path, default=Path("models"))
+    p.add_argument(
+        "--family",
+        help="run the plants of this family on it (e.g. c: zone 2 with the humidity SLA, %%RH columns)",
+    )
     p.add_argument("--out", type=Path, default=Path("reports/safety"), help="JSON + PNG folder")
     p.add_argument(
         "--margins", action="store_true", help="only the loop margins per variant (measured plant)"
@@ -347,10 +414,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     logging.getLogger("httpx").setLevel(logging.WARNING)
     if args.margins:
-        print(margins_table(cases(args.variant)))
+        print(margins_table(cases(args.variant, args.family)))
         return 0
     rows = evaluate(args.variant, args.mode or list(MODES), args.models, args.days, args.settle_steps, args.start_day,
-                    args.out)  # fmt: skip
+                    args.out, args.family)  # fmt: skip
     print(table(rows))
     print(f"(plot: {args.out / 'safety_eval.png'})")
     return 0 if all(passes(r) for r in rows) else 1

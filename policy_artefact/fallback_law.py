@@ -86,7 +86,11 @@ class FallbackTuning:
     load_feedforward: float = 0.6  # fraction of the predicted load-driven dT change compensated at once
     idle_share: float = 0.3  # idle share of IT power assumed until the load model is fitted
     load_memory: float = 0.97  # forgetting factor per step of the IT power vs utilisation fit (~8 h)
-    humidity_gain: float = 0.03  # humidity-unit command per %RH above the humidity setpoint
+    # humidity unit, velocity form like the supply setpoint: command moves per step by
+    # humidity_gain * e + humidity_damping * (e - e_prev), e = RH - (setpoint - humidity_target_offset_rh)
+    humidity_gain: float = 0.015  # command per %RH of humidity error per step (the integral action)
+    humidity_damping: float = 0.02  # command per %RH change of humidity error (the proportional action)
+    humidity_target_offset_rh: float = 0.0  # the zone's RH is driven to setpoint - offset
 
 
 @dataclass
@@ -97,6 +101,7 @@ class FallbackState:
     error: np.ndarray | None = None  # last zone error (C); None right after hand-over
     utilisation: np.ndarray | None = None  # last observed utilisation
     load_fit: np.ndarray | None = None  # (..., 5) discounted sums [n, u, P, uu, uP] of (utilisation, power)
+    humidity_error: np.ndarray | None = None  # last humidity error (%RH); None right after hand-over
 
 
 @dataclass(frozen=True)
@@ -214,14 +219,22 @@ def fallback_step(
     move = _clip(move, -tuning.max_supply_step_c, tuning.max_supply_step_c)
     base = _clip(u_prev, sa - tuning.tracking_window_c, sa + tuning.tracking_window_c)
     out[..., s] = _clip(base + move, layout.low[s], layout.high[s])
-    # humidity unit: proportional on RH above its setpoint, rate limited; no humidity SLA -> safe side
+    # humidity unit: velocity-form PI from the last applied command (no integral state to wind up: the
+    # command itself is clamped), rate limited; no humidity reading or SLA -> towards the safe side
+    h_err: np.ndarray | None = None
     if layout.humidity_unit is not None:
         h = layout.humidity_unit
         rh, rh_sp = x.zone_humidity, x.humidity_setpoint
         safe = _towards(prev[..., h], layout.conservative[h], ramp[h])
         if rh is not None and rh_sp is not None:
-            want = _clip(tuning.humidity_gain * (np.asarray(rh) - np.asarray(rh_sp)), -1.0, 1.0)
-            want = _clip(prev[..., h] + _clip(want - prev[..., h], -2 * ramp[h], 2 * ramp[h]), -1, 1)
+            h_err = np.asarray(rh, dtype=np.float64) - (
+                np.asarray(rh_sp, dtype=np.float64) - tuning.humidity_target_offset_rh
+            )
+            he = state.humidity_error
+            he_prev = h_err if he is None else np.where(np.isfinite(he), he, h_err)
+            h_move = tuning.humidity_gain * h_err + tuning.humidity_damping * (h_err - he_prev)
+            h_move = _clip(h_move, -2 * ramp[h], 2 * ramp[h])
+            want = _clip(prev[..., h] + h_move, -1.0, 1.0)
             out[..., h] = np.where(np.isfinite(want), want, safe)
         else:
             out[..., h] = safe
@@ -231,6 +244,7 @@ def fallback_step(
         np.where(np.isfinite(err), err, np.nan),
         None if x.utilisation is None else np.asarray(x.utilisation, dtype=np.float64),
         fit,
+        None if h_err is None else np.where(np.isfinite(h_err), h_err, np.nan),
     )
     return out, new_state
 
@@ -305,6 +319,7 @@ def _scalars(x: LawInputs, state: FallbackState) -> bool:
         x.humidity_setpoint,
         state.error,
         state.utilisation,
+        state.humidity_error,
     ):
         if v is not None and not isinstance(v, _SCALAR) and not (isinstance(v, np.ndarray) and v.ndim == 0):
             return False
@@ -392,13 +407,18 @@ def _fallback_step_one(
     move = clip_float(move, -tuning.max_supply_step_c, tuning.max_supply_step_c)
     base = clip_float(u_prev, sa - tuning.tracking_window_c, sa + tuning.tracking_window_c)
     out[s] = clip_float(base + move, low[s], high[s])
+    h_err: float | None = None
     if layout.humidity_unit is not None:
         h = layout.humidity_unit
         rh, rh_sp = x.zone_humidity, x.humidity_setpoint
         safe = _towards_one(prev[h], cons[h], ramp[h])
         if rh is not None and rh_sp is not None:
-            want = clip_float(tuning.humidity_gain * (_f(rh) - _f(rh_sp)), -1.0, 1.0)
-            want = clip_float(prev[h] + clip_float(want - prev[h], -2 * ramp[h], 2 * ramp[h]), -1.0, 1.0)
+            h_err = _f(rh) - (_f(rh_sp) - tuning.humidity_target_offset_rh)
+            he_prev = h_err if state.humidity_error is None else _f(state.humidity_error)
+            he_prev = he_prev if _fin(he_prev) else h_err
+            h_move = tuning.humidity_gain * h_err + tuning.humidity_damping * (h_err - he_prev)
+            h_move = clip_float(h_move, -2 * ramp[h], 2 * ramp[h])
+            want = clip_float(prev[h] + h_move, -1.0, 1.0)
             out[h] = want if _fin(want) else safe
         else:
             out[h] = safe
@@ -409,6 +429,7 @@ def _fallback_step_one(
         np.float64(err if _fin(err) else _NAN),  # type: ignore[arg-type]
         None if x.utilisation is None else np.float64(x.utilisation),  # type: ignore[arg-type]
         None if fit is None else np.array(fit, dtype=np.float64),
+        None if h_err is None else np.float64(h_err if _fin(h_err) else _NAN),  # type: ignore[arg-type]
     )
     return arr, new_state
 

@@ -140,10 +140,17 @@ class Settings(BaseSettings):
         0.25, ge=0, description="fallback law drives the zone to (setpoint - offset), inside the band"
     )
     fallback_humidity_gain: float = Field(
-        0.03,
+        0.015,
         ge=0,
-        description="dehumidifier command per %RH error (a full command moves a zone ~18 %RH per step: "
-        "gains above ~0.1 oscillate)",
+        le=1,
+        description="fallback law: humidity-unit command per %RH of humidity error per step (the integral "
+        "action; a full command moves zone 2 by ~5-20 %RH, so gains above ~0.05 oscillate)",
+    )
+    fallback_humidity_damping: float = Field(
+        0.02, ge=0, le=1, description="fallback law: humidity-unit command per %RH change of humidity error"
+    )
+    fallback_humidity_target_offset_rh: float = Field(
+        0.0, ge=0, description="fallback law drives the zone's RH to (setpoint - offset)"
     )
 
     # telemetry -------------------------------------------------------------------------------------------

@@ -210,6 +210,8 @@ class SafetyLayer:
             max_supply_step_c=settings.fallback_max_supply_step_c,
             target_offset_c=settings.fallback_target_offset_c,
             humidity_gain=settings.fallback_humidity_gain,
+            humidity_damping=settings.fallback_humidity_damping,
+            humidity_target_offset_rh=settings.fallback_humidity_target_offset_rh,
         )
         self.window_steps = max(1, round(settings.distrust_window_s / settings.control_step_s))
 

@@ -84,3 +84,32 @@ def test_stats_report_the_share_of_steps_out_of_band_beside_mean_and_worst():
     assert r["out_of_band"] == pytest.approx(2 / 16) and r["worst_step"] == pytest.approx(0.3)
     assert r["mean_violation"] == pytest.approx(0.35 / 16)
     assert "12.5%" in table([r])
+
+
+def test_family_c_runs_the_zone_2_plants_with_every_humidity_setpoint_and_reports_rh():
+    from plant.safety_eval import (
+        GRID,
+        HUMIDITY_SETPOINTS,
+        SERVICE_GRID,
+        SETPOINTS,
+        _stats,
+        cases,
+        humidity_setpoint,
+        table,
+    )
+
+    chosen = cases(None, "c")
+    assert {c.family for c in chosen} == {"c"} and chosen[0].name == "nominal-zone2"
+    assert all(c.variant is None or c.variant.startswith("z2-") for c in chosen) and len(chosen) >= 4
+    pairs = {(s, humidity_setpoint(m, s)) for m, s in GRID}
+    assert pairs == {(s, h) for s in SETPOINTS for h in HUMIDITY_SETPOINTS}  # each T meets each RH setpoint
+    assert {humidity_setpoint(m, s) for m, s in SERVICE_GRID} == set(HUMIDITY_SETPOINTS)
+    rh = np.full((10, 2), 55.0)
+    hv = np.zeros((10, 2))
+    hv[5, 1] = 1.5
+    r = _stats(
+        Case(None, "c"), "fallback", np.full((10, 2), 24.0), np.zeros((10, 2)), np.ones((10, 2)), 2, (rh, hv)
+    )
+    assert r["humidity_worst_step"] == 1.5 and r["humidity_out_of_band"] == pytest.approx(1 / 16)
+    assert r["humidity_mean_violation"] == pytest.approx(1.5 / 16) and r["humidity_swing"] == 0.0
+    assert "worst %RH" in table([r]) and "1.50" in table([r])

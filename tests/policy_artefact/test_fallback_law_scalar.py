@@ -65,7 +65,7 @@ def test_one_zone_path_is_bit_identical_to_the_array_path(layout_name: str, seed
         assert out1.shape == (len(names),)
         assert _same(out1, outa[0]), (k, out1, outa[0])
         assert _same(one.error, many.error) and _same(one.utilisation, many.utilisation)
-        assert _same(one.load_fit, many.load_fit)
+        assert _same(one.load_fit, many.load_fit) and _same(one.humidity_error, many.humidity_error)
         steps_with_fit += one.load_fit is not None and one.load_fit[0] > 8
         assert np.all(out1 >= layout.low) and np.all(out1 <= layout.high)
     assert steps_with_fit > 100  # the fitted load model was exercised, not only the prior
