@@ -20,6 +20,17 @@ every plant variant without per-plant tuning is argued with numbers in docs/serv
   fits the supply rate limit); a zone more than 1 C above its target keeps the airflow's extra cooling. The law needs no plant constants: ``dT`` is measured every step.
 - **Target.** ``setpoint - target_offset_c``: inside the band with room on both sides, a little towards
   the cold edge (a hot excursion costs servers, a cold one energy).
+- **Humidity unit, same form.** Where the family has a humidity SLA, the command (>0 dehumidify, <0
+  humidify) moves from the value last applied by ``humidity_gain * e + humidity_damping * (e - e_prev)``,
+  ``e = RH - (setpoint - humidity_target_offset_rh)``, at most twice ``ramp_fraction`` of its range per step,
+  clamped to [-1, 1]; at hand-over ``e_prev = e``. The command the RH needs grows with the latent load
+  (ventilation air, leakage, a colder room), so a proportional law (the one this replaces: 0.03 per %RH)
+  sat ``needed command / gain`` above the setpoint, 5-8 %RH at a 50-52 %RH setpoint on the zone-2 plants;
+  the integral action removes that offset, and the clamped applied command is its only state (no windup:
+  a saturated command moves back in the first step the error changes sign). A full command lowers the
+  zone's RH by ~3 %RH at 22 C but ~18 %RH at 27 C (z2-heavy-humid), so the gains are set by the warm room
+  with a lagged, noisy sensor (z2-airflow-low-sensors): there a gain of 0.03 lets the RH swing 7.5 %RH in
+  2 h, 0.015 4.8 %RH. No humidity reading or SLA: the unit ramps to its safe side.
 
 Everything is numpy and works element-wise on scalars or arrays (one entry per scene), so the plant's
 batched evaluation runs the same code as the service.

@@ -144,7 +144,8 @@ class Settings(BaseSettings):
         ge=0,
         le=1,
         description="fallback law: humidity-unit command per %RH of humidity error per step (the integral "
-        "action; a full command moves zone 2 by ~5-20 %RH, so gains above ~0.05 oscillate)",
+        "action; a full command moves zone 2's RH by ~3 %RH at 22 C, ~18 %RH at 27 C: with a lagged, noisy "
+        "sensor 0.03 already swings the RH 7.5 %RH in 2 h)",
     )
     fallback_humidity_damping: float = Field(
         0.02, ge=0, le=1, description="fallback law: humidity-unit command per %RH change of humidity error"
