@@ -192,7 +192,10 @@ class DCManager:
         db, w, pres, wb = self.wx[int(self.minute[i] // 60) % self.wx.shape[0]]
         self.out[i, physics.OUT["outdoor_dry_bulb"]] = db
         self.out[i, physics.OUT["outdoor_wet_bulb"]] = wb
-        self.out[i, physics.OUT["outdoor_relative_humidity"]] = 100.0 * psychro.relative_humidity(db, w, pres)
+        rh_out = 100.0 * psychro.relative_humidity(db, w, pres)
+        self.out[i, physics.OUT["outdoor_relative_humidity"]] = min(
+            100.0, rh_out
+        )  # as physics.step reports it
 
     # --- step ----------------------------------------------------------------------------------------------
     def set_actions(self, act_phys: np.ndarray) -> None:

@@ -645,6 +645,7 @@ def dc_step(
         out[i, O_ENV_IN] = env_in
         out[i, O_DB] = t_db
         out[i, O_WB] = t_wb
-        out[i, O_ORH] = 100.0 * relative_humidity(t_db, w_out, pres)
+        # an outdoor sensor reads at most 100 %RH (the weather file's saturated hours round to ~100.008)
+        out[i, O_ORH] = min(100.0, 100.0 * relative_humidity(t_db, w_out, pres))
         out[i, O_TM] = tm
         out[i, O_SFAN] = e_sfan / T

@@ -347,3 +347,20 @@ def test_first_supply_reading_is_the_coil_removing_the_it_heat() -> None:
     assert supply == pytest.approx(expect, abs=1e-9)
     assert 3.0 < zone - supply < 8.0  # ~90 kW over 25 kg/s x 0.65: ~5.5 K, not the old fixed 10 K
     assert m.prev_actions[0][0] == pytest.approx(supply)
+
+
+def test_outdoor_humidity_reading_never_exceeds_saturation() -> None:
+    """The weather file's saturated (fog) hours used to read up to 100.07 %RH through the psychrometric round
+    trip (24 of 289 steps from day 0), outside every artefact's [0, 100] bound, so the service fell back for
+    out_of_range readings; a reading stops at 100 %RH, as an outdoor sensor's does."""
+    psi = {"temperature_setpoint": 24.0, "humidity_setpoint": 55.0}
+    m = DCManager("c", [{"server_units": 120.0}], [psi], days=3, start_day=0)
+    m.reset_one(0, np.random.default_rng(0))
+    k = m.spec.obs_names.index("outdoor_relative_humidity")
+    seen = [m.physical_obs()[0, k]]
+    for _ in range(m.episode_steps):
+        m.set_actions(np.array([[18.0, 0.8, 0.0]]))
+        m.step()
+        seen.append(m.physical_obs()[0, k])
+    assert max(seen) <= 100.0
+    assert sum(x >= 100.0 - 1e-9 for x in seen) >= 10  # saturated hours happen: the bound is exercised
