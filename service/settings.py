@@ -119,6 +119,13 @@ class Settings(BaseSettings):
         description="the policy may not make a move predicted to take the zone closer than this to a band "
         "edge (C); prediction from the measured coil temperature rise",
     )
+    envelope_return_fraction: float = Field(
+        1.0,
+        ge=0,
+        le=1,
+        description="when the zone is already past that margin, the policy's move must be predicted to bring "
+        "it this fraction of the way back each step (0: only no further; integral action on the excess)",
+    )
     distrust_share: float = Field(
         0.25,
         gt=0,

@@ -460,7 +460,11 @@ class SafetyLayer:
         refs: list[np.ndarray],
     ) -> tuple[np.ndarray, list[dict[str, float | str]]]:
         """Keep the (clamped, rate-limited) policy setpoints out of moves predicted to take the zone past
-        ``envelope_margin_c`` inside its band edges (or further out, when it already is).
+        ``envelope_margin_c`` inside its band edges. When the zone already is past that margin, the move must
+        be predicted to bring it ``envelope_return_fraction`` of the way back: counted from the last setpoints,
+        which the next step's move starts from again, that is integral action on the excess, and the policy
+        stays in charge where a proportional policy would settle at (or beyond) the band edge of a plant
+        unlike its training plants.
 
         Prediction (energy balance with the measured coil rise ``dT = zone - supply air``): the zone moves
         one to one with the supply setpoint and ``dT`` scales with old / proposed airflow. The move is
@@ -478,8 +482,10 @@ class SafetyLayer:
         out, refs_f = list(want), [ref.tolist() for ref in refs]
         i, a, last = lay.supply, lay.airflow, refs_f[0]
         d_t = max(0.0, temp - (sa if sa is not None else last[i]))
-        m = self._s.envelope_margin_c
-        cap, floor = max(t_band.high - m, temp), min(t_band.low + m, temp)  # never demand the impossible
+        m, back = self._s.envelope_margin_c, self._s.envelope_return_fraction
+        # past the margin already: the move must bring the zone `back` of the way to it (never demand more)
+        cap = max(t_band.high - m, temp - back * (temp - (t_band.high - m)))
+        floor = min(t_band.low + m, temp + back * (t_band.low + m - temp))
 
         def supply_range(f: float | None) -> tuple[float, float]:
             lo, hi = -math.inf, math.inf

@@ -25,7 +25,9 @@ FIXTURE = Path(__file__).parent / "data" / "action_replay.json"
 T0 = 1_800_000_000.0
 STEP = 900.0
 ZONES = ("drift", "hot", "faults", "distrust")
-SETTINGS = {"staleness_clock": "zone", "actions_on_invalid": "fallback"}
+# envelope_return_fraction 0: the envelope as recorded (before it pulled a zone past its margin back; that
+# behaviour has its own test, test_svc_safety.py::test_envelope_pulls_a_zone_past_its_margin_back)
+SETTINGS = {"staleness_clock": "zone", "actions_on_invalid": "fallback", "envelope_return_fraction": 0.0}
 
 
 def _obs(k: int, temp: float, supply: float) -> dict[str, float | None]:

@@ -122,3 +122,41 @@ def test_controls_cache_never_serves_another_artefacts_bounds():
     layer._controls[id(d)] = layer._controls[id(a)]  # as if `d` had taken over a freed artefact's id
     ctl = layer.controls(d)
     assert ctl.low == d.act_low.tolist() and len(ctl.low) == len(d.action_names) != len(a.action_names)
+
+
+@pytest.mark.parametrize("back", [0.0, 0.5, 1.0])
+def test_envelope_pulls_a_zone_past_its_margin_back(back: float):
+    """A zone already past the envelope margin (0.1 C inside the band edge): the policy's move must be
+    predicted to bring it `envelope_return_fraction` of the way back, counted from the last setpoint (zone =
+    supply setpoint + the measured coil rise); with 0 the envelope only forbids drifting further."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from policy_artefact.artefact import load_artefact
+    from service.actions.safety import SafetyLayer, check_observation
+    from service.settings import Settings
+
+    models = Path(__file__).resolve().parents[2] / "models"
+    art = load_artefact(models / "a")
+    settings = Settings(database_url="sqlite://", models_dir=models, envelope_return_fraction=back)
+    layer = SafetyLayer(settings)
+    lows, highs = art.obs_low.tolist(), art.obs_high.tolist()
+    base = {n: 0.5 * (lo + hi) for n, lo, hi in zip(art.obs_names, lows, highs, strict=True)}
+    psi = {"temperature_setpoint": 24.0}  # band 23..25: the margin edge is 24.9 C
+    proposal = [np.array([18.0, 0.65])]
+
+    def step(t: float, zone: float, supply: float) -> np.ndarray:
+        obs = dict(base, zone_air_temperature=zone, supply_air_temperature=supply)
+        d = layer.step("z", art, check_observation(art, obs), psi, True, t, t, lambda: proposal[0].copy())
+        assert d.controller == "policy", d.reasons
+        return d.setpoints
+
+    proposal[0] = step(0.0, 24.0, 18.0)  # the layer's own first setpoint; the policy then holds it
+    held = proposal[0].copy()
+    out = step(900.0, 25.1, float(held[0]))  # 0.2 C past the margin edge, inside the hand-off margin
+    assert out[0] == pytest.approx(held[0] - back * 0.2, abs=1e-9), out
+    assert out[1] == pytest.approx(held[1], abs=1e-12)
+    # inside the margin the policy's setpoint passes, whatever the fraction
+    proposal[0] = out.copy()
+    assert step(1800.0, 24.5, float(out[0]))[0] == pytest.approx(out[0], abs=1e-9)
