@@ -25,7 +25,7 @@ import logging
 import secrets
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
@@ -197,8 +197,10 @@ def run_service(
     settle_steps: int = SETTLE_STEPS,
     start_day: int = 180,
     seed: int = 0,
+    on_step: Callable[[int, Any, np.ndarray, list[dict[str, Any]]], None] | None = None,
 ) -> dict[str, Any]:
-    """The service's policy and safety layer (over HTTP) on the case's batch of scenes, one zone each."""
+    """The service's policy and safety layer (over HTTP) on the case's batch of scenes, one zone each.
+    ``on_step(k, sim, observations, responses)`` sees every step before it is applied (scripts/trace_safety.py)."""
     sim = _sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed, SERVICE_GRID)
     fs = sim.spec
     tag = secrets.token_hex(3)
@@ -212,10 +214,14 @@ def run_service(
         stamp = (base + timedelta(minutes=15 * k)).timestamp()
         act = np.empty((sim.n, len(fs.action_names)))
         fallback = np.zeros(sim.n)
+        responses = []
         for i, zid in enumerate(zones):
             resp = client.post_action(zid, stamp, dict(zip(fs.obs_names, map(float, obs[i]), strict=True)))
             act[i] = [resp["setpoints"][n] for n in fs.action_names]
             fallback[i] = resp["mode"] == "fallback"
+            responses.append(resp)
+        if on_step is not None:
+            on_step(k, sim, obs, responses)
         sim.set_actions(act)
         m = sim.step()
         temps.append(m["zone_air_temperature"])
@@ -293,17 +299,10 @@ def _service_runs(
     chosen: list[Case], mode: str, models: Path, tmp: Path, days: float, settle: int, start: int
 ) -> list[dict[str, Any]]:
     from plant.bms.client import ServiceClient
-    from plant.bms.service_process import ServiceProcess
+    from plant.bms.service_process import ServiceProcess, emulator_env
 
-    keys = {"operator": secrets.token_urlsafe(24), "integrator": secrets.token_urlsafe(24)}
-    env = {
-        "DCOPILOT_DATABASE_URL": f"sqlite:///{tmp / 'safety-eval.db'}",
-        "DCOPILOT_MODELS_DIR": str(models.resolve()),
-        "DCOPILOT_API_KEYS": ",".join(f"{r}:eval-{r}:{k}" for r, k in keys.items()),
-        "DCOPILOT_ACCESS_LOG": "false",
-        "DCOPILOT_STALENESS_CLOCK": "zone",
-        "DCOPILOT_TELEMETRY_AUTO_REGENERATE": "false",
-    }
+    no_regen = {"DCOPILOT_TELEMETRY_AUTO_REGENERATE": "false"}
+    env, keys = emulator_env(f"sqlite:///{tmp / 'safety-eval.db'}", models, "eval", no_regen)
     rows = []
     with ServiceProcess(env, tmp / "service.log") as svc:
         client = ServiceClient(svc.url, keys["operator"], keys["integrator"])

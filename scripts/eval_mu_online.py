@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import secrets
 import shutil
 import time
 from pathlib import Path
@@ -23,7 +22,7 @@ from typing import Any
 from plant.bms.client import ServiceClient
 from plant.bms.emulator import Emulator
 from plant.bms.scenario import STEPS_PER_DAY, load_scenario
-from plant.bms.service_process import ServiceProcess
+from plant.bms.service_process import ServiceProcess, emulator_env
 from plant.identify.parameters import MU_NAMES, mu_of_scene
 from plant.scene import load_scene
 from plant.spec import get_family
@@ -49,14 +48,7 @@ def main() -> int:
     if args.out.exists():
         shutil.rmtree(args.out)
     args.out.mkdir(parents=True)
-    keys = {"operator": secrets.token_urlsafe(24), "integrator": secrets.token_urlsafe(24)}
-    env = {
-        "DCOPILOT_DATABASE_URL": f"sqlite:///{(args.out / 'dcopilot.db').resolve()}",
-        "DCOPILOT_MODELS_DIR": str(args.models.resolve()),
-        "DCOPILOT_API_KEYS": ",".join(f"{role}:eval-{role}:{key}" for role, key in keys.items()),
-        "DCOPILOT_ACCESS_LOG": "false",
-        "DCOPILOT_STALENESS_CLOCK": "zone",
-    }
+    env, keys = emulator_env(f"sqlite:///{(args.out / 'dcopilot.db').resolve()}", args.models, "eval")
     snaps: list[dict[str, Any]] = []
     t0 = time.monotonic()
     with ServiceProcess(env, args.out / "service.log") as svc:

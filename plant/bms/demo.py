@@ -4,7 +4,6 @@ retraining baseline, a per-phase summary and a report folder."""
 from __future__ import annotations
 
 import logging
-import secrets
 import shutil
 import time
 from collections.abc import Callable
@@ -15,7 +14,7 @@ from plant.bms.client import ServiceClient
 from plant.bms.emulator import Emulator, EmulatorMode, RunResult
 from plant.bms.report import write_report
 from plant.bms.scenario import Scenario, load_scenario
-from plant.bms.service_process import ServiceProcess
+from plant.bms.service_process import ServiceProcess, emulator_env
 from plant.bms.summary import format_glossary, format_phases, format_run_info, phases, run_info
 from plant.progress import Stage
 
@@ -56,14 +55,8 @@ def run_demo(
     if report_dir.exists():
         shutil.rmtree(report_dir)
     report_dir.mkdir(parents=True)
-    keys = {"operator": secrets.token_urlsafe(24), "integrator": secrets.token_urlsafe(24)}
-    env = {
-        "DCOPILOT_DATABASE_URL": database_url or f"sqlite:///{(report_dir / 'dcopilot.db').resolve()}",
-        "DCOPILOT_MODELS_DIR": str(models_dir.resolve()),
-        "DCOPILOT_API_KEYS": ",".join(f"{role}:demo-{role}:{key}" for role, key in keys.items()),
-        "DCOPILOT_ACCESS_LOG": "false",
-        "DCOPILOT_STALENESS_CLOCK": "zone",  # simulated time runs ahead of the wall clock
-    }
+    db = database_url or f"sqlite:///{(report_dir / 'dcopilot.db').resolve()}"
+    env, keys = emulator_env(db, models_dir, "demo")
     results: list[RunResult] = []
     t0 = time.monotonic()
     with ServiceProcess(env, report_dir / "service.log") as svc:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import os
+import secrets
 import socket
 import subprocess
 import sys
@@ -25,6 +26,25 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+def emulator_env(
+    database_url: str, models_dir: Path, tag: str, extra: Mapping[str, str] | None = None
+) -> tuple[dict[str, str], dict[str, str]]:
+    """The `DCOPILOT_*` environment of a service the plant's tools start, and its keys (role -> key).
+
+    Fresh operator and integrator keys (named ``<tag>-<role>``), no access log, and the zone's staleness
+    clock (simulated time runs ahead of the wall clock); `extra` adds or overrides settings."""
+    keys = {"operator": secrets.token_urlsafe(24), "integrator": secrets.token_urlsafe(24)}
+    env = {
+        "DCOPILOT_DATABASE_URL": database_url,
+        "DCOPILOT_MODELS_DIR": str(models_dir.resolve()),
+        "DCOPILOT_API_KEYS": ",".join(f"{role}:{tag}-{role}:{key}" for role, key in keys.items()),
+        "DCOPILOT_ACCESS_LOG": "false",
+        "DCOPILOT_STALENESS_CLOCK": "zone",
+        **(extra or {}),
+    }
+    return env, keys
 
 
 class ServiceProcess:
