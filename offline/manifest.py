@@ -20,7 +20,7 @@ from offline.common.types import Spec
 from offline.stages.distill import Distilled
 from offline.stages.experts import QualityTable
 from offline.stages.reward_evolution import EvolutionResult
-from plant.spec import PREVIOUS_PREFIX, FamilySpec, Var
+from plant.spec import CONTEXT_PREFIX, PREVIOUS_PREFIX, FamilySpec, Var
 from policy_artefact.architecture import MainPolicySpec
 from policy_artefact.artefact import library_versions
 from policy_artefact.fallback_law import SAFE_SIDE
@@ -74,11 +74,21 @@ def _mu_estimator(family: FamilySpec, scene: str | Path | None = None) -> dict[s
         return None
 
 
-def _obs_var(v: Var, fam: FamilySpec) -> dict[str, Any]:
-    """An observation entry; a previous action says which action it is (policy_artefact.previous_action)."""
+def _obs_var(v: Var, fam: FamilySpec, scene: str | Path | None = None) -> dict[str, Any]:
+    """An observation entry; a previous action says which action it is (policy_artefact.previous_action),
+    a plant-context input which plant parameter and its nominal rule (policy_artefact.plant_context)."""
     d = _var(v)
     if v.name in fam.previous_action_names:
         d["previous_action"] = v.name.removeprefix(PREVIOUS_PREFIX)
+    if v.name in fam.plant_context_names:
+        from plant.scene import load_scene
+
+        d["plant_parameter"] = v.name.removeprefix(CONTEXT_PREFIX)
+        # the artefact's own plant (the family's scene, or a site's calibrated one): what the service
+        # assumes until the zone's online estimate is identified
+        d["nominal_design_airflow"] = float(
+            load_scene(scene if scene is not None else fam.scene).acu["design_airflow"]
+        )
     return d
 
 
@@ -113,7 +123,9 @@ def build_manifest(
         "title": fam.title if site is None else f"{fam.title} (site {site.site})",
         "objective": fam.objective,
         "operator_objective": fam.operator_objective,
-        "observations": [_obs_var(v, fam) for v in fam.observations],
+        "observations": [
+            _obs_var(v, fam, site.scene if site is not None else None) for v in fam.observations
+        ],
         "actions": [_var(v, True) for v in fam.actions],
         "mu": [_var(v) for v in fam.mu],
         "psi": [_var(v) for v in fam.psi],

@@ -170,7 +170,7 @@ def _teacher_pools(ctx: BuildContext, specs: SpecSets) -> tuple[Pool, Pool]:
 
     def pool(specs_: list[Spec], noises: list[float], seed_: int, desc: str) -> Pool:
         return teacher_pool(
-            ctx.fam.name, env.previous_action, specs_, env.plants, ro.seeds, noises, float(ro.days),
+            ctx.fam, specs_, env.plants, ro.seeds, noises, float(ro.days),
             env.initial_spread, cfg.teacher, weights, seed_, ctx.executor, desc=desc,
         )  # fmt: skip
 

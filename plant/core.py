@@ -13,10 +13,13 @@ from typing import Any
 import numpy as np
 
 from plant import physics, psychro
+from plant.identify.parameters import mu_of_scene
 from plant.scene import Scene, load_scene
 from plant.spec import PREVIOUS_PREFIX, FamilySpec, SpecError, get_family
 from plant.weather import load_weather
 from plant.workload import WorkloadConfig, workload_schedule
+from policy_artefact.plant_context import PARAMETERS as CONTEXT_PARAMETERS
+from policy_artefact.plant_context import context_name
 from policy_artefact.previous_action import initial_previous_action
 
 STEP_SECONDS = 900.0
@@ -90,6 +93,8 @@ class DCManager:
         self.start_day = start_day
         self.plant_mode = 1 if "chilled_water_setpoint" in self.spec.action_names else 0
         self.servers = np.array([m["server_units"] for m in self.mu], dtype=np.float64)
+        # the identified plant parameters the policy may observe (policy_artefact.plant_context), per env
+        self._context = np.array([self._plant_context(u) for u in self.servers])
         self.psi_arrays = {k: np.array([p[k] for p in self.psi]) for k in self.spec.psi_names}
         self.state = np.zeros((self.n, physics.N_STATE))
         self.minute = np.zeros(self.n)
@@ -125,9 +130,15 @@ class DCManager:
         self._noise = np.zeros((self.n, self.schedule.shape[1], 2)) if self.sensor_noise.any() else None
 
     # --- spec changes (server installation, SLA change) ---------------------------------------------------
+    def _plant_context(self, server_units: float) -> np.ndarray:
+        """This plant's context parameters (``CONTEXT_PARAMETERS`` order) with `server_units` installed."""
+        mu = mu_of_scene(self.scene, float(server_units)).as_dict()
+        return np.array([mu[name] for name in CONTEXT_PARAMETERS], dtype=np.float64)
+
     def set_mu(self, i: int, mu: Any) -> None:
         self.mu[i] = self.spec.parse_mu(mu)
         self.servers[i] = self.mu[i]["server_units"]
+        self._context[i] = self._plant_context(self.servers[i])
 
     def set_psi(self, i: int, psi: Any) -> None:
         self.psi[i] = self.spec.parse_psi(psi)
@@ -313,6 +324,8 @@ class DCManager:
         }
         for j, a in enumerate(self.spec.action_names):
             values[PREVIOUS_PREFIX + a] = self.prev_actions[:, j]
+        for k, name in enumerate(CONTEXT_PARAMETERS):
+            values[context_name(name)] = self._context[:, k]
         return np.stack([values[n] for n in self.spec.obs_names], axis=1)
 
     def done(self) -> np.ndarray:

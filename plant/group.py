@@ -22,6 +22,7 @@ import numpy as np
 
 from plant.core import DCManager
 from plant.spec import FamilySpec, SpecError, get_family
+from policy_artefact.plant_context import PARAMETERS as CONTEXT_PARAMETERS
 
 NOMINAL = "nominal"
 
@@ -137,6 +138,26 @@ class PlantGroup:
                     out[key] = np.zeros(self.n, dtype=np.asarray(v).dtype)
                 out[key][rows] = v
         return out
+
+
+def context_bounds(family: FamilySpec, plants: Sequence[str]) -> dict[str, tuple[float, float]]:
+    """plant parameter -> (low, high) of the plant-context observations over `plants` at the family's mu
+    extremes (policy_artefact.plant_context): the trained envelope of that input."""
+    from plant.identify.parameters import mu_of_scene
+    from plant.scene import load_scene
+
+    vals: dict[str, list[float]] = {p: [] for p in CONTEXT_PARAMETERS}
+    for ref in dict.fromkeys(plants):
+        scene = plant_kwargs(ref, family.name).get("scene", family.scene)
+        sc = load_scene(scene) if isinstance(scene, str | Path) else scene
+        for mu_var in family.mu:
+            if mu_var.name != "server_units":
+                continue
+            for units in (mu_var.low, mu_var.high):
+                mu = mu_of_scene(sc, units).as_dict()
+                for p in CONTEXT_PARAMETERS:
+                    vals[p].append(mu[p])
+    return {p: (min(v), max(v)) for p, v in vals.items() if v}
 
 
 def spread(plants: Sequence[str], n: int, offset: int = 0) -> list[str]:

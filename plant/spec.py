@@ -12,6 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from policy_artefact.plant_context import DESCRIPTIONS as CONTEXT_DESCRIPTIONS
+from policy_artefact.plant_context import PREFIX as CONTEXT_PREFIX
+from policy_artefact.plant_context import UNITS as CONTEXT_UNITS
+from policy_artefact.plant_context import context_name
 from policy_artefact.previous_action import PREFIX as PREVIOUS_PREFIX
 
 
@@ -219,6 +223,50 @@ class FamilySpec:
             for a in self.actions
         )
         return replace(self, observations=(*self.observations, *prev))
+
+    # plant-context observations (policy_artefact.plant_context) ---------------------------------------------
+    @property
+    def plant_context_names(self) -> list[str]:
+        """The observations that are identified plant parameters (empty for the plain family interface)."""
+        return [v.name for v in self.observations if v.name.startswith(CONTEXT_PREFIX)]
+
+    @property
+    def plant_context_bounds(self) -> dict[str, tuple[float, float]]:
+        """plant parameter -> (low, high) of its context observation (the training plants' range)."""
+        return {
+            v.name.removeprefix(CONTEXT_PREFIX): (float(v.low), float(v.high))
+            for v in self.observations
+            if v.name.startswith(CONTEXT_PREFIX)
+        }
+
+    def with_plant_context(self, bounds: Mapping[str, tuple[float, float]]) -> FamilySpec:
+        """This interface with each plant parameter of `bounds` (name -> (low, high), the training plants'
+        range) appended to the observations; the plant's own value fills it (``DCManager``)."""
+        have = set(self.plant_context_names)
+        extra = []
+        for name, (lo, hi) in bounds.items():
+            if name not in CONTEXT_UNITS:
+                raise SpecError(f"plant context {name!r}: expected one of {sorted(CONTEXT_UNITS)}")
+            if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
+                raise SpecError(f"plant context {name}: need finite low < high, got ({lo}, {hi})")
+            if context_name(name) not in have:
+                extra.append(
+                    Var(
+                        context_name(name),
+                        CONTEXT_UNITS[name],
+                        float(lo),
+                        float(hi),
+                        CONTEXT_DESCRIPTIONS[name],
+                    )
+                )
+        return replace(self, observations=(*self.observations, *extra)) if extra else self
+
+    def interface(
+        self, previous_action: bool = False, plant_context: Mapping[str, tuple[float, float]] | None = None
+    ) -> FamilySpec:
+        """The policy interface: previous actions, then plant context, appended in that order."""
+        fam = self.with_previous_actions() if previous_action else self
+        return fam.with_plant_context(plant_context) if plant_context else fam
 
     # envelope ---------------------------------------------------------------------------------------------
     def parse_mu(self, mu: Any) -> dict[str, float]:

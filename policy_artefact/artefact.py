@@ -28,6 +28,8 @@ import safetensors.numpy
 from policy_artefact.architecture import MainPolicySpec
 from policy_artefact.numpy_runtime import MainPolicy, NumpyHyperNetwork, normalise_spec
 from policy_artefact.pins import PINS_FILE, pin
+from policy_artefact.plant_context import PARAMETERS as CONTEXT_PARAMETERS
+from policy_artefact.plant_context import context_map
 from policy_artefact.previous_action import previous_action_map
 
 SCHEMA_VERSION = 1
@@ -174,6 +176,22 @@ def validate_manifest(manifest: Any) -> None:
                 f"{sorted(action_names)}",
                 MANIFEST,
             )
+        par = o.get("plant_parameter")
+        if par is not None:
+            if par not in CONTEXT_PARAMETERS:
+                raise ArtefactError(
+                    f"manifest: observations.{o['name']}.plant_parameter={par!r} is not one of "
+                    f"{list(CONTEXT_PARAMETERS)}",
+                    MANIFEST,
+                )
+            nominal = _num(
+                o.get("nominal_design_airflow"), f"observations.{o['name']}.nominal_design_airflow"
+            )
+            if nominal <= 0.0:
+                raise ArtefactError(
+                    f"manifest: observations.{o['name']}.nominal_design_airflow must be positive (kg/s)",
+                    MANIFEST,
+                )
     _vars(manifest, "mu")
     _vars(manifest, "psi")
     sla = manifest["sla"]
@@ -343,6 +361,8 @@ class Artefact:
         self.obs_names = [v["name"] for v in m["observations"]]
         # observation name -> action name for the previous-action inputs (policy_artefact.previous_action)
         self.previous_actions = previous_action_map(m["observations"])
+        # observation name -> plant parameter for the plant-context inputs (policy_artefact.plant_context)
+        self.plant_context = context_map(m["observations"])
         self.action_names = [v["name"] for v in m["actions"]]
         self.mu_names = [v["name"] for v in m["mu"]]
         self.psi_names = [v["name"] for v in m["psi"]]
@@ -368,6 +388,15 @@ class Artefact:
         """The site of a site artefact (family ``<base>@<site>``), else None."""
         block = self.manifest.get("site")
         return str(block["site"]) if block else None
+
+    @property
+    def context_bounds(self) -> dict[str, tuple[float, float]]:
+        """plant parameter -> (low, high) of the plant-context inputs (empty: the artefact reads none)."""
+        by_name = {o["name"]: o for o in self.manifest["observations"]}
+        return {
+            par: (float(by_name[o]["low"]), float(by_name[o]["high"]))
+            for o, par in self.plant_context.items()
+        }
 
     @property
     def base_family(self) -> str:

@@ -28,6 +28,8 @@ def make_test_artefact(
     site: str | None = None,
     scene: bytes | str | os.PathLike[str] | None = None,
     previous_actions: bool = False,
+    plant_context: Mapping[str, tuple[float, float]] | None = None,
+    nominal_design_airflow: float = 25.0,
 ) -> Artefact:
     """A randomly initialised (untrained) artefact for tests and demos before real artefacts exist.
 
@@ -43,6 +45,9 @@ def make_test_artefact(
     :func:`policy_artefact.previous_action.previous_observations`, after the others; ones the family dict
     already lists, e.g. from ``FamilySpec.with_previous_actions``, are replaced by them), normalised by their
     bounds like the rest.
+
+    ``plant_context`` (plant parameter -> (low, high)) declares plant-context observations
+    (:mod:`policy_artefact.plant_context`) after those, with ``nominal_design_airflow`` kg/s.
     """
     import torch
 
@@ -67,6 +72,14 @@ def make_test_artefact(
     if previous_actions:
         prev = previous_observations(acts)
         obs = [v for v in obs if v["name"] not in {p["name"] for p in prev}] + prev
+    for par, (lo, hi) in (plant_context or {}).items():
+        from policy_artefact.plant_context import UNITS, context_name
+
+        obs = [v for v in obs if v["name"] != context_name(par)]
+        obs.append(
+            {"name": context_name(par), "unit": UNITS[par], "low": float(lo), "high": float(hi),
+             "plant_parameter": par, "nominal_design_airflow": float(nominal_design_airflow)}
+        )  # fmt: skip
     spec = MainPolicySpec(len(obs), len(acts), tuple(hidden))
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)

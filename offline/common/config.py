@@ -56,11 +56,22 @@ class EnvConfig(_Section):
     # the policy also observes the setpoints of the last step (policy_artefact.previous_action): velocity-form
     # feedback that removes the steady offset a proportional policy has on a plant unlike its training plant
     previous_action: bool = False
+    # the policy also observes the identified plant's airflow per kW of IT (policy_artefact.plant_context),
+    # normalised over the training plants' range, so that it can tell the training plants apart instead of
+    # learning their average; the service feeds the zone's online estimate
+    plant_context: bool = False
+
+    def context_bounds(self, name: str) -> dict[str, tuple[float, float]] | None:
+        """plant parameter -> (low, high) over `plants` and the family's mu range; None without context."""
+        if not self.plant_context:
+            return None
+        from plant.group import context_bounds
+
+        return context_bounds(get_family(name), self.plants)
 
     def family(self, name: str) -> FamilySpec:
         """The policy interface of family `name` under these settings (its observations)."""
-        fam = get_family(name)
-        return fam.with_previous_actions() if self.previous_action else fam
+        return get_family(name).interface(self.previous_action, self.context_bounds(name))
 
     @field_validator("plants")
     @classmethod

@@ -70,9 +70,7 @@ def _pid_gains(family: str, results: Path) -> dict[str, float]:
 
 def _artefact_controller(art: Artefact, specs: Sequence[Spec]) -> tuple[FamilySpec, Any]:
     """The artefact's policy interface and a controller generating its policies at ``specs``."""
-    fam = get_family(art.base_family)
-    if art.previous_actions:
-        fam = fam.with_previous_actions()
+    fam = get_family(art.base_family).interface(bool(art.previous_actions), art.context_bounds)
     return fam, ThetaController(fam, art.spec, specs, lambda ss: artefact_thetas(art, ss))
 
 

@@ -39,8 +39,7 @@ def _teacher_round(
     """The states ``r`` visits on the training plants, labelled by the MPC teacher."""
     assert inputs.teacher is not None
     return teacher_pool(
-        fam.name,
-        bool(fam.previous_action_names),
+        fam,
         inputs.specs,
         inputs.plants,
         inputs.teacher.dagger_seeds,

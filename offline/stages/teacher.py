@@ -72,7 +72,7 @@ class TeacherTask:
     ``seeds[i]`` and action noise ``noise[i]``, executed by the teacher or by ``student``."""
 
     family: str
-    previous_action: bool
+    interface: FamilySpec  # the policy's observations (previous actions, plant context)
     plant: str
     specs: tuple[Spec, ...]
     spec_index: tuple[int, ...]
@@ -110,7 +110,7 @@ def teacher_controller(task: TeacherTask) -> Any:
 def run_teacher(task: TeacherTask) -> dict[str, np.ndarray]:
     """Worker: roll out ``task``'s envs on its plant; returns the pool columns (env-major within a step)."""
     base = get_family(task.family)
-    fam = base.with_previous_actions() if task.previous_action else base
+    fam = task.interface
     specs = [task.specs[i] for i in task.spec_index]
     sim = DCManager(
         fam,
@@ -153,8 +153,7 @@ def run_teacher(task: TeacherTask) -> dict[str, np.ndarray]:
 
 
 def teacher_pool(
-    family: str,
-    previous_action: bool,
+    interface: FamilySpec,
     specs: Sequence[Spec],
     plants: Sequence[str],
     n_seeds: int,
@@ -175,8 +174,8 @@ def teacher_pool(
         by_plant.setdefault(p, []).append((si, k, nz))
     tasks = [
         TeacherTask(
-            family=family,
-            previous_action=previous_action,
+            family=interface.name,
+            interface=interface,
             plant=p,
             specs=tuple(specs),
             spec_index=tuple(si for si, _, _ in rows),

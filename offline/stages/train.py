@@ -58,6 +58,8 @@ class PPOTask:
     plants: tuple[str, ...] = ("nominal",)  # cycled over the training envs and the evaluation episodes
     initial_spread: tuple[float, float] = (-0.5, 0.5)  # C, training episodes' initial zone offset
     previous_action: bool = False  # the policy observes the last step's setpoints (EnvConfig.previous_action)
+    # the policy observes the plant's identified parameters, name -> training range (EnvConfig.plant_context)
+    plant_context: dict[str, tuple[float, float]] | None = None
 
     @classmethod
     def of(
@@ -81,6 +83,7 @@ class PPOTask:
             plants=tuple(cfg.env.plants),
             initial_spread=(cfg.env.initial_spread[0], cfg.env.initial_spread[1]),
             previous_action=cfg.env.previous_action,
+            plant_context=cfg.env.context_bounds(family),
         )
 
 
@@ -107,9 +110,7 @@ def train_ppo(task: PPOTask) -> PPOResult:
     from stable_baselines3 import PPO
 
     torch.set_num_threads(1)
-    fam = get_family(task.family)
-    if task.previous_action:
-        fam = fam.with_previous_actions()
+    fam = get_family(task.family).interface(task.previous_action, task.plant_context)
     spec = task.spec
     pc = task.ppo
     hidden = list(pc.net_arch)

@@ -95,7 +95,9 @@ def _family(art: Artefact) -> _Family:
 def optional_observations(art: Artefact) -> frozenset[str]:
     """The artefact's observations a client may leave out (the service fills them in)."""
     names = _family(art).names
-    return frozenset(n for n in (*TIME_OF_DAY, FORECAST, *art.previous_actions) if n in names)
+    return frozenset(
+        n for n in (*TIME_OF_DAY, FORECAST, *art.previous_actions, *art.plant_context) if n in names
+    )
 
 
 def complete(
@@ -105,11 +107,14 @@ def complete(
     timestamp: float,
     zone_tz: str,
     last_served: np.ndarray | None = None,
+    plant_context: Mapping[str, float] | None = None,
 ) -> tuple[dict[str, float | None], dict[str, float]]:
     """(the observation in family units with the derivable values filled in, what was filled in).
 
     ``last_served``: the setpoints the service last served the zone, in manifest action order, when they
     are recent (None: no recent step); used for the previous-action observations the client left out.
+    ``plant_context``: the zone's resolved plant-context inputs (service.policies.plant_context), used for
+    those the client left out.
     """
     fam = _family(art)
     names = fam.names
@@ -123,6 +128,9 @@ def complete(
         derived[FORECAST] = float(obs[FORECAST_DEFAULT_FROM])  # type: ignore[arg-type]
     if fam.previous:
         _previous(fam, obs, last_served, derived)
+    for name, value in (plant_context or {}).items():
+        if obs.get(name) is None:
+            derived[name] = value
     obs.update(derived)
     return obs, derived
 

@@ -56,7 +56,9 @@ class ActionService:
             raise UnavailableError(f"the artefact of family {entry.family!r} is not loaded", "family")
         # previous-action observations: the setpoints this layer last served the zone, when recent
         last = self.safety.recent_setpoints(zone_id, req.timestamp) if art.previous_actions else None
-        observation, derived = complete(art, req.observation, req.units, req.timestamp, entry.time_zone, last)
+        observation, derived = complete(
+            art, req.observation, req.units, req.timestamp, entry.time_zone, last, entry.context_values
+        )
         check = check_observation(art, observation)
         on_invalid = req.on_invalid or self._s.actions_on_invalid
         if check.problems and on_invalid == "reject":

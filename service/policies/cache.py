@@ -16,7 +16,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 from sqlalchemy import Connection, Engine
 from sqlalchemy.orm import Session, sessionmaker
@@ -27,6 +27,7 @@ from service.errors import NotFoundError, UnavailableError
 from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
 from service.policies import repository as repo
+from service.policies.plant_context import ContextValue, resolve
 
 log = logging.getLogger("dcopilot.policies")
 
@@ -68,6 +69,12 @@ class CachedZone:
     checked_at: float
     time_zone: str = "UTC"  # the zone's IANA time zone (time-of-day observations)
     policy_distrusted: bool = False  # the zone row's trust flag (service.actions.safety)
+    # the plant-context inputs of the artefact, resolved for this zone (service.policies.plant_context)
+    plant_context: dict[str, ContextValue] = field(default_factory=dict)
+
+    @property
+    def context_values(self) -> dict[str, float]:
+        return {k: v.value for k, v in self.plant_context.items()}
 
 
 class PolicyCache:
@@ -155,9 +162,28 @@ class PolicyCache:
                 generated = art.generate(rev.mu, rev.psi)
             active = ActivePolicy.from_revision(rev, generated)
         distrusted = zone.policy_distrusted_at is not None
+        context = resolve(art, zone.mu_vector, active.mu if active is not None else None)
         return CachedZone(
-            zone.id, zone.family, art, zone.version, active, time.monotonic(), zone.time_zone, distrusted
+            zone.id,
+            zone.family,
+            art,
+            zone.version,
+            active,
+            time.monotonic(),
+            zone.time_zone,
+            distrusted,
+            context,
         )
+
+    def update_plant_context(self, zone_id: str, mu_vector: dict[str, object] | None) -> None:
+        """After a telemetry commit in this process: the zone's policy reads the new estimate at once (other
+        processes read it from the zone row at their next reload of the zone)."""
+        with self._lock:
+            old = self._zones.get(zone_id)
+            if old is None or old.artefact is None or not old.artefact.plant_context:
+                return
+            mu = old.active.mu if old.active is not None else None
+            self._zones[zone_id] = replace(old, plant_context=resolve(old.artefact, mu_vector, mu))
 
     def _store(self, entry: CachedZone) -> CachedZone:
         with self._lock:

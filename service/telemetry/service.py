@@ -200,7 +200,7 @@ class TelemetryService:
         flows = self._served_airflow(session, zone_id, art, samples)
         rows = _aggregate(session, zone_id, samples, model, settings, flows)
         session.flush()
-        vector = self._mu_vector(zone, art, rows, samples, model)
+        vector = self._mu_vector(session, zone, art, rows, samples, model)
         metrics.telemetry_samples.labels(art.family).inc(len(samples))
         if model is None or MU not in art.mu_names:
             return TelemetryOut(
@@ -233,14 +233,16 @@ class TelemetryService:
 
     def _mu_vector(
         self,
+        session: Session,
         zone: Zone,
         art: Artefact,
         rows: dict[float, TelemetryAggregate],
         samples: list[Sample],
         model: PowerModel | None,
     ) -> MuVectorOut | None:
-        """The whole mu (service.telemetry.mu_vector) at the newest sample's bucket end, stored on the zone;
-        reported and flagged, never used: regeneration follows the server-unit estimate."""
+        """The whole mu (service.telemetry.mu_vector) at the newest sample's bucket end, stored on the zone.
+        Regeneration follows the server-unit estimate; an artefact with plant-context inputs reads the ``ok``
+        estimates of those (service.policies.plant_context)."""
         width, window = self._settings.telemetry_bucket_s, self._settings.mu_window_minutes * 60.0
         t_last = max(s.timestamp for s in samples)
         if zone.mu_vector and float(zone.mu_vector.get("t", -math.inf)) > t_last:
@@ -250,9 +252,13 @@ class TelemetryService:
             i = art.mu_names.index(MU)
             envelope = (float(art.mu_low[i]) * model.peak, float(art.mu_high[i]) * model.peak)
         end = math.floor(t_last / width) * width + width
-        vec = estimate_mu_vector(_buckets(rows), _coil_buckets(rows), end, window, envelope)
-        zone.mu_vector = {**vec.as_dict(), "t": min(end, t_last)}
-        return MuVectorOut.of(zone.mu_vector)
+        airflow = art.context_bounds.get("airflow_per_it_kw")
+        vec = estimate_mu_vector(_buckets(rows), _coil_buckets(rows), end, window, envelope, airflow)
+        stored = zone.mu_vector = {**vec.as_dict(), "t": min(end, t_last)}
+        if art.plant_context:
+            cache, zone_id = self._specs.cache, zone.id
+            after_commit(session, lambda: cache.update_plant_context(zone_id, stored))
+        return MuVectorOut.of(stored)
 
     def _track(
         self,

@@ -64,3 +64,48 @@ def test_plant_references_are_checked():
         PlantGroup("a", [MU], [PSI], ["missing.yaml"])
     with pytest.raises(SpecError, match="as many mu, psi and plant"):
         PlantGroup("a", [MU, MU], [PSI, PSI], ["nominal"])
+
+
+def test_plant_context_observation_is_each_plant_airflow_per_kw():
+    """The context input (policy_artefact.plant_context) is the plant's design airflow over its IT design
+    load at the installed servers, per env, and follows a server installation."""
+    from plant.group import context_bounds
+    from plant.identify.parameters import mu_of_scene
+    from plant.spec import get_family
+    from plant.variants import variant_scene
+
+    training = ["nominal", "z1-airflow-high", "z1-airflow-low", "z1-no-idle-floor"]
+    bounds = context_bounds(get_family("a"), training)["airflow_per_it_kw"]
+    # 25 kg/s over 150 servers x 1 kW at 0.65x airflow; 1.3x over 100 x 0.6 kW (no idle floor, +7 %/K)
+    assert bounds[0] == pytest.approx(25.0 * 0.65 / 150.0, rel=1e-6)
+    assert bounds[1] == pytest.approx(
+        mu_of_scene(variant_scene("z1-no-idle-floor", "a"), 100).airflow_per_it_kw
+    )
+    fam = get_family("a").interface(previous_action=True, plant_context={"airflow_per_it_kw": bounds})
+    assert fam.obs_names[-3:] == [
+        "previous_supply_air_temperature_setpoint", "previous_airflow_fraction", "plant_airflow_per_it_kw"
+    ]  # fmt: skip
+    assert fam.plant_context_bounds == {"airflow_per_it_kw": bounds}
+    g = PlantGroup(
+        fam, [MU, MU, {"server_units": 100.0}], [PSI] * 3, ["nominal", "z1-airflow-low", "nominal"]
+    )
+    for i in range(g.n):
+        g.reset_one(i, np.random.default_rng(i))
+    ctx = g.physical_obs()[:, -1]
+    assert ctx == pytest.approx([25.0 / 130.0, 25.0 * 0.65 / 130.0, 25.0 / 100.0], rel=1e-6)
+    g.set_mu(0, {"server_units": 150.0})
+    assert g.physical_obs()[0, -1] == pytest.approx(25.0 / 150.0)
+    # the held-out plants the context must cover: inside the training range (no extrapolation)
+    for v in ("z1-combined", "z1-independent"):
+        for n in (100, 150):
+            x = mu_of_scene(variant_scene(v, "a"), n).airflow_per_it_kw
+            assert bounds[0] <= x <= bounds[1], (v, n, x)
+
+
+def test_plant_context_refuses_unknown_parameters_and_empty_ranges():
+    from plant.spec import get_family
+
+    with pytest.raises(SpecError, match="expected one of"):
+        get_family("a").with_plant_context({"thermal_mass": (1.0, 2.0)})
+    with pytest.raises(SpecError, match="low < high"):
+        get_family("a").with_plant_context({"airflow_per_it_kw": (0.2, 0.2)})

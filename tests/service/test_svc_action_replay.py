@@ -1,5 +1,6 @@
 """The action path serves a recorded 200-step sequence exactly as the code before its optimisation did:
-the same setpoints (to 1e-12), the same controller, fallback reasons, overrides, messages, hand-off and
+the same setpoints (to 1e-6 relative: the policy's float32 forward may round differently with another numpy
+or CPU; a logic change moves them far more), the same controller, fallback reasons, overrides, messages, hand-off and
 distrust state, SLA figures and derived values (fixture: ``data/action_replay.json``, recorded with
 ``tests/service/action_replay.py --record`` before the hot path was rewritten)."""
 
@@ -10,6 +11,10 @@ import math
 from typing import Any
 
 from action_replay import FIXTURE, action_service, canonical, decisions
+
+# float32 policy outputs (7 significant digits) pass through the float64 safety layer: seen here on another
+# machine, 257 values differed by up to 2.4e-7 of 17.4 C; 1e-6 leaves that headroom and nothing more
+REL, ABS = 1e-6, 1e-9
 
 
 def _diff(want: Any, got: Any, where: str) -> list[str]:
@@ -24,7 +29,7 @@ def _diff(want: Any, got: Any, where: str) -> list[str]:
             d for i, (w, g) in enumerate(zip(want, got, strict=True)) for d in _diff(w, g, f"{where}[{i}]")
         ]
     if isinstance(want, float) and isinstance(got, (float, int)) and not isinstance(got, bool):
-        return [] if math.isclose(want, got, rel_tol=0, abs_tol=1e-12) else [f"{where}: {got!r} != {want!r}"]
+        return [] if math.isclose(want, got, rel_tol=REL, abs_tol=ABS) else [f"{where}: {got!r} != {want!r}"]
     return [] if type(want) is type(got) and want == got else [f"{where}: {got!r} != {want!r}"]
 
 

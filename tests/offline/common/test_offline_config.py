@@ -117,8 +117,10 @@ def test_resolved_config_round_trips_through_the_committed_artefacts():
         dumped = cfg.as_dict()
         dumped["output"] = {k: v for k, v in dumped["output"].items() if k in original["output"]}
         # keys added after a build default to what that build did (nominal plant, +-0.5 C starts, plain
-        # observations, PPO-expert teacher)
-        later = {"plants": ["nominal"], "initial_spread": [-0.5, 0.5], "previous_action": False}
+        # observations, no plant context, PPO-expert teacher)
+        later = {
+            "plants": ["nominal"], "initial_spread": [-0.5, 0.5], "previous_action": False, "plant_context": False
+        }  # fmt: skip
         for key, default in later.items():
             if key not in original["env"]:
                 assert dumped["env"].pop(key) == default

@@ -17,7 +17,7 @@ CHEAP = TeacherConfig(kind="mpc", samples=12, iters=2, elites=3)
 def _task(**kw):
     base = dict(
         family="a",
-        previous_action=True,
+        interface=get_family("a").with_previous_actions(),
         plant="nominal",
         specs=(SPEC,),
         spec_index=(0, 0),
@@ -55,18 +55,21 @@ def test_labels_are_the_teachers_and_recover_from_a_hot_start():
 
 
 def test_student_executes_and_the_pool_has_every_episode():
-    fam = get_family("a").with_previous_actions()
+    """A pool over two plants with the plant-context input: each episode's input is its plant's airflow."""
+    fam = get_family("a").interface(True, {"airflow_per_it_kw": (0.1, 0.5)})
     from offline.common.policy import main_policy_spec
 
     mspec = main_policy_spec(fam, (8, 8))
     student = Student("hyper", mspec=mspec, thetas=np.zeros((1, mspec.n_params), dtype=np.float32))
     ex = make_executor("serial", 1, None)
     pool = teacher_pool(
-        "a", True, [SPEC], ["nominal", "z1-heavy"], 1, [0.0, 0.15], 0.25, (-0.5, 0.5), CHEAP, (1.0, 0.0), 3,
+        fam, [SPEC], ["nominal", "z1-airflow-low"], 1, [0.0, 0.15], 0.25, (-0.5, 0.5), CHEAP, (1.0, 0.0), 3,
         ex, student=student,
     )  # fmt: skip
     assert len(pool) == 2 * 24 and set(pool.noise_std.tolist()) == {0.0, np.float32(0.15)}
     # the zero-theta student always asks for the middle of each range; the labels do not
     phys = fam.obs_to_physical(pool.obs)
-    assert np.allclose(phys[pool.t > 0][:, -1], 0.65, atol=0.2)
+    assert np.allclose(phys[pool.t > 0][:, -2], 0.65, atol=0.2)
     assert pool.action.std(axis=0).max() > 0.05
+    # plant context: 25 kg/s (nominal) and 0.65 x 25 kg/s (z1-airflow-low) over 125 kW of servers
+    assert sorted(set(np.round(phys[:, -1], 4).tolist())) == [round(0.65 * 0.2, 4), 0.2]

@@ -1,0 +1,57 @@
+"""Plant-context observations: identified plant parameters the generated policy reads beside the readings.
+
+The optimal setpoints depend on how much air the cooling unit moves per kW of IT load: the coil must take
+out ``P_IT = m f c_p (T_zone - T_supply)``, so a room with less airflow per kW needs colder supply air or
+more fan for the same zone temperature. A policy that does not know that ratio learns the average of its
+training plants' answers and rides the band edge with too little air on a plant below that average (the
+held-out ``z1-combined`` measurement in docs/evaluation.md). With the ratio as an input it can tell them
+apart and interpolate between the training plants.
+
+An artefact declares such an observation in its manifest's ``observations`` list as
+``{"name": "plant_<parameter>", "unit", "low", "high", "plant_parameter": "<parameter>",
+"nominal_design_airflow": <kg/s>}``; ``<parameter>`` is a name of :data:`policy_artefact.plant_mu.MU_NAMES`
+and ``low``/``high`` span the training plants (the trained envelope of that input). Who fills it in:
+
+- offline (training, rollouts, evaluation): the plant's own value (``plant.identify.mu_of_scene`` of its
+  scene at the installed servers);
+- the service: the client's value when it sends one (a BMS integrator who knows the unit's design airflow),
+  else the zone's online estimate (``service.telemetry.mu_vector``) when its status is ``ok``, else the
+  nominal value :func:`nominal_value` at the active spec's IT design load. The value is clipped into
+  ``[low, high]``: outside the trained envelope the policy is not extrapolated, and the zone view flags the
+  estimate as ``outside_envelope``.
+
+Defined once here so that training and serving agree.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+PREFIX = "plant_"
+AIRFLOW = "airflow_per_it_kw"
+PARAMETERS = (AIRFLOW,)  # the plant parameters a policy may read (a subset of plant_mu.MU_NAMES)
+UNITS = {AIRFLOW: "kg/s/kW"}
+DESCRIPTIONS = {AIRFLOW: "cooling-unit design airflow per kW of IT design load (identified plant)"}
+
+
+def context_name(parameter: str) -> str:
+    """The observation name of plant parameter `parameter`."""
+    return PREFIX + parameter
+
+
+def context_map(observations: Sequence[Mapping[str, Any]]) -> dict[str, str]:
+    """observation name -> plant parameter, for the manifest observations that are plant context."""
+    return {str(o["name"]): str(o["plant_parameter"]) for o in observations if o.get("plant_parameter")}
+
+
+def nominal_value(entry: Mapping[str, Any], it_design_load_kw: float) -> float:
+    """The entry's parameter on the artefact's nominal plant at IT design load `it_design_load_kw` (kW)."""
+    if entry.get("plant_parameter") != AIRFLOW:
+        raise ValueError(f"no nominal rule for plant parameter {entry.get('plant_parameter')!r}")
+    return float(entry["nominal_design_airflow"]) / max(float(it_design_load_kw), 1e-9)
+
+
+def clipped(entry: Mapping[str, Any], value: float) -> float:
+    """`value` inside the entry's trained range ``[low, high]``."""
+    return min(float(entry["high"]), max(float(entry["low"]), float(value)))

@@ -1,0 +1,127 @@
+"""Plant-context observations in the service (policy_artefact.plant_context): the zone's policy reads the
+airflow per kW of IT from the zone's own ``ok`` online estimate, else the artefact's nominal plant at the
+zone's IT design load; a client's value wins; the value is clipped into the trained range; the served
+setpoints change with it."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+from svc_testlib import family_dict, obs_a
+
+from policy_artefact import load_artefact
+from service.policies.plant_context import resolve
+
+T0 = 1_800_000_000.0
+CTX = "plant_airflow_per_it_kw"
+LOW, HIGH = 0.1, 0.3
+NOMINAL_AIRFLOW, PEAK = 25.0, 1.5  # kg/s of the nominal plant, kW per server unit (the fixture's estimator)
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from artefact_fixtures import make_test_artefact
+
+    root = tmp_path_factory.mktemp("ctx-models")
+    make_test_artefact(
+        root / "a",
+        family_dict("a"),
+        seed=3,
+        hidden=(32, 32),
+        hyper_hidden=(64, 64),
+        head_scale=0.5,
+        previous_actions=True,
+        plant_context={"airflow_per_it_kw": (LOW, HIGH)},
+        nominal_design_airflow=NOMINAL_AIRFLOW,
+    )
+    return root
+
+
+@pytest.fixture(scope="module")
+def client(models: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+    from service.app import create_app
+    from service.settings import Settings
+
+    db = tmp_path_factory.mktemp("ctx-db") / "registry.db"
+    settings = Settings(
+        database_url=f"sqlite:///{db}", models_dir=models, auth_disabled=True, staleness_clock="zone"
+    )
+    with TestClient(create_app(settings)) as c:
+        yield c
+
+
+def vector(status: str, estimate: float | None, design: tuple[str, float] | None = None) -> dict[str, Any]:
+    """A stored mu vector (service.telemetry.mu_vector.MuVector.as_dict) with the airflow entry."""
+    params = [{"name": "airflow_per_it_kw", "unit": "kg/s/kW", "estimate": estimate, "stderr": 0.01,
+               "status": status, "envelope": [LOW, HIGH], "reason": ""}]  # fmt: skip
+    if design is not None:
+        params.append({"name": "it_design_load", "unit": "kW", "estimate": design[1], "stderr": 1.0,
+                       "status": design[0], "envelope": [150.0, 225.0], "reason": ""})  # fmt: skip
+    return {"t": T0, "parameters": params}
+
+
+def test_resolve_prefers_an_ok_estimate_else_the_nominal_plant(models: Path) -> None:
+    art = load_artefact(models / "a")
+    mu = {"server_units": 120.0}
+    nominal = NOMINAL_AIRFLOW / (120.0 * PEAK)  # 0.1389 kg/s/kW
+    assert resolve(art, None, mu)[CTX].value == pytest.approx(nominal)
+    assert resolve(art, None, mu)[CTX].source == "nominal"
+    got = resolve(art, vector("ok", 0.2), mu)[CTX]
+    assert (got.value, got.source) == (pytest.approx(0.2), "estimate")
+    for status in ("uncertain", "outside_envelope", "not_identifiable"):
+        assert resolve(art, vector(status, 0.2), mu)[CTX].source == "nominal", status
+    # an ok design-load estimate restates the nominal airflow at the measured IT load
+    got = resolve(art, vector("uncertain", 0.2, ("ok", 125.0)), mu)[CTX]
+    assert got.value == pytest.approx(NOMINAL_AIRFLOW / 125.0)
+    # outside the trained range: clipped, the raw value kept
+    high = resolve(art, vector("ok", 0.45), mu)[CTX]
+    assert (high.value, high.raw) == (pytest.approx(HIGH), pytest.approx(0.45))
+    assert resolve(art, None, {"server_units": 2000.0})[CTX].value == pytest.approx(LOW)
+
+
+def put_zone(c: TestClient, zone_id: str, units: float = 120.0) -> None:
+    spec = {"mu": {"server_units": units}, "psi": {"temperature_setpoint": 24.0}, "reason": "test"}
+    c.put(f"/v1/zones/{zone_id}", json={"family": "a", "spec": spec}).raise_for_status()
+
+
+def act(c: TestClient, zone_id: str, t: float = T0, **extra: float) -> dict[str, Any]:
+    body = {"timestamp": t, "observation": obs_a(**extra), "on_invalid": "fallback"}
+    r = c.post(f"/v1/zones/{zone_id}/actions", json=body)
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+def test_served_step_reads_the_nominal_then_the_estimate(client: TestClient) -> None:
+    put_zone(client, "ctx-1")
+    first = act(client, "ctx-1")
+    assert first["mode"] == "policy", first["safety"]
+    assert first["derived"][CTX] == pytest.approx(NOMINAL_AIRFLOW / (120.0 * PEAK))
+    # the telemetry service hands an ok estimate to the cache after its commit
+    cache = client.app.state.cache  # type: ignore[attr-defined]
+    cache.update_plant_context("ctx-1", vector("ok", 0.25))
+    second = act(client, "ctx-1")
+    assert second["derived"][CTX] == pytest.approx(0.25)
+    # same readings and previous setpoints sent explicitly: only the context differs, and the policy uses it
+    prev = {"previous_supply_air_temperature_setpoint": 18.0, "previous_airflow_fraction": 0.6}
+    a = act(client, "ctx-1", **prev, **{CTX: 0.12})
+    b = act(client, "ctx-1", **prev, **{CTX: 0.28})
+    assert CTX not in a["derived"] and CTX not in b["derived"]  # the client's value wins
+    assert a["setpoints"] != b["setpoints"]
+
+
+def test_spec_change_moves_the_nominal_value(client: TestClient) -> None:
+    put_zone(client, "ctx-2", 100.0)
+    assert act(client, "ctx-2")["derived"][CTX] == pytest.approx(NOMINAL_AIRFLOW / (100.0 * PEAK))
+    spec = {"mu": {"server_units": 150.0}, "psi": {"temperature_setpoint": 24.0}, "reason": "install"}
+    client.post("/v1/zones/ctx-2/specs", json=spec).raise_for_status()
+    assert act(client, "ctx-2")["derived"][CTX] == pytest.approx(NOMINAL_AIRFLOW / (150.0 * PEAK))
+
+
+def test_a_client_value_outside_the_trained_range_falls_back(client: TestClient) -> None:
+    put_zone(client, "ctx-3")
+    out = act(client, "ctx-3", **{CTX: 0.9})
+    assert out["mode"] == "fallback" and "out_of_range" in out["safety"]["fallback_reasons"]
