@@ -198,9 +198,15 @@ def run_service(
     start_day: int = 180,
     seed: int = 0,
     on_step: Callable[[int, Any, np.ndarray, list[dict[str, Any]]], None] | None = None,
+    telemetry: bool = True,
 ) -> dict[str, Any]:
     """The service's policy and safety layer (over HTTP) on the case's batch of scenes, one zone each.
-    ``on_step(k, sim, observations, responses)`` sees every step before it is applied (scripts/trace_safety.py)."""
+    ``on_step(k, sim, observations, responses)`` sees every step before it is applied (scripts/trace_safety.py).
+    ``telemetry``: each zone posts its readings as the BMS emulator does, so the service identifies the
+    plant online (mu vector; an artefact with plant-context inputs reads the ok estimates); regeneration
+    stays off, the spec keeps the scene's true server count."""
+    from plant.bms.emulator import TELEMETRY_EXTRA
+
     sim = _sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed, SERVICE_GRID)
     fs = sim.spec
     tag = secrets.token_hex(3)
@@ -209,9 +215,18 @@ def run_service(
         client.put_zone(zid, case.family, mu, psi, auto_mu=False)
     base = EPOCH + timedelta(days=start_day)
     temps, viol, fb, rh, hv = [], [], [], [], []
+    prev_util: list[float | None] = [None] * sim.n
     for k in range(sim.episode_steps):
         obs = sim.physical_obs()
         stamp = (base + timedelta(minutes=15 * k)).timestamp()
+        if telemetry:
+            readings = [dict(zip(fs.obs_names, map(float, obs[i]), strict=True)) for i in range(sim.n)]
+            for i, zid in enumerate(zones):
+                r, u = readings[i], prev_util[i]
+                if u is not None:  # the IT power of the step just ended, with the utilisation it ran at
+                    extra = {x: r[x] for x in TELEMETRY_EXTRA if x in r}
+                    client.post_telemetry(zid, stamp, r["it_power"], u, extra)
+                prev_util[i] = r["workload_utilisation"]
         act = np.empty((sim.n, len(fs.action_names)))
         fallback = np.zeros(sim.n)
         responses = []
