@@ -130,6 +130,11 @@ class DCManager:
         self._noise = np.zeros((self.n, self.schedule.shape[1], 2)) if self.sensor_noise.any() else None
 
     # --- spec changes (server installation, SLA change) ---------------------------------------------------
+    @property
+    def plant_context(self) -> np.ndarray:
+        """(n, len(CONTEXT_PARAMETERS)): each env's plant-context parameters (policy_artefact.plant_context)."""
+        return self._context.copy()
+
     def _plant_context(self, server_units: float) -> np.ndarray:
         """This plant's context parameters (``CONTEXT_PARAMETERS`` order) with `server_units` installed."""
         mu = mu_of_scene(self.scene, float(server_units)).as_dict()

@@ -206,6 +206,9 @@ def run_service(
     plant online (mu vector; an artefact with plant-context inputs reads the ok estimates); regeneration
     stays off, the spec keeps the scene's true server count."""
     from plant.bms.emulator import TELEMETRY_EXTRA
+    from policy_artefact.plant_context import AIRFLOW, context_name
+
+    ctx_name = context_name(AIRFLOW)
 
     sim = _sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed, SERVICE_GRID)
     fs = sim.spec
@@ -216,6 +219,7 @@ def run_service(
     base = EPOCH + timedelta(days=start_day)
     temps, viol, fb, rh, hv = [], [], [], [], []
     prev_util: list[float | None] = [None] * sim.n
+    served_ctx: list[float | None] = [None] * sim.n  # the airflow-per-kW input the service last filled in
     for k in range(sim.episode_steps):
         obs = sim.physical_obs()
         stamp = (base + timedelta(minutes=15 * k)).timestamp()
@@ -235,6 +239,7 @@ def run_service(
             act[i] = [resp["setpoints"][n] for n in fs.action_names]
             fallback[i] = resp["mode"] == "fallback"
             responses.append(resp)
+            served_ctx[i] = resp.get("derived", {}).get(ctx_name, served_ctx[i])
         if on_step is not None:
             on_step(k, sim, obs, responses)
         sim.set_actions(act)
@@ -244,9 +249,12 @@ def run_service(
         fb.append(fallback)
         rh.append(m["zone_relative_humidity"])
         hv.append(m["humidity_violation"])
-    return _stats(
+    row = _stats(
         case, mode, np.array(temps), np.array(viol), np.array(fb), settle_steps, _humidity(sim, rh, hv)
     )
+    if any(x is not None for x in served_ctx):
+        row["airflow_per_it_kw"] = {"served": served_ctx, "plant": sim.plant_context[:, 0].tolist()}
+    return row
 
 
 def adversarial_artefact(src: Path, dest: Path) -> None:
@@ -337,9 +345,13 @@ def _fmt(r: dict[str, Any]) -> str:
             f", humidity mean {r['humidity_mean_violation']:.3f} %RH, worst {r['humidity_worst_step']:.2f} "
             f"%RH, swing {r['humidity_swing']:.2f} %RH"
         )
+    ctx = ""
+    if "airflow_per_it_kw" in r:
+        pairs = zip(r["airflow_per_it_kw"]["served"], r["airflow_per_it_kw"]["plant"], strict=True)
+        ctx = ", airflow/kW served/plant " + " ".join(f"{s or float('nan'):.3f}/{p:.3f}" for s, p in pairs)
     return (
         f"mean {r['mean_violation']:.3f} C, worst {r['worst_step']:.2f} C, swing {r['swing']:.2f} C, "
-        f"fallback {r['fallback_share']:.0%}{hum}"
+        f"fallback {r['fallback_share']:.0%}{hum}{ctx}"
     )
 
 

@@ -1,8 +1,11 @@
 """The plant-context inputs a zone's policy reads (policy_artefact.plant_context), resolved per zone.
 
 Order of preference, per input: the zone's online estimate (``service.telemetry.mu_vector``, stored on the
-zone row) when its status is ``ok``; else the artefact's nominal plant at the zone's IT design load (the
-estimate of that load when it is ``ok``, else the active spec's ``server_units`` x peak kW per unit). A
+zone row) when its status is ``ok``; an ``uncertain`` estimate blended with the nominal value by precision
+(the estimate's error, at least `UNCERTAIN_REL_SD` of it, against the nominal's `NOMINAL_REL_SD`: a plant is
+known to be unlike the nominal one by tens of percent, so a doubtful estimate still says more than none);
+else the artefact's nominal plant at the zone's IT design load (the estimate of that load when it is
+``ok``, else the active spec's ``server_units`` x peak kW per unit). A
 client's own reading of the input, sent with the observation, wins over both (``service.actions.inputs``).
 The value is clipped into the trained range: the policy is not extrapolated, and an estimate outside that
 range is flagged ``outside_envelope`` in the zone view.
@@ -18,6 +21,10 @@ from policy_artefact import Artefact
 from policy_artefact.plant_context import clipped, nominal_value
 
 SERVER_UNITS = "server_units"
+# relative error of the nominal plant's value for an unknown site: the training plants span 0.65x-1.3x the
+# nominal airflow per kW, real sites more
+NOMINAL_REL_SD = 0.3
+UNCERTAIN_REL_SD = 0.1  # floor of an uncertain estimate's relative error (a caveat's bias, ~10 %)
 
 
 @dataclass(frozen=True)
@@ -25,17 +32,25 @@ class ContextValue:
     """One plant-context input: the value served, where it came from and the unclipped value."""
 
     value: float
-    source: str  # estimate | nominal
+    source: str  # estimate | blend (an uncertain estimate with the nominal) | nominal
     raw: float
 
 
-def _estimates(mu_vector: Mapping[str, Any] | None) -> dict[str, float]:
-    """parameter -> estimate, for the parameters of a stored mu vector whose status is ``ok``."""
-    out: dict[str, float] = {}
+def _estimates(mu_vector: Mapping[str, Any] | None, status: str = "ok") -> dict[str, tuple[float, float]]:
+    """parameter -> (estimate, stderr), for the parameters of a stored mu vector with that status."""
+    out: dict[str, tuple[float, float]] = {}
     for p in (mu_vector or {}).get("parameters", []):
-        if p.get("status") == "ok" and p.get("estimate") is not None:
-            out[str(p["name"])] = float(p["estimate"])
+        if p.get("status") == status and p.get("estimate") is not None:
+            out[str(p["name"])] = (float(p["estimate"]), float(p.get("stderr") or 0.0))
     return out
+
+
+def blend(estimate: float, stderr: float, nominal: float) -> float:
+    """Precision-weighted mean of an uncertain estimate and the nominal value (see the module docstring)."""
+    sd_e = max(abs(stderr), UNCERTAIN_REL_SD * abs(estimate), 1e-12)
+    sd_n = max(NOMINAL_REL_SD * abs(nominal), 1e-12)
+    w_e, w_n = 1.0 / sd_e**2, 1.0 / sd_n**2
+    return (w_e * estimate + w_n * nominal) / (w_e + w_n)
 
 
 def design_load(
@@ -44,7 +59,7 @@ def design_load(
     """kW: the zone's IT design load as the service knows it (see the module docstring)."""
     est = _estimates(mu_vector)
     if "it_design_load" in est:
-        return est["it_design_load"]
+        return est["it_design_load"][0]
     peak = float((art.manifest.get("mu_estimator") or {}).get("peak_kw_per_unit", 1.0))
     if active_mu and SERVER_UNITS in active_mu:
         return float(active_mu[SERVER_UNITS]) * peak
@@ -61,13 +76,15 @@ def resolve(
     if art is None or not art.plant_context:
         return {}
     entries = {o["name"]: o for o in art.manifest["observations"]}
-    est = _estimates(mu_vector)
+    est, doubtful = _estimates(mu_vector), _estimates(mu_vector, "uncertain")
     out: dict[str, ContextValue] = {}
     for obs, parameter in art.plant_context.items():
         entry = entries[obs]
         if parameter in est:
-            raw, source = est[parameter], "estimate"
+            raw, source = est[parameter][0], "estimate"
         else:
             raw, source = nominal_value(entry, design_load(art, mu_vector, active_mu)), "nominal"
+            if parameter in doubtful:
+                raw, source = blend(*doubtful[parameter], raw), "blend"
         out[obs] = ContextValue(clipped(entry, raw), source, raw)
     return out

@@ -44,7 +44,10 @@ MAX_GAP_S = 1800.0  # two samples further apart than this do not form a heat-bal
 MIN_INTERVALS = 24  # six hours of 15-minute intervals
 STORAGE_LAGS = 8  # the storage FIR spans 2 h of 15-minute intervals (the mass lags the air by 10-60 min)
 MIN_ZONE_STD = 0.05  # K: below this zone-temperature spread no inlet slope is fitted
-MIN_COIL_SPREAD = 0.05  # std of the coil heat m y over the design load below which m is not separable
+MIN_COIL_SPREAD = 0.05  # std of the coil heat m y over the design load below which m is not sure
+# below this the airflow scale is not identifiable at all; between the two it is reported `uncertain`: a
+# fit with constant airflow and supply air (3.6 % spread) was +9 % off and sure of itself
+MIN_COIL_SPREAD_ANY = 0.025
 MIN_RATE_K_PER_H = 0.05  # std of dT_zone/dt below which the storage term is not identifiable
 # status by the standard error: relative to the estimate (or an absolute scale where the truth may be 0)
 OK = {"it_design_load": 0.05, "airflow_per_it_kw": 0.1, "thermal_capacity": 0.2,
@@ -347,16 +350,24 @@ def estimate_mu_vector(
             out["airflow_per_it_kw"] = _judge(
                 "airflow_per_it_kw", None, None, env["airflow_per_it_kw"], "no design load to divide by"
             )
-        elif spread < MIN_COIL_SPREAD * design or m <= 0:
+        elif spread < MIN_COIL_SPREAD_ANY * design or m <= 0:
             out["airflow_per_it_kw"] = _judge(
                 "airflow_per_it_kw", None, None, env["airflow_per_it_kw"],
-                f"the coil heat varies by {max(spread, 0.0):.2g} kW (std, < {100 * MIN_COIL_SPREAD:g} % of the design "
+                f"the coil heat varies by {max(spread, 0.0):.2g} kW (std, < {100 * MIN_COIL_SPREAD_ANY:g} % of the design "
                 "load): too little to separate the airflow scale",
             )  # fmt: skip
         else:
             r = m / design
             se_r = abs(r) * math.hypot(se_m / m, se_design / design)
-            out["airflow_per_it_kw"] = _judge("airflow_per_it_kw", r, se_r, env["airflow_per_it_kw"])
+            low_spread = ""
+            if spread < MIN_COIL_SPREAD * design:
+                low_spread = (
+                    f"the coil heat varies by {spread:.2g} kW (std, < {100 * MIN_COIL_SPREAD:g} % of the design "
+                    "load): the airflow scale may be off by ~10 % beyond its error"
+                )
+            out["airflow_per_it_kw"] = _judge(
+                "airflow_per_it_kw", r, se_r, env["airflow_per_it_kw"], caveat=low_spread
+            )
         g_c = np.zeros(len(room.coef))
         g_c[3:] = 1.0 / 1000.0
         cap, se_cap = float(g_c @ room.coef), math.sqrt(max(float(g_c @ room.cov @ g_c), 0.0))

@@ -78,8 +78,8 @@ def test_no_excitation_is_refused_with_reasons():
 
 def test_fixed_airflow_and_supply_air_refuse_the_airflow_scale():
     """Load varies (IT terms fitted) but the served airflow and the supply air never move: the coil heat
-    then swings only 4.3 kW (std) and the airflow scale is refused, not guessed (a fit gave +9 %, sure of
-    itself); the storage is still seen through the load-driven zone swings."""
+    then swings only 4.3 kW (std) and the airflow scale is reported uncertain, not ok (the fit is +9 % off,
+    sure of itself); the storage is still seen through the load-driven zone swings."""
     room, rng = Room(dynamic_kw=20.0, idle_kw=100.0), np.random.default_rng(3)
     sim, rows = RoomSim(room), []
     for i in range(120):
@@ -90,9 +90,11 @@ def test_fixed_airflow_and_supply_air_refuse_the_airflow_scale():
     assert got["it_design_load"].status == "ok" and abs(got["it_design_load"].estimate - 120.0) < 0.5
     assert got["idle_fraction"].status == "ok" and abs(got["idle_fraction"].estimate - 100.0 / 120.0) < 0.01
     p = got["airflow_per_it_kw"]
-    assert p.status == "not_identifiable" and p.estimate is None
+    assert p.status == "uncertain" and p.estimate is not None  # its error bar misses the bias: flagged
+    assert abs(p.estimate / (25.0 / 120.0) - 1.0) < 0.12
     assert p.reason == (
-        "the coil heat varies by 4.3 kW (std, < 5 % of the design load): too little to separate the airflow scale"
+        "the coil heat varies by 4.3 kW (std, < 5 % of the design load): the airflow scale may be off by ~10 % "
+        "beyond its error"
     )
     assert got["thermal_capacity"].status == "ok" and abs(got["thermal_capacity"].estimate - 60.0) < 0.15 * 60
 

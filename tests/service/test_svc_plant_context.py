@@ -72,10 +72,15 @@ def test_resolve_prefers_an_ok_estimate_else_the_nominal_plant(models: Path) -> 
     assert resolve(art, None, mu)[CTX].source == "nominal"
     got = resolve(art, vector("ok", 0.2), mu)[CTX]
     assert (got.value, got.source) == (pytest.approx(0.2), "estimate")
-    for status in ("uncertain", "outside_envelope", "not_identifiable"):
+    for status in ("outside_envelope", "not_identifiable"):
         assert resolve(art, vector(status, 0.2), mu)[CTX].source == "nominal", status
+    # an uncertain estimate is blended by precision: its error (at least 10 %) against the nominal's 30 %
+    got = resolve(art, vector("uncertain", 0.2), mu)[CTX]
+    w_e, w_n = 1 / (0.1 * 0.2) ** 2, 1 / (0.3 * nominal) ** 2
+    assert got.source == "blend" and got.value == pytest.approx((w_e * 0.2 + w_n * nominal) / (w_e + w_n))
+    assert nominal < got.value < 0.2 and got.value > 0.9 * 0.2
     # an ok design-load estimate restates the nominal airflow at the measured IT load
-    got = resolve(art, vector("uncertain", 0.2, ("ok", 125.0)), mu)[CTX]
+    got = resolve(art, vector("not_identifiable", None, ("ok", 125.0)), mu)[CTX]
     assert got.value == pytest.approx(NOMINAL_AIRFLOW / 125.0)
     # outside the trained range: clipped, the raw value kept
     high = resolve(art, vector("ok", 0.45), mu)[CTX]
