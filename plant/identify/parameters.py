@@ -41,22 +41,23 @@ class PlantMu:
         return self.it_design_load / peak_kw_per_server
 
 
-def _it_power(rack: Mapping[str, float], n: float, util: float, t_in: float) -> tuple[float, float]:
-    """IT power (kW) and its slope (kW/K, right derivative) at inlet `t_in`, as plant.physics models it:
-    leakage p_base (1 + s max(0, t_in - T_ref)) plus server fans n P_fan v^3 (v ramps with the inlet)."""
-    base = n * (rack["server_idle_power"] + (rack["server_peak_power"] - rack["server_idle_power"]) * util)
-    s, t_ref = float(rack["inlet_sensitivity"]), float(rack["inlet_reference_temperature"])
-    power = base * (1.0 + s * max(0.0, t_in - t_ref))
-    slope = base * s if t_in >= t_ref else 0.0
-    fan_kw = float(rack["fan_power"])
-    if fan_kw > 0.0:
-        v_min, ramp = float(rack["fan_min_speed"]), float(rack["fan_ramp"])
-        raw = v_min + ramp * (t_in - float(rack["fan_ramp_start"]))
-        v = min(1.0, max(v_min, raw))
-        power += n * fan_kw * v**3
-        if v_min <= raw < 1.0:
-            slope += n * fan_kw * 3.0 * v * v * ramp
-    return power, slope
+SLOPE_STEP_K = 1e-3  # K: right-difference step of the inlet slope (exact on the leakage line)
+
+
+def _it_power(scene: Scene, n: float, util: float, t_in: float) -> tuple[float, float]:
+    """IT power (kW) and its slope (kW/K, right derivative) at inlet `t_in`, from plant.physics' own model
+    (electronics with leakage plus server fans: ``rack_it_power`` and ``server_inlet_power``)."""
+    from plant import physics
+
+    p = scene.params()
+    base = physics.rack_it_power(p, float(n), float(util))
+
+    def total(t: float) -> float:
+        chip, fans, _ = physics.server_inlet_power(p, float(n), base, t)
+        return float(chip + fans)
+
+    power = total(t_in)
+    return power, (total(t_in + SLOPE_STEP_K) - power) / SLOPE_STEP_K
 
 
 def mu_of_scene(scene: Scene, server_units: float | None = None) -> PlantMu:
@@ -68,8 +69,8 @@ def mu_of_scene(scene: Scene, server_units: float | None = None) -> PlantMu:
     scenes) design load = server_units x server_peak_power, the documented server_units mapping.
     """
     n = scene.server_units if server_units is None else float(server_units)
-    load, slope = _it_power(scene.rack, n, 1.0, INLET_REFERENCE_C)
-    idle, _ = _it_power(scene.rack, n, 0.0, INLET_REFERENCE_C)
+    load, slope = _it_power(scene, n, 1.0, INLET_REFERENCE_C)
+    idle, _ = _it_power(scene, n, 0.0, INLET_REFERENCE_C)
     r = scene.room
     c_air = r["air_volume"] * AIR_DENSITY * 1.006 * r["air_capacity_multiplier"] / 1000.0
     return PlantMu(
