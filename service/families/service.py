@@ -105,6 +105,11 @@ DERIVED = {
 def derived_note(art: Artefact, name: str) -> str | None:
     """How the service fills observation ``name`` when a request leaves it out (None: the client must send
     it)."""
+    if name in art.plant_context:
+        return (
+            "optional: the unit's design airflow over the IT design load if known; else the zone's online "
+            "estimate once identified (mu_vector), else the artefact's nominal plant at the zone's IT load"
+        )
     action = art.previous_actions.get(name)
     if action is None:
         return DERIVED.get(name)

@@ -130,3 +130,11 @@ def test_a_client_value_outside_the_trained_range_falls_back(client: TestClient)
     put_zone(client, "ctx-3")
     out = act(client, "ctx-3", **{CTX: 0.9})
     assert out["mode"] == "fallback" and "out_of_range" in out["safety"]["fallback_reasons"]
+
+
+def test_point_list_marks_the_context_optional(models: Path) -> None:
+    from service.families.service import points
+
+    row = next(p for p in points(load_artefact(models / "a")) if p["name"] == CTX)
+    assert row["required"] is False and "online estimate" in row["description"]
+    assert (row["unit"], row["min"], row["max"]) == ("kg/s/kW", LOW, HIGH)
