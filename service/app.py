@@ -112,7 +112,7 @@ def _startup(app: FastAPI, settings: Settings) -> None:
     app.state.actions = ActionService(cache, settings, metrics, recorder)
     app.state.specs = specs = SpecService(registry, cache, metrics)
     app.state.zones = ZoneService(specs, cache)
-    app.state.telemetry = TelemetryService(specs, metrics, settings, recorder.recent)
+    app.state.telemetry = TelemetryService(specs, metrics, settings, recorder.recent, cache)
     app.state.authenticator = Authenticator(sessions, settings.env_keys, settings.auth_cache_ttl_s)
     app.state.authenticator.db_ok = lambda: monitor.ok
     log.info("ready: families %s, %d zones restored", sorted(registry.artefacts), restored)

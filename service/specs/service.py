@@ -154,7 +154,6 @@ class SpecService:
 
     def __init__(self, registry: ArtefactRegistry, cache: PolicyCache, metrics: ServiceMetrics) -> None:
         self.registry, self._cache, self._metrics = registry, cache, metrics
-        self.cache = cache  # the telemetry service refreshes a zone's plant-context inputs through it
 
     def activate(self, session: Session, zone: Zone, art: Artefact, change: Activation) -> SpecRevision:
         """Validate, generate and record a revision and make it the zone's active one; once the request

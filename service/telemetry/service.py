@@ -16,6 +16,7 @@ from service.db.models import SpecRevision, TelemetryAggregate, Zone
 from service.db.unit_of_work import after_commit
 from service.errors import InvalidInputError, NotFoundError
 from service.metrics import ServiceMetrics
+from service.policies.cache import PolicyCache
 from service.settings import Settings
 from service.specs import repository as specs_repo
 from service.specs import service as specs
@@ -162,9 +163,11 @@ class TelemetryService:
         metrics: ServiceMetrics,
         settings: Settings,
         recent_steps: RecentSteps | None = None,
+        cache: PolicyCache | None = None,
     ) -> None:
         self._specs, self._metrics, self._settings = spec_service, metrics, settings
         self._recent_steps = recent_steps
+        self._cache = cache  # refreshed with a zone's new plant-context inputs after each commit
 
     def _served_airflow(
         self, session: Session, zone_id: str, art: Artefact, samples: list[Sample]
@@ -255,8 +258,8 @@ class TelemetryService:
         airflow = art.context_bounds.get("airflow_per_it_kw")
         vec = estimate_mu_vector(_buckets(rows), _coil_buckets(rows), end, window, envelope, airflow)
         stored = zone.mu_vector = {**vec.as_dict(), "t": min(end, t_last)}
-        if art.plant_context:
-            cache, zone_id = self._specs.cache, zone.id
+        if art.plant_context and self._cache is not None:
+            cache, zone_id = self._cache, zone.id
             after_commit(session, lambda: cache.update_plant_context(zone_id, stored))
         return MuVectorOut.of(stored)
 
