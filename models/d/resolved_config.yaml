@@ -22,6 +22,7 @@ env:
   - -2.0
   - 5.0
   previous_action: true
+  plant_context: true
 sla:
   temperature_tolerance: 0.1
   humidity_tolerance: 0.5

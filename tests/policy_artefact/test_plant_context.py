@@ -1,0 +1,56 @@
+"""The plant-context contract (policy_artefact.plant_context) and the committed artefacts that use it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from plant.identify.parameters import mu_of_scene
+from plant.scene import load_scene
+from plant.spec import get_family
+from plant.variants import variant_scene, variants
+from policy_artefact import load_artefact
+from policy_artefact.plant_context import AIRFLOW, clipped, context_map, context_name, nominal_value
+
+MODELS = Path(__file__).resolve().parents[2] / "models"
+ENTRY = {"name": "plant_airflow_per_it_kw", "unit": "kg/s/kW", "low": 0.1, "high": 0.5,
+         "plant_parameter": AIRFLOW, "nominal_design_airflow": 25.0}  # fmt: skip
+
+
+def test_contract_rules() -> None:
+    assert context_name(AIRFLOW) == "plant_airflow_per_it_kw"
+    assert context_map([ENTRY, {"name": "it_power"}]) == {"plant_airflow_per_it_kw": AIRFLOW}
+    assert nominal_value(ENTRY, 125.0) == pytest.approx(0.2)  # 25 kg/s over 125 kW
+    assert clipped(ENTRY, 0.05) == 0.1 and clipped(ENTRY, 0.9) == 0.5 and clipped(ENTRY, 0.3) == 0.3
+    with pytest.raises(ValueError, match="no nominal rule"):
+        nominal_value({**ENTRY, "plant_parameter": "thermal_capacity"}, 125.0)
+
+
+# family c stays on its artefact without plant context: rebuilt with it, its objective gap to the MPC on the
+# nominal plant was +3.06 % (the bar is 3 %; without: +1.97 %), docs/offline.md
+CONTEXT_FAMILIES = ("a", "b", "d", "e")
+
+
+def test_family_c_artefact_reads_no_plant_context() -> None:
+    assert load_artefact(MODELS / "c").plant_context == {}
+
+
+@pytest.mark.parametrize("family", CONTEXT_FAMILIES)
+def test_committed_artefact_reads_the_plant_and_covers_its_held_out_variants(family: str) -> None:
+    """Each committed artefact observes the airflow per kW; its nominal rule is its own scene's design
+    airflow, and every plant of the family, held-out ones included, lies inside the trained range (the
+    service's input is then never clipped on them)."""
+    art = load_artefact(MODELS / family)
+    assert art.plant_context == {"plant_airflow_per_it_kw": AIRFLOW}
+    entry = next(o for o in art.manifest["observations"] if o["name"] == "plant_airflow_per_it_kw")
+    fam = get_family(family)
+    assert entry["nominal_design_airflow"] == load_scene(fam.scene).acu["design_airflow"]
+    lo, hi = art.context_bounds[AIRFLOW]
+    units = (fam.mu[0].low, fam.mu[0].high)
+    for v in variants():
+        if family not in v.families:
+            continue
+        for n in units:
+            x = mu_of_scene(variant_scene(v.name, family), n).airflow_per_it_kw
+            assert lo - 1e-9 <= x <= hi + 1e-9, (v.name, n, x, (lo, hi))
