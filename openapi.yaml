@@ -3899,7 +3899,7 @@ components:
           anyOf:
           - $ref: '#/components/schemas/MuVectorOut'
           - type: 'null'
-          description: the whole identified mu (reported, not used)
+          description: the whole identified mu (the airflow per kW feeds plant-context inputs)
         note:
           type: string
           title: Note

@@ -1,6 +1,7 @@
 """mu as the identified plant: a small vector of plant parameters a site's trend log can pin down.
 
-The committed artefacts are trained over ``server_units`` alone. The identified mu adds what else changes
+The committed artefacts' hypernetworks take ``server_units``; a, b, d and e also read the airflow per kW as a
+plant-context input (policy_artefact.plant_context). The identified mu adds what else changes
 the optimal policy and can be recovered from 15-minute BMS data; ``server_units`` maps onto it
 (``it_design_load = server_units x server_peak_power``), so existing clients keep working. The reasons for
 each parameter (identifiability, effect on the policy) are in docs/plant.md, section "mu: identifiable plant

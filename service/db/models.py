@@ -94,7 +94,7 @@ class Zone(Base):
     # arrival clock (wall time, or the zone's newest sample time with staleness_clock=zone) when the
     # pending change was first seen: a change must last in both clocks before it regenerates
     mu_pending_arrival: Mapped[float | None] = mapped_column(Float, nullable=True)
-    # the latest whole-mu estimate (service.telemetry.mu_vector.MuVector.as_dict); reported, not used
+    # the latest whole-mu estimate (service.telemetry.mu_vector.MuVector.as_dict); feeds plant-context inputs
     mu_vector: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     # the safety layer's "policy distrusted" state (shared by all processes; see service.actions.safety)
     policy_distrusted_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)

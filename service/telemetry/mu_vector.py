@@ -23,8 +23,9 @@ independent bucket per `INDEPENDENT_S` of sample time, as the server-unit estima
 ``not_identifiable`` (too few buckets or intervals, no excitation, a fit that cannot separate it, or an
 error beyond `UNIDENTIFIED` of the range scale), ``uncertain`` (error beyond `OK` of it),
 ``outside_envelope`` (a confident estimate outside the envelope: the artefact's trained server units x peak
-kW for the design load, the physical range otherwise) or ``ok``. The vector is reported only; the
-regeneration stays driven by the server-unit estimate (:func:`service.telemetry.estimator.decide`).
+kW for the design load, the physical range otherwise) or ``ok``. The regeneration stays driven by the
+server-unit estimate (:func:`service.telemetry.estimator.decide`); an artefact with plant-context inputs reads
+the ``ok`` (and blends the ``uncertain``) estimates of those (service.policies.plant_context).
 """
 
 from __future__ import annotations

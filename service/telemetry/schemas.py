@@ -73,5 +73,7 @@ class TelemetryOut(BaseModel):
     pending_since: float | None = Field(description="sample time a sustained change began (epoch s)")
     regenerated: bool = Field(description="a telemetry-driven revision was activated by this post")
     spec: SpecOut | None = None
-    mu_vector: MuVectorOut | None = Field(None, description="the whole identified mu (reported, not used)")
+    mu_vector: MuVectorOut | None = Field(
+        None, description="the whole identified mu (the airflow per kW feeds plant-context inputs)"
+    )
     note: str = ""
