@@ -146,18 +146,18 @@ def context_bounds(family: FamilySpec, plants: Sequence[str]) -> dict[str, tuple
     from plant.identify.parameters import mu_of_scene
     from plant.scene import load_scene
 
+    servers = next((v for v in family.mu if v.name == "server_units"), None)
+    if servers is None:
+        return {}
     vals: dict[str, list[float]] = {p: [] for p in CONTEXT_PARAMETERS}
     for ref in dict.fromkeys(plants):
         scene = plant_kwargs(ref, family.name).get("scene", family.scene)
         sc = load_scene(scene) if isinstance(scene, str | Path) else scene
-        for mu_var in family.mu:
-            if mu_var.name != "server_units":
-                continue
-            for units in (mu_var.low, mu_var.high):
-                mu = mu_of_scene(sc, units).as_dict()
-                for p in CONTEXT_PARAMETERS:
-                    vals[p].append(mu[p])
-    return {p: (min(v), max(v)) for p, v in vals.items() if v}
+        for units in (servers.low, servers.high):
+            mu = mu_of_scene(sc, units).as_dict()
+            for p in CONTEXT_PARAMETERS:
+                vals[p].append(mu[p])
+    return {p: (min(v), max(v)) for p, v in vals.items()}
 
 
 def spread(plants: Sequence[str], n: int, offset: int = 0) -> list[str]:

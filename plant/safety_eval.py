@@ -223,8 +223,8 @@ def run_service(
     for k in range(sim.episode_steps):
         obs = sim.physical_obs()
         stamp = (base + timedelta(minutes=15 * k)).timestamp()
+        readings = [dict(zip(fs.obs_names, map(float, obs[i]), strict=True)) for i in range(sim.n)]
         if telemetry:
-            readings = [dict(zip(fs.obs_names, map(float, obs[i]), strict=True)) for i in range(sim.n)]
             for i, zid in enumerate(zones):
                 r, u = readings[i], prev_util[i]
                 if u is not None:  # the IT power of the step just ended, with the utilisation it ran at
@@ -235,7 +235,7 @@ def run_service(
         fallback = np.zeros(sim.n)
         responses = []
         for i, zid in enumerate(zones):
-            resp = client.post_action(zid, stamp, dict(zip(fs.obs_names, map(float, obs[i]), strict=True)))
+            resp = client.post_action(zid, stamp, readings[i])
             act[i] = [resp["setpoints"][n] for n in fs.action_names]
             fallback[i] = resp["mode"] == "fallback"
             responses.append(resp)

@@ -54,10 +54,10 @@ def blend(estimate: float, stderr: float, nominal: float) -> float:
 
 
 def design_load(
-    art: Artefact, mu_vector: Mapping[str, Any] | None, active_mu: Mapping[str, float] | None
+    art: Artefact, est: Mapping[str, tuple[float, float]], active_mu: Mapping[str, float] | None
 ) -> float:
-    """kW: the zone's IT design load as the service knows it (see the module docstring)."""
-    est = _estimates(mu_vector)
+    """kW: the zone's IT design load as the service knows it (`est`: the ``ok`` estimates; see the module
+    docstring)."""
     if "it_design_load" in est:
         return est["it_design_load"][0]
     peak = float((art.manifest.get("mu_estimator") or {}).get("peak_kw_per_unit", 1.0))
@@ -83,7 +83,7 @@ def resolve(
         if parameter in est:
             raw, source = est[parameter][0], "estimate"
         else:
-            raw, source = nominal_value(entry, design_load(art, mu_vector, active_mu)), "nominal"
+            raw, source = nominal_value(entry, design_load(art, est, active_mu)), "nominal"
             if parameter in doubtful:
                 raw, source = blend(*doubtful[parameter], raw), "blend"
         out[obs] = ContextValue(clipped(entry, raw), source, raw)
