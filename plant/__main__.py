@@ -8,6 +8,8 @@
 - `python -m plant trendlog --out FILE`: a 14-day trend log of a (perturbed) scene, for identification tests.
 - `python -m plant safety-eval`: the safety net on every plant variant (fallback alone, policy + safety
   layer, adversarial policy + safety layer); see plant/safety_eval.py.
+- `python -m plant handover`: the fallback law taking over from a policy that ran the zone hot, per variant
+  (overshoot through the band, steps until the policy may return); see plant/handover.py.
 - `python -m plant variants [--split train|heldout|all]`: the plant variants as a Markdown table.
 """
 
@@ -29,6 +31,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from plant.safety_eval import main as safety_main
 
         return safety_main(argv[1:])
+    if argv[:1] == ["handover"]:
+        from plant.handover import main as handover_main
+
+        return handover_main(argv[1:])
     parser = argparse.ArgumentParser(prog="python -m plant", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     day = sub.add_parser("day", help="one simulated day of every family under the PI controller")
@@ -42,6 +48,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     demo.add_argument("--no-baseline", action="store_true", help="skip the retraining baseline run")
     demo.add_argument("--database-url", default=None, help="default: SQLite file in the report folder")
     sub.add_parser("safety-eval", help="the safety net on every plant variant (see --help of it)")
+    sub.add_parser("handover", help="the fallback law's hand-over from a hot zone, per variant (see --help)")
     emu = sub.add_parser("emulate", help="run a scenario against a running service")
     _scenario_args(emu)
     emu.add_argument("--url", default=os.environ.get("DCOPILOT_URL", "http://127.0.0.1:8000"))

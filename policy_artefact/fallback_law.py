@@ -17,7 +17,13 @@ every plant variant without per-plant tuning is argued with numbers in docs/serv
   supply air, and ``dT`` scales with heat-to-air over airflow (energy balance). When the airflow ramps up
   or the scheduled IT load changes, the supply setpoint moves by the predicted change of ``dT`` in the
   same step, so those changes do not reach the zone (and the airflow ramp is slowed so the compensation
-  fits the supply rate limit); a zone more than 1 C above its target keeps the airflow's extra cooling. The law needs no plant constants: ``dT`` is measured every step.
+  fits the supply rate limit). The compensation is full while the zone is at most ``cooling_fade_start_c``
+  (1 C) above its target and fades out over the next ``cooling_fade_width_c`` (1 C): a zone further above
+  keeps the airflow's extra cooling. It used to fade out from the target itself, so a zone handed off
+  0.2 C past its band (1.45 C above the target) got the whole ramp's cooling on top of the PI's, and on the
+  lagged-sensor plants that carried it through the band and out of the cold edge (``python -m plant
+  handover``: 0.33 C below the band on ``z2-airflow-low-sensors``, 0.06 C now). The law needs no plant
+  constants: ``dT`` is measured every step.
 - **Target.** ``setpoint - target_offset_c``: inside the band with room on both sides, a little towards
   the cold edge (a hot excursion costs servers, a cold one energy).
 - **Humidity unit, same form.** Where the family has a humidity SLA, the command (>0 dehumidify, <0
@@ -95,6 +101,10 @@ class FallbackTuning:
     ramp_fraction: float = 0.1  # other actuators: max move per step, fraction of their range
     target_offset_c: float = 0.25  # the zone is driven to setpoint - offset
     load_feedforward: float = 0.6  # fraction of the predicted load-driven dT change compensated at once
+    # airflow feedforward: compensated in full up to ``cooling_fade_start_c`` above the target, fading out
+    # over ``cooling_fade_width_c`` (a zone further above keeps the airflow ramp's extra cooling)
+    cooling_fade_start_c: float = 1.0
+    cooling_fade_width_c: float = 1.0
     idle_share: float = 0.3  # idle share of IT power assumed until the load model is fitted
     load_memory: float = 0.97  # forgetting factor per step of the IT power vs utilisation fit (~8 h)
     # humidity unit, velocity form like the supply setpoint: command moves per step by
@@ -213,8 +223,10 @@ def fallback_step(
             f_cap = np.where(d_t > budget, f_prev * d_t / np.maximum(d_t - budget, 1e-9), np.inf)
         f_new = np.where(f_new > f_prev, np.minimum(f_new, f_cap), f_new)
         out[..., a] = f_new
-        # compensated in full at or below the target, fading out 1 C above it (a hot zone keeps the cooling)
-        hot = _clip(np.where(np.isfinite(temp), temp - target, 0.0), 0.0, 1.0)
+        # compensated in full up to cooling_fade_start_c above the target, then fading out (a hot zone keeps
+        # the cooling)
+        excess = np.where(np.isfinite(temp), temp - target - tuning.cooling_fade_start_c, 0.0)
+        hot = _clip(excess / tuning.cooling_fade_width_c, 0.0, 1.0)
         ff += (1.0 - hot) * d_t * (1.0 - f_prev / f_new)
     fit = state.load_fit
     if x.utilisation is not None and state.utilisation is not None:
@@ -397,7 +409,8 @@ def _fallback_step_one(
         f_cap = _div(f_prev * d_t, _max(d_t - budget, 1e-9)) if d_t > budget else _INF
         f_new = _min(f_new, f_cap) if f_new > f_prev else f_new
         out[a] = f_new
-        hot = clip_float(temp - target if _fin(temp) else 0.0, 0.0, 1.0)
+        excess = temp - target - tuning.cooling_fade_start_c if _fin(temp) else 0.0
+        hot = clip_float(excess / tuning.cooling_fade_width_c, 0.0, 1.0)
         ff = ff + (1.0 - hot) * d_t * (1.0 - _div(f_prev, f_new))
     fit = None if state.load_fit is None else np.asarray(state.load_fit, dtype=np.float64).tolist()
     if x.utilisation is not None and state.utilisation is not None:

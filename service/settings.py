@@ -7,7 +7,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 ROLES = ("viewer", "integrator", "operator", "admin")
@@ -108,6 +108,16 @@ class Settings(BaseSettings):
         0.2, ge=0, description="policy -> fallback when the zone is further than this outside its band (C)"
     )
     handoff_enter_margin_rh: float = Field(2.0, ge=0, description="same for the humidity band (%RH)")
+    handoff_enter_steps: int = Field(
+        2,
+        ge=1,
+        description="... on this many consecutive control steps (one noisy or lagging reading past the margin "
+        "does not hand off; the envelope already pulls the policy back that step) ...",
+    )
+    handoff_enter_now_margin_c: float = Field(
+        0.5, ge=0, description="... or on the first step the zone is further than this outside its band (C)"
+    )
+    handoff_enter_now_margin_rh: float = Field(5.0, ge=0, description="same for the humidity band (%RH)")
     handoff_return_margin_c: float = Field(
         0.3, ge=0, description="fallback -> policy only after the zone is this far inside its band (C) ..."
     )
@@ -145,6 +155,12 @@ class Settings(BaseSettings):
     )
     fallback_target_offset_c: float = Field(
         0.25, ge=0, description="fallback law drives the zone to (setpoint - offset), inside the band"
+    )
+    fallback_cooling_fade_start_c: float = Field(
+        1.0,
+        ge=0,
+        description="fallback law: the airflow ramp's extra cooling is compensated in full while the zone is "
+        "at most this far above its target, fading out over the next 1 C",
     )
     fallback_humidity_gain: float = Field(
         0.015,
@@ -217,6 +233,18 @@ class Settings(BaseSettings):
                 raise ValueError(f"DCOPILOT_API_KEYS: the name {name!r} is used twice")
             names.add(name)
         return v
+
+    @model_validator(mode="after")
+    def _check_handoff_margins(self) -> Settings:
+        for unit in ("c", "rh"):
+            enter = getattr(self, f"handoff_enter_margin_{unit}")
+            now = getattr(self, f"handoff_enter_now_margin_{unit}")
+            if now < enter:
+                raise ValueError(
+                    f"DCOPILOT_HANDOFF_ENTER_NOW_MARGIN_{unit.upper()} ({now:g}) must be at least "
+                    f"DCOPILOT_HANDOFF_ENTER_MARGIN_{unit.upper()} ({enter:g}): past it one step hands off"
+                )
+        return self
 
     @cached_property
     def env_keys(self) -> list[tuple[str, str, str]]:

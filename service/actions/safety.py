@@ -5,9 +5,12 @@ Per step and zone (:meth:`SafetyLayer.step`):
 1. **Observation checks** (stateless): unknown names raise; missing, non-finite or out-of-range readings
    and stale timestamps put the fallback in charge for that step.
 2. **Hand-off with hysteresis**: the zone goes from the policy to the fallback when it is outside its SLA
-   band by more than ``handoff_enter_margin_c`` (or the humidity analogue); it goes back to the policy
-   only after ``handoff_return_steps`` consecutive steps inside the band by at least
-   ``handoff_return_margin_c``.
+   band by more than ``handoff_enter_margin_c`` (or the humidity analogue) on ``handoff_enter_steps``
+   consecutive steps, or by more than ``handoff_enter_now_margin_c`` on one (a single noisy or lagging
+   reading past the margin is not a hand-off: at the 27 C corner of ``z1-sensors``, 0.15 K noise on a zone
+   the envelope holds 0.1 C inside its edge crossed the margin every few hours and each crossing cost
+   12 steps of fallback); it goes back to the policy only after ``handoff_return_steps`` consecutive steps
+   inside the band by at least ``handoff_return_margin_c``.
 3. **Policy distrust**: when the fallback served (for the SLA) more than ``distrust_share`` of the
    control steps of the last ``distrust_window_s``, the zone stays on the fallback until an operator
    re-enables the policy or a new spec revision is activated. The flag lives in the zone row (shared by
@@ -173,6 +176,7 @@ class ZoneSafety:
     law: FallbackState | None = None  # the fallback law's state while it is in charge
     on_fallback: bool = False  # the SLA hand-off latch
     in_band_steps: int = 0
+    outside_steps: int = 0  # consecutive steps outside the band by more than the enter margin
     history: collections.deque[tuple[float, bool]] = field(default_factory=collections.deque)
     history_fallbacks: int = 0  # how many entries of history are True (a running count: O(1) per step)
     distrusted: bool = False
@@ -209,6 +213,7 @@ class SafetyLayer:
             damping=settings.fallback_damping,
             max_supply_step_c=settings.fallback_max_supply_step_c,
             target_offset_c=settings.fallback_target_offset_c,
+            cooling_fade_start_c=settings.fallback_cooling_fade_start_c,
             humidity_gain=settings.fallback_humidity_gain,
             humidity_damping=settings.fallback_humidity_damping,
             humidity_target_offset_rh=settings.fallback_humidity_target_offset_rh,
@@ -385,13 +390,19 @@ class SafetyLayer:
         t_v: float | None,
         h_v: float | None,
     ) -> None:
-        """Enter at the margin outside the band; return after the dwell inside the band with margin."""
+        """Enter past the margin outside the band on ``handoff_enter_steps`` consecutive steps (at once past
+        the larger margin); return after the dwell inside the band with margin."""
         s = self._s
         if temp is None and rh is None:
             return  # nothing to judge by: the latch holds (a missing reading is its own reason)
-        if (t_v or 0.0) > s.handoff_enter_margin_c or (h_v or 0.0) > s.handoff_enter_margin_rh:
-            state.on_fallback, state.in_band_steps = True, 0
+        t, h = t_v or 0.0, h_v or 0.0
+        if t > s.handoff_enter_margin_c or h > s.handoff_enter_margin_rh:
+            state.outside_steps += 1
+            now = t > s.handoff_enter_now_margin_c or h > s.handoff_enter_now_margin_rh
+            if now or state.on_fallback or state.outside_steps >= s.handoff_enter_steps:
+                state.on_fallback, state.in_band_steps = True, 0
             return
+        state.outside_steps = 0
         if not state.on_fallback:
             return
         inside = (t_band is None or t_band.inside_by(temp, s.handoff_return_margin_c)) and (

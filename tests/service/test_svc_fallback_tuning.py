@@ -15,6 +15,7 @@ EXPOSED = {
     "damping": "fallback_damping",
     "max_supply_step_c": "fallback_max_supply_step_c",
     "target_offset_c": "fallback_target_offset_c",
+    "cooling_fade_start_c": "fallback_cooling_fade_start_c",
     "humidity_gain": "fallback_humidity_gain",
     "humidity_damping": "fallback_humidity_damping",
     "humidity_target_offset_rh": "fallback_humidity_target_offset_rh",
@@ -38,3 +39,8 @@ def test_humidity_settings_reach_the_law():
     )
     t = SafetyLayer(s).tuning
     assert (t.humidity_gain, t.humidity_damping, t.humidity_target_offset_rh) == (0.02, 0.0, 1.0)
+
+
+def test_cooling_fade_setting_reaches_the_law():
+    t = SafetyLayer(Settings(auth_disabled=True, fallback_cooling_fade_start_c=0.0)).tuning
+    assert t.cooling_fade_start_c == 0.0 and t.cooling_fade_width_c == FallbackTuning().cooling_fade_width_c

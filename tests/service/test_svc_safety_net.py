@@ -48,9 +48,14 @@ def test_handoff_hysteresis_and_bumpless_transfer(svc):
     calm = z.step(zone_air_temperature=24.0)
     assert calm["mode"] == "policy" and calm["safety"]["controller"] == "policy"
     z.step(zone_air_temperature=25.1)  # 0.1 C out: inside the 0.2 C entry margin, the policy keeps it
-    last = z.step(zone_air_temperature=25.15)
+    z.step(zone_air_temperature=25.15)
+    noisy = z.step(zone_air_temperature=25.3)  # one step past the margin: the policy keeps it
+    assert noisy["mode"] == "policy"
+    back_inside = z.step(zone_air_temperature=25.1)  # and the count restarts
+    assert back_inside["mode"] == "policy"
+    last = z.step(zone_air_temperature=25.3)
     assert last["mode"] == "policy"
-    hot = z.step(zone_air_temperature=25.5)  # 0.5 C out: the fallback takes over
+    hot = z.step(zone_air_temperature=25.35)  # the second consecutive step past it: the fallback takes over
     assert hot["mode"] == "fallback" and hot["safety"]["fallback_reasons"] == ["sla_violation"]
     assert hot["safety"]["handoff"] == {"state": "fallback", "in_band_steps": 0, "return_after_steps": 3}
     # bumpless: from the setpoints last applied, within the law's rate limits (1.5 C, 10 % of airflow range)
@@ -67,6 +72,8 @@ def test_handoff_hysteresis_and_bumpless_transfer(svc):
         assert a["mode"] == "fallback" and a["safety"]["handoff"]["in_band_steps"] == k
     back = z.step(zone_air_temperature=24.2)  # the third consecutive step inside by >= 0.3 C
     assert back["mode"] == "policy" and back["safety"]["handoff"]["state"] == "policy"
+    far = z.step(zone_air_temperature=25.6)  # 0.6 C out, past the 0.5 C immediate margin: at once
+    assert far["mode"] == "fallback" and far["safety"]["fallback_reasons"][0] == "sla_violation"
 
 
 def test_distrust_and_operator_re_enable(svc):
