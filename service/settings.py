@@ -124,10 +124,11 @@ class Settings(BaseSettings):
     handoff_return_margin_rh: float = Field(1.0, ge=0, description="... and this far inside (%RH) ...")
     handoff_return_steps: int = Field(8, ge=1, description="... for this many consecutive control steps")
     envelope_margin_c: float = Field(
-        0.1,
+        0.2,
         ge=0,
         description="the policy may not make a move predicted to take the zone closer than this to a band "
-        "edge (C); prediction from the measured coil temperature rise",
+        "edge (C); prediction from the measured coil temperature rise (0.1 rides the edge ~0.4 % cheaper in "
+        "HVAC energy and let lagged-sensor plants out of band on 2-6 % of the steps)",
     )
     envelope_return_fraction: float = Field(
         1.0,

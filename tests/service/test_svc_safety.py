@@ -139,7 +139,9 @@ def test_envelope_pulls_a_zone_past_its_margin_back(back: float):
 
     models = Path(__file__).resolve().parents[2] / "models"
     art = load_artefact(models / "a")
-    settings = Settings(database_url="sqlite://", models_dir=models, envelope_return_fraction=back)
+    settings = Settings(
+        database_url="sqlite://", models_dir=models, envelope_margin_c=0.1, envelope_return_fraction=back
+    )
     layer = SafetyLayer(settings)
     lows, highs = art.obs_low.tolist(), art.obs_high.tolist()
     base = {n: 0.5 * (lo + hi) for n, lo, hi in zip(art.obs_names, lows, highs, strict=True)}
