@@ -5,9 +5,9 @@ it takes back.
 law's target. The hand-over the service actually sees is different: a policy ran the zone warm at low
 airflow (the cheap side) and handed off ``handoff_enter_margin_c`` above the band. From there the law
 ramps the airflow to its safe side while it also lowers the supply air, and on a plant with a lagging
-sensor the two together can carry the zone through the band and out of its cold edge (measured on the
-training plant ``z2-airflow-low-sensors`` behind the service: 1.1 C below its setpoint's band edge...
-see docs/service.md "Hand-over").
+sensor the two together can carry the zone through the band and out of its cold edge (behind the service,
+on the training plant ``z2-airflow-low-sensors``, the zone went from 23.5 C to 20.9 C in five steps, band
+21-23 C; docs/service.md, "Hand-over").
 
 Per plant and scene (:data:`plant.safety_eval.GRID`): settle on the law, then a warm policy (supply air
 +``WARM_SUPPLY_C`` over the settled value, airflow ``WARM_AIRFLOW``) until the zone is
