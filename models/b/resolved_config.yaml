@@ -119,7 +119,7 @@ output:
   max_pool_mb: 5
 teacher:
   kind: mpc
-  margin: 0.25
+  margin: 0.12
   horizon: 16
   block: 16
   replan: 4
