@@ -28,7 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from plant.controllers import FallbackController
-from plant.safety_eval import Case, _sim, cases
+from plant.core import STEPS_PER_DAY
+from plant.safety_eval import Case, case_sim, cases
 from policy_artefact.fallback_law import FallbackTuning
 
 SETTLE_STEPS = 16  # 4 h on the law from the running start
@@ -59,7 +60,7 @@ class Handover:
 def run(case: Case, tuning: FallbackTuning | None = None, seed: int = 0) -> Handover:
     """Settle, run warm until each scene crosses the hand-off margin, then the law alone from there."""
     total_steps = SETTLE_STEPS + MAX_WARM_STEPS + AFTER_STEPS
-    sim = _sim(case, total_steps / 96 + 0.05, 180, seed)
+    sim = case_sim(case, total_steps / STEPS_PER_DAY + 0.05, 180, seed)
     fs = sim.spec
     band = fs.sla["temperature_band"]
     setpoint = sim.psi_arrays["temperature_setpoint"]

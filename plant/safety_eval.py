@@ -101,9 +101,11 @@ def cases(names: Sequence[str] | None = None, family: str | None = None) -> list
     return out
 
 
-def _sim(
+def case_sim(
     case: Case, days: float, start_day: int, seed: int, grid: Sequence[tuple[float, float]] = GRID
 ) -> DCManager:
+    """The case's batch of scenes, one per (server units, setpoint) of ``grid``, reset from ``seed``
+    (safety-eval's modes and plant/handover.py run on it)."""
     fs = get_family(case.family)
     mus = [{"server_units": m} for m, _ in grid]
     psis: list[dict[str, float]] = [{"temperature_setpoint": s} for _, s in grid]
@@ -175,7 +177,7 @@ def run_fallback(
     case: Case, days: float = 7.0, settle_steps: int = SETTLE_STEPS, start_day: int = 180, seed: int = 0
 ) -> dict[str, Any]:
     """The fallback law alone on the case's batch of scenes."""
-    sim = _sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed)
+    sim = case_sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed)
     ctl = FallbackController(sim.spec)
     temps, viol, rh, hv = [], [], [], []
     for _ in range(sim.episode_steps):
@@ -210,7 +212,7 @@ def run_service(
 
     ctx_name = context_name(AIRFLOW)
 
-    sim = _sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed, SERVICE_GRID)
+    sim = case_sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed, SERVICE_GRID)
     fs = sim.spec
     tag = secrets.token_hex(3)
     zones = [f"se-{mode[:3]}-{case.name}-{tag}-{i}".lower()[:64] for i in range(sim.n)]

@@ -9,7 +9,7 @@ Per step and zone (:meth:`SafetyLayer.step`):
    consecutive steps, or by more than ``handoff_enter_now_margin_c`` on one (a single noisy or lagging
    reading past the margin is not a hand-off: at the 27 C corner of ``z1-sensors``, 0.15 K noise on a zone
    the envelope held 0.1 C inside its edge crossed the margin every few hours and each crossing cost
-   12 steps of fallback); it goes back to the policy only after ``handoff_return_steps`` consecutive steps
+   9-12 steps of fallback); it goes back to the policy only after ``handoff_return_steps`` consecutive steps
    inside the band by at least ``handoff_return_margin_c``.
 3. **Policy distrust**: when the fallback served (for the SLA) more than ``distrust_share`` of the
    control steps of the last ``distrust_window_s``, the zone stays on the fallback until an operator
