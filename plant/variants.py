@@ -156,9 +156,15 @@ MIX_SEED = 20261216  # the mixture stream's root seed: plant "mix:k" is the same
 _ENVELOPE_FIELDS = ("envelope_ua", "outdoor_air_flow")
 
 
+# groups drawn after the others, in this order, so that adding one left every earlier mixture as it was
+_LATE_GROUPS = ("acu.coil",)
+
+
 def _mix_group(group: str, key: str) -> str:
     if group == "room":
         return "room.envelope" if key in _ENVELOPE_FIELDS else "room.capacity"
+    if group == "acu" and key.startswith("coil_"):
+        return "acu.coil"  # the coil's reach, apart from the unit's airflow
     return group
 
 
@@ -178,12 +184,15 @@ def _mix_donors() -> dict[str, list[tuple[str, dict[str, dict[str, dict]]]]]:
                 per.setdefault(_mix_group(group, key), {}).setdefault(group, {})[key] = dict(item)
         for mg, overrides in per.items():
             out.setdefault(mg, []).append((v.name, overrides))
-    return dict(sorted(out.items()))
+    order = sorted(
+        out, key=lambda g: (g in _LATE_GROUPS, _LATE_GROUPS.index(g) if g in _LATE_GROUPS else 0, g)
+    )
+    return {g: out[g] for g in order}
 
 
 def mixture_overlay(k: int, family: str) -> dict:
     """The overlay of plant ``mix:<k>`` for `family`: each mixture group (airflow, room heat capacity,
-    envelope, rack, sensors) independently keeps the nominal values or moves a uniform fraction t of the
+    envelope, rack, sensors, coil) independently keeps the nominal values or moves a uniform fraction t of the
     way to one training variant's (geometric for a scale, linear for a value; a whole-step sensor lag is
     taken at t >= 0.5). Every field stays on a segment from the nominal scene to a training variant, so the
     mixtures span the training subset, while the combinations (low airflow with a heavy room and leaky

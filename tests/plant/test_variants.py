@@ -20,7 +20,7 @@ from .test_physics import run_constant
 # --- registry --------------------------------------------------------------------------------------------
 def test_registry_splits_are_disjoint_and_cover_every_family() -> None:
     every, train, held = variants("all"), variants("train"), variants("heldout")
-    assert 10 <= len(every) <= 15
+    assert 10 <= len(every) <= 20
     assert {v.name for v in train} | {v.name for v in held} == {v.name for v in every}
     assert not {v.name for v in train} & {v.name for v in held}
     assert all(v.heldout for v in held) and not any(v.heldout for v in train)
@@ -256,6 +256,27 @@ def test_heldout_variants_lie_inside_the_training_range_of_mu(base: str) -> None
             assert lo - 1e-9 <= mu[n] <= hi + 1e-9, (
                 f"{v.name}: {n}={mu[n]:g} outside training [{lo:g}, {hi:g}]"
             )
+
+
+def test_training_coils_bracket_the_heldout_weak_coil() -> None:
+    """The coil's reach (the coldest supply air at 25 C return air and 14 C chilled water) of the held-out
+    z1-weak-coil lies between the nominal coil's and the training z1-coil-low's, and the simulated coil
+    meets that reach: a chilled-water policy trained on both interpolates rather than extrapolates."""
+
+    def reach(scene: object) -> float:
+        acu = scene.acu  # type: ignore[attr-defined]
+        adp = 14.0 + acu["coil_adp_approach"]
+        return 25.0 - acu["coil_max_contact_factor"] * (25.0 - adp)
+
+    nominal = reach(load_scene("zone1"))
+    low = reach(get_variant("z1-coil-low").scene())
+    held = reach(get_variant("z1-weak-coil").scene())
+    assert nominal == pytest.approx(16.72, abs=0.01) and low == pytest.approx(20.06, abs=0.01)
+    assert nominal < held < low
+    assert not get_variant("z1-coil-low").heldout
+    p = get_variant("z1-coil-low").scene().params()
+    t_sa, on, _, _ = ph.crac_coil(p, 25.0, 0.008, 12.0, 14.0, 101.325)
+    assert on == 1.0 and t_sa == pytest.approx(low, abs=1e-9)  # a 12 C setpoint is out of its reach
 
 
 def test_docs_carry_the_generated_variant_table() -> None:
