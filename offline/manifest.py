@@ -161,6 +161,8 @@ def build_manifest(
             "reward": cfg.reward.seed,
             "distillation": list(cfg.distill.seeds),
             "shipped_distillation_seed": hyp0.seed,
+            "shipped_cpn_seed": cpn0.seed,
+            "selection": cfg.distill.select,  # seed_selection.json holds every seed's validation scores
             "eval_seed": cfg.env.eval_seed,
         },
         "timings": timer.as_dict(),

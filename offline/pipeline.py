@@ -27,6 +27,7 @@ from offline.stages.evaluate import heldout_evaluation
 from offline.stages.experts import QualityTable, format_quality, quality_table, train_experts, write_csv
 from offline.stages.reward_evolution import EvolutionResult, evolve
 from offline.stages.rollouts import Pool, collect_pool, save_pool
+from offline.stages.select import SELECTION_FILE, Selection, select_shipped
 from offline.stages.teacher import teacher_pool
 from offline.stages.train import PPOResult
 from plant.spec import FamilySpec
@@ -253,6 +254,19 @@ def distill(ctx: BuildContext, experts: Experts, pools: Pools) -> tuple[Distille
     return out, curve_files
 
 
+def select_seeds(ctx: BuildContext, specs: SpecSets, distilled: Distilled) -> tuple[Distilled, Selection]:
+    """The distilled models reordered so the selected seed of each kind comes first (it ships)."""
+    with ctx.timer.stage("seed selection"):
+        sel = select_shipped(ctx.fam, ctx.cfg, specs.validation, distilled, ctx.mspec)
+    (ctx.work / SELECTION_FILE).write_text(json.dumps(sel.as_dict(), indent=1))
+    if sel.rule != "first":
+        ctx.say(
+            f"seed selection on {sel.n_specs} validation specs x {len(sel.plants)} training plants "
+            f"(cheapest with mean violation <= {sel.max_violation} C):\n{sel.table()}"
+        )
+    return sel.apply(distilled), sel
+
+
 def evaluate_heldout(
     ctx: BuildContext, specs: SpecSets, experts: Experts, distilled: Distilled
 ) -> dict[str, Any]:
@@ -272,6 +286,7 @@ def write(ctx: BuildContext, record: BuildRecord, curve_files: list[str], out_di
         manifest = build_manifest(ctx.fam, ctx.cfg, ctx.mspec, record, ctx.timer, ctx.site)
         (work / "makespan.txt").write_text(ctx.timer.table(f"makespan, family {ctx.family_id}") + "\n")
         names = ["resolved_config.yaml", "quality_table.csv", "evaluation.json", "reward_evolution.json"]
+        names += [SELECTION_FILE]
         extra: dict[str, bytes | Path] = {f: (work / f).read_bytes() for f in [*names, *curve_files]}
         if ctx.site is not None:  # the calibrated scene travels with (and is pinned by) the artefact
             extra[SITE_SCENE_FILE] = ctx.site.scene.read_bytes()
@@ -326,6 +341,7 @@ def build_family(
         experts = train_all_experts(ctx, specs, evo.source)
         pools = roll_out(ctx, specs, experts)
         distilled, curve_files = distill(ctx, experts, pools)
+        distilled, _ = select_seeds(ctx, specs, distilled)
         evaluation = evaluate_heldout(ctx, specs, experts, distilled)
         record = BuildRecord(
             grid=specs.grid,

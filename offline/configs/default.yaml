@@ -65,7 +65,7 @@ rollouts:
   days: 2
   noise_std: [0.0, 0.15, 0.3]   # executed-action noise (normalised units); labels are the clean action
 distill:
-  seeds: [0, 1, 2]    # distillation seeds (the artefact ships the first; all are evaluated)
+  seeds: [0, 1, 2]    # distillation seeds (all are evaluated; `select` picks the one that ships)
   main_hidden: [64, 64]
   embed_dim: 32
   hyper_hidden: [256, 256]
@@ -80,6 +80,9 @@ distill:
   dagger_rounds: 1    # DAgger: roll out the distilled policies at the grid specs, label with the expert, refit
   dagger_noise: [0.0, 0.15]
   dagger_epochs: 40   # max epochs per DAgger refit (early stopping as above)
+  select: validation  # the seed that ships: cheapest that holds the SLA on the validation specs x every
+                      # training plant (offline.stages.select); "first" ships seed 0 as before
+  select_max_violation: 0.02  # C of mean temperature violation a seed may have there (humidity 5x in %RH)
 evaluation:
   heldout_specs: 20
   heldout_seed: 4242

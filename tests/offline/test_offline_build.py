@@ -50,8 +50,10 @@ def test_tiny_build_artefact_loads_and_beats_random(tiny_build):
         "evaluation.json",
         "curves.png",
         "curves_hyper.csv",
+        "seed_selection.json",
     ):
         assert f in m["files"], f
+    assert m["seeds"]["selection"] == "validation" and m["seeds"]["shipped_distillation_seed"] == 0
     assert {"policy training", "policy rollout", "hypernetwork training"} <= set(m["timings"])
     assert set(m["timings"]) & set(PAPER_STAGES)
     assert (root / "a" / "cpn.safetensors").is_file() and m["cpn"]["hidden"]
