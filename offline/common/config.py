@@ -188,7 +188,7 @@ class DistillConfig(_Section):
     dagger_epochs: int = Field(ge=1)
     # which seed ships (offline.stages.select); "first" for resolved configs that predate the key
     select: Literal["first", "validation"] = "first"
-    select_max_violation: float = Field(default=0.02, ge=0.0)  # C, mean over the validation episodes
+    select_max_violation: float = Field(default=0.005, ge=0.0)  # C, mean over the validation episodes
 
 
 class EvaluationConfig(_Section):

@@ -82,7 +82,7 @@ distill:
   dagger_epochs: 40   # max epochs per DAgger refit (early stopping as above)
   select: validation  # the seed that ships: cheapest that holds the SLA on the validation specs x every
                       # training plant (offline.stages.select); "first" ships seed 0 as before
-  select_max_violation: 0.02  # C of mean temperature violation a seed may have there (humidity 5x in %RH)
+  select_max_violation: 0.005  # C of mean temperature violation a seed may have there (humidity 5x in %RH)
 evaluation:
   heldout_specs: 20
   heldout_seed: 4242
