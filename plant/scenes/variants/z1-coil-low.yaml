@@ -3,10 +3,10 @@
 # supply air where the nominal coil reaches 16.7 C, so the chilled-water setpoint that saves chiller energy
 # on the nominal plant overheats the zone here. A training variant for the chilled-water families: with it
 # the nominal and training coils bracket the held-out z1-weak-coil (CF 0.8, ADP +3.5 K), whose chiller and
-# tower also differ and stay unseen.
+# tower also differ and stay unseen. Not for family a: it has no chilled-water setpoint to learn.
 variant:
   description: coil capacity well down (CF 0.76, ADP +4.5 K), chiller and tower nominal
-  families: [a, d, e]
+  families: [d, e]
   heldout: false
 base: zone1
 overrides:
