@@ -126,6 +126,9 @@ def test_resolved_config_round_trips_through_the_committed_artefacts():
                 assert dumped["env"].pop(key) == default
         if "teacher" not in original:
             assert dumped.pop("teacher")["kind"] == "experts"
+        if "select" not in original["distill"]:  # before seed selection: the first seed shipped
+            assert dumped["distill"].pop("select") == "first"
+            assert dumped["distill"].pop("select_max_violation") == 0.005
         assert dumped == original
 
 
