@@ -18,6 +18,7 @@ env:
   - z1-no-idle-floor
   - z1-sensors
   - z1-server-fans
+  - z1-coil-low
   initial_spread:
   - -2.0
   - 5.0
@@ -113,6 +114,8 @@ distill:
   - 0.0
   - 0.15
   dagger_epochs: 40
+  select: validation
+  select_max_violation: 0.005
 evaluation:
   heldout_specs: 20
   heldout_seed: 4242
