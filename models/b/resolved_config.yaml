@@ -106,6 +106,8 @@ distill:
   - 0.0
   - 0.15
   dagger_epochs: 40
+  select: validation
+  select_max_violation: 0.005
 evaluation:
   heldout_specs: 20
   heldout_seed: 4242
@@ -119,7 +121,7 @@ output:
   max_pool_mb: 5
 teacher:
   kind: mpc
-  margin: 0.12
+  margin: 0.02
   horizon: 16
   block: 16
   replan: 4
