@@ -7,7 +7,10 @@ check; the artefact used to ship the first seed whatever it did. With ``distill.
 seed runs the build's validation specs (off the training grid; never the held-out specs) on every training
 plant (``env.plants``), all on identical episodes, and the cheapest seed (mean objective) among those that
 hold the SLA there ships: mean temperature violation <= ``distill.select_max_violation`` (0.005 C), humidity
-<= 5x that in %RH. If none holds it, the least violating one ships. ``first`` keeps the old rule.
+<= 5x that in %RH. If none holds it, the least violating one ships. ``first`` keeps the old rule. The
+episodes start as the training ones do (``env.initial_spread``, up to 5 C above the setpoint in the
+committed builds), so a seed is judged on how it recovers as well as on how it holds the band (the two are
+not measured apart); in d and e no seed reached 0.005 C.
 
 Why 0.005 C: at 0.02 C family b shipped its warmest seed (validation 0.0085 C), which on the 20 held-out
 specs was 1.2 % cheaper than the tuned PI but as often out of band (0.012 C mean, 17 % of the summer steps
