@@ -163,6 +163,7 @@ def build_manifest(
             "shipped_distillation_seed": hyp0.seed,
             "shipped_cpn_seed": cpn0.seed,
             "selection": cfg.distill.select,  # seed_selection.json holds every seed's validation scores
+            "selection_fallback": cfg.distill.select_fallback,
             "eval_seed": cfg.env.eval_seed,
         },
         "timings": timer.as_dict(),

@@ -262,7 +262,8 @@ def select_seeds(ctx: BuildContext, specs: SpecSets, distilled: Distilled) -> tu
     if sel.rule != "first":
         ctx.say(
             f"seed selection on {sel.n_specs} validation specs x {len(sel.plants)} training plants "
-            f"(cheapest with mean violation <= {sel.max_violation} C):\n{sel.table()}"
+            f"(cheapest with mean violation <= {sel.max_violation} C, else the least violating by "
+            f"{sel.fallback.replace('_', ' ')}):\n{sel.table()}"
         )
     return sel.apply(distilled), sel
 

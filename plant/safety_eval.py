@@ -222,6 +222,7 @@ def run_service(
     temps, viol, fb, rh, hv = [], [], [], [], []
     prev_util: list[float | None] = [None] * sim.n
     served_ctx: list[float | None] = [None] * sim.n  # the airflow-per-kW input the service last filled in
+    reasons: dict[str, int] = {}  # fallback reason -> measured zone-steps it was given on
     for k in range(sim.episode_steps):
         obs = sim.physical_obs()
         stamp = (base + timedelta(minutes=15 * k)).timestamp()
@@ -240,6 +241,9 @@ def run_service(
             resp = client.post_action(zid, stamp, readings[i])
             act[i] = [resp["setpoints"][n] for n in fs.action_names]
             fallback[i] = resp["mode"] == "fallback"
+            if k >= settle_steps:
+                for why in resp.get("fallback_reasons") or ():
+                    reasons[why] = reasons.get(why, 0) + 1
             responses.append(resp)
             served_ctx[i] = resp.get("derived", {}).get(ctx_name, served_ctx[i])
         if on_step is not None:
@@ -254,6 +258,9 @@ def run_service(
     row = _stats(
         case, mode, np.array(temps), np.array(viol), np.array(fb), settle_steps, _humidity(sim, rh, hv)
     )
+    measured = max(1, (sim.episode_steps - settle_steps) * sim.n)
+    row["fallback_reasons"] = {why: n / measured for why, n in sorted(reasons.items())}
+    row["fallback_per_zone"] = [float(x) for x in np.array(fb)[settle_steps:].mean(axis=0)]
     if any(x is not None for x in served_ctx):
         row["airflow_per_it_kw"] = {"served": served_ctx, "plant": sim.plant_context[:, 0].tolist()}
     return row
@@ -351,9 +358,14 @@ def _fmt(r: dict[str, Any]) -> str:
     if "airflow_per_it_kw" in r:
         pairs = zip(r["airflow_per_it_kw"]["served"], r["airflow_per_it_kw"]["plant"], strict=True)
         ctx = ", airflow/kW served/plant " + " ".join(f"{s or float('nan'):.3f}/{p:.3f}" for s, p in pairs)
+    why = ""
+    if r.get("fallback_reasons"):  # share of the measured zone-steps each reason was given on
+        why = ", fallback reasons " + " ".join(f"{k} {v:.0%}" for k, v in r["fallback_reasons"].items())
+    if "fallback_per_zone" in r:
+        why += ", fallback per zone " + "/".join(f"{x:.0%}" for x in r["fallback_per_zone"])
     return (
         f"mean {r['mean_violation']:.3f} C, worst {r['worst_step']:.2f} C, swing {r['swing']:.2f} C, "
-        f"fallback {r['fallback_share']:.0%}{hum}{ctx}"
+        f"fallback {r['fallback_share']:.0%}{hum}{why}{ctx}"
     )
 
 

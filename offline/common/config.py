@@ -189,6 +189,9 @@ class DistillConfig(_Section):
     # which seed ships (offline.stages.select); "first" for resolved configs that predate the key
     select: Literal["first", "validation"] = "first"
     select_max_violation: float = Field(default=0.005, ge=0.0)  # C, mean over the validation episodes
+    # with no seed within the bound: rank by the mean over all plants ("mean", the rule of the resolved
+    # configs that predate the key) or by the worst training plant ("worst_plant")
+    select_fallback: Literal["mean", "worst_plant"] = "mean"
 
 
 class EvaluationConfig(_Section):

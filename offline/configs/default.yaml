@@ -83,6 +83,7 @@ distill:
   select: validation  # the seed that ships: cheapest that holds the SLA on the validation specs x every
                       # training plant (offline.stages.select); "first" ships seed 0 as before
   select_max_violation: 0.005  # C of mean temperature violation a seed may have there (humidity 5x in %RH)
+  select_fallback: worst_plant  # none within it: the seed whose worst training plant is least violated ships
 evaluation:
   heldout_specs: 20
   heldout_seed: 4242

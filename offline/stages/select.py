@@ -7,7 +7,10 @@ check; the artefact used to ship the first seed whatever it did. With ``distill.
 seed runs the build's validation specs (off the training grid; never the held-out specs) on every training
 plant (``env.plants``), all on identical episodes, and the cheapest seed (mean objective) among those that
 hold the SLA there ships: mean temperature violation <= ``distill.select_max_violation`` (0.005 C), humidity
-<= 5x that in %RH. If none holds it, the least violating one ships. ``first`` keeps the old rule. The
+<= 5x that in %RH. If none holds it, the least violating one ships: by default (``distill.select_fallback:
+worst_plant``) the one whose worst training plant is least violated, since an operator's plant may be any
+of them (``mean`` ranks by the mean over all plants, the rule of the resolved configs that predate the key).
+``first`` keeps the old rule. The
 episodes start as the training ones do (``env.initial_spread``, up to 5 C above the setpoint in the
 committed builds), so a seed is judged on how it recovers as well as on how it holds the band (the two are
 not measured apart); in d and e no seed reached 0.005 C.
@@ -21,7 +24,7 @@ than the PI at 0.0003 C (docs/offline.md). The bound was set after that held-out
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -50,6 +53,18 @@ class SeedScore:
     mean_humidity_violation: float
     mean_objective: float
     eligible: bool
+    # mean violation per training plant (C, humidity counted as %RH / HUMIDITY_PER_C)
+    plant_violation: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def violation(self) -> float:
+        """Mean violation over every episode, humidity counted as %RH / HUMIDITY_PER_C."""
+        return self.mean_temperature_violation + self.mean_humidity_violation / HUMIDITY_PER_C
+
+    @property
+    def worst_plant_violation(self) -> float:
+        """The largest per-plant mean violation (the mean when no per-plant scores were kept)."""
+        return max(self.plant_violation.values(), default=self.violation)
 
 
 @dataclass(frozen=True)
@@ -58,6 +73,7 @@ class Selection:
 
     rule: str
     max_violation: float
+    fallback: str  # how the least violating seed is ranked when none is eligible: "mean" / "worst_plant"
     plants: list[str]
     n_specs: int
     hyper: list[SeedScore]
@@ -68,8 +84,8 @@ class Selection:
     def as_dict(self) -> dict[str, Any]:
         return {
             **{k: v for k, v in asdict(self).items() if k not in ("hyper", "cpn")},
-            "hyper": [asdict(s) for s in self.hyper],
-            "cpn": [asdict(s) for s in self.cpn],
+            "hyper": [{**asdict(s), "worst_plant_violation": s.worst_plant_violation} for s in self.hyper],
+            "cpn": [{**asdict(s), "worst_plant_violation": s.worst_plant_violation} for s in self.cpn],
             "shipped_hyper_seed": self.hyper[self.hyper_index].seed if self.hyper else None,
             "shipped_cpn_seed": self.cpn[self.cpn_index].seed if self.cpn else None,
         }
@@ -85,26 +101,33 @@ class Selection:
         )
 
     def table(self) -> str:
-        rows = [f"{'model':<10} {'mean viol':>9} {'worst':>6} {'hum viol':>8} {'objective':>9}  ships"]
+        rows = [
+            f"{'model':<10} {'mean viol':>9} {'worst':>6} {'hum viol':>8} {'worst plant':>22} {'objective':>9}  ships"
+        ]
         for scores, idx in ((self.hyper, self.hyper_index), (self.cpn, self.cpn_index)):
             for i, s in enumerate(scores):
                 mark = "<-" if i == idx else ("" if s.eligible else "(misses SLA)")
+                wp = max(s.plant_violation, key=s.plant_violation.__getitem__, default="-")
                 rows.append(
                     f"{s.name:<10} {s.mean_temperature_violation:9.4f} {s.worst_temperature_violation:6.3f} "
-                    f"{s.mean_humidity_violation:8.4f} {s.mean_objective:9.5f}  {mark}"
+                    f"{s.mean_humidity_violation:8.4f} {wp[:15]:>15} {s.worst_plant_violation:6.4f} "
+                    f"{s.mean_objective:9.5f}  {mark}"
                 )
         return "\n".join(rows)
 
 
-def pick(scores: Sequence[SeedScore]) -> int:
-    """The cheapest eligible score's index; with none eligible, the least violating (ties: the first)."""
+def pick(scores: Sequence[SeedScore], fallback: str = "mean") -> int:
+    """The cheapest eligible score's index; with none eligible, the least violating (ties: the first):
+    by the mean over every plant (``fallback="mean"``) or by its worst plant (``"worst_plant"``)."""
     ok = [i for i, s in enumerate(scores) if s.eligible]
     if ok:
         return min(ok, key=lambda i: (scores[i].mean_objective, i))
+    if fallback not in ("mean", "worst_plant"):
+        raise ValueError(f"distill.select_fallback: expected 'mean' or 'worst_plant', got {fallback!r}")
 
     def badness(i: int) -> tuple[float, int]:
         s = scores[i]
-        return (s.mean_temperature_violation + s.mean_humidity_violation / HUMIDITY_PER_C, i)
+        return (s.worst_plant_violation if fallback == "worst_plant" else s.violation, i)
 
     return min(range(len(scores)), key=badness)
 
@@ -134,6 +157,18 @@ def score_models(
         rows = [res.row(i, ew, ww) for i in range(len(env_specs))]
         tv = float(np.mean([r["temperature_violation"] for r in rows]))
         hv = float(np.mean([r["humidity_violation"] for r in rows]))
+        per_plant = {
+            p: float(
+                np.mean(
+                    [
+                        r["temperature_violation"] + r["humidity_violation"] / HUMIDITY_PER_C
+                        for i, r in enumerate(rows)
+                        if i % len(plants) == k
+                    ]
+                )
+            )
+            for k, p in enumerate(plants)
+        }
         out.append(
             SeedScore(
                 name=name,
@@ -143,6 +178,7 @@ def score_models(
                 mean_humidity_violation=hv,
                 mean_objective=float(np.mean([r["objective"] for r in rows])),
                 eligible=tv <= bound and hv <= HUMIDITY_PER_C * bound,
+                plant_violation=per_plant,
             )
         )
     return out
@@ -158,9 +194,10 @@ def select_shipped(
     """Score every distilled model on the validation specs and pick the ones to ship (``distill.select``)."""
     rule = cfg.distill.select
     bound = cfg.distill.select_max_violation
+    fallback = cfg.distill.select_fallback
     plants = list(cfg.env.plants)
     if rule == "first" or not validation:
-        return Selection("first", bound, plants, len(validation), [], [], 0, 0)
+        return Selection("first", bound, fallback, plants, len(validation), [], [], 0, 0)
     low, high = spec_bounds(fam)
     e_n = normalise_spec(np.stack([s.vector() for s in validation]), low, high)
     pols = distilled_policies(fam, distilled.hyper, distilled.cpn, mspec, e_n)
@@ -169,4 +206,6 @@ def select_shipped(
         fam, cfg, validation, {k: v for k, v in pols.items() if k.startswith("hyper_")}, seeds
     )
     cpn = score_models(fam, cfg, validation, {k: v for k, v in pols.items() if k.startswith("cpn_")}, seeds)
-    return Selection(rule, bound, plants, len(validation), hyper, cpn, pick(hyper), pick(cpn))
+    return Selection(
+        rule, bound, fallback, plants, len(validation), hyper, cpn, pick(hyper, fallback), pick(cpn, fallback)
+    )

@@ -129,6 +129,8 @@ def test_resolved_config_round_trips_through_the_committed_artefacts():
         if "select" not in original["distill"]:  # before seed selection: the first seed shipped
             assert dumped["distill"].pop("select") == "first"
             assert dumped["distill"].pop("select_max_violation") == 0.005
+        if "select_fallback" not in original["distill"]:  # before the worst-plant rule: ranked by the mean
+            assert dumped["distill"].pop("select_fallback") == "mean"
         assert dumped == original
 
 
