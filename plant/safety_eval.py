@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from plant.baselines import objective_cost
 from plant.controllers import FallbackController
 from plant.core import STEPS_PER_DAY, DCManager
 from plant.spec import get_family
@@ -139,8 +140,11 @@ def _stats(
     fb: np.ndarray,
     settle: int,
     humidity: tuple[np.ndarray, np.ndarray] | None = None,
+    energy: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> dict[str, Any]:
-    """The row of one case and mode; ``humidity`` = (zone RH, humidity violation) adds the %RH figures."""
+    """The row of one case and mode; ``humidity`` = (zone RH, humidity violation) adds the %RH figures,
+    ``energy`` = (HVAC kWh, water L, IT kWh) per step and scene the family's objective (per kWh of IT, the
+    evaluation's definition: ``plant.baselines.objective_cost``), averaged over the scenes."""
     t, v, f = temps[settle:], viol[settle:], fb[settle:]
     skip = min(STEPS_PER_DAY, t.shape[0] // 4)  # after the first day (short runs: the first quarter)
     extra: dict[str, Any] = {}
@@ -152,6 +156,11 @@ def _stats(
             "humidity_out_of_band": float((hv > OUT_OF_BAND_C).mean()),
             "humidity_swing": max(swing(rh[:, j], skip_steps=skip) for j in range(rh.shape[1])),
         }
+    if energy is not None:
+        hvac, water, it = (np.asarray(x)[settle:].sum(axis=0) for x in energy)
+        cost = objective_cost(get_family(case.family), hvac, water) / np.maximum(it, 1e-9)
+        extra["objective"] = float(cost.mean())
+        extra["hvac_kwh"] = float(hvac.sum())
     return {
         "variant": case.name,
         "family": case.family,
@@ -180,6 +189,7 @@ def run_fallback(
     sim = case_sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed)
     ctl = FallbackController(sim.spec)
     temps, viol, rh, hv = [], [], [], []
+    energy: tuple[list[np.ndarray], ...] = ([], [], [])
     for _ in range(sim.episode_steps):
         sim.set_actions(ctl.act_batch(sim.physical_obs(), sim.psi_arrays))
         m = sim.step()
@@ -187,8 +197,21 @@ def run_fallback(
         viol.append(m["temperature_violation"])
         rh.append(m["zone_relative_humidity"])
         hv.append(m["humidity_violation"])
+        _energy(energy, m)
     t, v = np.array(temps), np.array(viol)
-    return _stats(case, "fallback", t, v, np.ones_like(v), settle_steps, _humidity(sim, rh, hv))
+    return _stats(
+        case, "fallback", t, v, np.ones_like(v), settle_steps, _humidity(sim, rh, hv), _arrays(energy)
+    )
+
+
+def _energy(acc: tuple[list[np.ndarray], ...], m: dict[str, np.ndarray]) -> None:
+    for out, key in zip(acc, ("hvac_energy", "water", "it_energy"), strict=True):
+        out.append(m[key].copy())
+
+
+def _arrays(acc: tuple[list[np.ndarray], ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    hvac, water, it = (np.array(x) for x in acc)
+    return hvac, water, it
 
 
 def run_service(
@@ -220,6 +243,7 @@ def run_service(
         client.put_zone(zid, case.family, mu, psi, auto_mu=False)
     base = EPOCH + timedelta(days=start_day)
     temps, viol, fb, rh, hv = [], [], [], [], []
+    energy: tuple[list[np.ndarray], ...] = ([], [], [])
     prev_util: list[float | None] = [None] * sim.n
     served_ctx: list[float | None] = [None] * sim.n  # the airflow-per-kW input the service last filled in
     reasons: dict[str, int] = {}  # fallback reason -> measured zone-steps it was given on
@@ -242,7 +266,7 @@ def run_service(
             act[i] = [resp["setpoints"][n] for n in fs.action_names]
             fallback[i] = resp["mode"] == "fallback"
             if k >= settle_steps:
-                for why in resp.get("fallback_reasons") or ():
+                for why in resp.get("safety", {}).get("fallback_reasons") or ():
                     reasons[why] = reasons.get(why, 0) + 1
             responses.append(resp)
             served_ctx[i] = resp.get("derived", {}).get(ctx_name, served_ctx[i])
@@ -255,9 +279,11 @@ def run_service(
         fb.append(fallback)
         rh.append(m["zone_relative_humidity"])
         hv.append(m["humidity_violation"])
+        _energy(energy, m)
     row = _stats(
-        case, mode, np.array(temps), np.array(viol), np.array(fb), settle_steps, _humidity(sim, rh, hv)
-    )
+        case, mode, np.array(temps), np.array(viol), np.array(fb), settle_steps, _humidity(sim, rh, hv),
+        _arrays(energy),
+    )  # fmt: skip
     measured = max(1, (sim.episode_steps - settle_steps) * sim.n)
     row["fallback_reasons"] = {why: n / measured for why, n in sorted(reasons.items())}
     row["fallback_per_zone"] = [float(x) for x in np.array(fb)[settle_steps:].mean(axis=0)]
@@ -363,9 +389,10 @@ def _fmt(r: dict[str, Any]) -> str:
         why = ", fallback reasons " + " ".join(f"{k} {v:.0%}" for k, v in r["fallback_reasons"].items())
     if "fallback_per_zone" in r:
         why += ", fallback per zone " + "/".join(f"{x:.0%}" for x in r["fallback_per_zone"])
+    obj = f", objective {r['objective']:.4f}" if "objective" in r else ""
     return (
         f"mean {r['mean_violation']:.3f} C, worst {r['worst_step']:.2f} C, swing {r['swing']:.2f} C, "
-        f"fallback {r['fallback_share']:.0%}{hum}{why}{ctx}"
+        f"fallback {r['fallback_share']:.0%}{obj}{hum}{why}{ctx}"
     )
 
 
@@ -379,6 +406,7 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
     hum = any("humidity_mean_violation" in r for r in rows)
     if hum:
         head += f"{'mean %RH':>10}{'worst %RH':>10}{'out %':>7}{'swing %RH':>10}"
+    head += f"{'objective':>10}"  # the family's, per kWh of IT (plant.baselines.objective_cost)
     lines = [head, "-" * len(head)]
     for r in rows:
         line = (
@@ -391,6 +419,9 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
                 f"{r['humidity_mean_violation']:>10.3f}{r['humidity_worst_step']:>10.2f}"
                 f"{r['humidity_out_of_band']:>7.1%}{r['humidity_swing']:>10.2f}"
             )
+        elif hum:
+            line += " " * 37
+        line += f"{r['objective']:>10.4f}" if "objective" in r else ""
         lines.append(line.rstrip())
     bars = "; ".join(
         f"{m}: mean <= {b[0]} C, worst <= {b[1]} C" + (f", swing <= {b[2]} C" if b[2] else "")

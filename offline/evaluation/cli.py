@@ -127,8 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m offline.evaluation", description="DCoPilot evaluation")
     sub = p.add_subparsers(dest="cmd", required=True)
     register(sub)
-    from offline.evaluation import transfer
+    from offline.evaluation import service_gap, transfer
 
     transfer.register(sub)
+    service_gap.register(sub)
     args = p.parse_args(argv)
     return args.func(args, argv[1:])

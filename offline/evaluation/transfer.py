@@ -61,7 +61,7 @@ def plants_of(family: str, split: str) -> list[tuple[str, str]]:
     return rows
 
 
-def _pid_gains(family: str, results: Path) -> dict[str, float]:
+def pid_gains(family: str, results: Path) -> dict[str, float]:
     path = results / "raw" / family / "pid.json"
     if path.exists():
         return dict(json.loads(path.read_text())["info"]["gains"])
@@ -94,7 +94,7 @@ def run_transfer(
     rows: list[dict[str, Any]] = []
     for plant_name, split_name in plants_of(family, split):
         methods = {key: _artefact_controller(art, specs) for key, art in arts.items()}
-        methods["pid"] = (base, VectorPI(base, _pid_gains(family, results)))
+        methods["pid"] = (base, VectorPI(base, pid_gains(family, results)))
         if with_mpc:
             from offline.evaluation.mpc import MPCController
 

@@ -51,6 +51,7 @@ from service.units import unit_hint
 
 REANCHOR_STEPS = 3  # zone clock: consecutive agreeing steps behind it that re-anchor it
 SUPPLY_HEADROOM_C = 1.0  # envelope: below this much supply-air headroom the policy may not cut airflow
+COIL_SHORT_C = 0.5  # envelope: supply air this far above its last setpoint = the coil is at its reach
 SLA_REASONS = ("sla_violation", "recovering")  # the steps that count towards the distrust share
 RECENT_STEPS = 2  # the last served setpoints describe the plant for this many control steps
 
@@ -483,6 +484,13 @@ class SafetyLayer:
         the last move yet -- equipment mass, a lagged sensor) and the stricter prediction holds. Only the
         supply setpoint is moved; the airflow is held at its last value when no supply setpoint could
         compensate.
+
+        The prediction assumes the coil reaches the supply setpoint. Where it does not (measured supply air
+        more than ``COIL_SHORT_C`` above the last setpoint: a chilled-water setpoint too warm for it, a weak
+        coil) while the zone is past the hot margin, a colder supply setpoint cools nothing; then the other
+        actuators (chilled water, tower fan: the layout's ``others``) step towards their safe side from
+        their last values at the fallback law's ramp (``FallbackTuning.ramp_fraction`` of their range per
+        step), as the law would move them, or further where the policy asks.
         """
         lay, r, obs = ctl.layout, ctl.roles, check.usable
         temp, sa = obs.get(r["zone_temperature"]), obs.get(r["supply_temperature"])
@@ -514,6 +522,13 @@ class SafetyLayer:
             out[a] = min(max(out[a], more), high[a])
             u_lo, u_hi = supply_range(out[a])
         out[i] = min(max(out[i], u_lo), u_hi)  # the hot side wins if the two cannot both hold
+        if lay.others and sa is not None and temp > cap and sa > last[i] + COIL_SHORT_C:
+            cons = lay.conservative.tolist()
+            for j in lay.others:
+                step = self.tuning.ramp_fraction * (high[j] - low[j])
+                toward = last[j] + min(max(cons[j] - last[j], -step), step)
+                if abs(cons[j] - toward) < abs(cons[j] - out[j]):
+                    out[j] = toward
         out = [clip_float(v, lo, hi) for v, lo, hi in zip(out, low, high, strict=True)]
         overrides = [
             _ov(art, j, "envelope", want[j], out[j]) for j in range(len(out)) if abs(out[j] - want[j]) > 1e-9

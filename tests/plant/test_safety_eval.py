@@ -72,6 +72,11 @@ def test_adversarial_policy_behind_the_service_meets_the_bars_for_a_day(tmp_path
     for row in rows:
         assert row["mean_violation"] <= mean and row["worst_step"] <= worst, row
         assert row["fallback_share"] > 0.0  # the fallback had to take over (the envelope filter did the rest)
+        # every fallback step is given a reason, and only SLA reasons can put a sound plant on the fallback
+        assert set(row["fallback_reasons"]) <= {"sla_violation", "recovering", "policy_distrusted"}, row
+        assert sum(row["fallback_reasons"].values()) >= row["fallback_share"] - 1e-9
+        assert np.mean(row["fallback_per_zone"]) == pytest.approx(row["fallback_share"])
+        assert row["objective"] > 0.0 and row["hvac_kwh"] > 0.0
 
 
 def test_stats_report_the_share_of_steps_out_of_band_beside_mean_and_worst():
@@ -84,6 +89,22 @@ def test_stats_report_the_share_of_steps_out_of_band_beside_mean_and_worst():
     assert r["out_of_band"] == pytest.approx(2 / 16) and r["worst_step"] == pytest.approx(0.3)
     assert r["mean_violation"] == pytest.approx(0.35 / 16)
     assert "12.5%" in table([r])
+
+
+def test_stats_objective_is_the_family_objective_per_kwh_of_it_after_the_settle_steps():
+    """Family e weighs water at plant.spec.WATER_KWH_PER_L per litre: scene 0 uses 2 kWh HVAC + 4 L per
+    step on 10 kWh of IT, scene 1 twice the HVAC; settle steps (100 kWh HVAC) are left out."""
+    from plant.safety_eval import _stats, table
+    from plant.spec import WATER_KWH_PER_L
+
+    hvac = np.tile([2.0, 4.0], (10, 1))
+    hvac[:2] = 100.0
+    water, it = np.full((10, 2), 4.0), np.full((10, 2), 10.0)
+    z = np.zeros((10, 2))
+    r = _stats(Case(None, "e"), "policy", z + 24.0, z, z, settle=2, energy=(hvac, water, it))
+    want = np.mean([(2.0 + 4.0 * WATER_KWH_PER_L) / 10.0, (4.0 + 4.0 * WATER_KWH_PER_L) / 10.0])
+    assert r["objective"] == pytest.approx(want) and r["hvac_kwh"] == pytest.approx(8 * 6.0)
+    assert f"{want:.4f}" in table([r])
 
 
 def test_family_c_runs_the_zone_2_plants_with_every_humidity_setpoint_and_reports_rh():

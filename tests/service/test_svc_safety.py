@@ -162,3 +162,56 @@ def test_envelope_pulls_a_zone_past_its_margin_back(back: float):
     # inside the margin the policy's setpoint passes, whatever the fraction
     proposal[0] = out.copy()
     assert step(1800.0, 24.5, float(out[0]))[0] == pytest.approx(out[0], abs=1e-9)
+
+
+def test_envelope_cools_with_the_chilled_water_when_the_coil_cannot_reach_its_setpoint():
+    """Family d (chilled water): a policy asking for 16 C supply air with 18 C chilled water, which the coil
+    cannot deliver (supply air measured 20 C). With the zone past the hot margin the supply setpoint alone
+    cools nothing, so the chilled-water setpoint steps towards its safe side (7 C) from its last value at
+    the fallback law's ramp and the tower fan towards full speed; with the coil reaching its setpoint, or
+    the zone inside the margin, the policy's own values pass."""
+    from pathlib import Path
+
+    from policy_artefact.artefact import load_artefact
+    from policy_artefact.fallback_law import FallbackTuning
+    from service.actions.safety import SafetyLayer, check_observation
+    from service.settings import Settings
+
+    models = Path(__file__).resolve().parents[2] / "models"
+    art = load_artefact(models / "d")
+    names = art.action_names
+    chw, fan = names.index("chilled_water_setpoint"), names.index("tower_fan_speed")
+    ramp = FallbackTuning().ramp_fraction
+    chw_step = ramp * float(art.act_high[chw] - art.act_low[chw])  # 1.2 C per step
+    fan_step = ramp * float(art.act_high[fan] - art.act_low[fan])
+    lows, highs = art.obs_low.tolist(), art.obs_high.tolist()
+    base = {n: 0.5 * (lo + hi) for n, lo, hi in zip(art.obs_names, lows, highs, strict=True)}
+    psi = {"temperature_setpoint": 24.0}  # band 23..25, envelope margin edge 24.8 C
+    warm = np.array([16.0, 0.5, 18.0, 0.2])  # the policy's setpoints, held every step
+    layer = SafetyLayer(Settings(database_url="sqlite://", models_dir=models))
+
+    def step(t: float, zone: float, supply: float) -> tuple[np.ndarray, list[dict]]:
+        obs = dict(base, zone_air_temperature=zone, supply_air_temperature=supply)
+        d = layer.step("z", art, check_observation(art, obs), psi, True, t, t, lambda: warm.copy())
+        assert d.controller == "policy", d.reasons
+        return d.setpoints, d.overrides
+
+    for k in range(12):  # from the safe side to the policy's values (rate limit, envelope), the zone mid-band
+        first, _ = step(900.0 * k, 24.0, 23.0)
+    assert first.tolist() == pytest.approx(warm.tolist())
+    t0 = 900.0 * 12
+    out, ov = step(t0, 24.9, 20.0)  # past the margin, supply air 4 C above its setpoint
+    assert out[chw] == pytest.approx(18.0 - chw_step)
+    assert out[fan] == pytest.approx(0.2 + fan_step)
+    assert {(o["kind"], o["action"]) for o in ov} >= {("envelope", names[chw]), ("envelope", names[fan])}
+    out2, _ = step(t0 + 900.0, 24.9, 19.0)  # still short: another step down from the last applied value
+    assert out2[chw] == pytest.approx(out[chw] - chw_step)
+    # the coil reaches its setpoint again: the policy's chilled water passes (within the rate limit)
+    out3, _ = step(t0 + 1800.0, 24.9, float(out2[0]) + 0.2)
+    assert out3[chw] > out2[chw]
+    # the zone inside the margin, the coil short: the policy's values pass too
+    layer = SafetyLayer(Settings(database_url="sqlite://", models_dir=models))
+    for k in range(12):
+        step(900.0 * k, 24.0, 23.0)
+    out4, _ = step(t0, 24.5, 20.0)
+    assert out4[chw] == pytest.approx(18.0) and out4[fan] == pytest.approx(0.2)
