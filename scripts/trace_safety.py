@@ -6,7 +6,7 @@ against its setpoint, who served (p: policy, f: fallback), the fallback reasons 
 It runs safety-eval's own policy-mode loop (`plant.safety_eval.run_service`: server units x setpoint
 diagonal, Tampa summer from day 180), measured from the first step.
 
-    PYTHONPATH=$PWD python scripts/trace_safety.py --variant z1-combined --days 2 [--models models]
+    PYTHONPATH=$PWD python scripts/trace_safety.py --variant z1-combined --days 2 [--family d] [--models models]
 """
 
 from __future__ import annotations
@@ -35,11 +35,12 @@ def _line(zone_t: float, setpoint: float, resp: dict, served: list[float]) -> st
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--variant", required=True, help="a plant variant or nominal-zone1 / nominal-zone2")
+    ap.add_argument("--family", default=None, help="run the plant on this family (e.g. d); default its first")
     ap.add_argument("--days", type=float, default=2.0)
     ap.add_argument("--models", type=Path, default=Path("models"))
     ap.add_argument("--every", type=int, default=1, help="print every n-th step")
     args = ap.parse_args()
-    case = se.cases([args.variant])[0]
+    case = se.cases([args.variant], args.family)[0]
 
     def show(k: int, sim: Any, obs: np.ndarray, responses: list[dict[str, Any]]) -> None:
         fs = sim.spec

@@ -182,6 +182,7 @@ class ZoneSafety:
     history_fallbacks: int = 0  # how many entries of history are True (a running count: O(1) per step)
     distrusted: bool = False
     version: int | None = None  # the zone version the trust state was read at
+    coil_hold: bool = False  # envelope: the other actuators stepped to the safe side for a short coil
 
 
 @dataclass
@@ -305,6 +306,7 @@ class SafetyLayer:
         # supply air and the safe side elsewhere (a policy's first step is rate limited from there too)
         last = state.last_action if recent and state.last_action is not None else self._plant_now(ctl, check)
         if reasons:
+            state.coil_hold = False
             setpoints = self._fallback(state, ctl, check, psi, last)
             setpoints, overrides = clamp_and_limit(art, setpoints, None, None)
         else:
@@ -313,7 +315,7 @@ class SafetyLayer:
             limited, overrides = clamp_and_limit(art, policy(), last, max_step)
             # the envelope needs a setpoint this process applied (a first reading's coil rise may be stale)
             refs = [last] + ([state.prev_action] if state.prev_action is not None else []) if recent else []
-            setpoints, more = self._envelope(art, ctl, check, t_band, limited, refs)
+            setpoints, more = self._envelope(state, art, ctl, check, t_band, limited, refs)
             overrides += more
         state.prev_action = state.last_action if recent else None
         state.last_action = setpoints
@@ -464,6 +466,7 @@ class SafetyLayer:
 
     def _envelope(
         self,
+        state: ZoneSafety,
         art: Artefact,
         ctl: Controls,
         check: ObservationCheck,
@@ -490,11 +493,13 @@ class SafetyLayer:
         coil) while the zone is past the hot margin, a colder supply setpoint cools nothing; then the other
         actuators (chilled water, tower fan: the layout's ``others``) step towards their safe side from
         their last values at the fallback law's ramp (``FallbackTuning.ramp_fraction`` of their range per
-        step), as the law would move them, or further where the policy asks.
+        step), as the law would move them, or further where the policy asks. Once they have, they hold (no
+        move away from the safe side) until the zone is back at its band centre.
         """
         lay, r, obs = ctl.layout, ctl.roles, check.usable
         temp, sa = obs.get(r["zone_temperature"]), obs.get(r["supply_temperature"])
         if t_band is None or temp is None or not refs:
+            state.coil_hold = False
             return proposed, []
         # Python floats (2-element numpy arrays cost more per operation than the arithmetic)
         want, low, high = proposed.tolist(), ctl.low, ctl.high
@@ -522,10 +527,16 @@ class SafetyLayer:
             out[a] = min(max(out[a], more), high[a])
             u_lo, u_hi = supply_range(out[a])
         out[i] = min(max(out[i], u_lo), u_hi)  # the hot side wins if the two cannot both hold
-        if lay.others and sa is not None and temp > cap and sa > last[i] + COIL_SHORT_C:
+        short = lay.others and sa is not None and sa > last[i] + COIL_SHORT_C
+        # the coil is short: past the hot margin the other actuators step towards their safe side; once
+        # they have, they hold (no move away from it) until the zone is back at its band centre (a policy
+        # undoing the step as soon as the coil caught up made the zone cycle into a hand-off)
+        centre = 0.5 * (t_band.low + t_band.high)
+        state.coil_hold = bool((short and temp > cap) or (state.coil_hold and temp > centre))
+        if state.coil_hold:
             cons = lay.conservative.tolist()
             for j in lay.others:
-                step = self.tuning.ramp_fraction * (high[j] - low[j])
+                step = self.tuning.ramp_fraction * (high[j] - low[j]) if short and temp > cap else 0.0
                 toward = last[j] + min(max(cons[j] - last[j], -step), step)
                 if abs(cons[j] - toward) < abs(cons[j] - out[j]):
                     out[j] = toward

@@ -168,8 +168,9 @@ def test_envelope_cools_with_the_chilled_water_when_the_coil_cannot_reach_its_se
     """Family d (chilled water): a policy asking for 16 C supply air with 18 C chilled water, which the coil
     cannot deliver (supply air measured 20 C). With the zone past the hot margin the supply setpoint alone
     cools nothing, so the chilled-water setpoint steps towards its safe side (7 C) from its last value at
-    the fallback law's ramp and the tower fan towards full speed; with the coil reaching its setpoint, or
-    the zone inside the margin, the policy's own values pass."""
+    the fallback law's ramp and the tower fan towards full speed; once they have, they hold until the zone is
+    back at its band centre; on the cool half of the band, or with a zone that never went past the margin,
+    the policy's own values pass."""
     from pathlib import Path
 
     from policy_artefact.artefact import load_artefact
@@ -206,12 +207,22 @@ def test_envelope_cools_with_the_chilled_water_when_the_coil_cannot_reach_its_se
     assert {(o["kind"], o["action"]) for o in ov} >= {("envelope", names[chw]), ("envelope", names[fan])}
     out2, _ = step(t0 + 900.0, 24.9, 19.0)  # still short: another step down from the last applied value
     assert out2[chw] == pytest.approx(out[chw] - chw_step)
-    # the coil reaches its setpoint again: the policy's chilled water passes (within the rate limit)
-    out3, _ = step(t0 + 1800.0, 24.9, float(out2[0]) + 0.2)
-    assert out3[chw] > out2[chw]
-    # the zone inside the margin, the coil short: the policy's values pass too
+    # back inside the margin, on the warm half of the band, the coil still short: held where it is
+    out3, _ = step(t0 + 1800.0, 24.5, 19.0)
+    assert out3[chw] == pytest.approx(out2[chw]) and out3[fan] == pytest.approx(out2[fan])
+    # the coil reaches its setpoint again, the zone still above its band centre: still held
+    out4, _ = step(t0 + 2700.0, 24.5, float(out3[0]) + 0.2)
+    assert out4[chw] == pytest.approx(out3[chw])
+    # back at the band centre: released, the policy's chilled water passes (within the rate limit)
+    out4b, _ = step(t0 + 3600.0, 23.95, float(out4[0]) + 0.2)
+    assert out4b[chw] > out4[chw]
+    # the zone on the cool half of its band, the coil short: the policy's values pass too
     layer = SafetyLayer(Settings(database_url="sqlite://", models_dir=models))
     for k in range(12):
         step(900.0 * k, 24.0, 23.0)
-    out4, _ = step(t0, 24.5, 20.0)
-    assert out4[chw] == pytest.approx(18.0) and out4[fan] == pytest.approx(0.2)
+    out5, _ = step(t0, 23.9, 20.0)
+    assert out5[chw] == pytest.approx(18.0) and out5[fan] == pytest.approx(0.2)
+    # on the warm half but never past the margin (a policy running the coil flat out on purpose, with the
+    # chilled water as its lever): nothing to hold, its values pass
+    out6, _ = step(t0 + 900.0, 24.6, 20.0)
+    assert out6[chw] == pytest.approx(18.0) and out6[fan] == pytest.approx(0.2)
