@@ -57,6 +57,10 @@ def reference_objective(
     }
 
 
+def _log(line: str) -> None:
+    print(line, flush=True)
+
+
 def run_gap(
     family: str,
     variants: Sequence[str] | None,
@@ -65,10 +69,14 @@ def run_gap(
     days: float,
     settle_steps: int = SETTLE_STEPS,
     start_day: int = 180,
-    log: Any = print,
+    log: Any = _log,
 ) -> list[dict[str, Any]]:
     base = get_family(family)
     ew, ww = base.objective_weights
+    n = len(cases(variants, family))
+    log(
+        f"[{family}] the service on {n} plant(s), {days:g} days each; then the MPC and the tuned PI per plant"
+    )
     served = evaluate(variants, ["policy"], models, days, settle_steps, start_day, None, family=family)
     by_name = {c.name: c for c in cases(variants, family)}
     rows = []
