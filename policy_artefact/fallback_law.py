@@ -61,6 +61,9 @@ DEFAULT_ROLES: dict[str, str] = {
     "supply_setpoint": "supply_air_temperature_setpoint",  # action, C
     "airflow": "airflow_fraction",  # action, 1 (optional)
     "humidity_unit": "dehumidifier_command",  # action, >0 dehumidify (optional)
+    # action, C (optional): the water the cooling coil is fed with, what limits its reach; the envelope's
+    # lever when the coil cannot reach its supply setpoint (absent: every other actuator is)
+    "coil_water_setpoint": "chilled_water_setpoint",
     "temperature_setpoint": "temperature_setpoint",  # psi, C
     "humidity_setpoint": "humidity_setpoint",  # psi, %RH (optional)
     "temperature_band": "temperature_band",  # sla, C
@@ -137,6 +140,7 @@ class ActionLayout:
     airflow: int | None = None
     humidity_unit: int | None = None
     others: tuple[int, ...] = field(default=())
+    coil_water: int | None = None  # one of ``others``: the coil's water setpoint, when the family has one
 
     @classmethod
     def build(
@@ -157,6 +161,8 @@ class ActionLayout:
         airflow = names.index(roles["airflow"]) if roles["airflow"] in names else None
         hum = names.index(roles["humidity_unit"]) if roles["humidity_unit"] in names else None
         others = tuple(i for i in range(len(names)) if i not in (supply, airflow, hum))
+        water = roles["coil_water_setpoint"]
+        coil_water = names.index(water) if water in names and names.index(water) in others else None
         return cls(
             names,
             np.asarray(low, dtype=np.float64),
@@ -166,6 +172,7 @@ class ActionLayout:
             airflow,
             hum,
             others,
+            coil_water,
         )
 
 

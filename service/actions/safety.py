@@ -490,11 +490,13 @@ class SafetyLayer:
 
         The prediction assumes the coil reaches the supply setpoint. Where it does not (measured supply air
         more than ``COIL_SHORT_C`` above the last setpoint: a chilled-water setpoint too warm for it, a weak
-        coil) while the zone is past the hot margin, a colder supply setpoint cools nothing; then the other
-        actuators (chilled water, tower fan: the layout's ``others``) step towards their safe side from
-        their last values at the fallback law's ramp (``FallbackTuning.ramp_fraction`` of their range per
-        step), as the law would move them, or further where the policy asks. Once they have, they hold (no
-        move away from the safe side) until the zone is back at its band centre.
+        coil) while the zone is past the hot margin, a colder supply setpoint cools nothing; then the coil's
+        water setpoint (the ``coil_water_setpoint`` role: the chilled water; in a layout without it, every
+        other actuator) steps towards its safe side from its last value at the fallback law's ramp
+        (``FallbackTuning.ramp_fraction`` of its range per step), as the law would move it, or further
+        where the policy asks. Once it has, it holds (no move away from the safe side) until the zone is
+        back at its band centre. The tower fan is left to the policy: it sets the condenser water, which
+        changes the chiller's power, not the water the coil gets (the chiller holds its setpoint).
         """
         lay, r, obs = ctl.layout, ctl.roles, check.usable
         temp, sa = obs.get(r["zone_temperature"]), obs.get(r["supply_temperature"])
@@ -528,16 +530,23 @@ class SafetyLayer:
             u_lo, u_hi = supply_range(out[a])
         out[i] = min(max(out[i], u_lo), u_hi)  # the hot side wins if the two cannot both hold
         short = lay.others and sa is not None and sa > last[i] + COIL_SHORT_C
-        # the coil is short: past the hot margin the other actuators step towards their safe side; once
-        # they have, they hold (no move away from it) until the zone is back at its band centre (a policy
-        # undoing the step as soon as the coil caught up made the zone cycle into a hand-off)
+        # the coil is short: past the hot margin its water setpoint steps towards its safe side; once it
+        # has, it holds (no move away from it) until the zone is back at its band centre (a policy undoing
+        # the step as soon as the coil caught up made the zone cycle into a hand-off)
         centre = 0.5 * (t_band.low + t_band.high)
         state.coil_hold = bool((short and temp > cap) or (state.coil_hold and temp > centre))
         if state.coil_hold:
             cons = lay.conservative.tolist()
-            for j in lay.others:
-                step = self.tuning.ramp_fraction * (high[j] - low[j]) if short and temp > cap else 0.0
-                toward = last[j] + min(max(cons[j] - last[j], -step), step)
+            for j in lay.others if lay.coil_water is None else (lay.coil_water,):
+                toward = last[j]
+                if short and temp > cap:
+                    # one ramp step counted from each of refs (the reading may not show the last step yet,
+                    # as with the supply setpoint): the smallest move holds, never away from the safe side
+                    step = self.tuning.ramp_fraction * (high[j] - low[j])
+                    moves = [ref[j] + min(max(cons[j] - ref[j], -step), step) for ref in refs_f]
+                    least = max(moves, key=lambda v: abs(cons[j] - v))
+                    if abs(cons[j] - least) < abs(cons[j] - toward):
+                        toward = least
                 if abs(cons[j] - toward) < abs(cons[j] - out[j]):
                     out[j] = toward
         out = [clip_float(v, lo, hi) for v, lo, hi in zip(out, low, high, strict=True)]

@@ -168,9 +168,9 @@ def test_envelope_cools_with_the_chilled_water_when_the_coil_cannot_reach_its_se
     """Family d (chilled water): a policy asking for 16 C supply air with 18 C chilled water, which the coil
     cannot deliver (supply air measured 20 C). With the zone past the hot margin the supply setpoint alone
     cools nothing, so the chilled-water setpoint steps towards its safe side (7 C) from its last value at
-    the fallback law's ramp and the tower fan towards full speed; once they have, they hold until the zone is
-    back at its band centre; on the cool half of the band, or with a zone that never went past the margin,
-    the policy's own values pass."""
+    the fallback law's ramp (one step per two steps: the reading may lag the last); once it has, it holds until the zone is back at its band centre. The tower fan
+    (condenser side: chiller power, not coil reach) stays the policy's. On the cool half of the band, or
+    with a zone that never went past the margin, the policy's own values pass."""
     from pathlib import Path
 
     from policy_artefact.artefact import load_artefact
@@ -184,7 +184,6 @@ def test_envelope_cools_with_the_chilled_water_when_the_coil_cannot_reach_its_se
     chw, fan = names.index("chilled_water_setpoint"), names.index("tower_fan_speed")
     ramp = FallbackTuning().ramp_fraction
     chw_step = ramp * float(art.act_high[chw] - art.act_low[chw])  # 1.2 C per step
-    fan_step = ramp * float(art.act_high[fan] - art.act_low[fan])
     lows, highs = art.obs_low.tolist(), art.obs_high.tolist()
     base = {n: 0.5 * (lo + hi) for n, lo, hi in zip(art.obs_names, lows, highs, strict=True)}
     psi = {"temperature_setpoint": 24.0}  # band 23..25, envelope margin edge 24.8 C
@@ -203,10 +202,16 @@ def test_envelope_cools_with_the_chilled_water_when_the_coil_cannot_reach_its_se
     t0 = 900.0 * 12
     out, ov = step(t0, 24.9, 20.0)  # past the margin, supply air 4 C above its setpoint
     assert out[chw] == pytest.approx(18.0 - chw_step)
-    assert out[fan] == pytest.approx(0.2 + fan_step)
-    assert {(o["kind"], o["action"]) for o in ov} >= {("envelope", names[chw]), ("envelope", names[fan])}
-    out2, _ = step(t0 + 900.0, 24.9, 19.0)  # still short: another step down from the last applied value
+    assert out[fan] == pytest.approx(0.2)
+    assert ("envelope", names[chw]) in {(o["kind"], o["action"]) for o in ov}
+    assert names[fan] not in {o["action"] for o in ov}
+    # still short on the next step: the reading may not show the last step yet (a lagged sensor), so the
+    # step counts from the setpoint before it too, and one step over two steps holds
+    out1, _ = step(t0 + 900.0, 24.9, 19.5)
+    assert out1[chw] == pytest.approx(out[chw])
+    out2, _ = step(t0 + 1800.0, 24.9, 19.0)  # short a step later: one more step down
     assert out2[chw] == pytest.approx(out[chw] - chw_step)
+    t0 += 900.0
     # back inside the margin, on the warm half of the band, the coil still short: held where it is
     out3, _ = step(t0 + 1800.0, 24.5, 19.0)
     assert out3[chw] == pytest.approx(out2[chw]) and out3[fan] == pytest.approx(out2[fan])
