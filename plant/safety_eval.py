@@ -227,16 +227,26 @@ def run_service(
 ) -> dict[str, Any]:
     """The service's policy and safety layer (over HTTP) on the case's batch of scenes, one zone each.
     ``on_step(k, sim, observations, responses)`` sees every step before it is applied (scripts/trace_safety.py).
-    ``telemetry``: each zone posts its readings as the BMS emulator does, so the service identifies the
+    Each step's readings carry the setpoints the plant ran during the last step, for the artefact's
+    previous-action observations (a BMS reading back its active setpoints; the service starts a zone's first
+    step from them). ``telemetry``: each zone posts its readings as the BMS emulator does, so the service identifies the
     plant online (mu vector; an artefact with plant-context inputs reads the ok estimates); regeneration
     stays off, the spec keeps the scene's true server count."""
     from plant.bms.emulator import TELEMETRY_EXTRA
     from policy_artefact.plant_context import AIRFLOW, context_name
+    from policy_artefact.previous_action import previous_name
 
     ctx_name = context_name(AIRFLOW)
 
     sim = case_sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed, SERVICE_GRID)
     fs = sim.spec
+    # the BMS reads back the setpoints the plant runs, for the artefact's previous-action observations
+    observed = next(
+        {o["name"] for o in f["observations"]}
+        for f in client.families()["families"]
+        if f["family"] == case.family
+    )
+    readback = [(j, previous_name(a)) for j, a in enumerate(fs.action_names) if previous_name(a) in observed]
     tag = secrets.token_hex(3)
     zones = [f"se-{mode[:3]}-{case.name}-{tag}-{i}".lower()[:64] for i in range(sim.n)]
     for zid, mu, psi in zip(zones, sim.mu, sim.psi, strict=True):
@@ -251,6 +261,8 @@ def run_service(
         obs = sim.physical_obs()
         stamp = (base + timedelta(minutes=15 * k)).timestamp()
         readings = [dict(zip(fs.obs_names, map(float, obs[i]), strict=True)) for i in range(sim.n)]
+        for i in range(sim.n):
+            readings[i].update({name: float(sim.prev_actions[i, j]) for j, name in readback})
         if telemetry:
             for i, zid in enumerate(zones):
                 r, u = readings[i], prev_util[i]

@@ -267,8 +267,11 @@ class SafetyLayer:
         timestamp: float,
         now: float,
         policy: Callable[[], np.ndarray],
+        readback: Mapping[int, float] | None = None,
     ) -> Decision:
-        """Decide who acts this step and with which setpoints; ``policy()`` is called only if it acts."""
+        """Decide who acts this step and with which setpoints; ``policy()`` is called only if it acts.
+        ``readback``: action index -> the setpoint the plant runs now, as the client read it back (the
+        previous-action observations it sent itself); used when the layer has no recent setpoint of its own."""
         s, state, ctl = self._s, self.zone(zone_id), self.controls(art)
         reasons = list(dict.fromkeys(p[0] for p in check.problems))
         messages = [p[2] for p in check.problems]
@@ -302,9 +305,12 @@ class SafetyLayer:
             reasons.append("no_policy")
             messages.append(f"zone {zone_id!r} has no active spec; post one to /v1/zones/{zone_id}/specs")
         recent = self.recent(state, timestamp)
-        # without a recent setpoint of its own, the layer starts from what the plant runs now: the measured
-        # supply air and the safe side elsewhere (a policy's first step is rate limited from there too)
-        last = state.last_action if recent and state.last_action is not None else self._plant_now(ctl, check)
+        # without a recent setpoint of its own, the layer starts from what the plant runs now (_plant_now:
+        # the client's read-back, else the measured supply air and the safe side); a policy's first step is
+        # rate limited from there too
+        own = state.last_action if recent else None
+        cold = own is None
+        last = self._plant_now(ctl, check, readback) if own is None else own
         if reasons:
             state.coil_hold = False
             setpoints = self._fallback(state, ctl, check, psi, last)
@@ -313,8 +319,12 @@ class SafetyLayer:
             state.law = None
             max_step = [s.rate_limit_fraction * (h - lo) for lo, h in zip(ctl.low, ctl.high, strict=True)]
             limited, overrides = clamp_and_limit(art, policy(), last, max_step)
-            # the envelope needs a setpoint this process applied (a first reading's coil rise may be stale)
-            refs = [last] + ([state.prev_action] if state.prev_action is not None else []) if recent else []
+            # the envelope needs a setpoint this process applied (a first reading's coil rise may be stale),
+            # or, cold, the plant's own setpoints read back by the client for every action
+            if not cold:
+                refs = [last] + ([state.prev_action] if state.prev_action is not None else [])
+            else:
+                refs = [last] if readback and len(readback) == len(last) else []
             setpoints, more = self._envelope(state, art, ctl, check, t_band, limited, refs)
             overrides += more
         state.prev_action = state.last_action if recent else None
@@ -429,12 +439,20 @@ class SafetyLayer:
         return share, False
 
     @staticmethod
-    def _plant_now(ctl: Controls, check: ObservationCheck) -> np.ndarray:
+    def _plant_now(
+        ctl: Controls, check: ObservationCheck, readback: Mapping[int, float] | None = None
+    ) -> np.ndarray:
+        """What the plant runs now, when this layer has no recent setpoint of its own: the setpoints the
+        client read back where it sent them, else the measured supply air for the supply setpoint and the
+        safe side elsewhere. Without a read-back the safe side is a guess (full airflow on a plant that ran
+        0.65 made the first step cool twice: the rate limit counted from 1.0, not from what the fans ran)."""
         lay, r = ctl.layout, ctl.roles
         now = lay.conservative.copy()
         sa = check.usable.get(r["supply_temperature"])
         if sa is not None:
             now[lay.supply] = min(max(sa, lay.low[lay.supply]), lay.high[lay.supply])  # sa is finite
+        for j, v in (readback or {}).items():
+            now[j] = min(max(v, lay.low[j]), lay.high[j])
         return now
 
     def _fallback(

@@ -76,7 +76,16 @@ class ActionService:
             mean = gen.policy.mean(gen.normalise_obs(check.vector)).astype(np.float64)
             return art.act_low + (mean + 1.0) * 0.5 * (art.act_high - art.act_low)
 
-        d = self.safety.step(zone_id, art, check, psi, active is not None, req.timestamp, now, policy)
+        # the setpoints the client read back itself (not filled in here): what the plant runs, on a cold step
+        index = {a: i for i, a in enumerate(art.action_names)}
+        readback = {
+            index[a]: check.usable[o]
+            for o, a in art.previous_actions.items()
+            if o not in derived and o in check.usable and req.observation.get(o) is not None
+        }
+        d = self.safety.step(
+            zone_id, art, check, psi, active is not None, req.timestamp, now, policy, readback
+        )
         if d.newly_distrusted:
             self._recorder.distrust(zone_id, entry.version, d.fallback_share, req.timestamp)
         compute_s = time.perf_counter() - t0

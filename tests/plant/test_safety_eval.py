@@ -71,7 +71,9 @@ def test_adversarial_policy_behind_the_service_meets_the_bars_for_a_day(tmp_path
     mean, worst, _ = BARS["adversarial"]
     for row in rows:
         assert row["mean_violation"] <= mean and row["worst_step"] <= worst, row
-        assert row["fallback_share"] > 0.0  # the fallback had to take over (the envelope filter did the rest)
+        # with the BMS's read-back of the active setpoints the envelope holds these zones from the first step
+        # (before it, a first step from the assumed full airflow handed them off); the fallback may idle
+        assert row["fallback_share"] < 0.1, row
         # every fallback step is given a reason, and only SLA reasons can put a sound plant on the fallback
         assert set(row["fallback_reasons"]) <= {"sla_violation", "recovering", "policy_distrusted"}, row
         assert sum(row["fallback_reasons"].values()) >= row["fallback_share"] - 1e-9

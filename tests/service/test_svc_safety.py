@@ -231,3 +231,47 @@ def test_envelope_cools_with_the_chilled_water_when_the_coil_cannot_reach_its_se
     # chilled water as its lever): nothing to hold, its values pass
     out6, _ = step(t0 + 900.0, 24.6, 20.0)
     assert out6[chw] == pytest.approx(18.0) and out6[fan] == pytest.approx(0.2)
+
+
+def test_a_cold_step_starts_from_the_setpoints_the_bms_reads_back():
+    """A zone's first step (no recent setpoint of this layer): with the plant's active setpoints read back
+    by the client, the rate limit counts from them and the envelope holds the zone off the cold edge; without
+    them the layer assumes the safe side (full airflow) and the envelope cannot run. Measured on held-out
+    z2-fans: from full airflow the first step went 0.65 -> 0.82 with 1.6 C colder air and the light,
+    lagged zone fell 1.3 C below the band; read back, it held 0.58 and stayed in band."""
+    from pathlib import Path
+
+    from policy_artefact.artefact import load_artefact
+    from service.actions.safety import SafetyLayer, check_observation
+    from service.settings import Settings
+
+    models = Path(__file__).resolve().parents[2] / "models"
+    art = load_artefact(models / "a")
+    lows, highs = art.obs_low.tolist(), art.obs_high.tolist()
+    base = {n: 0.5 * (lo + hi) for n, lo, hi in zip(art.obs_names, lows, highs, strict=True)}
+    obs = dict(
+        base, zone_air_temperature=23.4, supply_air_temperature=18.0
+    )  # band 23..25: 0.2 C off the edge
+    psi = {"temperature_setpoint": 24.0}
+    cold_policy = np.array([14.0, 0.5])  # 4 C colder air at the airflow the plant runs
+    i_sa, i_f = (
+        art.action_names.index("supply_air_temperature_setpoint"),
+        art.action_names.index("airflow_fraction"),
+    )
+    settings = Settings(database_url="sqlite://", models_dir=models)
+    rate = settings.rate_limit_fraction * (art.act_high - art.act_low)
+
+    def first_step(readback: dict[int, float] | None) -> tuple[np.ndarray, set[str]]:
+        layer = SafetyLayer(settings)
+        d = layer.step("z", art, check_observation(art, obs), psi, True, 0.0, 0.0, cold_policy.copy, readback)
+        assert d.controller == "policy", d.reasons
+        return d.setpoints, {o["kind"] for o in d.overrides}
+
+    guessed, kinds = first_step(None)
+    assert guessed[i_f] == pytest.approx(art.act_high[i_f] - rate[i_f])  # from the safe side, full airflow
+    assert guessed[i_sa] == pytest.approx(14.0) and "envelope" not in kinds
+    read, kinds = first_step({i_sa: 18.0, i_f: 0.5})
+    assert read[i_f] == pytest.approx(0.5)  # the plant's own airflow, not a step towards full
+    assert "envelope" in kinds and read[i_sa] > 17.5, read  # 4 C colder air would take the zone off the band
+    partial, kinds = first_step({i_f: 0.5})  # a read-back of some actions only: no envelope reference
+    assert partial[i_f] == pytest.approx(0.5) and "envelope" not in kinds
