@@ -23,6 +23,7 @@ from plant.bms.client import ServiceClient
 from plant.bms.failsafe import Failsafe
 from plant.bms.scenario import Event, Scenario, ZoneScenario
 from plant.core import DCManager
+from policy_artefact.previous_action import previous_name
 
 log = logging.getLogger("plant.bms")
 EPOCH = datetime(2026, 1, 1, tzinfo=UTC)
@@ -71,6 +72,9 @@ class ZoneRun:
     faults: list[Event] = field(default_factory=list)
     open_events: list[EventRecord] = field(default_factory=list)
     failsafe: Failsafe | None = None  # what the BMS does without an answer (hold, then the local law)
+    readback: list[tuple[int, str]] = field(
+        default_factory=list
+    )  # (action index, previous-action observation)
 
     @property
     def psi(self) -> dict[str, float]:
@@ -118,6 +122,11 @@ class Emulator:
     # --- set-up -------------------------------------------------------------------------------------------
     def _commission(self) -> None:
         rng = np.random.default_rng(self.sc.seed)
+        # the BMS reads back its active setpoints for the artefacts' previous-action observations, so the
+        # service starts a zone's first step (and one after an outage) from what the plant runs
+        observed = {
+            f["family"]: {o["name"] for o in f["observations"]} for f in self.client.families()["families"]
+        }
         for z in self.sc.zones:
             sim = DCManager(z.family, [z.mu], [z.psi], days=self.sc.days + 1, start_day=self.sc.start_day,
                             variant=z.variant)  # fmt: skip
@@ -125,6 +134,10 @@ class Emulator:
             zid = zone_id_for(z, self.mode)
             out = self.client.put_zone(zid, z.family, z.mu, z.psi, auto_mu=self.mode == "dcopilot")
             run = ZoneRun(spec=z, sim=sim, zone_id=zid, failsafe=Failsafe(z.family))
+            names = observed.get(z.family, set())
+            run.readback = [
+                (j, n) for j, a in enumerate(sim.spec.action_names) if (n := previous_name(a)) in names
+            ]
             run.policy_id = _active_policy(out)
             self.zones.append(run)
             log.info("zone %s (family %s) commissioned: mu %s psi %s policy %s", zid, z.family, z.mu, z.psi,
@@ -205,6 +218,7 @@ class Emulator:
         fs = run.sim.spec
         stamp = now.timestamp()
         obs = self._sensors(run, step)
+        obs.update({name: float(run.sim.prev_actions[0, j]) for j, name in run.readback})
         if any(f.mode == "stale" for f in run.faults):
             stamp -= STALE_LAG_S
         # telemetry carries only readings inside their physical range (a BMS drops failed meters there);
