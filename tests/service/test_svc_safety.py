@@ -237,8 +237,8 @@ def test_a_cold_step_starts_from_the_setpoints_the_bms_reads_back():
     """A zone's first step (no recent setpoint of this layer): with the plant's active setpoints read back
     by the client, the rate limit counts from them and the envelope holds the zone off the cold edge; without
     them the layer assumes the safe side (full airflow) and the envelope cannot run. Measured on held-out
-    z2-fans: from full airflow the first step went 0.65 -> 0.82 with 1.6 C colder air and the light,
-    lagged zone fell 1.3 C below the band; read back, it held 0.58 and stayed in band."""
+    z2-fans: from full airflow the first step went 0.65 -> 0.82 with 2.5 C colder air and the light,
+    lagged zone fell 1.3 C below the band; read back, the first step ran 0.58 and the zone stayed in band."""
     from pathlib import Path
 
     from policy_artefact.artefact import load_artefact
