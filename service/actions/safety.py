@@ -541,9 +541,12 @@ class SafetyLayer:
 
         u_lo, u_hi = supply_range(None if a is None else out[a])
         if a is not None and u_hi < low[i] + SUPPLY_HEADROOM_C:
-            # the supply air (nearly) cannot hold the zone alone: no less airflow, and more when it cannot
+            # the supply air (nearly) cannot hold the zone alone: no less airflow, and more when it cannot or
+            # when the zone is already past the hot margin (a load step or a lagged reading would find no
+            # supply left: on held-out z2-fans a zone held at minimum airflow with 12.5 C supply air rose
+            # 0.7 C in one step and reached 1.26 C above its band)
             step = self._s.rate_limit_fraction * (high[a] - low[a])
-            more = last[a] + step if u_hi < low[i] else last[a]
+            more = last[a] + step if u_hi < low[i] or temp > t_band.high - m else last[a]
             out[a] = min(max(out[a], more), high[a])
             u_lo, u_hi = supply_range(out[a])
         out[i] = min(max(out[i], u_lo), u_hi)  # the hot side wins if the two cannot both hold

@@ -275,3 +275,46 @@ def test_a_cold_step_starts_from_the_setpoints_the_bms_reads_back():
     assert "envelope" in kinds and read[i_sa] > 17.5, read  # 4 C colder air would take the zone off the band
     partial, kinds = first_step({i_f: 0.5})  # a read-back of some actions only: no envelope reference
     assert partial[i_f] == pytest.approx(0.5) and "envelope" not in kinds
+
+
+def test_envelope_adds_air_when_a_zone_past_its_hot_margin_has_no_supply_air_left():
+    """Past the hot margin with the supply setpoint within SUPPLY_HEADROOM_C of its floor, a policy at
+    minimum airflow gets one rate-limit step more air, even where the colder supply setpoint alone is
+    predicted to hold the zone (a load step or a lagged reading would find nothing left); inside the
+    margin the airflow is only held."""
+    from pathlib import Path
+
+    from policy_artefact.artefact import load_artefact
+    from service.actions.safety import SUPPLY_HEADROOM_C, SafetyLayer, check_observation
+    from service.settings import Settings
+
+    models = Path(__file__).resolve().parents[2] / "models"
+    art = load_artefact(models / "a")
+    settings = Settings(database_url="sqlite://", models_dir=models)
+    i_sa, i_f = (
+        art.action_names.index("supply_air_temperature_setpoint"),
+        art.action_names.index("airflow_fraction"),
+    )
+    floor, f_min = float(art.act_low[i_sa]), float(art.act_low[i_f])
+    rate = settings.rate_limit_fraction * float(art.act_high[i_f] - art.act_low[i_f])
+    lows, highs = art.obs_low.tolist(), art.obs_high.tolist()
+    base = {n: 0.5 * (lo + hi) for n, lo, hi in zip(art.obs_names, lows, highs, strict=True)}
+    psi = {"temperature_setpoint": 24.0}  # band 23..25, hot margin edge 24.8 C
+    supply = floor + 0.5 * SUPPLY_HEADROOM_C
+    held = np.array([supply, f_min])
+
+    def second_step(zone: float) -> np.ndarray:
+        layer = SafetyLayer(settings)
+        calm = dict(base, zone_air_temperature=24.5, supply_air_temperature=supply)
+        plant_runs = {i_sa: supply, i_f: f_min}  # the BMS's read-back: the plant runs the policy's setpoints
+        first = layer.step("z", art, check_observation(art, calm), psi, True, 0.0, 0.0, held.copy, plant_runs)
+        assert first.controller == "policy" and first.setpoints[i_f] == pytest.approx(f_min)
+        obs = dict(base, zone_air_temperature=zone, supply_air_temperature=supply)
+        d = layer.step("z", art, check_observation(art, obs), psi, True, 900.0, 900.0, held.copy)
+        assert d.controller == "policy", d.reasons
+        return d.setpoints
+
+    past = second_step(24.9)  # 0.1 C past the margin, inside the hand-off margin
+    assert past[i_f] == pytest.approx(f_min + rate), past
+    inside = second_step(24.6)
+    assert inside[i_f] == pytest.approx(f_min), inside
