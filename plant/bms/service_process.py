@@ -70,18 +70,21 @@ class ServiceProcess:
         with self.log_path.open("ab") as fh:
             self.proc = subprocess.Popen(cmd, env=self.env, stdout=fh, stderr=subprocess.STDOUT)
         deadline = time.monotonic() + self.ready_timeout_s
+        why = ""  # the last /readyz answer: it names what keeps the service unready (a refused artefact, ...)
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"service exited with {self.proc.returncode}; see {self.log_path}")
             try:
-                if httpx.get(f"{self.url}/readyz", timeout=2.0).status_code == 200:
+                r = httpx.get(f"{self.url}/readyz", timeout=2.0)
+                if r.status_code == 200:
                     log.info("service ready at %s (pid %d)", self.url, self.proc.pid)
                     return
+                why = f": /readyz said {r.status_code} {r.text[:500]}"
             except httpx.TransportError:
                 pass
             time.sleep(0.2)
         self.stop()
-        raise RuntimeError(f"service not ready within {self.ready_timeout_s:.0f} s; see {self.log_path}")
+        raise RuntimeError(f"service not ready within {self.ready_timeout_s:.0f} s{why}; see {self.log_path}")
 
     def stop(self) -> None:
         restarter = self._restarter
