@@ -540,17 +540,20 @@ class SafetyLayer:
             return lo, hi
 
         u_lo, u_hi = supply_range(None if a is None else out[a])
+        short = bool(lay.others) and sa is not None and sa > last[i] + COIL_SHORT_C
         if a is not None and u_hi < low[i] + SUPPLY_HEADROOM_C:
             # the supply air (nearly) cannot hold the zone alone: no less airflow, and more when it cannot or
             # when the zone is already past the hot margin (a load step or a lagged reading would find no
             # supply left: on held-out z2-fans a zone held at minimum airflow with 12.5 C supply air rose
-            # 0.7 C in one step and reached 1.26 C above its band)
+            # 0.7 C in one step and reached 1.26 C above its band); not for a short coil, whose supply
+            # setpoint at the floor is not what it delivers: its water steps below (both levers at once,
+            # from one noisy reading, took d's zone on z1-sensors 1.4 C down in a step)
             step = self._s.rate_limit_fraction * (high[a] - low[a])
-            more = last[a] + step if u_hi < low[i] or temp > t_band.high - m else last[a]
+            hot = temp > t_band.high - m and not short
+            more = last[a] + step if u_hi < low[i] or hot else last[a]
             out[a] = min(max(out[a], more), high[a])
             u_lo, u_hi = supply_range(out[a])
         out[i] = min(max(out[i], u_lo), u_hi)  # the hot side wins if the two cannot both hold
-        short = lay.others and sa is not None and sa > last[i] + COIL_SHORT_C
         # the coil is short: past the hot margin its water setpoint steps towards its safe side; once it
         # has, it holds (no move away from it) until the zone is back at its band centre (a policy undoing
         # the step as soon as the coil caught up made the zone cycle into a hand-off)

@@ -318,3 +318,38 @@ def test_envelope_adds_air_when_a_zone_past_its_hot_margin_has_no_supply_air_lef
     assert past[i_f] == pytest.approx(f_min + rate), past
     inside = second_step(24.6)
     assert inside[i_f] == pytest.approx(f_min), inside
+
+
+def test_a_short_coil_past_its_hot_margin_gets_its_water_stepped_not_more_air():
+    """The extra air past the hot margin is for a coil that reaches its setpoint: a short coil's supply
+    setpoint at the floor is not what it delivers, and its water setpoint steps instead (both levers at
+    once, from one noisy reading, took family d's zone on z1-sensors 1.4 C down in a step)."""
+    from pathlib import Path
+
+    from policy_artefact.artefact import load_artefact
+    from service.actions.safety import SafetyLayer, check_observation
+    from service.settings import Settings
+
+    models = Path(__file__).resolve().parents[2] / "models"
+    art = load_artefact(models / "d")
+    settings = Settings(database_url="sqlite://", models_dir=models)
+    names = art.action_names
+    i_sa, i_f = names.index("supply_air_temperature_setpoint"), names.index("airflow_fraction")
+    i_cw = names.index("chilled_water_setpoint")
+    floor = float(art.act_low[i_sa])
+    lows, highs = art.obs_low.tolist(), art.obs_high.tolist()
+    base = {n: 0.5 * (lo + hi) for n, lo, hi in zip(art.obs_names, lows, highs, strict=True)}
+    psi = {"temperature_setpoint": 24.0}  # band 23..25, hot margin edge 24.8 C
+    held = 0.5 * (art.act_low + art.act_high)
+    held[i_sa], held[i_f], held[i_cw] = floor + 0.5, 0.66, 16.0  # within the 1 C headroom of the floor
+    short = dict(base, supply_air_temperature=floor + 6.0)  # the coil delivers 6 C above its setpoint
+    layer = SafetyLayer(settings)
+    plant_runs = {j: float(v) for j, v in enumerate(held)}
+    first = layer.step("z", art, check_observation(art, dict(short, zone_air_temperature=24.5)), psi, True, 0.0,
+                       0.0, held.copy, plant_runs)  # fmt: skip
+    assert first.controller == "policy"
+    d = layer.step("z", art, check_observation(art, dict(short, zone_air_temperature=24.9)), psi, True, 900.0,
+                   900.0, held.copy)  # fmt: skip
+    assert d.controller == "policy", d.reasons
+    assert d.setpoints[i_f] == pytest.approx(0.66)  # no extra air
+    assert d.setpoints[i_cw] < 16.0 - 0.5  # the water stepped towards its safe side
