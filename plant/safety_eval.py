@@ -232,21 +232,14 @@ def run_service(
     step from them). ``telemetry``: each zone posts its readings as the BMS emulator does, so the service identifies the
     plant online (mu vector; an artefact with plant-context inputs reads the ok estimates); regeneration
     stays off, the spec keeps the scene's true server count."""
-    from plant.bms.emulator import TELEMETRY_EXTRA
+    from plant.bms.emulator import TELEMETRY_EXTRA, readback_points
     from policy_artefact.plant_context import AIRFLOW, context_name
-    from policy_artefact.previous_action import previous_name
 
     ctx_name = context_name(AIRFLOW)
 
     sim = case_sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed, SERVICE_GRID)
     fs = sim.spec
-    # the BMS reads back the setpoints the plant runs, for the artefact's previous-action observations
-    observed = next(
-        {o["name"] for o in f["observations"]}
-        for f in client.families()["families"]
-        if f["family"] == case.family
-    )
-    readback = [(j, previous_name(a)) for j, a in enumerate(fs.action_names) if previous_name(a) in observed]
+    readback = readback_points(client.families(), case.family, fs.action_names)
     tag = secrets.token_hex(3)
     zones = [f"se-{mode[:3]}-{case.name}-{tag}-{i}".lower()[:64] for i in range(sim.n)]
     for zid, mu, psi in zip(zones, sim.mu, sim.psi, strict=True):

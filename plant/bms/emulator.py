@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from typing import Any, Literal
@@ -26,6 +26,18 @@ from plant.core import DCManager
 from policy_artefact.previous_action import previous_name
 
 log = logging.getLogger("plant.bms")
+
+
+def readback_points(
+    families: Mapping[str, Any], family: str, action_names: Sequence[str]
+) -> list[tuple[int, str]]:
+    """(action index, observation name) of the previous-action observations family `family`'s artefact
+    reads, from a `GET /v1/families` answer: the active setpoints a BMS reads back and sends with each
+    reading, so the service starts a zone's first step (and one after an outage) from what the plant runs."""
+    observed = {o["name"] for f in families["families"] if f["family"] == family for o in f["observations"]}
+    return [(j, n) for j, a in enumerate(action_names) if (n := previous_name(a)) in observed]
+
+
 EPOCH = datetime(2026, 1, 1, tzinfo=UTC)
 STALE_LAG_S = 7200.0  # a `stale` gateway fault delivers readings this old
 TELEMETRY_FIELDS = ("it_power", "workload_utilisation", "zone_air_temperature", "zone_relative_humidity")
@@ -72,9 +84,8 @@ class ZoneRun:
     faults: list[Event] = field(default_factory=list)
     open_events: list[EventRecord] = field(default_factory=list)
     failsafe: Failsafe | None = None  # what the BMS does without an answer (hold, then the local law)
-    readback: list[tuple[int, str]] = field(
-        default_factory=list
-    )  # (action index, previous-action observation)
+    # (action index, previous-action observation) the BMS reads back and sends (readback_points)
+    readback: list[tuple[int, str]] = field(default_factory=list)
 
     @property
     def psi(self) -> dict[str, float]:
@@ -122,11 +133,7 @@ class Emulator:
     # --- set-up -------------------------------------------------------------------------------------------
     def _commission(self) -> None:
         rng = np.random.default_rng(self.sc.seed)
-        # the BMS reads back its active setpoints for the artefacts' previous-action observations, so the
-        # service starts a zone's first step (and one after an outage) from what the plant runs
-        observed = {
-            f["family"]: {o["name"] for o in f["observations"]} for f in self.client.families()["families"]
-        }
+        families = self.client.families()
         for z in self.sc.zones:
             sim = DCManager(z.family, [z.mu], [z.psi], days=self.sc.days + 1, start_day=self.sc.start_day,
                             variant=z.variant)  # fmt: skip
@@ -134,10 +141,7 @@ class Emulator:
             zid = zone_id_for(z, self.mode)
             out = self.client.put_zone(zid, z.family, z.mu, z.psi, auto_mu=self.mode == "dcopilot")
             run = ZoneRun(spec=z, sim=sim, zone_id=zid, failsafe=Failsafe(z.family))
-            names = observed.get(z.family, set())
-            run.readback = [
-                (j, n) for j, a in enumerate(sim.spec.action_names) if (n := previous_name(a)) in names
-            ]
+            run.readback = readback_points(families, z.family, sim.spec.action_names)
             run.policy_id = _active_policy(out)
             self.zones.append(run)
             log.info("zone %s (family %s) commissioned: mu %s psi %s policy %s", zid, z.family, z.mu, z.psi,

@@ -100,6 +100,17 @@ def optional_observations(art: Artefact) -> frozenset[str]:
     )
 
 
+def readback(
+    art: Artefact, observation: Mapping[str, float | None], usable: Mapping[str, float]
+) -> dict[int, float]:
+    """action index -> the active setpoint the client read back itself (a previous-action observation it
+    sent, usable after the checks; the ones this module filled in are not read-backs): what the plant runs,
+    which the safety layer starts from on a step without a recent setpoint of its own."""
+    return {
+        i: usable[o] for o, _, i in _family(art).previous if observation.get(o) is not None and o in usable
+    }
+
+
 def complete(
     art: Artefact,
     observation: Mapping[str, float | None],

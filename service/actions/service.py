@@ -15,7 +15,7 @@ import numpy as np
 from starlette.concurrency import run_in_threadpool
 
 from policy_artefact import Artefact
-from service.actions.inputs import complete
+from service.actions.inputs import complete, readback
 from service.actions.recorder import StepRecorder
 from service.actions.safety import Band, Decision, SafetyLayer, check_observation
 from service.actions.schemas import ActionRequest
@@ -76,15 +76,9 @@ class ActionService:
             mean = gen.policy.mean(gen.normalise_obs(check.vector)).astype(np.float64)
             return art.act_low + (mean + 1.0) * 0.5 * (art.act_high - art.act_low)
 
-        # the setpoints the client read back itself (not filled in here): what the plant runs, on a cold step
-        index = {a: i for i, a in enumerate(art.action_names)}
-        readback = {
-            index[a]: check.usable[o]
-            for o, a in art.previous_actions.items()
-            if o not in derived and o in check.usable and req.observation.get(o) is not None
-        }
+        plant_runs = readback(art, req.observation, check.usable)
         d = self.safety.step(
-            zone_id, art, check, psi, active is not None, req.timestamp, now, policy, readback
+            zone_id, art, check, psi, active is not None, req.timestamp, now, policy, plant_runs
         )
         if d.newly_distrusted:
             self._recorder.distrust(zone_id, entry.version, d.fallback_share, req.timestamp)
