@@ -2830,7 +2830,8 @@ components:
             type: number
           type: object
           title: Nuisance
-          description: 'fitted, not in mu: m_design_kg_s, crac_fan_kw, envelope_kw_per_k'
+          description: 'not in mu: m_design_kg_s and envelope_kw_per_k (fitted), crac_fan_kw (assumed:
+            a specific fan heat x m_design)'
       type: object
       required:
       - at

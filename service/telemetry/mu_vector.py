@@ -11,12 +11,16 @@ Two fits over the stored buckets of the estimator's window (the mu window, a day
 * **Room terms** from the room's heat balance over each interval between consecutive samples (trapezoid
   means, intervals up to `MAX_GAP_S`):
 
-      P_IT = m_design y - F f^3 - G (T_out - T_zone) + C dT_zone/dt,    y = c_p f (T_zone - T_supply)
+      P_IT = m_design (y - phi f^3) - G (T_out - T_zone) + C dT_zone/dt,    y = c_p f (T_zone - T_supply)
 
   with f the airflow fraction the service served (the step record before each sample), the coil's heat
-  m_design y, the CRAC fan's heat F f^3 (affinity law), the envelope G and the storage C; no intercept.
-  ``airflow_per_it_kw = m_design / D``, ``thermal_capacity = C``. Unmodelled heat (a humidity unit's) biases
-  m_design; a zone sensor lagging the supply air biases C most.
+  m_design y, the CRAC fan's heat m_design phi f^3 (affinity law), the envelope G and the storage C; no
+  intercept. ``airflow_per_it_kw = m_design / D``, ``thermal_capacity = C``. The fan heat is tied to the
+  airflow by a specific fan heat phi (`SPECIFIC_FAN_HEAT`, kW per kg/s of design airflow; the service sees
+  no fan power): fitted free, F f^3 is nearly collinear with m_design y under the near-constant airflow of a
+  policy riding the band, and a day's window put F anywhere in -255..+125 kW with m_design off by up to
+  45 % on the training variants. phi's own spread (`SPECIFIC_FAN_HEAT_SPREAD`) is added to m_design's error.
+  Unmodelled heat (a humidity unit's) biases m_design; a zone sensor lagging the supply air biases C most.
 
 Each parameter has a standard error (least squares, residuals inflated for serial correlation: one
 independent bucket per `INDEPENDENT_S` of sample time, as the server-unit estimate) and a status:
@@ -45,9 +49,16 @@ MAX_GAP_S = 1800.0  # two samples further apart than this do not form a heat-bal
 MIN_INTERVALS = 24  # six hours of 15-minute intervals
 STORAGE_LAGS = 8  # the storage FIR spans 2 h of 15-minute intervals (the mass lags the air by 10-60 min)
 MIN_ZONE_STD = 0.05  # K: below this zone-temperature spread no inlet slope is fitted
-MIN_COIL_SPREAD = 0.05  # std of the coil heat m y over the design load below which m is not sure
-# below this the airflow scale is not identifiable at all; between the two it is reported `uncertain`: a
-# fit with constant airflow and supply air (3.6 % spread) was +9 % off and sure of itself
+# kW of CRAC fan heat per kg/s of design airflow at full speed: EC plug fans of a CRAH at design static
+# pressure draw ~0.4-0.8 kW per kg/s (belt-driven CRAC fans up to ~1); the product's scenes have 0.6 (15 kW at
+# 25 kg/s). Set to 0.3 on those scenes (half) it moved a day's m_design by 1-2 %: at the airflows a cooled
+# room runs (f ~ 0.5-0.8) the fan heat is a few % of the coil's (up to ~10 % at f = 0.8 with light servers).
+SPECIFIC_FAN_HEAT = 0.6
+SPECIFIC_FAN_HEAT_SPREAD = 0.2  # its one-sigma uncertainty (0.4-0.8), propagated into m_design's error
+# std of the coil heat m y over the design load below which the airflow scale is not identifiable: with
+# the fan heat tied (above) a window of near-constant airflow still reads the level of m (within 3 % on
+# every training variant's day windows), but one without any coil variation has nothing to separate it
+# from the envelope and the storage
 MIN_COIL_SPREAD_ANY = 0.025
 MIN_RATE_K_PER_H = 0.05  # std of dT_zone/dt below which the storage term is not identifiable
 # status by the standard error: relative to the estimate (or an absolute scale where the truth may be 0)
@@ -160,11 +171,12 @@ def _n_eff(n: int, span: float) -> float:
 
 @dataclass(frozen=True)
 class _RoomFit:
-    coef: np.ndarray  # m_design kg/s, F kW, G kW/K, then the storage FIR c_0..c_{L-1} kJ/K
+    coef: np.ndarray  # m_design kg/s, G kW/K, then the storage FIR c_0..c_{L-1} kJ/K
     cov: np.ndarray
     n: int
-    coil_std: float  # std of the coil term y (kW per kg/s)
+    coil_std: float  # std of the coil term y - phi f^3 (kW per kg/s)
     rate_std: float  # std of dT_zone/dt over the intervals, K/h
+    se_phi: float  # m_design's error from the specific fan heat's spread, kg/s
 
 
 def _room_fit(coil: list[CoilBucket]) -> _RoomFit | str:
@@ -190,13 +202,15 @@ def _room_fit(coil: list[CoilBucket]) -> _RoomFit | str:
         )
     rows: list[list[float]] = []
     times: list[float] = []
+    fan: list[float] = []  # the interval's f^3
     for k in range(STORAGE_LAGS - 1, len(ivals)):
         here = ivals[k]
         lagged = ivals[k - STORAGE_LAGS + 1 : k + 1]
         if here is None or any(x is None for x in lagged):
             continue
         rates = [x[5] for x in reversed(lagged) if x is not None]
-        rows.append([here[1], CP_SUPPLY_AIR * here[2], -here[3], -here[4], *rates])
+        rows.append([here[1], CP_SUPPLY_AIR * here[2] - SPECIFIC_FAN_HEAT * here[3], -here[4], *rates])
+        fan.append(here[3])
         times.append(here[0])
     if len(rows) < MIN_INTERVALS:
         return (
@@ -214,7 +228,12 @@ def _room_fit(coil: list[CoilBucket]) -> _RoomFit | str:
     s2 = float(resid @ resid) / max(1, len(rows) - x.shape[1])
     n_eff = _n_eff(len(rows), max(times) - min(times))
     cov = inv * s2 * (len(rows) / n_eff)
-    return _RoomFit(coef, cov, len(rows), float(np.std(x[:, 0])), float(np.std(x[:, 3])) * 3600.0)
+    # phi's spread: d coef / d phi = inv X^T (m f^3) (the fan heat moves with phi at the fitted m)
+    dm = float((inv @ (x.T @ (coef[0] * np.array(fan))))[0])
+    rate_std = float(np.std(x[:, 2])) * 3600.0
+    return _RoomFit(
+        coef, cov, len(rows), float(np.std(x[:, 0])), rate_std, abs(dm) * SPECIFIC_FAN_HEAT_SPREAD
+    )
 
 
 @dataclass(frozen=True)
@@ -340,11 +359,12 @@ def estimate_mu_vector(
         out["thermal_capacity"] = _judge("thermal_capacity", None, None, env["thermal_capacity"], room)
     else:
         n_int = room.n
-        m, se_m = float(room.coef[0]), math.sqrt(max(float(room.cov[0, 0]), 0.0))
+        m = float(room.coef[0])
+        se_m = math.hypot(math.sqrt(max(float(room.cov[0, 0]), 0.0)), room.se_phi)
         nuisance = {
             "m_design_kg_s": m,
-            "crac_fan_kw": float(room.coef[1]),
-            "envelope_kw_per_k": float(room.coef[2]),
+            "crac_fan_kw": SPECIFIC_FAN_HEAT * m,  # assumed (SPECIFIC_FAN_HEAT), not fitted
+            "envelope_kw_per_k": float(room.coef[1]),
         }
         spread = m * room.coil_std
         if design is None or se_design is None:
@@ -360,17 +380,9 @@ def estimate_mu_vector(
         else:
             r = m / design
             se_r = abs(r) * math.hypot(se_m / m, se_design / design)
-            low_spread = ""
-            if spread < MIN_COIL_SPREAD * design:
-                low_spread = (
-                    f"the coil heat varies by {spread:.2g} kW (std, < {100 * MIN_COIL_SPREAD:g} % of the design "
-                    "load): the airflow scale may be off by ~10 % beyond its error"
-                )
-            out["airflow_per_it_kw"] = _judge(
-                "airflow_per_it_kw", r, se_r, env["airflow_per_it_kw"], caveat=low_spread
-            )
+            out["airflow_per_it_kw"] = _judge("airflow_per_it_kw", r, se_r, env["airflow_per_it_kw"])
         g_c = np.zeros(len(room.coef))
-        g_c[3:] = 1.0 / 1000.0
+        g_c[2:] = 1.0 / 1000.0
         cap, se_cap = float(g_c @ room.coef), math.sqrt(max(float(g_c @ room.cov @ g_c), 0.0))
         if room.rate_std < MIN_RATE_K_PER_H:
             out["thermal_capacity"] = _judge(

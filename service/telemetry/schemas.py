@@ -52,7 +52,8 @@ class MuVectorOut(BaseModel):
     inlet: str = Field(description="what stands in for the server inlet temperature")
     parameters: list[MuParameterOut]
     nuisance: dict[str, float] = Field(
-        default_factory=dict, description="fitted, not in mu: m_design_kg_s, crac_fan_kw, envelope_kw_per_k"
+        default_factory=dict,
+        description="not in mu: m_design_kg_s and envelope_kw_per_k (fitted), crac_fan_kw (assumed: a specific fan heat x m_design)",
     )
 
     @classmethod

@@ -76,10 +76,11 @@ def test_no_excitation_is_refused_with_reasons():
     assert got["airflow_per_it_kw"].reason.endswith("are collinear")
 
 
-def test_fixed_airflow_and_supply_air_refuse_the_airflow_scale():
-    """Load varies (IT terms fitted) but the served airflow and the supply air never move: the coil heat
-    then swings only 4.3 kW (std) and the airflow scale is reported uncertain, not ok (the fit is +9 % off,
-    sure of itself); the storage is still seen through the load-driven zone swings."""
+def test_fixed_airflow_and_supply_air_still_read_the_airflow_scale():
+    """Load varies (IT terms fitted) but the served airflow and the supply air never move (a policy riding
+    the band): the coil heat swings only 4.3 kW (std). With the fan heat tied to the airflow the level of
+    the heat balance gives the airflow scale; fitted free, the fan term took the level and the scale was
+    +9 % off and sure of itself. The storage is seen through the load-driven zone swings."""
     room, rng = Room(dynamic_kw=20.0, idle_kw=100.0), np.random.default_rng(3)
     sim, rows = RoomSim(room), []
     for i in range(120):
@@ -90,13 +91,23 @@ def test_fixed_airflow_and_supply_air_refuse_the_airflow_scale():
     assert got["it_design_load"].status == "ok" and abs(got["it_design_load"].estimate - 120.0) < 0.5
     assert got["idle_fraction"].status == "ok" and abs(got["idle_fraction"].estimate - 100.0 / 120.0) < 0.01
     p = got["airflow_per_it_kw"]
-    assert p.status == "uncertain" and p.estimate is not None  # its error bar misses the bias: flagged
-    assert abs(p.estimate / (25.0 / 120.0) - 1.0) < 0.12
-    assert p.reason == (
-        "the coil heat varies by 4.3 kW (std, < 5 % of the design load): the airflow scale may be off by ~10 % "
-        "beyond its error"
-    )
+    assert p.status == "ok" and abs(p.estimate / (25.0 / 120.0) - 1.0) < 0.02
     assert got["thermal_capacity"].status == "ok" and abs(got["thermal_capacity"].estimate - 60.0) < 0.15 * 60
+
+
+@pytest.mark.parametrize("fan_kw", [7.5, 25.0])  # 0.3 and 1.0 kW per kg/s against the assumed 0.6
+def test_a_fan_unlike_the_assumed_one_biases_the_airflow_scale_within_its_error(fan_kw):
+    """The specific fan heat is assumed (SPECIFIC_FAN_HEAT), not fitted: a CRAC fan half or 1.7x as heavy
+    moves the airflow scale by a few %, in the direction of the unmodelled heat, and the reported error
+    (which carries the assumption's spread) covers it."""
+    d = simulate(Room(fan_kw=fan_kw), days=2.0, seed=1)
+    b, c = buckets(d)
+    p = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()["airflow_per_it_kw"]
+    truth = 25.0 / 120.0
+    assert p.status == "ok" and p.estimate is not None and p.stderr is not None
+    assert 0.01 < abs(p.estimate / truth - 1.0) < 0.06
+    assert (p.estimate > truth) == (fan_kw < 15.0)  # a lighter fan than assumed: less heat, more airflow read
+    assert abs(p.estimate - truth) < 2.5 * p.stderr
 
 
 def test_few_samples_and_missing_readings_are_not_identifiable():
