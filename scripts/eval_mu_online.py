@@ -2,6 +2,9 @@
 
     PYTHONPATH=$PWD python scripts/eval_mu_online.py [--scenario held-out-variants] [--out reports/mu-online]
 
+`--scenario training-variants` runs the same on family a's training variants (where the estimator may be
+tuned; the held-out scenario only measures it).
+
 Runs the scenario through a real service process with the BMS emulator (as `python -m plant demo
 --no-baseline`), reads every zone's mu vector (GET /v1/zones/{id}) at the end of each simulated day, and
 prints, per zone, the last day's estimate +- standard error [status] against the truth
@@ -101,6 +104,19 @@ def main() -> int:
         ]
         regen = f"{s['telemetry_regenerations']} ({', '.join(map(str, per_day))})"
         print(f"| {z.id} ({z.variant}) | " + " | ".join(cells) + f" | {regen} |")
+    print("\nairflow per kW (m/D) over the daily estimates: error vs the truth, mean and worst, days read")
+    for z in sc.zones:
+        errs = []
+        for s in (x for x in snaps if x["zone"] == z.id):
+            p = {q["name"]: q for q in (s["mu_vector"] or {}).get("parameters", [])}.get("airflow_per_it_kw")
+            t = s["truth"]["airflow_per_it_kw"]
+            if p and p["estimate"] is not None:
+                errs.append(100.0 * (p["estimate"] - t) / t)
+        if errs:
+            worst = max(errs, key=abs)
+            print(f"  {z.id}: mean {sum(errs) / len(errs):+.1f} %, worst {worst:+.1f} % ({len(errs)} days)")
+        else:
+            print(f"  {z.id}: not read on any day")
     print("\nnot identifiable / flagged, last day:")
     for z in sc.zones:
         s = [x for x in snaps if x["zone"] == z.id][-1]
