@@ -10,6 +10,8 @@ from typing import Literal
 from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from service.telemetry.mu_vector import SPECIFIC_FAN_HEAT, SPECIFIC_FAN_HEAT_SPREAD
+
 ROLES = ("viewer", "integrator", "operator", "admin")
 _KEY_NAME = re.compile(r"[A-Za-z0-9._-]{1,32}")
 
@@ -199,6 +201,20 @@ class Settings(BaseSettings):
         1440.0, gt=0, description="longest sliding window (sample time) of the design-load estimator"
     )
     telemetry_bucket_s: float = Field(300.0, gt=0, description="aggregation bucket of stored telemetry")
+    crac_specific_fan_heat: float = Field(
+        SPECIFIC_FAN_HEAT,
+        ge=0,
+        le=3.0,
+        description="kW of CRAC fan heat per kg/s of design airflow at full speed, in the online heat balance "
+        "(the service sees no fan power): design fan kW / design airflow kg/s of the site's cooling units",
+    )
+    crac_specific_fan_heat_spread: float = Field(
+        SPECIFIC_FAN_HEAT_SPREAD,
+        ge=0,
+        le=3.0,
+        description="its one-sigma uncertainty, carried into the airflow estimate's error (smaller where the "
+        "units' fan data are known)",
+    )
 
     # step records ----------------------------------------------------------------------------------------
     step_flush_interval_s: float = Field(0.2, gt=0, description="step-record batch interval (s)")

@@ -179,7 +179,9 @@ class _RoomFit:
     se_phi: float  # m_design's error from the specific fan heat's spread, kg/s
 
 
-def _room_fit(coil: list[CoilBucket]) -> _RoomFit | str:
+def _room_fit(
+    coil: list[CoilBucket], phi: float = SPECIFIC_FAN_HEAT, phi_spread: float = SPECIFIC_FAN_HEAT_SPREAD
+) -> _RoomFit | str:
     """Least squares of the interval heat balance, or the reason it cannot be fitted. The storage is
     ``sum_j c_j dT_zone/dt(interval k - j)`` over `STORAGE_LAGS` intervals: the equipment mass follows the
     zone air with a lag of tens of minutes, so the air's own rate alone reads a fraction of the capacity
@@ -209,7 +211,7 @@ def _room_fit(coil: list[CoilBucket]) -> _RoomFit | str:
         if here is None or any(x is None for x in lagged):
             continue
         rates = [x[5] for x in reversed(lagged) if x is not None]
-        rows.append([here[1], CP_SUPPLY_AIR * here[2] - SPECIFIC_FAN_HEAT * here[3], -here[4], *rates])
+        rows.append([here[1], CP_SUPPLY_AIR * here[2] - phi * here[3], -here[4], *rates])
         fan.append(here[3])
         times.append(here[0])
     if len(rows) < MIN_INTERVALS:
@@ -231,9 +233,7 @@ def _room_fit(coil: list[CoilBucket]) -> _RoomFit | str:
     # phi's spread: d coef / d phi = inv X^T (m f^3) (the fan heat moves with phi at the fitted m)
     dm = float((inv @ (x.T @ (coef[0] * np.array(fan))))[0])
     rate_std = float(np.std(x[:, 2])) * 3600.0
-    return _RoomFit(
-        coef, cov, len(rows), float(np.std(x[:, 0])), rate_std, abs(dm) * SPECIFIC_FAN_HEAT_SPREAD
-    )
+    return _RoomFit(coef, cov, len(rows), float(np.std(x[:, 0])), rate_std, abs(dm) * phi_spread)
 
 
 @dataclass(frozen=True)
@@ -288,10 +288,12 @@ def estimate_mu_vector(
     window_s: float,
     design_envelope: tuple[float, float] | None = None,
     airflow_envelope: tuple[float, float] | None = None,
+    fan_heat: tuple[float, float] = (SPECIFIC_FAN_HEAT, SPECIFIC_FAN_HEAT_SPREAD),
 ) -> MuVector:
     """mu's five parameters from the buckets starting in [t_end - window, t_end). `design_envelope`: the
     artefact's trained design load range, kW (server units x peak kW); `airflow_envelope`: the trained range
-    of its airflow-per-kW input, kg/s/kW (policy_artefact.plant_context); else the physical ranges."""
+    of its airflow-per-kW input, kg/s/kW (policy_artefact.plant_context); else the physical ranges.
+    `fan_heat`: the specific fan heat and its spread, kW per kg/s (Settings.crac_specific_fan_heat)."""
     inside = [x for x in buckets if t_end - window_s <= x.start < t_end and x.n > 0]
     coil_in = [x for x in coil if t_end - window_s <= x.start < t_end and x.n > 0]
     env = {n: (MU_BY_NAME[n].low, MU_BY_NAME[n].high) for n in MU_NAMES}
@@ -351,7 +353,7 @@ def estimate_mu_vector(
                     "inlet_sensitivity", s, se(g_s), env["inlet_sensitivity"],
                     f"restated at {INLET_REFERENCE_C:g} C from a window around {it.t_mean:.1f} C",
                 )  # fmt: skip
-    room = _room_fit(coil_in)
+    room = _room_fit(coil_in, *fan_heat)
     nuisance: dict[str, float] = {}
     n_int = 0
     if isinstance(room, str):
@@ -363,7 +365,7 @@ def estimate_mu_vector(
         se_m = math.hypot(math.sqrt(max(float(room.cov[0, 0]), 0.0)), room.se_phi)
         nuisance = {
             "m_design_kg_s": m,
-            "crac_fan_kw": SPECIFIC_FAN_HEAT * m,  # assumed (SPECIFIC_FAN_HEAT), not fitted
+            "crac_fan_kw": fan_heat[0] * m,  # assumed (the specific fan heat), not fitted
             "envelope_kw_per_k": float(room.coef[1]),
         }
         spread = m * room.coil_std

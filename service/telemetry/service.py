@@ -257,7 +257,8 @@ class TelemetryService:
             envelope = (float(art.mu_low[i]) * model.peak, float(art.mu_high[i]) * model.peak)
         end = math.floor(t_last / width) * width + width
         airflow = art.context_bounds.get(AIRFLOW_PER_KW)
-        vec = estimate_mu_vector(_buckets(rows), _coil_buckets(rows), end, window, envelope, airflow)
+        fan = (self._settings.crac_specific_fan_heat, self._settings.crac_specific_fan_heat_spread)
+        vec = estimate_mu_vector(_buckets(rows), _coil_buckets(rows), end, window, envelope, airflow, fan)
         stored = zone.mu_vector = {**vec.as_dict(), "t": min(end, t_last)}
         if art.plant_context and self._cache is not None:
             cache, zone_id = self._cache, zone.id

@@ -108,6 +108,12 @@ def test_a_fan_unlike_the_assumed_one_biases_the_airflow_scale_within_its_error(
     assert 0.01 < abs(p.estimate / truth - 1.0) < 0.06
     assert (p.estimate > truth) == (fan_kw < 15.0)  # a lighter fan than assumed: less heat, more airflow read
     assert abs(p.estimate - truth) < 2.5 * p.stderr
+    # the site's own fan data (DCOPILOT_CRAC_SPECIFIC_FAN_HEAT): the bias goes, the error narrows
+    known = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY, fan_heat=(fan_kw / 25.0, 0.02))
+    q = known.by_name()["airflow_per_it_kw"]
+    assert q.estimate is not None and q.stderr is not None
+    assert abs(q.estimate / truth - 1.0) < 0.01 and q.stderr < 0.5 * p.stderr
+    assert known.nuisance["crac_fan_kw"] == pytest.approx(fan_kw, rel=0.01)
 
 
 def test_few_samples_and_missing_readings_are_not_identifiable():
@@ -165,10 +171,11 @@ def test_status_rules():
     assert _judge("it_design_load", 165.2, 0.5, (100.0, 150.0)).status == "outside_envelope"
 
 
-def test_zone_view_shows_the_vector_from_served_airflow(service):
+def test_zone_view_shows_the_vector_from_served_airflow(start_service, sqlite_url, models_dir):
     """Closed loop through the API: the room runs the setpoints the service serves; telemetry pairs each
     sample with the airflow served for the step before it (the action history) and the zone view shows the
-    same vector the estimator gives on those pairs."""
+    same vector the estimator gives on those pairs, with the site's specific fan heat from the settings."""
+    service = start_service(sqlite_url, models_dir, DCOPILOT_CRAC_SPECIFIC_FAN_HEAT="0.9")
     op, it = service.client("operator"), service.client("integrator")
     make_zone(op, "muv1")
     rng = np.random.default_rng(4)
@@ -217,7 +224,9 @@ def test_zone_view_shows_the_vector_from_served_airflow(service):
     assert vec["n_intervals"] == 38 - 7
     d = {k: np.array([x[k] for x in samples]) for k in samples[0]}
     b, c = buckets(d)
-    local = estimate_mu_vector(b, c, math.floor(d["t"][-1] / BUCKET) * BUCKET + BUCKET, DAY, (100.0, 150.0))
+    end = math.floor(d["t"][-1] / BUCKET) * BUCKET + BUCKET
+    local = estimate_mu_vector(b, c, end, DAY, (100.0, 150.0), fan_heat=(0.9, 0.2))
+    assert vec["nuisance"]["crac_fan_kw"] == pytest.approx(0.9 * vec["nuisance"]["m_design_kg_s"], rel=1e-9)
     for p in local.parameters:
         assert got[p.name]["status"] == p.status, (p, got[p.name])
         if p.estimate is not None:
