@@ -61,6 +61,10 @@ SPECIFIC_FAN_HEAT_SPREAD = 0.2  # its one-sigma uncertainty (0.4-0.8), propagate
 # from the envelope and the storage
 MIN_COIL_SPREAD_ANY = 0.025
 MIN_RATE_K_PER_H = 0.05  # std of dT_zone/dt below which the storage term is not identifiable
+# the storage is read through the zone air's rate, not the mass's: within 15 % on the synthetic two-node
+# rooms under PRBS excitation, but -28..+25 % (standard errors 3-17 %) on family a's training variants under
+# the policy's own control (plant/scenarios/training-variants.yaml): an estimate is never better than uncertain
+CAPACITY_CAVEAT = "read through the zone air's rate (15-minute samples): -28..+25 % off on the training variants, beyond its error"
 # status by the standard error: relative to the estimate (or an absolute scale where the truth may be 0)
 OK = {"it_design_load": 0.05, "airflow_per_it_kw": 0.1, "thermal_capacity": 0.2,
       "inlet_sensitivity": 0.5, "idle_fraction": 0.05}  # fmt: skip
@@ -394,7 +398,7 @@ def estimate_mu_vector(
         else:
             out["thermal_capacity"] = _judge(
                 "thermal_capacity", cap, se_cap, env["thermal_capacity"],
-                "the zone air's rate stands in for the mass's (15-minute samples, a lagging sensor)",
+                caveat=CAPACITY_CAVEAT,
             )  # fmt: skip
     span = (max(x.start for x in inside) - min(x.start for x in inside)) if inside else 0.0
     return MuVector(t_end, span, len(inside), n_int, [out[n] for n in MU_NAMES], nuisance)

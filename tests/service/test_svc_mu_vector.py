@@ -15,7 +15,7 @@ from mu_synth import Room, RoomSim, load, outdoor, simulate
 from svc_testlib import make_zone
 
 from service.telemetry.estimator import Bucket
-from service.telemetry.mu_vector import CoilBucket, _judge, estimate_mu_vector
+from service.telemetry.mu_vector import CAPACITY_CAVEAT, CoilBucket, _judge, estimate_mu_vector
 
 BUCKET = 300.0
 DAY = 86400.0
@@ -56,7 +56,8 @@ def test_known_parameters_are_recovered(name):
     assert v.n_buckets == 96 and v.n_intervals == 96 - 8  # a day of intervals, less the storage FIR's lags
     for k, t in truth.items():
         p = got[k]
-        assert p.status == "ok", (k, p)
+        # the capacity is always `uncertain` (CAPACITY_CAVEAT: biased beyond its error on the real plant)
+        assert p.status == ("uncertain" if k == "thermal_capacity" else "ok"), (k, p)
         assert p.estimate is not None and p.stderr is not None and p.stderr > 0
         if k in TOL:
             assert abs(p.estimate - t) <= TOL[k] * t, (k, p.estimate, t)
@@ -92,7 +93,10 @@ def test_fixed_airflow_and_supply_air_still_read_the_airflow_scale():
     assert got["idle_fraction"].status == "ok" and abs(got["idle_fraction"].estimate - 100.0 / 120.0) < 0.01
     p = got["airflow_per_it_kw"]
     assert p.status == "ok" and abs(p.estimate / (25.0 / 120.0) - 1.0) < 0.02
-    assert got["thermal_capacity"].status == "ok" and abs(got["thermal_capacity"].estimate - 60.0) < 0.15 * 60
+    cap = got["thermal_capacity"]
+    assert (
+        cap.status == "uncertain" and cap.reason == CAPACITY_CAVEAT and abs(cap.estimate - 60.0) < 0.15 * 60
+    )
 
 
 @pytest.mark.parametrize("fan_kw", [7.5, 25.0])  # 0.3 and 1.0 kW per kg/s against the assumed 0.6
