@@ -15,7 +15,7 @@ from mu_synth import Room, RoomSim, load, outdoor, simulate
 from svc_testlib import make_zone
 
 from service.telemetry.estimator import Bucket
-from service.telemetry.mu_vector import CoilBucket, _judge, estimate_mu_vector
+from service.telemetry.mu_vector import CAPACITY_CAVEAT, CoilBucket, _judge, estimate_mu_vector
 
 BUCKET = 300.0
 DAY = 86400.0
@@ -56,7 +56,8 @@ def test_known_parameters_are_recovered(name):
     assert v.n_buckets == 96 and v.n_intervals == 96 - 8  # a day of intervals, less the storage FIR's lags
     for k, t in truth.items():
         p = got[k]
-        assert p.status == "ok", (k, p)
+        # the capacity is always `uncertain` (CAPACITY_CAVEAT: biased beyond its error on the real plant)
+        assert p.status == ("uncertain" if k == "thermal_capacity" else "ok"), (k, p)
         assert p.estimate is not None and p.stderr is not None and p.stderr > 0
         if k in TOL:
             assert abs(p.estimate - t) <= TOL[k] * t, (k, p.estimate, t)
@@ -92,7 +93,10 @@ def test_fixed_airflow_and_supply_air_still_read_the_airflow_scale():
     assert got["idle_fraction"].status == "ok" and abs(got["idle_fraction"].estimate - 100.0 / 120.0) < 0.01
     p = got["airflow_per_it_kw"]
     assert p.status == "ok" and abs(p.estimate / (25.0 / 120.0) - 1.0) < 0.02
-    assert got["thermal_capacity"].status == "ok" and abs(got["thermal_capacity"].estimate - 60.0) < 0.15 * 60
+    cap = got["thermal_capacity"]
+    assert (
+        cap.status == "uncertain" and cap.reason == CAPACITY_CAVEAT and abs(cap.estimate - 60.0) < 0.15 * 60
+    )
 
 
 @pytest.mark.parametrize("fan_kw", [7.5, 25.0])  # 0.3 and 1.0 kW per kg/s against the assumed 0.6
@@ -108,6 +112,12 @@ def test_a_fan_unlike_the_assumed_one_biases_the_airflow_scale_within_its_error(
     assert 0.01 < abs(p.estimate / truth - 1.0) < 0.06
     assert (p.estimate > truth) == (fan_kw < 15.0)  # a lighter fan than assumed: less heat, more airflow read
     assert abs(p.estimate - truth) < 2.5 * p.stderr
+    # the site's own fan data (DCOPILOT_CRAC_SPECIFIC_FAN_HEAT): the bias goes, the error narrows
+    known = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY, fan_heat=(fan_kw / 25.0, 0.02))
+    q = known.by_name()["airflow_per_it_kw"]
+    assert q.estimate is not None and q.stderr is not None
+    assert abs(q.estimate / truth - 1.0) < 0.01 and q.stderr < 0.5 * p.stderr
+    assert known.nuisance["crac_fan_kw"] == pytest.approx(fan_kw, rel=0.01)
 
 
 def test_few_samples_and_missing_readings_are_not_identifiable():
@@ -165,10 +175,11 @@ def test_status_rules():
     assert _judge("it_design_load", 165.2, 0.5, (100.0, 150.0)).status == "outside_envelope"
 
 
-def test_zone_view_shows_the_vector_from_served_airflow(service):
+def test_zone_view_shows_the_vector_from_served_airflow(start_service, sqlite_url, models_dir):
     """Closed loop through the API: the room runs the setpoints the service serves; telemetry pairs each
     sample with the airflow served for the step before it (the action history) and the zone view shows the
-    same vector the estimator gives on those pairs."""
+    same vector the estimator gives on those pairs, with the site's specific fan heat from the settings."""
+    service = start_service(sqlite_url, models_dir, DCOPILOT_CRAC_SPECIFIC_FAN_HEAT="0.9")
     op, it = service.client("operator"), service.client("integrator")
     make_zone(op, "muv1")
     rng = np.random.default_rng(4)
@@ -217,7 +228,9 @@ def test_zone_view_shows_the_vector_from_served_airflow(service):
     assert vec["n_intervals"] == 38 - 7
     d = {k: np.array([x[k] for x in samples]) for k in samples[0]}
     b, c = buckets(d)
-    local = estimate_mu_vector(b, c, math.floor(d["t"][-1] / BUCKET) * BUCKET + BUCKET, DAY, (100.0, 150.0))
+    end = math.floor(d["t"][-1] / BUCKET) * BUCKET + BUCKET
+    local = estimate_mu_vector(b, c, end, DAY, (100.0, 150.0), fan_heat=(0.9, 0.2))
+    assert vec["nuisance"]["crac_fan_kw"] == pytest.approx(0.9 * vec["nuisance"]["m_design_kg_s"], rel=1e-9)
     for p in local.parameters:
         assert got[p.name]["status"] == p.status, (p, got[p.name])
         if p.estimate is not None:
