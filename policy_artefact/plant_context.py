@@ -15,10 +15,11 @@ and ``low``/``high`` span the training plants (the trained envelope of that inpu
 - offline (training, rollouts, evaluation): the plant's own value (``plant.identify.mu_of_scene`` of its
   scene at the installed servers);
 - the service: the client's value when it sends one (a BMS integrator who knows the unit's design airflow),
-  else the zone's online estimate (``service.telemetry.mu_vector``) when its status is ``ok``, else the
-  nominal value :func:`nominal_value` at the active spec's IT design load. The value is clipped into
-  ``[low, high]``: outside the trained envelope the policy is not extrapolated, and the zone view flags the
-  estimate as ``outside_envelope``.
+  else the zone's online estimate (``service.telemetry.mu_vector``) when its status is ``ok`` or
+  ``outside_envelope``, an ``uncertain`` one blended with the nominal value, else the nominal value
+  :func:`nominal_value` at the active spec's IT design load (service.policies.plant_context). The value is
+  clipped into ``[low, high]``: outside the trained envelope the policy is not extrapolated (it reads the
+  nearest edge), and the zone view flags the estimate as ``outside_envelope``.
 
 Defined once here so that training and serving agree.
 """

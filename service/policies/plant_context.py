@@ -1,7 +1,10 @@
 """The plant-context inputs a zone's policy reads (policy_artefact.plant_context), resolved per zone.
 
 Order of preference, per input: the zone's online estimate (``service.telemetry.mu_vector``, stored on the
-zone row) when its status is ``ok``; an ``uncertain`` estimate blended with the nominal value by precision
+zone row) when its status is ``ok``, or ``outside_envelope`` (a confident estimate beyond the trained range:
+the policy reads the range's edge, the nearest plant it was trained on, and the zone view flags it; the
+nominal mid-range value it read before put a training variant's zone, 0.52 kg/s per kW against a trained
+0.51 at most, at half its airflow); an ``uncertain`` estimate blended with the nominal value by precision
 (the estimate's error, at least `UNCERTAIN_REL_SD` of it, against the nominal's `NOMINAL_REL_SD`: a plant is
 known to be unlike the nominal one by tens of percent, so a doubtful estimate still says more than none);
 else the artefact's nominal plant at the zone's IT design load (the estimate of that load when it is
@@ -32,7 +35,7 @@ class ContextValue:
     """One plant-context input: the value served, where it came from and the unclipped value."""
 
     value: float
-    source: str  # estimate | blend (an uncertain estimate with the nominal) | nominal
+    source: str  # estimate | edge (beyond the trained range) | blend (uncertain, with the nominal) | nominal
     raw: float
 
 
@@ -77,11 +80,14 @@ def resolve(
         return {}
     entries = {o["name"]: o for o in art.manifest["observations"]}
     est, doubtful = _estimates(mu_vector), _estimates(mu_vector, "uncertain")
+    beyond = _estimates(mu_vector, "outside_envelope")
     out: dict[str, ContextValue] = {}
     for obs, parameter in art.plant_context.items():
         entry = entries[obs]
         if parameter in est:
             raw, source = est[parameter][0], "estimate"
+        elif parameter in beyond:
+            raw, source = beyond[parameter][0], "edge"
         else:
             raw, source = nominal_value(entry, design_load(art, est, active_mu)), "nominal"
             if parameter in doubtful:

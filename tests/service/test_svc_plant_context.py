@@ -1,6 +1,6 @@
 """Plant-context observations in the service (policy_artefact.plant_context): the zone's policy reads the
-airflow per kW of IT from the zone's own ``ok`` online estimate, else the artefact's nominal plant at the
-zone's IT design load; a client's value wins; the value is clipped into the trained range; the served
+airflow per kW of IT from the zone's own ``ok`` online estimate (the trained range's edge for one beyond
+it), else the artefact's nominal plant at the zone's IT design load; a client's value wins; the value is clipped into the trained range; the served
 setpoints change with it."""
 
 from __future__ import annotations
@@ -72,8 +72,12 @@ def test_resolve_prefers_an_ok_estimate_else_the_nominal_plant(models: Path) -> 
     assert resolve(art, None, mu)[CTX].source == "nominal"
     got = resolve(art, vector("ok", 0.2), mu)[CTX]
     assert (got.value, got.source) == (pytest.approx(0.2), "estimate")
-    for status in ("outside_envelope", "not_identifiable"):
-        assert resolve(art, vector(status, 0.2), mu)[CTX].source == "nominal", status
+    assert resolve(art, vector("not_identifiable", 0.2), mu)[CTX].source == "nominal"
+    # a confident estimate beyond the trained range: the range's edge (the nearest trained plant), not the
+    # nominal mid-range value; the raw estimate kept
+    for raw, edge in ((0.45, HIGH), (0.05, LOW)):
+        got = resolve(art, vector("outside_envelope", raw), mu)[CTX]
+        assert (got.source, got.value, got.raw) == ("edge", pytest.approx(edge), pytest.approx(raw))
     # an uncertain estimate is blended by precision: its error (at least 10 %) against the nominal's 30 %
     got = resolve(art, vector("uncertain", 0.2), mu)[CTX]
     w_e, w_n = 1 / (0.1 * 0.2) ** 2, 1 / (0.3 * nominal) ** 2
