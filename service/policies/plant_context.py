@@ -8,7 +8,7 @@ nominal mid-range value it read before put a training variant's zone, 0.52 kg/s 
 (the estimate's error, at least `UNCERTAIN_REL_SD` of it, against the nominal's `NOMINAL_REL_SD`: a plant is
 known to be unlike the nominal one by tens of percent, so a doubtful estimate still says more than none);
 else the artefact's nominal plant at the zone's IT design load (the estimate of that load when it is
-``ok``, else the active spec's ``server_units`` x peak kW per unit). A
+``ok`` or ``outside_envelope``, else the active spec's ``server_units`` x peak kW per unit). A
 client's own reading of the input, sent with the observation, wins over both (``service.actions.inputs``).
 The value is clipped into the trained range: the policy is not extrapolated, and an estimate outside that
 range is flagged ``outside_envelope`` in the zone view.
@@ -59,8 +59,9 @@ def blend(estimate: float, stderr: float, nominal: float) -> float:
 def design_load(
     art: Artefact, est: Mapping[str, tuple[float, float]], active_mu: Mapping[str, float] | None
 ) -> float:
-    """kW: the zone's IT design load as the service knows it (`est`: the ``ok`` estimates; see the module
-    docstring)."""
+    """kW: the zone's IT design load as the service knows it (`est`: the ``ok`` and ``outside_envelope``
+    estimates, the latter confident too: a plant of 48 kW has the nominal airflow per kW of 48 kW, not of
+    the active spec's server count; see the module docstring)."""
     if "it_design_load" in est:
         return est["it_design_load"][0]
     peak = float((art.manifest.get("mu_estimator") or {}).get("peak_kw_per_unit", 1.0))
@@ -89,7 +90,7 @@ def resolve(
         elif parameter in beyond:
             raw, source = beyond[parameter][0], "edge"
         else:
-            raw, source = nominal_value(entry, design_load(art, est, active_mu)), "nominal"
+            raw, source = nominal_value(entry, design_load(art, {**beyond, **est}, active_mu)), "nominal"
             if parameter in doubtful:
                 raw, source = blend(*doubtful[parameter], raw), "blend"
         out[obs] = ContextValue(clipped(entry, raw), source, raw)

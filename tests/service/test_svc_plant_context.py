@@ -83,9 +83,14 @@ def test_resolve_prefers_an_ok_estimate_else_the_nominal_plant(models: Path) -> 
     w_e, w_n = 1 / (0.1 * 0.2) ** 2, 1 / (0.3 * nominal) ** 2
     assert got.source == "blend" and got.value == pytest.approx((w_e * 0.2 + w_n * nominal) / (w_e + w_n))
     assert nominal < got.value < 0.2 and got.value > 0.9 * 0.2
-    # an ok design-load estimate restates the nominal airflow at the measured IT load
+    # an ok design-load estimate restates the nominal airflow at the measured IT load, and so does a
+    # confident one beyond the trained server range (a 240 kW plant has the nominal air of 240 kW)
     got = resolve(art, vector("not_identifiable", None, ("ok", 125.0)), mu)[CTX]
     assert got.value == pytest.approx(NOMINAL_AIRFLOW / 125.0)
+    got = resolve(art, vector("not_identifiable", None, ("outside_envelope", 240.0)), mu)[CTX]
+    assert (got.source, got.value) == ("nominal", pytest.approx(NOMINAL_AIRFLOW / 240.0))
+    got = resolve(art, vector("not_identifiable", None, ("uncertain", 240.0)), mu)[CTX]
+    assert got.value == pytest.approx(nominal)  # a doubtful load: the active spec's server count
     # outside the trained range: clipped, the raw value kept
     high = resolve(art, vector("ok", 0.45), mu)[CTX]
     assert (high.value, high.raw) == (pytest.approx(HIGH), pytest.approx(0.45))
