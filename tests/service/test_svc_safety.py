@@ -323,7 +323,8 @@ def test_envelope_adds_air_when_a_zone_past_its_hot_margin_has_no_supply_air_lef
 def test_a_short_coil_past_its_hot_margin_gets_its_water_stepped_not_more_air():
     """The extra air past the hot margin is for a coil that reaches its setpoint: a short coil's supply
     setpoint at the floor is not what it delivers, and its water setpoint steps instead (both levers at
-    once, from one noisy reading, took family d's zone on z1-sensors 1.4 C down in a step)."""
+    once, from one noisy reading, took family d's zone on z1-sensors 1.4 C down in a step); nor for a coil
+    whose water is held on its safe side from a step before."""
     from pathlib import Path
 
     from policy_artefact.artefact import load_artefact
@@ -353,3 +354,11 @@ def test_a_short_coil_past_its_hot_margin_gets_its_water_stepped_not_more_air():
     assert d.controller == "policy", d.reasons
     assert d.setpoints[i_f] == pytest.approx(0.66)  # no extra air
     assert d.setpoints[i_cw] < 16.0 - 0.5  # the water stepped towards its safe side
+    # the colder water reached the coil (supply air at its setpoint again) and the zone still reads past the
+    # margin: the water is held on its safe side, and no extra air comes on top of it (the two levers at
+    # once took d's 27 C zone on z1-sensors from 27.56 to 25.16 C in two steps on a noisy 27.94 C reading)
+    reached = dict(base, supply_air_temperature=float(d.setpoints[i_sa]), zone_air_temperature=24.9)
+    third = layer.step("z", art, check_observation(art, reached), psi, True, 1800.0, 1800.0, held.copy)
+    assert third.controller == "policy", third.reasons
+    assert third.setpoints[i_f] == pytest.approx(0.66)  # still no extra air
+    assert third.setpoints[i_cw] <= d.setpoints[i_cw] + 1e-9  # the water stays on its safe side
