@@ -547,13 +547,15 @@ class SafetyLayer:
             # supply left: on held-out z2-fans a zone held at minimum airflow with 12.5 C supply air rose
             # 0.7 C in one step and reached 1.26 C above its band); not for a short coil, whose supply
             # setpoint at the floor is not what it delivers: its water steps below (both levers at once,
-            # from one noisy reading, took d's zone on z1-sensors 1.4 C down in a step); nor while the coil's
-            # water is held on its safe side from a step before (the same two levers at once: d's 27 C zone on
-            # z1-sensors, supply air at its floor, read 27.94 C for a true 27.56, got +0.18 airflow on top of a
-            # held 1.2 K colder water and fell to 25.16 C, 0.84 C below its band, in two steps)
+            # from one noisy reading, took d's zone on z1-sensors 1.4 C down in a step); and no step of air
+            # at all, even where the supply air cannot hold the zone, while the coil's water steps or is held
+            # on its safe side (one lever at a time: d's 27 C zone on z1-sensors, short coil, supply setpoint
+            # at its floor, read 27.94 C for a true 27.56, got +0.18 airflow with 1.2 K colder water in the
+            # same step and fell to 25.16 C, 0.84 C below its band, in two steps)
             step = self._s.rate_limit_fraction * (high[a] - low[a])
-            hot = temp > t_band.high - m and not short and not state.coil_hold
-            more = last[a] + step if u_hi < low[i] or hot else last[a]
+            hot = temp > t_band.high - m and not short
+            water = state.coil_hold or (short and temp > cap)  # the coil's water steps or is held (below)
+            more = last[a] + step if (u_hi < low[i] or hot) and not water else last[a]
             out[a] = min(max(out[a], more), high[a])
             u_lo, u_hi = supply_range(out[a])
         out[i] = min(max(out[i], u_lo), u_hi)  # the hot side wins if the two cannot both hold
