@@ -2778,7 +2778,7 @@ components:
           - outside_envelope
           title: Status
           description: 'ok | uncertain (error beyond the parameter''s tolerance) | not_identifiable (no
-            number: see reason) | outside_envelope (flagged, not used)'
+            number: see reason) | outside_envelope (flagged; the policy reads the trained range''s edge)'
         envelope:
           items:
             type: number

@@ -162,7 +162,7 @@ def _judge(
         why = f"{x:.3g} +- {se:.3g} {v.unit}: not bounded above zero" + (f" ({reason})" if reason else "")
         return ParameterEstimate(name, v.unit, None, None, "not_identifiable", lo, hi, why)
     if x < lo - ENVELOPE_Z * se or x > hi + ENVELOPE_Z * se:
-        why = f"{x:.4g} +- {se:.2g} {v.unit} outside [{lo:g}, {hi:g}]: flagged, not used"
+        why = f"{x:.4g} +- {se:.2g} {v.unit} outside [{lo:g}, {hi:g}]: flagged; the policy reads the range's edge"
         return ParameterEstimate(name, v.unit, x, se, "outside_envelope", lo, hi, why)
     status = "ok" if se <= scale and not caveat else "uncertain"
     why = caveat or (reason if status != "ok" else "")

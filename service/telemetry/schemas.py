@@ -32,7 +32,7 @@ class MuParameterOut(BaseModel):
     stderr: float | None = Field(description="standard error (serial correlation included), same unit")
     status: Literal["ok", "uncertain", "not_identifiable", "outside_envelope"] = Field(
         description="ok | uncertain (error beyond the parameter's tolerance) | not_identifiable (no number: "
-        "see reason) | outside_envelope (flagged, not used)"
+        "see reason) | outside_envelope (flagged; the policy reads the trained range's edge)"
     )
     envelope: list[float] = Field(
         description="[low, high] the status is judged against: the trained server units x peak kW for "

@@ -141,7 +141,7 @@ def test_outside_the_envelope_is_flagged_with_the_number():
     assert (
         p.status == "outside_envelope" and abs(p.estimate - 120.0) < 1.0 and (p.low, p.high) == (50.0, 100.0)
     )
-    assert "outside [50, 100]: flagged, not used" in p.reason
+    assert "outside [50, 100]: flagged; the policy reads the range's edge" in p.reason
 
 
 def test_a_still_zone_away_from_25_c_makes_the_it_terms_uncertain():
