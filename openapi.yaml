@@ -2831,7 +2831,8 @@ components:
           type: object
           title: Nuisance
           description: 'not in mu: m_design_kg_s and envelope_kw_per_k (fitted), crac_fan_kw (assumed:
-            a specific fan heat x m_design)'
+            a specific fan heat x m_design), crac_fan_metered_share (intervals whose fan heat came from
+            crac_fan_power readings instead)'
       type: object
       required:
       - at

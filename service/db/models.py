@@ -182,6 +182,9 @@ class TelemetryAggregate(Base):
     coil_fan_sum: Mapped[float] = mapped_column(Float, default=0.0)  # f^3
     coil_envelope_sum: Mapped[float] = mapped_column(Float, default=0.0)  # T_out - T_z
     coil_zone_temperature_sum: Mapped[float] = mapped_column(Float, default=0.0)
+    # the CRAC fan's measured power (`crac_fan_power`, kW) over those samples that carried it (migration 0009)
+    coil_fan_power_n: Mapped[int] = mapped_column(Integer, default=0)
+    coil_fan_power_sum: Mapped[float] = mapped_column(Float, default=0.0)  # kW
     updated_at: Mapped[float] = mapped_column(Float)  # server wall clock, epoch seconds
 
 

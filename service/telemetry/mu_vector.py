@@ -87,6 +87,8 @@ class CoilBucket:
     fan_sum: float  # sum of f^3
     envelope_sum: float  # sum of (T_out - T_zone), K
     zone_temperature_sum: float  # C
+    fan_power_sum: float = 0.0  # sum of the measured CRAC fan power (`crac_fan_power`), kW
+    fan_power_n: int = 0  # samples that carried it
 
 
 @dataclass(frozen=True)
@@ -181,6 +183,7 @@ class _RoomFit:
     coil_std: float  # std of the coil term y - phi f^3 (kW per kg/s)
     rate_std: float  # std of dT_zone/dt over the intervals, K/h
     se_phi: float  # m_design's error from the specific fan heat's spread, kg/s
+    metered: float  # share of the intervals whose fan heat was measured (`crac_fan_power`)
 
 
 def _room_fit(
@@ -191,7 +194,7 @@ def _room_fit(
     zone air with a lag of tens of minutes, so the air's own rate alone reads a fraction of the capacity
     (~a third at 15-minute samples); the FIR's sum is the capacity."""
     c = sorted((x for x in coil if x.n > 0), key=lambda x: x.start)
-    ivals: list[tuple[float, float, float, float, float, float] | None] = []
+    ivals: list[tuple[float, float, float, float, float, float, float | None] | None] = []
     for p, q in itertools.pairwise(c):
         tp, tq = p.start + p.time_offset_sum / p.n, q.start + q.time_offset_sum / q.n
         dt = tq - tp
@@ -203,20 +206,29 @@ def _room_fit(
             return 0.5 * (getattr(p, attr) / p.n + getattr(q, attr) / q.n)
 
         rate = (q.zone_temperature_sum / q.n - p.zone_temperature_sum / p.n) / dt
+        # the fan's heat measured where every sample of both buckets carried it, else None (assumed)
+        metered = p.fan_power_n == p.n and q.fan_power_n == q.n
+        fan_kw = 0.5 * (p.fan_power_sum / p.n + q.fan_power_sum / q.n) if metered else None
         ivals.append(
-            (tq, mean("it_power_sum"), mean("heat_sum"), mean("fan_sum"), mean("envelope_sum"), rate)
+            (tq, mean("it_power_sum"), mean("heat_sum"), mean("fan_sum"), mean("envelope_sum"), rate, fan_kw)
         )
     rows: list[list[float]] = []
     times: list[float] = []
-    fan: list[float] = []  # the interval's f^3
+    fan: list[float] = []  # the interval's f^3 where its fan heat is assumed, 0 where it is measured
+    n_metered = 0
     for k in range(STORAGE_LAGS - 1, len(ivals)):
         here = ivals[k]
         lagged = ivals[k - STORAGE_LAGS + 1 : k + 1]
         if here is None or any(x is None for x in lagged):
             continue
         rates = [x[5] for x in reversed(lagged) if x is not None]
-        rows.append([here[1], CP_SUPPLY_AIR * here[2] - phi * here[3], -here[4], *rates])
-        fan.append(here[3])
+        if here[6] is not None:  # measured: P_IT + P_fan = m y - G (T_out - T_zone) + storage
+            rows.append([here[1] + here[6], CP_SUPPLY_AIR * here[2], -here[4], *rates])
+            fan.append(0.0)
+            n_metered += 1
+        else:
+            rows.append([here[1], CP_SUPPLY_AIR * here[2] - phi * here[3], -here[4], *rates])
+            fan.append(here[3])
         times.append(here[0])
     if len(rows) < MIN_INTERVALS:
         return (
@@ -237,7 +249,8 @@ def _room_fit(
     # phi's spread: d coef / d phi = inv X^T (m f^3) (the fan heat moves with phi at the fitted m)
     dm = float((inv @ (x.T @ (coef[0] * np.array(fan))))[0])
     rate_std = float(np.std(x[:, 2])) * 3600.0
-    return _RoomFit(coef, cov, len(rows), float(np.std(x[:, 0])), rate_std, abs(dm) * phi_spread)
+    share = n_metered / len(rows)
+    return _RoomFit(coef, cov, len(rows), float(np.std(x[:, 0])), rate_std, abs(dm) * phi_spread, share)
 
 
 @dataclass(frozen=True)
@@ -370,6 +383,7 @@ def estimate_mu_vector(
         nuisance = {
             "m_design_kg_s": m,
             "crac_fan_kw": fan_heat[0] * m,  # assumed (the specific fan heat), not fitted
+            "crac_fan_metered_share": room.metered,  # intervals with the fan's heat measured instead
             "envelope_kw_per_k": float(room.coef[1]),
         }
         spread = m * room.coil_std

@@ -53,7 +53,7 @@ class MuVectorOut(BaseModel):
     parameters: list[MuParameterOut]
     nuisance: dict[str, float] = Field(
         default_factory=dict,
-        description="not in mu: m_design_kg_s and envelope_kw_per_k (fitted), crac_fan_kw (assumed: a specific fan heat x m_design)",
+        description="not in mu: m_design_kg_s and envelope_kw_per_k (fitted), crac_fan_kw (assumed: a specific fan heat x m_design), crac_fan_metered_share (intervals whose fan heat came from crac_fan_power readings instead)",
     )
 
     @classmethod

@@ -33,6 +33,9 @@ from service.zones import repository as zones_repo
 MU = specs.ESTIMATED_MU
 AIRFLOW = "airflow_fraction"  # the served action the heat balance pairs with each sample
 COIL_READINGS = ("zone_air_temperature", "supply_air_temperature", "outdoor_dry_bulb")
+# telemetry points beyond the artefact's observations: name -> (unit, low, high)
+FAN_POWER = "crac_fan_power"  # the cooling unit's fan power (its heat enters the room), metered at its drive
+PLANT_POINTS = {FAN_POWER: ("kW", 0.0, 2000.0)}
 RecentSteps = Callable[[str], list[tuple[float, dict[str, float]]]]
 
 
@@ -41,6 +44,7 @@ def _in_family_units(art: Artefact, units: dict[str, str] | None, samples: list[
     if not units:
         return samples
     family_units = {v["name"]: v["unit"] for v in art.manifest["observations"]}
+    family_units.update({k: unit for k, (unit, _, _) in PLANT_POINTS.items()})
     out = []
     for s in samples:
         values = convert({"it_power": s.it_power, **(s.extra or {})}, units, family_units, "samples")
@@ -52,6 +56,9 @@ def _in_family_units(art: Artefact, units: dict[str, str] | None, samples: list[
 def _check_samples(art: Artefact, samples: list[Sample]) -> None:
     bounds = {v["name"]: (float(v["low"]), float(v["high"])) for v in art.manifest["observations"]}
     units = {v["name"]: v["unit"] for v in art.manifest["observations"]}
+    for k, (unit, lo, hi) in PLANT_POINTS.items():
+        bounds.setdefault(k, (lo, hi))
+        units.setdefault(k, unit)
     for i, s in enumerate(samples):
         lo, hi = bounds.get("it_power", (0.0, math.inf))
         if not lo <= s.it_power <= hi:
@@ -130,6 +137,9 @@ def _aggregate(
             row.coil_fan_sum = (row.coil_fan_sum or 0.0) + flow**3
             row.coil_envelope_sum = (row.coil_envelope_sum or 0.0) + (t_out - tz)
             row.coil_zone_temperature_sum = (row.coil_zone_temperature_sum or 0.0) + tz
+            if FAN_POWER in ex:
+                row.coil_fan_power_n = (row.coil_fan_power_n or 0) + 1
+                row.coil_fan_power_sum = (row.coil_fan_power_sum or 0.0) + ex[FAN_POWER]
         row.updated_at = now
     return rows
 
@@ -141,9 +151,10 @@ def _coil_buckets(rows: dict[float, TelemetryAggregate]) -> list[CoilBucket]:
             sums = (r.coil_it_power_sum, r.coil_heat_sum, r.coil_fan_sum, r.coil_envelope_sum)
             out.append(
                 CoilBucket(
-                    r.bucket_start, r.coil_n, r.coil_time_offset_sum, *sums, r.coil_zone_temperature_sum
+                    r.bucket_start, r.coil_n, r.coil_time_offset_sum, *sums, r.coil_zone_temperature_sum,
+                    r.coil_fan_power_sum or 0.0, r.coil_fan_power_n or 0,
                 )
-            )
+            )  # fmt: skip
     return out
 
 

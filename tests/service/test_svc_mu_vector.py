@@ -1,5 +1,5 @@
 """The whole identified mu online (service.telemetry.mu_vector): known parameters recovered from synthetic
-telemetry and served airflow, refusals without excitation, the view through the API, and migration 0008.
+telemetry and served airflow, refusals without excitation, a metered CRAC fan, the view through the API, and migrations 0008-0009.
 
 The synthetic room (mu_synth) is the plant's two-node heat balance with known parameters, sampled every 15
 minutes as the BMS emulator posts; the buckets are built as the service stores them.
@@ -8,6 +8,7 @@ minutes as the BMS emulator posts; the buckets are built as the service stores t
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -120,6 +121,29 @@ def test_a_fan_unlike_the_assumed_one_biases_the_airflow_scale_within_its_error(
     assert known.nuisance["crac_fan_kw"] == pytest.approx(fan_kw, rel=0.01)
 
 
+def test_a_metered_fan_replaces_the_assumed_fan_heat():
+    """Where the samples carry the CRAC fan's power (`crac_fan_power`), its measured heat enters the balance
+    instead of the assumed specific fan heat: a fan 1.7x the assumed one is then read right."""
+    room = Room(fan_kw=25.0)  # 1.0 kW per kg/s against the assumed 0.6
+    d = simulate(room, days=2.0, seed=1)
+    b, c = buckets(d)
+    truth = 25.0 / 120.0
+    assumed = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY)
+    p_fan = 25.0 * d["airflow"] ** 3  # what a meter on the fan drive reads (affinity law)
+    metered = [replace(x, fan_power_sum=float(w), fan_power_n=1) for x, w in zip(c, p_fan, strict=True)]
+    got = estimate_mu_vector(b, metered, float(d["t"][-1]) + 1.0, DAY)
+    a0, a1 = assumed.by_name()["airflow_per_it_kw"], got.by_name()["airflow_per_it_kw"]
+    assert a0.estimate is not None and a1.estimate is not None and a1.stderr is not None
+    assert abs(a0.estimate / truth - 1.0) > 0.03  # assumed: biased by the heavier fan
+    assert abs(a1.estimate / truth - 1.0) < 0.01 and a1.status == "ok"
+    assert got.nuisance["crac_fan_metered_share"] == 1.0 and assumed.nuisance["crac_fan_metered_share"] == 0.0
+    # one bucket without the reading: its intervals fall back to the assumed heat, the rest stay metered
+    k = len(metered) - 30  # inside the window (the last day)
+    gap = [*metered[:k], replace(metered[k], fan_power_n=0, fan_power_sum=0.0), *metered[k + 1 :]]
+    mixed = estimate_mu_vector(b, gap, float(d["t"][-1]) + 1.0, DAY)
+    assert 0.9 < mixed.nuisance["crac_fan_metered_share"] < 1.0
+
+
 def test_few_samples_and_missing_readings_are_not_identifiable():
     d = simulate(ROOMS["nominal"], days=2.0, seed=1)
     b, c = buckets(d)
@@ -198,7 +222,8 @@ def test_zone_view_shows_the_vector_from_served_airflow(start_service, sqlite_ur
                 "it_power": s["it_power"],
             }
             extra = {"zone_air_temperature": s["zone"], "supply_air_temperature": s["supply"],
-                     "outdoor_dry_bulb": s["outdoor"]}  # fmt: skip
+                     "outdoor_dry_bulb": s["outdoor"],
+                     "crac_fan_power": ROOMS["nominal"].fan_kw * s["airflow"] ** 3}  # fmt: skip
             sample = {
                 "timestamp": s["t"],
                 "it_power": s["it_power"],
@@ -229,7 +254,10 @@ def test_zone_view_shows_the_vector_from_served_airflow(start_service, sqlite_ur
     d = {k: np.array([x[k] for x in samples]) for k in samples[0]}
     b, c = buckets(d)
     end = math.floor(d["t"][-1] / BUCKET) * BUCKET + BUCKET
+    fan = ROOMS["nominal"].fan_kw * d["airflow"] ** 3  # the metered fan power the samples carried
+    c = [replace(x, fan_power_sum=float(w), fan_power_n=1) for x, w in zip(c, fan, strict=True)]
     local = estimate_mu_vector(b, c, end, DAY, (100.0, 150.0), fan_heat=(0.9, 0.2))
+    assert vec["nuisance"]["crac_fan_metered_share"] == 1.0  # every interval's fan heat from the meter
     assert vec["nuisance"]["crac_fan_kw"] == pytest.approx(0.9 * vec["nuisance"]["m_design_kg_s"], rel=1e-9)
     for p in local.parameters:
         assert got[p.name]["status"] == p.status, (p, got[p.name])
@@ -238,11 +266,26 @@ def test_zone_view_shows_the_vector_from_served_airflow(start_service, sqlite_ur
             assert got[p.name]["stderr"] == pytest.approx(p.stderr, rel=1e-6)
 
 
-def test_migration_0008_keeps_existing_buckets(tmp_path):
+def test_a_fan_power_reading_out_of_range_is_refused_by_name(shared_service):
+    it, op = shared_service.client("integrator"), shared_service.client("operator")
+    make_zone(op, "muv-fan")
+    sample = {"timestamp": 1.767e9, "it_power": 90.0, "workload_utilisation": 0.5,
+              "extra": {"zone_air_temperature": 24.0, "crac_fan_power": -3.0}}  # fmt: skip
+    r = it.post("/v1/zones/muv-fan/telemetry", json={"samples": [sample]})
+    assert r.status_code == 422 and "samples.0.extra.crac_fan_power=-3" in r.text, r.text
+    sample["extra"]["crac_fan_power"] = 6.5  # kW
+    assert it.post("/v1/zones/muv-fan/telemetry", json={"samples": [sample]}).status_code == 200
+    # in W, declared: converted to kW like every other reading
+    sample.update(timestamp=1.767e9 + 900.0, extra={"crac_fan_power": 6500.0})
+    r = it.post("/v1/zones/muv-fan/telemetry", json={"samples": [sample], "units": {"crac_fan_power": "W"}})
+    assert r.status_code == 200, r.text
+
+
+def test_migrations_0008_0009_keep_existing_buckets(tmp_path):
     _migration_keeps_rows(f"sqlite:///{tmp_path / 'old.db'}")
 
 
-def test_migration_0008_keeps_existing_buckets_on_postgresql():
+def test_migrations_0008_0009_keep_existing_buckets_on_postgresql():
     from svc_testlib import postgres_url
 
     _migration_keeps_rows(postgres_url())
@@ -268,16 +311,17 @@ def _migration_keeps_rows(url: str) -> None:
                 "('z1', 1767000000, 3, 270.0, 88.0, 92.0, 1.5, 2.25, '{\"zone_air_temperature\": 72.3}', 5.0)"
             ))  # fmt: skip
         upgrade(engine)
-        assert current(engine) == "0008"
+        assert current(engine) == "0009"
         with engine.connect() as conn:
             row = conn.execute(text(
                 "SELECT n, it_power_sum, it_power_min, it_power_max, utilisation_sum, per_unit_power_sum, "
-                "extra_sums, coil_n, coil_heat_sum, coil_zone_temperature_sum FROM telemetry_aggregates"
+                "extra_sums, coil_n, coil_heat_sum, coil_zone_temperature_sum, coil_fan_power_n, "
+                "coil_fan_power_sum FROM telemetry_aggregates"
             )).one()  # fmt: skip
             zone = conn.execute(text("SELECT mu_estimate, version, mu_vector FROM zones")).one()
         extra = row[6] if isinstance(row[6], dict) else __import__("json").loads(row[6])
         assert tuple(row[:6]) == (3, 270.0, 88.0, 92.0, 1.5, 2.25) and extra == {"zone_air_temperature": 72.3}
-        assert tuple(row[7:]) == (0, 0.0, 0.0)
+        assert tuple(row[7:]) == (0, 0.0, 0.0, 0, 0.0)
         assert tuple(zone) == (121.5, 3, None)
     finally:
         engine.dispose()
