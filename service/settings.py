@@ -206,7 +206,8 @@ class Settings(BaseSettings):
         ge=0,
         le=3.0,
         description="kW of CRAC fan heat per kg/s of design airflow at full speed, in the online heat balance "
-        "(the service sees no fan power): design fan kW / design airflow kg/s of the site's cooling units",
+        "where the samples carry no crac_fan_power reading: design fan kW / design airflow kg/s of the site's "
+        "cooling units",
     )
     crac_specific_fan_heat_spread: float = Field(
         SPECIFIC_FAN_HEAT_SPREAD,

@@ -3,8 +3,8 @@
 Order of preference, per input: the zone's online estimate (``service.telemetry.mu_vector``, stored on the
 zone row) when its status is ``ok``, or ``outside_envelope`` (a confident estimate beyond the trained range:
 the policy reads the range's edge, the nearest plant it was trained on, and the zone view flags it; the
-nominal mid-range value it read before put a training variant's zone, 0.52 kg/s per kW against a trained
-0.51 at most, at half its airflow); an ``uncertain`` estimate blended with the nominal value by precision
+nominal mid-range value it read before put a training variant's zone, whose own 0.506 kg/s per kW is the
+trained range's top, at half its airflow); an ``uncertain`` estimate blended with the nominal value by precision
 (the estimate's error, at least `UNCERTAIN_REL_SD` of it, against the nominal's `NOMINAL_REL_SD`: a plant is
 known to be unlike the nominal one by tens of percent, so a doubtful estimate still says more than none);
 else the artefact's nominal plant at the zone's IT design load (the estimate of that load when it is

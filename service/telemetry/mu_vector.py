@@ -16,9 +16,9 @@ Two fits over the stored buckets of the estimator's window (the mu window, a day
   with f the airflow fraction the service served (the step record before each sample), the coil's heat
   m_design y, the CRAC fan's heat m_design phi f^3 (affinity law), the envelope G and the storage C; no
   intercept. ``airflow_per_it_kw = m_design / D``, ``thermal_capacity = C``. The fan heat is tied to the
-  airflow by a specific fan heat phi (`SPECIFIC_FAN_HEAT`, kW per kg/s of design airflow; the service sees
-  no fan power): fitted free, F f^3 is nearly collinear with m_design y under the near-constant airflow of a
-  policy riding the band, and a day's window put F anywhere in -255..+125 kW with m_design off by up to
+  airflow by a specific fan heat phi (`SPECIFIC_FAN_HEAT`, kW per kg/s of design airflow), or measured
+  where the samples carry the fan's power (`crac_fan_power`). Fitted free, F f^3 is nearly collinear with
+  m_design y under the near-constant airflow of a policy riding the band, and a day's window put F anywhere in -255..+125 kW with m_design off by up to
   45 % on the training variants. phi's own spread (`SPECIFIC_FAN_HEAT_SPREAD`) is added to m_design's error.
   Unmodelled heat (a humidity unit's) biases m_design; a zone sensor lagging the supply air biases C most.
 
@@ -180,7 +180,7 @@ class _RoomFit:
     coef: np.ndarray  # m_design kg/s, G kW/K, then the storage FIR c_0..c_{L-1} kJ/K
     cov: np.ndarray
     n: int
-    coil_std: float  # std of the coil term y - phi f^3 (kW per kg/s)
+    coil_std: float  # std of m_design's regressor, c_p y less the assumed phi f^3 (kW per kg/s)
     rate_std: float  # std of dT_zone/dt over the intervals, K/h
     se_phi: float  # m_design's error from the specific fan heat's spread, kg/s
     metered: float  # share of the intervals whose fan heat was measured (`crac_fan_power`)

@@ -39,12 +39,18 @@ PLANT_POINTS = {FAN_POWER: ("kW", 0.0, 2000.0)}
 RecentSteps = Callable[[str], list[tuple[float, dict[str, float]]]]
 
 
+def _points(art: Artefact) -> dict[str, tuple[str, float, float]]:
+    """name -> (unit, low, high) of every reading a sample may carry: the artefact's observations, then the
+    plant points beyond them (`PLANT_POINTS`; an observation of the same name wins)."""
+    points = {v["name"]: (v["unit"], float(v["low"]), float(v["high"])) for v in art.manifest["observations"]}
+    return {**PLANT_POINTS, **points}
+
+
 def _in_family_units(art: Artefact, units: dict[str, str] | None, samples: list[Sample]) -> list[Sample]:
     """The samples with `it_power` and `extra` readings converted where `units` declares another unit."""
     if not units:
         return samples
-    family_units = {v["name"]: v["unit"] for v in art.manifest["observations"]}
-    family_units.update({k: unit for k, (unit, _, _) in PLANT_POINTS.items()})
+    family_units = {k: unit for k, (unit, _, _) in _points(art).items()}
     out = []
     for s in samples:
         values = convert({"it_power": s.it_power, **(s.extra or {})}, units, family_units, "samples")
@@ -54,11 +60,9 @@ def _in_family_units(art: Artefact, units: dict[str, str] | None, samples: list[
 
 
 def _check_samples(art: Artefact, samples: list[Sample]) -> None:
-    bounds = {v["name"]: (float(v["low"]), float(v["high"])) for v in art.manifest["observations"]}
-    units = {v["name"]: v["unit"] for v in art.manifest["observations"]}
-    for k, (unit, lo, hi) in PLANT_POINTS.items():
-        bounds.setdefault(k, (lo, hi))
-        units.setdefault(k, unit)
+    points = _points(art)
+    bounds = {k: (lo, hi) for k, (_, lo, hi) in points.items()}
+    units = {k: unit for k, (unit, _, _) in points.items()}
     for i, s in enumerate(samples):
         lo, hi = bounds.get("it_power", (0.0, math.inf))
         if not lo <= s.it_power <= hi:
