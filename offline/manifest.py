@@ -81,14 +81,19 @@ def _obs_var(v: Var, fam: FamilySpec, scene: str | Path | None = None) -> dict[s
     if v.name in fam.previous_action_names:
         d["previous_action"] = v.name.removeprefix(PREVIOUS_PREFIX)
     if v.name in fam.plant_context_names:
+        from plant.identify.parameters import mu_of_scene
         from plant.scene import load_scene
+        from policy_artefact.plant_context import AIRFLOW, NOMINAL_KEYS
 
-        d["plant_parameter"] = v.name.removeprefix(CONTEXT_PREFIX)
+        par = v.name.removeprefix(CONTEXT_PREFIX)
+        d["plant_parameter"] = par
         # the artefact's own plant (the family's scene, or a site's calibrated one): what the service
         # assumes until the zone's online estimate is identified
-        d["nominal_design_airflow"] = float(
-            load_scene(scene if scene is not None else fam.scene).acu["design_airflow"]
-        )
+        sc = load_scene(scene if scene is not None else fam.scene)
+        if par == AIRFLOW:
+            d[NOMINAL_KEYS[par]] = float(sc.acu["design_airflow"])
+        else:  # a parameter that does not scale with the servers: the scene's own value
+            d[NOMINAL_KEYS[par]] = float(mu_of_scene(sc, 1.0).as_dict()[par])
     return d
 
 

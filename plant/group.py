@@ -140,22 +140,24 @@ class PlantGroup:
         return out
 
 
-def context_bounds(family: FamilySpec, plants: Sequence[str]) -> dict[str, tuple[float, float]]:
-    """plant parameter -> (low, high) of the plant-context observations over `plants` at the family's mu
-    extremes (policy_artefact.plant_context): the trained envelope of that input."""
+def context_bounds(
+    family: FamilySpec, plants: Sequence[str], parameters: Sequence[str] = (CONTEXT_PARAMETERS[0],)
+) -> dict[str, tuple[float, float]]:
+    """plant parameter -> (low, high) of the plant-context observations `parameters` over `plants` at the
+    family's mu extremes (policy_artefact.plant_context): the trained envelope of that input."""
     from plant.identify.parameters import mu_of_scene
     from plant.scene import load_scene
 
     servers = next((v for v in family.mu if v.name == "server_units"), None)
     if servers is None:
         return {}
-    vals: dict[str, list[float]] = {p: [] for p in CONTEXT_PARAMETERS}
+    vals: dict[str, list[float]] = {p: [] for p in parameters}
     for ref in dict.fromkeys(plants):
         scene = plant_kwargs(ref, family.name).get("scene", family.scene)
         sc = load_scene(scene) if isinstance(scene, str | Path) else scene
         for units in (servers.low, servers.high):
             mu = mu_of_scene(sc, units).as_dict()
-            for p in CONTEXT_PARAMETERS:
+            for p in parameters:
                 vals[p].append(mu[p])
     return {p: (min(v), max(v)) for p, v in vals.items()}
 

@@ -28,8 +28,8 @@ import safetensors.numpy
 from policy_artefact.architecture import MainPolicySpec
 from policy_artefact.numpy_runtime import MainPolicy, NumpyHyperNetwork, normalise_spec
 from policy_artefact.pins import PINS_FILE, pin
+from policy_artefact.plant_context import AIRFLOW, NOMINAL_KEYS, context_map
 from policy_artefact.plant_context import PARAMETERS as CONTEXT_PARAMETERS
-from policy_artefact.plant_context import context_map
 from policy_artefact.previous_action import previous_action_map
 
 SCHEMA_VERSION = 1
@@ -184,12 +184,16 @@ def validate_manifest(manifest: Any) -> None:
                     f"{list(CONTEXT_PARAMETERS)}",
                     MANIFEST,
                 )
-            nominal = _num(
-                o.get("nominal_design_airflow"), f"observations.{o['name']}.nominal_design_airflow"
-            )
-            if nominal <= 0.0:
+            key = NOMINAL_KEYS[par]
+            nominal = _num(o.get(key), f"observations.{o['name']}.{key}")
+            if par == AIRFLOW and nominal <= 0.0:
                 raise ArtefactError(
-                    f"manifest: observations.{o['name']}.nominal_design_airflow must be positive (kg/s)",
+                    f"manifest: observations.{o['name']}.{key} must be positive (kg/s)", MANIFEST
+                )
+            if par != AIRFLOW and not float(o["low"]) <= nominal <= float(o["high"]):
+                raise ArtefactError(
+                    f"manifest: observations.{o['name']}.{key}={nominal:g} must lie in its trained range "
+                    f"[{o['low']}, {o['high']}]",
                     MANIFEST,
                 )
     _vars(manifest, "mu")

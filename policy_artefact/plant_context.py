@@ -8,9 +8,13 @@ held-out ``z1-combined`` measurement in docs/evaluation.md). With the ratio as a
 apart and interpolate between the training plants.
 
 An artefact declares such an observation in its manifest's ``observations`` list as
-``{"name": "plant_<parameter>", "unit", "low", "high", "plant_parameter": "<parameter>",
-"nominal_design_airflow": <kg/s>}``; ``<parameter>`` is a name of :data:`policy_artefact.plant_mu.MU_NAMES`
-and ``low``/``high`` span the training plants (the trained envelope of that input). Who fills it in:
+``{"name": "plant_<parameter>", "unit", "low", "high", "plant_parameter": "<parameter>", <nominal rule>}``;
+``<parameter>`` is one of :data:`PARAMETERS` (names of :data:`policy_artefact.plant_mu.MU_NAMES`), the
+nominal rule ``"nominal_design_airflow": <kg/s>`` for the airflow per kW and ``"nominal_value": <%/K>`` for
+the inlet sensitivity (:data:`NOMINAL_KEYS`), and ``low``/``high`` span the training plants (the trained
+envelope of that input). The inlet sensitivity matters where it changes the optimal policy: on a plant whose
+IT power rises with the inlet, a warmer zone adds IT heat, so the optimum rides the band differently from a
+plant with flat IT power at the same airflow per kW. Who fills it in:
 
 - offline (training, rollouts, evaluation): the plant's own value (``plant.identify.mu_of_scene`` of its
   scene at the installed servers);
@@ -31,9 +35,21 @@ from typing import Any
 
 PREFIX = "plant_"
 AIRFLOW = "airflow_per_it_kw"
-PARAMETERS = (AIRFLOW,)  # the plant parameters a policy may read (a subset of plant_mu.MU_NAMES)
-UNITS = {AIRFLOW: "kg/s/kW"}
-DESCRIPTIONS = {AIRFLOW: "cooling-unit design airflow per kW of IT design load (identified plant)"}
+SENSITIVITY = "inlet_sensitivity"
+# the plant parameters a policy may read (a subset of plant_mu.MU_NAMES); a build chooses which
+# (offline EnvConfig.context_parameters), the airflow first
+PARAMETERS = (AIRFLOW, SENSITIVITY)
+UNITS = {AIRFLOW: "kg/s/kW", SENSITIVITY: "%/K"}
+DESCRIPTIONS = {
+    AIRFLOW: "cooling-unit design airflow per kW of IT design load (identified plant)",
+    SENSITIVITY: "IT power rise per K of server inlet at 25 C (identified plant)",
+}
+# the manifest key of each parameter's nominal rule: the nominal plant's design airflow (kg/s, divided by
+# the zone's IT design load) or its value itself
+NOMINAL_KEYS = {AIRFLOW: "nominal_design_airflow", SENSITIVITY: "nominal_value"}
+# absolute spread of the nominal value for an unknown site (the service's blend of an uncertain estimate):
+# the nominal plant's 0 %/K is no relative guess; real servers span 0-8 %/K above their fan threshold
+NOMINAL_ABS_SD = {SENSITIVITY: 3.0}
 
 
 def context_name(parameter: str) -> str:
@@ -48,9 +64,12 @@ def context_map(observations: Sequence[Mapping[str, Any]]) -> dict[str, str]:
 
 def nominal_value(entry: Mapping[str, Any], it_design_load_kw: float) -> float:
     """The entry's parameter on the artefact's nominal plant at IT design load `it_design_load_kw` (kW)."""
-    if entry.get("plant_parameter") != AIRFLOW:
-        raise ValueError(f"no nominal rule for plant parameter {entry.get('plant_parameter')!r}")
-    return float(entry["nominal_design_airflow"]) / max(float(it_design_load_kw), 1e-9)
+    par = entry.get("plant_parameter")
+    if par == AIRFLOW:
+        return float(entry["nominal_design_airflow"]) / max(float(it_design_load_kw), 1e-9)
+    if par == SENSITIVITY:
+        return float(entry["nominal_value"])
+    raise ValueError(f"no nominal rule for plant parameter {par!r}")
 
 
 def clipped(entry: Mapping[str, Any], value: float) -> float:

@@ -73,12 +73,14 @@ def make_test_artefact(
         prev = previous_observations(acts)
         obs = [v for v in obs if v["name"] not in {p["name"] for p in prev}] + prev
     for par, (lo, hi) in (plant_context or {}).items():
-        from policy_artefact.plant_context import UNITS, context_name
+        from policy_artefact.plant_context import AIRFLOW, NOMINAL_KEYS, UNITS, context_name
 
         obs = [v for v in obs if v["name"] != context_name(par)]
+        # the airflow's nominal rule is a design airflow (kg/s); another parameter's its range's low end
+        nominal = float(nominal_design_airflow) if par == AIRFLOW else float(lo)
         obs.append(
             {"name": context_name(par), "unit": UNITS[par], "low": float(lo), "high": float(hi),
-             "plant_parameter": par, "nominal_design_airflow": float(nominal_design_airflow)}
+             "plant_parameter": par, NOMINAL_KEYS[par]: nominal}
         )  # fmt: skip
     spec = MainPolicySpec(len(obs), len(acts), tuple(hidden))
     with torch.random.fork_rng(devices=[]):

@@ -60,6 +60,10 @@ class EnvConfig(_Section):
     # normalised over the training plants' range, so that it can tell the training plants apart instead of
     # learning their average; the service feeds the zone's online estimate
     plant_context: bool = False
+    # which identified parameters the policy reads when `plant_context` is on (policy_artefact.plant_context
+    # PARAMETERS): the airflow per kW, optionally the inlet sensitivity (changes where the optimum rides the
+    # band on a plant whose IT power rises with the inlet)
+    context_parameters: list[str] = Field(default=["airflow_per_it_kw"], min_length=1)
 
     def context_bounds(self, name: str) -> dict[str, tuple[float, float]] | None:
         """plant parameter -> (low, high) over `plants` and the family's mu range; None without context."""
@@ -67,7 +71,21 @@ class EnvConfig(_Section):
             return None
         from plant.group import context_bounds
 
-        return context_bounds(get_family(name), self.plants)
+        return context_bounds(get_family(name), self.plants, self.context_parameters)
+
+    @field_validator("context_parameters")
+    @classmethod
+    def _known_context(cls, v: list[str]) -> list[str]:
+        from policy_artefact.plant_context import AIRFLOW, PARAMETERS
+
+        bad = [p for p in v if p not in PARAMETERS]
+        if bad:
+            raise ValueError(f"context_parameters {bad}: expected names of {list(PARAMETERS)}")
+        if len(set(v)) != len(v):
+            raise ValueError(f"context_parameters {v}: each parameter at most once")
+        if AIRFLOW not in v:
+            raise ValueError(f"context_parameters {v}: the airflow per kW ({AIRFLOW}) is always read")
+        return v
 
     def family(self, name: str) -> FamilySpec:
         """The policy interface of family `name` under these settings (its observations)."""

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from policy_artefact import Artefact
-from policy_artefact.plant_context import clipped, nominal_value
+from policy_artefact.plant_context import NOMINAL_ABS_SD, clipped, nominal_value
 
 SERVER_UNITS = "server_units"
 # relative error of the nominal plant's value for an unknown site: the training plants span 0.65x-1.3x the
@@ -48,10 +48,11 @@ def _estimates(mu_vector: Mapping[str, Any] | None, status: str = "ok") -> dict[
     return out
 
 
-def blend(estimate: float, stderr: float, nominal: float) -> float:
-    """Precision-weighted mean of an uncertain estimate and the nominal value (see the module docstring)."""
+def blend(estimate: float, stderr: float, nominal: float, nominal_abs_sd: float = 0.0) -> float:
+    """Precision-weighted mean of an uncertain estimate and the nominal value (see the module docstring);
+    `nominal_abs_sd` floors the nominal's error where a relative one says nothing (a nominal 0 %/K)."""
     sd_e = max(abs(stderr), UNCERTAIN_REL_SD * abs(estimate), 1e-12)
-    sd_n = max(NOMINAL_REL_SD * abs(nominal), 1e-12)
+    sd_n = max(NOMINAL_REL_SD * abs(nominal), nominal_abs_sd, 1e-12)
     w_e, w_n = 1.0 / sd_e**2, 1.0 / sd_n**2
     return (w_e * estimate + w_n * nominal) / (w_e + w_n)
 
@@ -92,6 +93,6 @@ def resolve(
         else:
             raw, source = nominal_value(entry, design_load(art, {**beyond, **est}, active_mu)), "nominal"
             if parameter in doubtful:
-                raw, source = blend(*doubtful[parameter], raw), "blend"
+                raw, source = blend(*doubtful[parameter], raw, NOMINAL_ABS_SD.get(parameter, 0.0)), "blend"
         out[obs] = ContextValue(clipped(entry, raw), source, raw)
     return out

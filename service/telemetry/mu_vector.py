@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -304,20 +304,20 @@ def estimate_mu_vector(
     t_end: float,
     window_s: float,
     design_envelope: tuple[float, float] | None = None,
-    airflow_envelope: tuple[float, float] | None = None,
+    context_envelopes: Mapping[str, tuple[float, float]] | None = None,
     fan_heat: tuple[float, float] = (SPECIFIC_FAN_HEAT, SPECIFIC_FAN_HEAT_SPREAD),
 ) -> MuVector:
     """mu's five parameters from the buckets starting in [t_end - window, t_end). `design_envelope`: the
-    artefact's trained design load range, kW (server units x peak kW); `airflow_envelope`: the trained range
-    of its airflow-per-kW input, kg/s/kW (policy_artefact.plant_context); else the physical ranges.
+    artefact's trained design load range, kW (server units x peak kW); `context_envelopes`: parameter ->
+    the trained range of the artefact's plant-context input of it (policy_artefact.plant_context: the
+    airflow per kW in kg/s/kW, the inlet sensitivity in %/K); else the physical ranges.
     `fan_heat`: the specific fan heat and its spread, kW per kg/s (Settings.crac_specific_fan_heat)."""
     inside = [x for x in buckets if t_end - window_s <= x.start < t_end and x.n > 0]
     coil_in = [x for x in coil if t_end - window_s <= x.start < t_end and x.n > 0]
     env = {n: (MU_BY_NAME[n].low, MU_BY_NAME[n].high) for n in MU_NAMES}
     if design_envelope is not None:
         env["it_design_load"] = design_envelope
-    if airflow_envelope is not None:
-        env["airflow_per_it_kw"] = airflow_envelope
+    env.update(context_envelopes or {})
     out: dict[str, ParameterEstimate] = {}
     it = _it_fit(sorted(inside, key=lambda x: x.start))
     design = se_design = None

@@ -11,7 +11,6 @@ from collections.abc import Callable
 from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact
-from policy_artefact.plant_context import AIRFLOW as AIRFLOW_PER_KW
 from service.actions import repository as actions_repo
 from service.db.models import SpecRevision, TelemetryAggregate, Zone
 from service.db.unit_of_work import after_commit
@@ -271,9 +270,10 @@ class TelemetryService:
             i = art.mu_names.index(MU)
             envelope = (float(art.mu_low[i]) * model.peak, float(art.mu_high[i]) * model.peak)
         end = math.floor(t_last / width) * width + width
-        airflow = art.context_bounds.get(AIRFLOW_PER_KW)
         fan = (self._settings.crac_specific_fan_heat, self._settings.crac_specific_fan_heat_spread)
-        vec = estimate_mu_vector(_buckets(rows), _coil_buckets(rows), end, window, envelope, airflow, fan)
+        vec = estimate_mu_vector(
+            _buckets(rows), _coil_buckets(rows), end, window, envelope, art.context_bounds, fan
+        )
         stored = zone.mu_vector = {**vec.as_dict(), "t": min(end, t_last)}
         if art.plant_context and self._cache is not None:
             cache, zone_id = self._cache, zone.id

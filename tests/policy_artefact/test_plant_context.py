@@ -11,7 +11,14 @@ from plant.scene import load_scene
 from plant.spec import get_family
 from plant.variants import variant_scene, variants
 from policy_artefact import load_artefact
-from policy_artefact.plant_context import AIRFLOW, clipped, context_map, context_name, nominal_value
+from policy_artefact.plant_context import (
+    AIRFLOW,
+    SENSITIVITY,
+    clipped,
+    context_map,
+    context_name,
+    nominal_value,
+)
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 ENTRY = {"name": "plant_airflow_per_it_kw", "unit": "kg/s/kW", "low": 0.1, "high": 0.5,
@@ -25,6 +32,39 @@ def test_contract_rules() -> None:
     assert clipped(ENTRY, 0.05) == 0.1 and clipped(ENTRY, 0.9) == 0.5 and clipped(ENTRY, 0.3) == 0.3
     with pytest.raises(ValueError, match="no nominal rule"):
         nominal_value({**ENTRY, "plant_parameter": "thermal_capacity"}, 125.0)
+    # the inlet sensitivity does not scale with the servers: the nominal plant's own value at any load
+    sens = {"name": "plant_inlet_sensitivity", "unit": "%/K", "low": 0.0, "high": 6.5,
+            "plant_parameter": SENSITIVITY, "nominal_value": 0.0}  # fmt: skip
+    assert context_name(SENSITIVITY) == "plant_inlet_sensitivity"
+    assert nominal_value(sens, 125.0) == 0.0 == nominal_value(sens, 40.0)
+    assert clipped(sens, 9.0) == 6.5
+
+
+def test_manifest_refuses_a_context_nominal_rule_that_is_missing_or_outside_its_range(tmp_path: Path) -> None:
+    """A sensitivity input needs its nominal value, inside the trained range; the error names the field."""
+    import json
+
+    from artefact_fixtures import make_test_artefact
+
+    from policy_artefact.artefact import ArtefactError, validate_manifest
+
+    fam = get_family("a").as_dict()
+    make_test_artefact(
+        tmp_path / "a",
+        fam,
+        hidden=(8,),
+        hyper_hidden=(8,),
+        plant_context={AIRFLOW: (0.1, 0.5), SENSITIVITY: (0.0, 6.5)},
+    )
+    manifest = json.loads((tmp_path / "a" / "manifest.json").read_text())
+    validate_manifest(manifest)
+    entry = next(o for o in manifest["observations"] if o["name"] == "plant_inlet_sensitivity")
+    entry["nominal_value"] = 8.0
+    with pytest.raises(ArtefactError, match=r"plant_inlet_sensitivity.nominal_value=8 must lie in"):
+        validate_manifest(manifest)
+    del entry["nominal_value"]
+    with pytest.raises(ArtefactError, match=r"plant_inlet_sensitivity\.nominal_value"):
+        validate_manifest(manifest)
 
 
 # family c stays on its artefact without plant context: rebuilt with it, its objective gap to the MPC on the

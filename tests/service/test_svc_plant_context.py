@@ -147,3 +147,13 @@ def test_point_list_marks_the_context_optional(models: Path) -> None:
     row = next(p for p in points(load_artefact(models / "a")) if p["name"] == CTX)
     assert row["required"] is False and "online estimate" in row["description"]
     assert (row["unit"], row["min"], row["max"]) == ("kg/s/kW", LOW, HIGH)
+
+
+def test_an_uncertain_sensitivity_is_not_swallowed_by_a_nominal_zero() -> None:
+    """The nominal plant's 0 %/K has no relative error: without the absolute floor any doubtful estimate
+    would be blended to 0; with the 3 %/K floor a 5 +- 0.2 %/K estimate (error floored at 10 %) stays near 5."""
+    from service.policies.plant_context import blend
+
+    assert blend(5.0, 0.2, 0.0) == pytest.approx(0.0, abs=1e-6)
+    w_e, w_n = 1 / 0.5**2, 1 / 3.0**2
+    assert blend(5.0, 0.2, 0.0, 3.0) == pytest.approx(w_e * 5.0 / (w_e + w_n))

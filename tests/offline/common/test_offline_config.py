@@ -117,9 +117,10 @@ def test_resolved_config_round_trips_through_the_committed_artefacts():
         dumped = cfg.as_dict()
         dumped["output"] = {k: v for k, v in dumped["output"].items() if k in original["output"]}
         # keys added after a build default to what that build did (nominal plant, +-0.5 C starts, plain
-        # observations, no plant context, PPO-expert teacher)
+        # observations, no plant context, the airflow per kW as its only input, PPO-expert teacher)
         later = {
-            "plants": ["nominal"], "initial_spread": [-0.5, 0.5], "previous_action": False, "plant_context": False
+            "plants": ["nominal"], "initial_spread": [-0.5, 0.5], "previous_action": False, "plant_context": False,
+            "context_parameters": ["airflow_per_it_kw"],
         }  # fmt: skip
         for key, default in later.items():
             if key not in original["env"]:
@@ -142,3 +143,45 @@ def test_env_plants_refuse_heldout_and_unknown_variants():
         load_config("a", overrides=["env.plants=[nominal, z1-independent]"])
     with pytest.raises(ConfigError, match="unknown plant variant 'z1-hevy'"):
         load_config("a", overrides=["env.plants=[z1-hevy]"])
+
+
+def test_context_parameters_name_known_plant_parameters_and_give_their_trained_range(tmp_path):
+    """The policy's plant-context inputs: known names only, the airflow always; the range spans the plants."""
+    p = tmp_path / "ctx.yaml"
+
+    def load(params: str):
+        p.write_text(
+            "env:\n  plant_context: true\n  plants: [nominal, z1-no-idle-floor, z1-server-fans]\n"
+            f"  context_parameters: {params}\n"
+        )
+        return load_config("a", p)
+
+    cfg = load("[airflow_per_it_kw, inlet_sensitivity]")
+    lo, hi = cfg.env.context_bounds("a")["inlet_sensitivity"]
+    assert lo == 0.0 and 6.0 < hi < 7.0  # nominal 0 %/K, z1-no-idle-floor 7 %/K above 24 C, restated at 25 C
+    names = [v.name for v in cfg.env.family("a").observations]
+    assert names[-2:] == ["plant_airflow_per_it_kw", "plant_inlet_sensitivity"]
+    with pytest.raises(ConfigError, match="expected names of"):
+        load("[airflow_per_it_kw, thermal_capacity]")
+    with pytest.raises(ConfigError, match="always read"):
+        load("[inlet_sensitivity]")
+
+
+def test_manifest_states_each_context_inputs_nominal_rule(tmp_path):
+    """The manifest entry of each plant-context input carries its nominal rule: the scene's design airflow
+    (kg/s) for the airflow per kW, the scene's own value (zone 1: flat IT power, 0 %/K) for the sensitivity;
+    the artefact contract accepts both."""
+    from offline.manifest import _obs_var
+    from policy_artefact.plant_context import NOMINAL_KEYS
+
+    p = tmp_path / "ctx.yaml"
+    p.write_text(
+        "env:\n  plant_context: true\n  plants: [nominal, z1-no-idle-floor]\n"
+        "  context_parameters: [airflow_per_it_kw, inlet_sensitivity]\n"
+    )
+    fam = load_config("a", p).env.family("a")
+    entries = {v.name: _obs_var(v, fam) for v in fam.observations if v.name.startswith("plant_")}
+    air, sens = entries["plant_airflow_per_it_kw"], entries["plant_inlet_sensitivity"]
+    assert air[NOMINAL_KEYS["airflow_per_it_kw"]] == 25.0 and "nominal_value" not in air
+    assert sens["nominal_value"] == 0.0 and sens["plant_parameter"] == "inlet_sensitivity"
+    assert sens["low"] == 0.0 and 6.0 < sens["high"] < 7.0
