@@ -8,6 +8,8 @@ Two fits over the stored buckets of the estimator's window (the mu window, a day
   ``(a + c (25 - T_mean)) / D``, inlet sensitivity ``100 c / D`` %/K. The zone air temperature stands in for
   the server inlet (servers breathe the room air; a hot-aisle leak or a lagging sensor flattens the slope).
   A linear c is the slope over the window's temperatures: a leakage or fan knee inside them is averaged.
+  A window whose warmest zone air stays `SLOPE_REACH_K` below 25 C leaves the sensitivity `uncertain`:
+  a knee above every temperature it saw is not in its data.
 * **Room terms** from the room's heat balance over each interval between consecutive samples (trapezoid
   means, intervals up to `MAX_GAP_S`):
 
@@ -72,6 +74,10 @@ ABSOLUTE = {"inlet_sensitivity", "idle_fraction"}  # OK in %/K and in the fracti
 UNIDENTIFIED = 5.0  # an error beyond this many OK-scales: not identifiable (a number would mislead)
 ENVELOPE_Z = 2.0  # outside the envelope (or not above zero) by more than this many standard errors
 REFERENCE_NEAR_K = 0.5  # IT terms without a fitted slope are stated at 25 C only when the window is this near
+# the inlet slope is sure at 25 C only when the window's warmest bucket comes this near: server fans and
+# leakage ramp from a knee (ASHRAE-class servers: 24-27 C inlet), and a knee above every temperature the
+# window saw is not in its data (a room held at 22-23.5 C read 0 %/K on a plant of 7.2 %/K above 24 C)
+SLOPE_REACH_K = 1.0
 
 
 @dataclass(frozen=True)
@@ -259,6 +265,7 @@ class _ItFit:
     cov: np.ndarray
     t_mean: float | None  # None: no temperature terms (too little spread)
     t_window: float | None  # the window's mean zone temperature (None: not posted)
+    t_max: float | None = None  # the window's warmest bucket mean (None: not posted)
 
 
 def _it_fit(b: list[Bucket]) -> _ItFit | str:
@@ -273,10 +280,10 @@ def _it_fit(b: list[Bucket]) -> _ItFit | str:
     if float(np.sqrt(np.cov(u, aweights=n))) < MIN_UTIL_STD:
         return f"utilisation spread {float(np.sqrt(np.cov(u, aweights=n))):.3f} < {MIN_UTIL_STD}: the power line cannot be extrapolated to u = 1"
     cols = [np.ones_like(u), u]
-    t_mean = t_window = None
+    t_mean = t_window = t_max = None
     if all(x.zone_temperature_sum is not None for x in b):
         t = np.array([x.zone_temperature_sum for x in b]) / n
-        t_window = float(np.average(t, weights=n))
+        t_window, t_max = float(np.average(t, weights=n)), float(np.max(t))
         if float(np.std(t)) > MIN_ZONE_STD:
             t_mean = float(np.average(t, weights=n))
             cols += [t - t_mean, u * (t - t_mean)]
@@ -295,7 +302,7 @@ def _it_fit(b: list[Bucket]) -> _ItFit | str:
         coef, full = np.append(coef, [0.0, 0.0]), np.zeros((4, 4))
         full[:2, :2] = cov
         cov = full
-    return _ItFit(coef, cov, t_mean, t_window)
+    return _ItFit(coef, cov, t_mean, t_window, t_max)
 
 
 def estimate_mu_vector(
@@ -366,9 +373,14 @@ def estimate_mu_vector(
                     f"zone temperature spread < {MIN_ZONE_STD} K in the window (or not posted): no slope to fit",
                 )  # fmt: skip
             else:
+                below = it.t_max is not None and it.t_max < INLET_REFERENCE_C - SLOPE_REACH_K
                 out["inlet_sensitivity"] = _judge(
                     "inlet_sensitivity", s, se(g_s), env["inlet_sensitivity"],
                     f"restated at {INLET_REFERENCE_C:g} C from a window around {it.t_mean:.1f} C",
+                    caveat=(
+                        f"the window's warmest zone air was {it.t_max:.1f} C: a fan or leakage knee between "
+                        f"it and {INLET_REFERENCE_C:g} C is not in the data"
+                    ) if below else "",
                 )  # fmt: skip
     room = _room_fit(coil_in, *fan_heat)
     nuisance: dict[str, float] = {}

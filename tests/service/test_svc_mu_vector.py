@@ -325,3 +325,23 @@ def _migration_keeps_rows(url: str) -> None:
         assert tuple(zone) == (121.5, 3, None)
     finally:
         engine.dispose()
+
+
+def test_a_window_colder_than_the_knee_leaves_the_inlet_sensitivity_uncertain():
+    """Servers whose fans ramp 7.2 %/K above a 24 C inlet (6.7 %/K of the design load at 25 C): a room held
+    at 19-22.6 C reads a flat power line, and the 0 %/K it fits is no statement about 25 C, so it is
+    `uncertain` (the plant context then blends it with the nominal) and the reason names the warmest
+    zone air; the same servers in a room that reaches 28 C are read `ok` within 1 %/K."""
+    servers = {"sensitivity": 0.072, "knee": 24.0}
+    cold, warm = Room(supply_c=15.0, **servers), Room(supply_c=19.0, **servers)
+    truth = cold.truth()["inlet_sensitivity"]
+    got = {}
+    for name, room in (("cold", cold), ("warm", warm)):
+        d = simulate(room, days=2.0, seed=1)
+        b, c = buckets(d)
+        got[name] = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()["inlet_sensitivity"]
+    p = got["cold"]
+    assert p.status == "uncertain" and p.estimate is not None and abs(p.estimate) < 0.5
+    assert p.reason.startswith("the window's warmest zone air was 22.6 C") and "25 C" in p.reason
+    q = got["warm"]
+    assert q.status == "ok" and q.estimate is not None and abs(q.estimate - truth) < 1.0, q
