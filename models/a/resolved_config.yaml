@@ -23,6 +23,8 @@ env:
   - 5.0
   previous_action: true
   plant_context: true
+  context_parameters:
+  - airflow_per_it_kw
 sla:
   temperature_tolerance: 0.1
   humidity_tolerance: 0.5
@@ -92,6 +94,8 @@ distill:
   - 0
   - 1
   - 2
+  - 3
+  - 4
   main_hidden:
   - 64
   - 64
@@ -116,6 +120,7 @@ distill:
   dagger_epochs: 40
   select: validation
   select_max_violation: 0.005
+  select_fallback: worst_plant
 evaluation:
   heldout_specs: 20
   heldout_seed: 4242
@@ -129,7 +134,7 @@ output:
   max_pool_mb: 5
 teacher:
   kind: mpc
-  margin: 0.02
+  margin: 0.0
   horizon: 16
   block: 16
   replan: 4
