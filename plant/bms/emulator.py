@@ -237,6 +237,10 @@ class Emulator:
         reachable = step >= self.outage_until
         if reachable and "it_power" in ok and run.prev_utilisation is not None:
             extra = {k: ok[k] for k in TELEMETRY_EXTRA if k in ok}
+            # metered points (scenario `meters`): the plant's value over the step just ended, as the IT power
+            extra.update(
+                {k: v for k in run.spec.meters if math.isfinite(v := run.last_metrics.get(k, math.nan))}
+            )
             self.client.post_telemetry(run.zone_id, stamp, ok["it_power"], run.prev_utilisation, extra)
         run.prev_utilisation = ok.get("workload_utilisation")
         meters = {k: run.last_metrics[k] for k in TELEMETRY_METRICS if k in run.last_metrics}

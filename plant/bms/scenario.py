@@ -7,7 +7,8 @@ seed: 0                       # workload seed (weather starts on `start_day`)
 start_day: 160                # day of the year of the first step
 zones:
   - {id: dc1-zone1, family: a, mu: {server_units: 110}, psi: {temperature_setpoint: 23.0}}
-  - {id: dc1-zone2, family: a, variant: z1-airflow-low, mu: {server_units: 120}, psi: {temperature_setpoint: 24}}
+  - {id: dc1-zone2, family: a, variant: z1-airflow-low, mu: {server_units: 120}, psi: {temperature_setpoint: 24},
+     meters: [crac_fan_power]}
 events:
   - {day: 14, type: sla_change, zone: dc1-zone1, psi: {temperature_setpoint: 25.0}, reason: "..."}
   - {day: 28, type: server_installation, zone: dc1-zone1, mu: {server_units: 140}}
@@ -16,7 +17,10 @@ events:
   - {day: 35, type: network_outage, hours: 2}
 ```
 A zone's optional `variant` runs it on a shipped plant variant (`plant.variants()`) instead of the
-family's nominal scene. Event types: `sla_change` (an operator posts a new psi through the specs endpoint), `server_installation`
+family's nominal scene. Its optional `meters` names plant meters the BMS posts with each telemetry sample
+beyond the standard points (`METERED_POINTS`: `crac_fan_power`, the cooling unit's fan power over the step
+just ended, kW, as a site with metered fan drives would; the service's mu estimate then measures the fan heat
+instead of assuming it). Event types: `sla_change` (an operator posts a new psi through the specs endpoint), `server_installation`
 (mu changes in the plant only; the service must notice it from telemetry), `sensor_fault` (a reading goes
 `missing`, `stuck` at its last value or `implausible` for `hours`, or the gateway sends `stale` readings two
 hours old), `service_restart` (the runner restarts
@@ -41,6 +45,7 @@ EVENT_TYPES = ("sla_change", "server_installation", "sensor_fault", "service_res
 PLANT_WIDE = ("service_restart", "network_outage")  # events without a zone
 FAULT_MODES = ("missing", "stuck", "implausible", "stale")
 STEPS_PER_DAY = 96
+METERED_POINTS = ("crac_fan_power",)  # optional meters a zone's BMS may post (plant output names, kW)
 
 
 class ScenarioError(ValueError):
@@ -54,6 +59,7 @@ class ZoneScenario:
     mu: dict[str, float]
     psi: dict[str, float]
     variant: str | None = None  # a plant variant (plant.variants()); None = the family's nominal scene
+    meters: tuple[str, ...] = ()  # METERED_POINTS this zone's BMS posts with its telemetry
 
 
 @dataclass(frozen=True)
@@ -127,6 +133,21 @@ def _params(node: Any, where: str) -> dict[str, float]:
     return out
 
 
+def _meters(node: Any, where: str) -> tuple[str, ...]:
+    if node is None:
+        return ()
+    if not isinstance(node, list) or not all(isinstance(m, str) for m in node):
+        raise ScenarioError(
+            f"{where}: expected a list of meter names from {list(METERED_POINTS)}, got {node!r}"
+        )
+    unknown = [m for m in node if m not in METERED_POINTS]
+    if unknown:
+        raise ScenarioError(f"{where}: unknown meter(s) {unknown}; known: {list(METERED_POINTS)}")
+    if len(set(node)) != len(node):
+        raise ScenarioError(f"{where}: a meter is named twice in {node}")
+    return tuple(node)
+
+
 def parse_scenario(doc: Any, source: str = "<scenario>") -> Scenario:
     """Validate a parsed YAML document; errors name `source`, the path and the field."""
     if not isinstance(doc, dict):
@@ -158,7 +179,7 @@ def parse_scenario(doc: Any, source: str = "<scenario>") -> Scenario:
                 variant_scene(variant, fs.name)  # SpecError: unknown variant or not for this family
         except SpecError as exc:
             raise ScenarioError(f"{where}: {exc}") from exc
-        zones.append(ZoneScenario(zid, family, mu, psi, variant))
+        zones.append(ZoneScenario(zid, family, mu, psi, variant, _meters(z.get("meters"), f"{where}.meters")))
     ids = [z.id for z in zones]
     if len(set(ids)) != len(ids):
         raise ScenarioError(f"{source}.zones: zone ids must be unique, got {ids}")

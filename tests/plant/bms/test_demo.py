@@ -93,3 +93,31 @@ def test_held_out_variants_scenario_runs_through_its_events(tmp_path: Path, demo
     indep = [r for r in res.rows if r["zone"] == "v-independent" and r["day"] >= 3.5]
     assert {r["band_high"] for r in indep} == {27.0}  # judged against the new 26 C SLA
     assert {p["zone"] for p in phases} == {"v-independent", "v-combined", "v-weak-coil", "v-fans"}
+
+
+def test_a_metered_crac_fan_reaches_the_service(tmp_path: Path, demo_models: Path) -> None:
+    """A zone whose scenario names `meters: [crac_fan_power]` posts the plant's fan power with its telemetry
+    (the service stores it per bucket for the heat balance); the unmetered zone beside it posts none."""
+    import sqlite3
+
+    from plant.bms.scenario import parse_scenario
+
+    zone = {"family": "a", "mu": {"server_units": 120}, "psi": {"temperature_setpoint": 24.0}}
+    sc = parse_scenario(
+        {"name": "metered", "days": 0.5, "zones": [{"id": "plain", **zone}, {"id": "metered", **zone, "meters": ["crac_fan_power"]}]},
+        "metered.yaml",
+    )  # fmt: skip
+    results, _ = run_demo(sc, tmp_path / "report", demo_models, baseline=False)
+    with sqlite3.connect(tmp_path / "report" / "dcopilot.db") as db:
+        got = dict(db.execute(
+            "select zone_id, sum(coil_fan_power_n) || ' ' || sum(coil_fan_power_sum) || ' ' || sum(coil_n) "
+            "from telemetry_aggregates group by zone_id"
+        ).fetchall())  # fmt: skip
+    n_plain, _, coil_plain = (float(x) for x in got["plain"].split())
+    n_fan, fan_sum, coil = (float(x) for x in got["metered"].split())
+    assert n_plain == 0 and coil_plain > 0
+    assert n_fan == coil > 40  # every heat-balance sample of the metered zone carried the fan's power
+    # the scene's CRAC fan: 15 kW at full speed, ~f^3 of it at the airflows a policy serves (f 0.3-1.0)
+    assert 0.3 < fan_sum / n_fan < 15.0
+    rows = [r for r in results[0].rows if r["zone"] == "metered"]
+    assert len(rows) == 48

@@ -47,6 +47,9 @@ def test_paper_scenario_matches_the_paper() -> None:
         ({"events": [{"day": 1, "type": "sla_change", "zone": "nope", "psi": {}}]}, r"events\[0\]\.zone: expected one of \['z1'\]"),
         ({"events": [{"day": 1, "type": "sensor_fault", "zone": "z1", "field": "x", "hours": 1}]}, r"events\[0\]\.field"),
         ({"events": [{"day": 1, "type": "sensor_fault", "zone": "z1", "field": "it_power", "hours": 1, "mode": "odd"}]}, r"events\[0\]\.mode"),
+        ({"zones": [{**BASE["zones"][0], "meters": ["water_meter"]}]}, r"zones\[0\]\.meters: unknown meter\(s\) \['water_meter'\]; known: \['crac_fan_power'\]"),
+        ({"zones": [{**BASE["zones"][0], "meters": "crac_fan_power"}]}, r"zones\[0\]\.meters: expected a list"),
+        ({"zones": [{**BASE["zones"][0], "meters": ["crac_fan_power", "crac_fan_power"]}]}, r"zones\[0\]\.meters: a meter is named twice"),
     ],
 )  # fmt: skip
 def test_bad_scenarios_name_the_field(patch: dict, message: str) -> None:
@@ -64,3 +67,9 @@ def test_unknown_scenario_lists_shipped(tmp_path) -> None:
     ok = tmp_path / "ok.yaml"
     ok.write_text(yaml.safe_dump(BASE))
     assert load_scenario(ok).name == "ok"
+
+
+def test_a_zone_may_name_its_meters() -> None:
+    zones = [BASE["zones"][0], {**BASE["zones"][0], "id": "z2", "meters": ["crac_fan_power"]}]
+    sc = parse_scenario({**BASE, "zones": zones}, "meters.yaml")
+    assert [z.meters for z in sc.zones] == [(), ("crac_fan_power",)]
