@@ -29,6 +29,10 @@ CP_SUPPLY_AIR = 1.025
 # SLA band (setpoints 22-27 C +-1) and clear of the leakage / fan thresholds real servers and the variants
 # have (20-24 C), where a slope "at" the threshold would be ill-defined
 INLET_REFERENCE_C = 25.0
+# an inlet slope is a statement about INLET_REFERENCE_C only when the data came this near it: server fans and
+# leakage ramp from a knee (ASHRAE-class servers: 24-27 C inlet), and a knee above every temperature seen is
+# not in the data (the online estimate and `plant identify` both say so)
+SLOPE_REACH_K = 1.0
 
 MU_PARAMETERS: tuple[MuParameter, ...] = (
     MuParameter(

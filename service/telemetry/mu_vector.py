@@ -44,7 +44,13 @@ from typing import Any
 
 import numpy as np
 
-from policy_artefact.plant_mu import CP_SUPPLY_AIR, INLET_REFERENCE_C, MU_BY_NAME, MU_NAMES
+from policy_artefact.plant_mu import (
+    CP_SUPPLY_AIR,
+    INLET_REFERENCE_C,
+    MU_BY_NAME,
+    MU_NAMES,
+    SLOPE_REACH_K,  # the window's warmest bucket must come this near 25 C for a sure slope
+)
 from service.telemetry.estimator import INDEPENDENT_S, MIN_BUCKETS, MIN_UTIL_STD, Bucket
 
 MAX_GAP_S = 1800.0  # two samples further apart than this do not form a heat-balance interval
@@ -74,10 +80,6 @@ ABSOLUTE = {"inlet_sensitivity", "idle_fraction"}  # OK in %/K and in the fracti
 UNIDENTIFIED = 5.0  # an error beyond this many OK-scales: not identifiable (a number would mislead)
 ENVELOPE_Z = 2.0  # outside the envelope (or not above zero) by more than this many standard errors
 REFERENCE_NEAR_K = 0.5  # IT terms without a fitted slope are stated at 25 C only when the window is this near
-# the inlet slope is sure at 25 C only when the window's warmest bucket comes this near: server fans and
-# leakage ramp from a knee (ASHRAE-class servers: 24-27 C inlet), and a knee above every temperature the
-# window saw is not in its data (a room held at 22-23.5 C read 0 %/K on a plant of 7.2 %/K above 24 C)
-SLOPE_REACH_K = 1.0
 
 
 @dataclass(frozen=True)

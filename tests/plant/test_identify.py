@@ -214,3 +214,18 @@ def test_trendlog_cli_refusals_exit_2(extra, message, tmp_path, capsys):
     assert main(["trendlog", "--out", str(tmp_path / "x.csv"), "--days", "1", *extra]) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_a_log_colder_than_the_servers_knee_says_so(tmp_path):
+    """Servers whose fans ramp above a 24 C inlet, in a room the fallback holds at its lowest SLA (22 C): the log cannot
+    show the knee, and the result says so by name (the slope stated is the logged range's, ~0 %/K)."""
+    s = load_scene("zone1")
+    rack = dict(s.rack, inlet_sensitivity=0.072, inlet_reference_temperature=24.0)
+    series = simulate_log("a", replace(s, rack=rack), SERVERS, setpoint=22.0, days=4.0, seed=1)
+    path = write_log(series, tmp_path / "cold.csv", seed=1)
+    log = read_trend_log(path, load_point_map(path.with_suffix(".points.yaml")))
+    ident = identify(log, load_scene("zone1"), FitOptions(holdout_days=1, bootstrap=2))
+    note = [n for n in ident.notes if n.startswith("inlet_sensitivity: the training days' warmest zone air")]
+    assert len(note) == 1 and "25 C is not in the data" in note[0], ident.notes
+    assert abs(ident.mu.as_dict()["inlet_sensitivity"]) < 1.0  # %/K: flat below the knee
+    assert float(series["zone_air_temperature"].max()) < 24.0
