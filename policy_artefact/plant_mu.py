@@ -34,6 +34,19 @@ INLET_REFERENCE_C = 25.0
 # not in the data (the online estimate and `plant identify` both say so)
 SLOPE_REACH_K = 1.0
 
+
+def knee_unseen(warmest_c: float | None, whose: str) -> str:
+    """Why an inlet slope says nothing about `INLET_REFERENCE_C` when the data's warmest zone air
+    `warmest_c` stayed `SLOPE_REACH_K` below it ("" when it came near enough or is unknown); `whose` names
+    the data ("the window's", "the training days'")."""
+    if warmest_c is None or warmest_c >= INLET_REFERENCE_C - SLOPE_REACH_K:
+        return ""
+    return (
+        f"{whose} warmest zone air was {warmest_c:.1f} C: a fan or leakage knee between it and "
+        f"{INLET_REFERENCE_C:g} C is not in the data"
+    )
+
+
 MU_PARAMETERS: tuple[MuParameter, ...] = (
     MuParameter(
         "it_design_load", "kW", 20.0, 2000.0, "IT power at full utilisation (server_units x peak kW)"

@@ -27,7 +27,7 @@ from plant.identify.greybox import (
 from plant.identify.parameters import MU_PARAMETERS, PlantMu
 from plant.identify.trendlog import TrendLog, TrendLogError
 from plant.scene import Scene
-from policy_artefact.plant_mu import SLOPE_REACH_K
+from policy_artefact.plant_mu import knee_unseen
 
 DAY_S = 86400.0
 ROOM_INPUTS = ("zone_air_temperature", "supply_air_temperature", "airflow", "it_power", "outdoor_dry_bulb")
@@ -307,11 +307,10 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
     it = it_fit(mask_train)
     mu = _mu(room, it)
     warm = t_inlet[mask_train & np.isfinite(t_inlet)]
-    if util is not None and warm.size and float(warm.max()) < INLET_REFERENCE_C - SLOPE_REACH_K:
+    unseen = knee_unseen(float(warm.max()), "the training days'") if warm.size and util is not None else ""
+    if unseen:
         notes.append(
-            f"inlet_sensitivity: the training days' warmest zone air was {float(warm.max()):.1f} C; a server-fan "
-            f"or leakage knee between it and {INLET_REFERENCE_C:g} C is not in the data, so the slope is that of "
-            "the logged range (log days that run warmer to see it)"
+            f"inlet_sensitivity: {unseen}; the slope is that of the logged range (log days that run warmer)"
         )
     # bootstrap over training days
     rng = np.random.default_rng(opts.seed)

@@ -8,7 +8,7 @@ Two fits over the stored buckets of the estimator's window (the mu window, a day
   ``(a + c (25 - T_mean)) / D``, inlet sensitivity ``100 c / D`` %/K. The zone air temperature stands in for
   the server inlet (servers breathe the room air; a hot-aisle leak or a lagging sensor flattens the slope).
   A linear c is the slope over the window's temperatures: a leakage or fan knee inside them is averaged.
-  A window whose warmest zone air stays `SLOPE_REACH_K` below 25 C leaves the sensitivity `uncertain`:
+  A window whose warmest zone air stays `SLOPE_REACH_K` below 25 C (`knee_unseen`) leaves the sensitivity `uncertain`:
   a knee above every temperature it saw is not in its data.
 * **Room terms** from the room's heat balance over each interval between consecutive samples (trapezoid
   means, intervals up to `MAX_GAP_S`):
@@ -49,7 +49,7 @@ from policy_artefact.plant_mu import (
     INLET_REFERENCE_C,
     MU_BY_NAME,
     MU_NAMES,
-    SLOPE_REACH_K,  # the window's warmest bucket must come this near 25 C for a sure slope
+    knee_unseen,
 )
 from service.telemetry.estimator import INDEPENDENT_S, MIN_BUCKETS, MIN_UTIL_STD, Bucket
 
@@ -267,7 +267,7 @@ class _ItFit:
     cov: np.ndarray
     t_mean: float | None  # None: no temperature terms (too little spread)
     t_window: float | None  # the window's mean zone temperature (None: not posted)
-    t_max: float | None = None  # the window's warmest bucket mean (None: not posted)
+    t_max: float | None  # the window's warmest bucket mean (None: not posted)
 
 
 def _it_fit(b: list[Bucket]) -> _ItFit | str:
@@ -375,14 +375,10 @@ def estimate_mu_vector(
                     f"zone temperature spread < {MIN_ZONE_STD} K in the window (or not posted): no slope to fit",
                 )  # fmt: skip
             else:
-                below = it.t_max is not None and it.t_max < INLET_REFERENCE_C - SLOPE_REACH_K
                 out["inlet_sensitivity"] = _judge(
                     "inlet_sensitivity", s, se(g_s), env["inlet_sensitivity"],
                     f"restated at {INLET_REFERENCE_C:g} C from a window around {it.t_mean:.1f} C",
-                    caveat=(
-                        f"the window's warmest zone air was {it.t_max:.1f} C: a fan or leakage knee between "
-                        f"it and {INLET_REFERENCE_C:g} C is not in the data"
-                    ) if below else "",
+                    caveat=knee_unseen(it.t_max, "the window's"),
                 )  # fmt: skip
     room = _room_fit(coil_in, *fan_heat)
     nuisance: dict[str, float] = {}
