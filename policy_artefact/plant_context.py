@@ -19,7 +19,7 @@ plant with flat IT power at the same airflow per kW. Who fills it in:
 - offline (training, rollouts, evaluation): the plant's own value (``plant.identify.mu_of_scene`` of its
   scene at the installed servers);
 - the service: the client's value when it sends one (a BMS integrator who knows the unit's design airflow),
-  else the zone's online estimate (``service.telemetry.mu_vector``) when its status is ``ok`` or
+  else the zone's online estimate (``service.telemetry.plant_context_estimate``) when its status is ``ok`` or
   ``outside_envelope``, an ``uncertain`` one blended with the nominal value, else the nominal value
   :func:`nominal_value` at the active spec's IT design load (service.policies.plant_context). The value is
   clipped into ``[low, high]``: outside the trained envelope the policy is not extrapolated (it reads the

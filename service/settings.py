@@ -10,7 +10,7 @@ from typing import Literal
 from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from service.telemetry.mu_vector import SPECIFIC_FAN_HEAT, SPECIFIC_FAN_HEAT_SPREAD
+from policy_artefact.plant_mu import SPECIFIC_FAN_HEAT, SPECIFIC_FAN_HEAT_SPREAD
 
 ROLES = ("viewer", "integrator", "operator", "admin")
 _KEY_NAME = re.compile(r"[A-Za-z0-9._-]{1,32}")

@@ -94,7 +94,8 @@ class Zone(Base):
     # arrival clock (wall time, or the zone's newest sample time with staleness_clock=zone) when the
     # pending change was first seen: a change must last in both clocks before it regenerates
     mu_pending_arrival: Mapped[float | None] = mapped_column(Float, nullable=True)
-    # the latest whole-mu estimate (service.telemetry.mu_vector.MuVector.as_dict); feeds plant-context inputs
+    # the latest whole-mu estimate (service.telemetry.plant_context_estimate, `as_dict`); feeds plant-context
+    # inputs
     mu_vector: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     # the safety layer's "policy distrusted" state (shared by all processes; see service.actions.safety)
     policy_distrusted_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
@@ -173,8 +174,8 @@ class TelemetryAggregate(Base):
     utilisation_sum: Mapped[float] = mapped_column(Float, default=0.0)
     per_unit_power_sum: Mapped[float] = mapped_column(Float, default=0.0)  # sum of P_idle + dP u (kW)
     extra_sums: Mapped[dict[str, float]] = mapped_column(JSON, default=dict)
-    # the heat-balance sums (service.telemetry.mu_vector) over the samples with the served airflow f and the
-    # zone, supply and outdoor temperatures
+    # the heat-balance sums (service.telemetry.plant_context_estimate) over the samples with the served
+    # airflow f and the zone, supply and outdoor temperatures
     coil_n: Mapped[int] = mapped_column(Integer, default=0)
     coil_time_offset_sum: Mapped[float] = mapped_column(Float, default=0.0)  # s
     coil_it_power_sum: Mapped[float] = mapped_column(Float, default=0.0)  # kW

@@ -1,7 +1,7 @@
 """The plant-context inputs a zone's policy reads (policy_artefact.plant_context), resolved per zone.
 
-Order of preference, per input: the zone's online estimate (``service.telemetry.mu_vector``, stored on the
-zone row) when its status is ``ok``, or ``outside_envelope`` (a confident estimate beyond the trained range:
+Order of preference, per input: the zone's online estimate (``service.telemetry.plant_context_estimate``,
+stored on the zone row) when its status is ``ok``, or ``outside_envelope`` (a confident estimate beyond the trained range:
 the policy reads the range's edge, the nearest plant it was trained on, and the zone view flags it; the
 nominal mid-range value it read before put a training variant's zone, whose own 0.506 kg/s per kW is the
 trained range's top, at half its airflow); an ``uncertain`` estimate blended with the nominal value by precision

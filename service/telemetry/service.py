@@ -21,10 +21,11 @@ from service.settings import Settings
 from service.specs import repository as specs_repo
 from service.specs import service as specs
 from service.telemetry import repository as repo
-from service.telemetry.estimator import Bucket, PowerModel, decide, estimate
-from service.telemetry.estimator import Policy as ChangePolicy
-from service.telemetry.mu_vector import CoilBucket, estimate_mu_vector
+from service.telemetry.plant_context_estimate import CoilBucket, estimate_plant_context
+from service.telemetry.power_line import Bucket
 from service.telemetry.schemas import MuVectorOut, Sample, TelemetryOut, TelemetryPost
+from service.telemetry.server_units import PowerModel, decide, estimate
+from service.telemetry.server_units import RegenerationPolicy as ChangePolicy
 from service.timestamps import valid_time
 from service.units import convert, unit_hint
 from service.zones import repository as zones_repo
@@ -258,7 +259,7 @@ class TelemetryService:
         samples: list[Sample],
         model: PowerModel | None,
     ) -> MuVectorOut | None:
-        """The whole mu (service.telemetry.mu_vector) at the newest sample's bucket end, stored on the zone.
+        """The whole mu (plant_context_estimate) at the newest sample's bucket end, stored on the zone.
         Regeneration follows the server-unit estimate; an artefact with plant-context inputs reads the ``ok``
         estimates of those (service.policies.plant_context)."""
         width, window = self._settings.telemetry_bucket_s, self._settings.mu_window_minutes * 60.0
@@ -271,7 +272,7 @@ class TelemetryService:
             envelope = (float(art.mu_low[i]) * model.peak, float(art.mu_high[i]) * model.peak)
         end = math.floor(t_last / width) * width + width
         fan = (self._settings.crac_specific_fan_heat, self._settings.crac_specific_fan_heat_spread)
-        vec = estimate_mu_vector(
+        vec = estimate_plant_context(
             _buckets(rows), _coil_buckets(rows), end, window, envelope, art.context_bounds, fan
         )
         stored = zone.mu_vector = {**vec.as_dict(), "t": min(end, t_last)}

@@ -1,4 +1,4 @@
-"""The telemetry mu estimator and its change policy on plants that do not follow the artefact's model.
+"""The server-unit estimate (service.telemetry.server_units) and its regeneration policy on plants that do not follow the artefact's model.
 
 The plant of issue 11: server power nearly proportional to utilisation (no idle floor) and rising 6.7 %/K
 with the inlet (zone) temperature, which made the old ratio estimator swing 98..144 around a true 120 and
@@ -12,10 +12,17 @@ import math
 
 import numpy as np
 
-from service.telemetry.estimator import Bucket, Estimate, Policy, PowerModel, decide, estimate
+from service.telemetry.power_line import Bucket
+from service.telemetry.server_units import (
+    PowerModel,
+    RegenerationPolicy,
+    ServerUnitEstimate,
+    decide,
+    estimate,
+)
 
 MODEL = PowerModel(0.5, 1.0)  # the committed artefacts' model: 0.5 kW idle, 1.0 kW peak per unit
-POLICY = Policy(threshold=3.0, z=3.0, sustain_s=1800.0, dwell_s=6 * 3600.0)
+POLICY = RegenerationPolicy(threshold=3.0, z=3.0, sustain_s=1800.0, dwell_s=6 * 3600.0)
 STEP = 900.0
 BUCKET = 300.0
 
@@ -95,7 +102,7 @@ def test_a_real_installation_of_35_servers_is_picked_up():
 
 
 def test_outside_envelope_is_flagged_and_only_the_edge_used():
-    est = Estimate(190.0, 1.0, "regression", 86400.0, 288, 0.1)
+    est = ServerUnitEstimate(190.0, 1.0, "regression", 86400.0, 288, 0.1)
     d = decide(est, 150.0, 100.0, 150.0, 1e6, None, None, POLICY)
     assert d.status == "outside_envelope" and d.regenerate_to is None  # already at the edge: nothing to do
     d = decide(est, 120.0, 100.0, 150.0, 1e6, 1e6 - 3600, None, POLICY)
@@ -103,14 +110,15 @@ def test_outside_envelope_is_flagged_and_only_the_edge_used():
 
 
 def test_hysteresis_and_dwell():
-    est = Estimate(130.0, 1.0, "regression", 86400.0, 288, 0.3)
+    est = ServerUnitEstimate(130.0, 1.0, "regression", 86400.0, 288, 0.3)
     d = decide(est, 120.0, 100.0, 150.0, 1000.0, None, None, POLICY)
     assert d.regenerate_to is None and d.pending_since == 1000.0  # not yet sustained
     d = decide(est, 120.0, 100.0, 150.0, 1000.0 + 1800, 1000.0, 0.0, POLICY)
     assert d.regenerate_to is None  # sustained, but within the dwell of a regeneration at t=0
     d = decide(est, 120.0, 100.0, 150.0, 6 * 3600.0, 1000.0, 0.0, POLICY)
     assert d.regenerate_to == 130.0
-    unsure = Estimate(130.0, 5.0, "regression", 3600.0, 12, 0.3)  # 10 units off but 3 x 5 = 15 of doubt
+    # 10 units off but 3 x 5 = 15 of doubt
+    unsure = ServerUnitEstimate(130.0, 5.0, "regression", 3600.0, 12, 0.3)
     d = decide(unsure, 120.0, 100.0, 150.0, 1e5, 0.0, None, POLICY)
     assert d.regenerate_to is None and d.status == "uncertain" and d.pending_since is None
 

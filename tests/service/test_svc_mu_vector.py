@@ -1,4 +1,4 @@
-"""The whole identified mu online (service.telemetry.mu_vector): known parameters recovered from synthetic
+"""The whole identified mu online (service.telemetry.plant_context_estimate): known parameters recovered from synthetic
 telemetry and served airflow, refusals without excitation, a metered CRAC fan, the view through the API, and migrations 0008-0009.
 
 The synthetic room (mu_synth) is the plant's two-node heat balance with known parameters, sampled every 15
@@ -15,8 +15,13 @@ import pytest
 from mu_synth import Room, RoomSim, load, outdoor, simulate
 from svc_testlib import make_zone
 
-from service.telemetry.estimator import Bucket
-from service.telemetry.mu_vector import CAPACITY_CAVEAT, CoilBucket, _judge, estimate_mu_vector
+from service.telemetry.plant_context_estimate import (
+    CAPACITY_CAVEAT,
+    CoilBucket,
+    _judge,
+    estimate_plant_context,
+)
+from service.telemetry.power_line import Bucket
 
 BUCKET = 300.0
 DAY = 86400.0
@@ -52,7 +57,7 @@ def test_known_parameters_are_recovered(name):
     room = ROOMS[name]
     d = simulate(room, days=2.0, seed=1)
     b, c = buckets(d)
-    v = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY)
+    v = estimate_plant_context(b, c, float(d["t"][-1]) + 1.0, DAY)
     truth, got = room.truth(), v.by_name()
     assert v.n_buckets == 96 and v.n_intervals == 96 - 8  # a day of intervals, less the storage FIR's lags
     for k, t in truth.items():
@@ -70,7 +75,7 @@ def test_no_excitation_is_refused_with_reasons():
     """A flat load, fixed airflow and supply air: no number for what the data cannot separate."""
     d = simulate(ROOMS["nominal"], days=1.2, seed=1, excite=False)
     b, c = buckets(d)
-    got = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()
+    got = estimate_plant_context(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()
     assert {p.status for p in got.values()} == {"not_identifiable"}
     assert all(p.estimate is None and p.stderr is None for p in got.values())
     assert "utilisation spread 0.000 < 0.03" in got["it_design_load"].reason
@@ -89,7 +94,7 @@ def test_fixed_airflow_and_supply_air_still_read_the_airflow_scale():
         rows.append(sim.step(0.6, 17.0, load(i / 4.0, rng), outdoor(i / 4.0)))
     d = {k: np.array([r[k] for r in rows]) for k in rows[0]}
     b, c = buckets(d)
-    got = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()
+    got = estimate_plant_context(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()
     assert got["it_design_load"].status == "ok" and abs(got["it_design_load"].estimate - 120.0) < 0.5
     assert got["idle_fraction"].status == "ok" and abs(got["idle_fraction"].estimate - 100.0 / 120.0) < 0.01
     p = got["airflow_per_it_kw"]
@@ -107,14 +112,14 @@ def test_a_fan_unlike_the_assumed_one_biases_the_airflow_scale_within_its_error(
     (which carries the assumption's spread) covers it."""
     d = simulate(Room(fan_kw=fan_kw), days=2.0, seed=1)
     b, c = buckets(d)
-    p = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()["airflow_per_it_kw"]
+    p = estimate_plant_context(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()["airflow_per_it_kw"]
     truth = 25.0 / 120.0
     assert p.status == "ok" and p.estimate is not None and p.stderr is not None
     assert 0.01 < abs(p.estimate / truth - 1.0) < 0.06
     assert (p.estimate > truth) == (fan_kw < 15.0)  # a lighter fan than assumed: less heat, more airflow read
     assert abs(p.estimate - truth) < 2.5 * p.stderr
     # the site's own fan data (DCOPILOT_CRAC_SPECIFIC_FAN_HEAT): the bias goes, the error narrows
-    known = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY, fan_heat=(fan_kw / 25.0, 0.02))
+    known = estimate_plant_context(b, c, float(d["t"][-1]) + 1.0, DAY, fan_heat=(fan_kw / 25.0, 0.02))
     q = known.by_name()["airflow_per_it_kw"]
     assert q.estimate is not None and q.stderr is not None
     assert abs(q.estimate / truth - 1.0) < 0.01 and q.stderr < 0.5 * p.stderr
@@ -128,10 +133,10 @@ def test_a_metered_fan_replaces_the_assumed_fan_heat():
     d = simulate(room, days=2.0, seed=1)
     b, c = buckets(d)
     truth = 25.0 / 120.0
-    assumed = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY)
+    assumed = estimate_plant_context(b, c, float(d["t"][-1]) + 1.0, DAY)
     p_fan = 25.0 * d["airflow"] ** 3  # what a meter on the fan drive reads (affinity law)
     metered = [replace(x, fan_power_sum=float(w), fan_power_n=1) for x, w in zip(c, p_fan, strict=True)]
-    got = estimate_mu_vector(b, metered, float(d["t"][-1]) + 1.0, DAY)
+    got = estimate_plant_context(b, metered, float(d["t"][-1]) + 1.0, DAY)
     a0, a1 = assumed.by_name()["airflow_per_it_kw"], got.by_name()["airflow_per_it_kw"]
     assert a0.estimate is not None and a1.estimate is not None and a1.stderr is not None
     assert abs(a0.estimate / truth - 1.0) > 0.03  # assumed: biased by the heavier fan
@@ -140,7 +145,7 @@ def test_a_metered_fan_replaces_the_assumed_fan_heat():
     # one bucket without the reading: its intervals fall back to the assumed heat, the rest stay metered
     k = len(metered) - 30  # inside the window (the last day)
     gap = [*metered[:k], replace(metered[k], fan_power_n=0, fan_power_sum=0.0), *metered[k + 1 :]]
-    mixed = estimate_mu_vector(b, gap, float(d["t"][-1]) + 1.0, DAY)
+    mixed = estimate_plant_context(b, gap, float(d["t"][-1]) + 1.0, DAY)
     assert 0.9 < mixed.nuisance["crac_fan_metered_share"] < 1.0
 
 
@@ -148,19 +153,19 @@ def test_few_samples_and_missing_readings_are_not_identifiable():
     d = simulate(ROOMS["nominal"], days=2.0, seed=1)
     b, c = buckets(d)
     t_end = float(d["t"][5]) + 1.0
-    got = estimate_mu_vector(b[:6], c[:6], t_end, DAY).by_name()
+    got = estimate_plant_context(b[:6], c[:6], t_end, DAY).by_name()
     assert got["it_design_load"].status == "not_identifiable"
     assert got["it_design_load"].reason == "6 buckets (need 8)"
     assert got["thermal_capacity"].reason.startswith("0 heat-balance intervals")
     # a day of IT power without the coil readings: the IT terms only
-    got = estimate_mu_vector(b, [], float(d["t"][-1]) + 1.0, DAY).by_name()
+    got = estimate_plant_context(b, [], float(d["t"][-1]) + 1.0, DAY).by_name()
     assert got["idle_fraction"].status == "ok" and got["airflow_per_it_kw"].status == "not_identifiable"
 
 
 def test_outside_the_envelope_is_flagged_with_the_number():
     d = simulate(ROOMS["nominal"], days=1.5, seed=2)
     b, c = buckets(d)
-    v = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY, design_envelope=(50.0, 100.0))
+    v = estimate_plant_context(b, c, float(d["t"][-1]) + 1.0, DAY, design_envelope=(50.0, 100.0))
     p = v.by_name()["it_design_load"]
     assert (
         p.status == "outside_envelope" and abs(p.estimate - 120.0) < 1.0 and (p.low, p.high) == (50.0, 100.0)
@@ -176,13 +181,13 @@ def test_a_still_zone_away_from_25_c_makes_the_it_terms_uncertain():
         Bucket(900.0 * i, 1, 120.0 * (0.5 + 0.5 * u), u, 0.0, 24.0)
         for i, u in enumerate(rng.uniform(0.4, 0.9, 40))
     ]
-    got = estimate_mu_vector(b, [], 900.0 * 40, DAY).by_name()
+    got = estimate_plant_context(b, [], 900.0 * 40, DAY).by_name()
     p = got["it_design_load"]
     assert abs(p.estimate - 120.0) < 1e-6 and p.status == "uncertain"
     assert p.reason == "stated at the window's 24.0 C, not at 25 C: no temperature spread to restate it"
     assert got["inlet_sensitivity"].status == "not_identifiable"
     b = [Bucket(x.start, 1, x.it_power_sum, x.utilisation_sum, 0.0, 25.2) for x in b]  # near 25 C: fine
-    assert estimate_mu_vector(b, [], 900.0 * 40, DAY).by_name()["it_design_load"].status == "ok"
+    assert estimate_plant_context(b, [], 900.0 * 40, DAY).by_name()["it_design_load"].status == "ok"
 
 
 def test_status_rules():
@@ -256,7 +261,7 @@ def test_zone_view_shows_the_vector_from_served_airflow(start_service, sqlite_ur
     end = math.floor(d["t"][-1] / BUCKET) * BUCKET + BUCKET
     fan = ROOMS["nominal"].fan_kw * d["airflow"] ** 3  # the metered fan power the samples carried
     c = [replace(x, fan_power_sum=float(w), fan_power_n=1) for x, w in zip(c, fan, strict=True)]
-    local = estimate_mu_vector(b, c, end, DAY, (100.0, 150.0), fan_heat=(0.9, 0.2))
+    local = estimate_plant_context(b, c, end, DAY, (100.0, 150.0), fan_heat=(0.9, 0.2))
     assert vec["nuisance"]["crac_fan_metered_share"] == 1.0  # every interval's fan heat from the meter
     assert vec["nuisance"]["crac_fan_kw"] == pytest.approx(0.9 * vec["nuisance"]["m_design_kg_s"], rel=1e-9)
     for p in local.parameters:
@@ -339,7 +344,7 @@ def test_a_window_colder_than_the_knee_leaves_the_inlet_sensitivity_uncertain():
     for name, room in (("cold", cold), ("warm", warm)):
         d = simulate(room, days=2.0, seed=1)
         b, c = buckets(d)
-        got[name] = estimate_mu_vector(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()["inlet_sensitivity"]
+        got[name] = estimate_plant_context(b, c, float(d["t"][-1]) + 1.0, DAY).by_name()["inlet_sensitivity"]
     p = got["cold"]
     assert p.status == "uncertain" and p.estimate is not None and abs(p.estimate) < 0.5
     assert p.reason.startswith("the window's warmest zone air was 22.6 C") and "25 C" in p.reason

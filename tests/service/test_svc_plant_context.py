@@ -55,7 +55,7 @@ def client(models: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[T
 
 
 def vector(status: str, estimate: float | None, design: tuple[str, float] | None = None) -> dict[str, Any]:
-    """A stored mu vector (service.telemetry.mu_vector.MuVector.as_dict) with the airflow entry."""
+    """A stored mu vector (service.telemetry.plant_context_estimate, `as_dict`) with the airflow entry."""
     params = [{"name": "airflow_per_it_kw", "unit": "kg/s/kW", "estimate": estimate, "stderr": 0.01,
                "status": status, "envelope": [LOW, HIGH], "reason": ""}]  # fmt: skip
     if design is not None:

@@ -1,11 +1,16 @@
-"""The whole identified mu (policy_artefact.plant_mu) from a zone's telemetry and its served actions.
+"""The plant-context estimate: the whole identified mu (policy_artefact.plant_mu) from a zone's telemetry and
+its served actions, which decides what the policy is told about its plant. An artefact with plant-context
+inputs reads its ``ok`` (and blends its ``uncertain``) estimates (service.policies.plant_context); the zone
+view shows it (stored as ``zones.mu_vector``). It never regenerates the policy: the server-unit estimate
+(:func:`service.telemetry.server_units.decide`) does.
 
-Two fits over the stored buckets of the estimator's window (the mu window, a day by default):
+Two fits over the stored buckets of the mu window (a day by default):
 
-* **IT terms** from the power line of :mod:`service.telemetry.estimator`,
-  ``P_IT = a + b u + c (T_zone - T_mean)``, restated at the reference inlet ``INLET_REFERENCE_C`` (25 C) as
-  the offline identification states them: design load ``D = a + b + c (25 - T_mean)``, idle fraction
-  ``(a + c (25 - T_mean)) / D``, inlet sensitivity ``100 c / D`` %/K. The zone air temperature stands in for
+* **IT terms** from the power line of :mod:`service.telemetry.power_line`,
+  ``P_IT = a + b u + (c + d u)(T_zone - T_mean)``, restated at the reference inlet ``INLET_REFERENCE_C``
+  (25 C) as the offline identification states them, with h = 25 - T_mean: design load
+  ``D = a + b + (c + d) h``, idle fraction ``(a + c h) / D``, inlet sensitivity ``100 (c + d) / D`` %/K
+  (no inlet terms without zone-temperature spread). The zone air temperature stands in for
   the server inlet (servers breathe the room air; a hot-aisle leak or a lagging sensor flattens the slope).
   A linear c is the slope over the window's temperatures: a leakage or fan knee inside them is averaged.
   A window whose warmest zone air stays `SLOPE_REACH_K` below 25 C (`knee_unseen`) leaves the sensitivity `uncertain`:
@@ -25,13 +30,12 @@ Two fits over the stored buckets of the estimator's window (the mu window, a day
   Unmodelled heat (a humidity unit's) biases m_design; a zone sensor lagging the supply air biases C most.
 
 Each parameter has a standard error (least squares, residuals inflated for serial correlation: one
-independent bucket per `INDEPENDENT_S` of sample time, as the server-unit estimate) and a status:
+independent bucket per `power_line.INDEPENDENT_S` of sample time, as the server-unit estimate) and a
+status (its tolerance is the parameter's `MuParameter.tolerance`):
 ``not_identifiable`` (too few buckets or intervals, no excitation, a fit that cannot separate it, or an
-error beyond `UNIDENTIFIED` of the range scale), ``uncertain`` (error beyond `OK` of it),
+error beyond `UNIDENTIFIED` tolerances), ``uncertain`` (error beyond the tolerance),
 ``outside_envelope`` (a confident estimate outside the envelope: the artefact's trained server units x peak
-kW for the design load, the physical range otherwise) or ``ok``. The regeneration stays driven by the
-server-unit estimate (:func:`service.telemetry.estimator.decide`); an artefact with plant-context inputs reads
-the ``ok`` (and blends the ``uncertain``) estimates of those (service.policies.plant_context).
+kW for the design load, the physical range otherwise) or ``ok``.
 """
 
 from __future__ import annotations
@@ -49,20 +53,16 @@ from policy_artefact.plant_mu import (
     INLET_REFERENCE_C,
     MU_BY_NAME,
     MU_NAMES,
+    SPECIFIC_FAN_HEAT,
+    SPECIFIC_FAN_HEAT_SPREAD,
+    UNIDENTIFIED,
     knee_unseen,
 )
-from service.telemetry.estimator import INDEPENDENT_S, MIN_BUCKETS, MIN_UTIL_STD, Bucket
+from service.telemetry.power_line import MIN_ZONE_STD, Bucket, fit_power_line, n_eff
 
 MAX_GAP_S = 1800.0  # two samples further apart than this do not form a heat-balance interval
 MIN_INTERVALS = 24  # six hours of 15-minute intervals
 STORAGE_LAGS = 8  # the storage FIR spans 2 h of 15-minute intervals (the mass lags the air by 10-60 min)
-MIN_ZONE_STD = 0.05  # K: below this zone-temperature spread no inlet slope is fitted
-# kW of CRAC fan heat per kg/s of design airflow at full speed: EC plug fans of a CRAH at design static
-# pressure draw ~0.4-0.8 kW per kg/s (belt-driven CRAC fans up to ~1); the product's scenes have 0.6 (15 kW at
-# 25 kg/s). Set to 0.3 on those scenes (half) it moved a day's m_design by 1-2 %: at the airflows a cooled
-# room runs (f ~ 0.5-0.8) the fan heat is a few % of the coil's (up to ~10 % at f = 0.8 with light servers).
-SPECIFIC_FAN_HEAT = 0.6
-SPECIFIC_FAN_HEAT_SPREAD = 0.2  # its one-sigma uncertainty (0.4-0.8), propagated into m_design's error
 # std of the coil heat m y over the design load below which the airflow scale is not identifiable: with
 # the fan heat tied (above) a window of near-constant airflow still reads the level of m (within 3 % on
 # every training variant's day windows), but one without any coil variation has nothing to separate it
@@ -73,11 +73,6 @@ MIN_RATE_K_PER_H = 0.05  # std of dT_zone/dt below which the storage term is not
 # rooms under PRBS excitation, but -28..+25 % (standard errors 3-17 %) on family a's training variants under
 # the policy's own control (plant/scenarios/training-variants.yaml): an estimate is never better than uncertain
 CAPACITY_CAVEAT = "read through the zone air's rate (15-minute samples): -28..+25 % off on the training variants, beyond its error"
-# status by the standard error: relative to the estimate (or an absolute scale where the truth may be 0)
-OK = {"it_design_load": 0.05, "airflow_per_it_kw": 0.1, "thermal_capacity": 0.2,
-      "inlet_sensitivity": 0.5, "idle_fraction": 0.05}  # fmt: skip
-ABSOLUTE = {"inlet_sensitivity", "idle_fraction"}  # OK in %/K and in the fraction, not relative
-UNIDENTIFIED = 5.0  # an error beyond this many OK-scales: not identifiable (a number would mislead)
 ENVELOPE_Z = 2.0  # outside the envelope (or not above zero) by more than this many standard errors
 REFERENCE_NEAR_K = 0.5  # IT terms without a fitted slope are stated at 25 C only when the window is this near
 
@@ -123,7 +118,10 @@ class ParameterEstimate:
 
 
 @dataclass(frozen=True)
-class MuVector:
+class PlantContextEstimate:
+    """The zone's identified mu at sample time `t`: one estimate per `MU_NAMES` parameter, with the
+    nuisance terms of the room fit (``as_dict`` is what ``zones.mu_vector`` stores and the API serves)."""
+
     t: float  # sample time of the estimate
     window_s: float
     n_buckets: int
@@ -160,15 +158,13 @@ def _judge(
     lo, hi = envelope
     if x is None or se is None or not (math.isfinite(x) and math.isfinite(se)):
         return ParameterEstimate(name, v.unit, None, None, "not_identifiable", lo, hi, reason)
-    scale = OK[name] if name in ABSOLUTE else OK[name] * max(abs(x), 1e-9)
+    scale = v.tolerance if v.absolute else v.tolerance * max(abs(x), 1e-9)
     if se > UNIDENTIFIED * scale:
         why = f"{x:.3g} +- {se:.3g} {v.unit}: the error exceeds {UNIDENTIFIED * scale:.3g}" + (
             f" ({reason})" if reason else ""
         )
         return ParameterEstimate(name, v.unit, None, None, "not_identifiable", lo, hi, why)
-    if (
-        name not in ABSOLUTE and x - ENVELOPE_Z * se <= 0.0
-    ):  # a positive quantity the data cannot bound above 0
+    if not v.absolute and x - ENVELOPE_Z * se <= 0.0:  # a positive quantity the data cannot bound above 0
         why = f"{x:.3g} +- {se:.3g} {v.unit}: not bounded above zero" + (f" ({reason})" if reason else "")
         return ParameterEstimate(name, v.unit, None, None, "not_identifiable", lo, hi, why)
     if x < lo - ENVELOPE_Z * se or x > hi + ENVELOPE_Z * se:
@@ -177,10 +173,6 @@ def _judge(
     status = "ok" if se <= scale and not caveat else "uncertain"
     why = caveat or (reason if status != "ok" else "")
     return ParameterEstimate(name, v.unit, x, se, status, lo, hi, why)
-
-
-def _n_eff(n: int, span: float) -> float:
-    return max(2.0, min(float(n), span / INDEPENDENT_S + 1.0))
 
 
 @dataclass(frozen=True)
@@ -252,8 +244,7 @@ def _room_fit(
     coef = inv @ (x.T @ p_it)
     resid = p_it - x @ coef
     s2 = float(resid @ resid) / max(1, len(rows) - x.shape[1])
-    n_eff = _n_eff(len(rows), max(times) - min(times))
-    cov = inv * s2 * (len(rows) / n_eff)
+    cov = inv * s2 * (len(rows) / n_eff(len(rows), max(times) - min(times)))
     # phi's spread: d coef / d phi = inv X^T (m f^3) (the fan heat moves with phi at the fitted m)
     dm = float((inv @ (x.T @ (coef[0] * np.array(fan))))[0])
     rate_std = float(np.std(x[:, 2])) * 3600.0
@@ -271,43 +262,21 @@ class _ItFit:
 
 
 def _it_fit(b: list[Bucket]) -> _ItFit | str:
-    """Weighted least squares of ``P = a + b u + (c + d u)(T_zone - T_mean)`` on bucket means: the inlet
-    scales the whole power line (leakage and fans multiply it), so the slope has a u term, as in
-    ``plant.identify.greybox.fit_it_power`` with its knee below the data."""
-    if len(b) < MIN_BUCKETS:
-        return f"{len(b)} buckets (need {MIN_BUCKETS})"
-    n = np.array([x.n for x in b], dtype=np.float64)
-    p = np.array([x.it_power_sum for x in b]) / n
-    u = np.array([x.utilisation_sum for x in b]) / n
-    if float(np.sqrt(np.cov(u, aweights=n))) < MIN_UTIL_STD:
-        return f"utilisation spread {float(np.sqrt(np.cov(u, aweights=n))):.3f} < {MIN_UTIL_STD}: the power line cannot be extrapolated to u = 1"
-    cols = [np.ones_like(u), u]
-    t_mean = t_window = t_max = None
-    if all(x.zone_temperature_sum is not None for x in b):
-        t = np.array([x.zone_temperature_sum for x in b]) / n
-        t_window, t_max = float(np.average(t, weights=n)), float(np.max(t))
-        if float(np.std(t)) > MIN_ZONE_STD:
-            t_mean = float(np.average(t, weights=n))
-            cols += [t - t_mean, u * (t - t_mean)]
-    x = np.stack(cols, axis=1)
-    w = n / n.sum()
-    xtwx = x.T @ (x * w[:, None])
-    if np.linalg.cond(xtwx) > 1e12:
-        return "utilisation and zone temperature are collinear in the window"
-    inv = np.linalg.inv(xtwx)
-    coef = inv @ (x.T @ (w * p))
-    resid = p - x @ coef
-    s2 = float(np.sum(w * resid**2)) * len(b) / max(1, len(b) - x.shape[1])
-    span = max(x_.start for x_ in b) - min(x_.start for x_ in b)
-    cov = inv * (s2 / _n_eff(len(b), span))
-    if t_mean is None:
+    """The power line ``P = a + b u + (c + d u)(T_zone - T_mean)`` (`fit_power_line` with its u term): the
+    inlet scales the whole power line (leakage and fans multiply it), as in
+    ``plant.identify.greybox.fit_it_power`` with its knee below the data. Without inlet terms c = d = 0."""
+    line = fit_power_line(b, utilisation_slope=True, max_cond=1e12)
+    if isinstance(line, str):
+        return line
+    coef, cov = line.coef, line.cov
+    if line.t_mean is None:
         coef, full = np.append(coef, [0.0, 0.0]), np.zeros((4, 4))
         full[:2, :2] = cov
         cov = full
-    return _ItFit(coef, cov, t_mean, t_window, t_max)
+    return _ItFit(coef, cov, line.t_mean, line.t_window, line.t_max)
 
 
-def estimate_mu_vector(
+def estimate_plant_context(
     buckets: Iterable[Bucket],
     coil: Iterable[CoilBucket],
     t_end: float,
@@ -315,7 +284,7 @@ def estimate_mu_vector(
     design_envelope: tuple[float, float] | None = None,
     context_envelopes: Mapping[str, tuple[float, float]] | None = None,
     fan_heat: tuple[float, float] = (SPECIFIC_FAN_HEAT, SPECIFIC_FAN_HEAT_SPREAD),
-) -> MuVector:
+) -> PlantContextEstimate:
     """mu's five parameters from the buckets starting in [t_end - window, t_end). `design_envelope`: the
     artefact's trained design load range, kW (server units x peak kW); `context_envelopes`: parameter ->
     the trained range of the artefact's plant-context input of it (policy_artefact.plant_context: the
@@ -425,4 +394,4 @@ def estimate_mu_vector(
                 caveat=CAPACITY_CAVEAT,
             )  # fmt: skip
     span = (max(x.start for x in inside) - min(x.start for x in inside)) if inside else 0.0
-    return MuVector(t_end, span, len(inside), n_int, [out[n] for n in MU_NAMES], nuisance)
+    return PlantContextEstimate(t_end, span, len(inside), n_int, [out[n] for n in MU_NAMES], nuisance)

@@ -1,9 +1,12 @@
-"""The mu estimator: the zone's IT design load (-> installed server units) from IT power telemetry.
+"""The server-unit estimate: the zone's installed server units (the artefact's mu) from IT power telemetry,
+and the decision it drives, whether the zone's policy is regenerated (`decide`). The only regeneration
+trigger; the rest of the identified plant (:mod:`service.telemetry.plant_context_estimate`) is shown and fed
+to the policy as plant-context inputs, never regenerates.
 
 Real servers do not follow the artefact's power model exactly: a site may have no idle floor (power nearly
 proportional to utilisation) and power that rises with the inlet (zone air) temperature. A ratio of power to
 the modelled per-unit power then swings with the utilisation (98..144 around a true 120 was measured). This
-estimator instead fits, over a window of stored buckets, the line
+estimate instead fits, over a window of stored buckets, the power line (:mod:`service.telemetry.power_line`)
 
     P_IT = a + b u + c (T_zone - mean T_zone)          (weighted least squares on bucket means)
 
@@ -12,12 +15,13 @@ the idle floor and the inlet slope are identified rather than assumed. ``server_
 (the artefact's ``mu_estimator.peak_kw_per_unit``), which is exact for plants that do follow the model.
 
 Confidence: the standard error of D from the fit's residuals, inflated for serially correlated buckets (one
-independent bucket per `INDEPENDENT_S` of sample time). Windows: three nested windows ending now (1/24, 1/4
+independent bucket per `power_line.INDEPENDENT_S` of sample time). Windows: three nested windows ending now (1/24, 1/4
 and all of ``DCOPILOT_MU_WINDOW_MINUTES``); the estimate is the longest window that agrees with every
 shorter one, so a stationary plant gets the long, quiet window. A real change (servers installed) scales
 the whole line: the last hour's power against the line of the window before it (one parameter) reports it
-within an hour, where the nested windows alone need hours of new data. Without enough utilisation spread in any window, the artefact's ratio model is
-used and the status says so. Pure numpy: the service imports neither plant nor offline.
+within an hour, where the nested windows alone need hours of new data. Without enough utilisation spread in
+any window, the artefact's ratio model is used and the status says so. Pure numpy: the service imports
+neither plant nor offline.
 """
 
 from __future__ import annotations
@@ -29,9 +33,8 @@ from typing import Any
 
 import numpy as np
 
-INDEPENDENT_S = 3600.0  # one statistically independent bucket per hour of sample time
-MIN_BUCKETS = 8
-MIN_UTIL_STD = 0.03  # below this spread the line through (u, P) cannot be extrapolated to u = 1
+from service.telemetry.power_line import MIN_BUCKETS, Bucket, PowerLine, fit_power_line, n_eff
+
 WINDOW_FRACTIONS = (1.0 / 24.0, 0.25, 1.0)
 AGREE_Z = 3.0
 # the rescale check: the newest buckets (all within the last hour) against the line of the window before
@@ -60,20 +63,8 @@ class PowerModel:
 
 
 @dataclass(frozen=True)
-class Bucket:
-    """Sums of one stored telemetry bucket."""
-
-    start: float
-    n: int
-    it_power_sum: float
-    utilisation_sum: float
-    per_unit_power_sum: float
-    zone_temperature_sum: float | None  # None: the bucket's samples did not all carry a zone temperature
-
-
-@dataclass(frozen=True)
-class Estimate:
-    """Server units with a standard error; `status` says how it was obtained."""
+class ServerUnitEstimate:
+    """Installed server units with a standard error; `method` says how it was obtained."""
 
     server_units: float
     stderr: float
@@ -83,62 +74,29 @@ class Estimate:
     idle_fraction: float | None  # a / (a + b) of the fit
 
 
-@dataclass(frozen=True)
-class _Line:
-    """The fitted power line ``P = a + b u [+ c (T - t_mean)]`` of a window of buckets."""
-
-    coef: np.ndarray  # a, b[, c] in kW, kW per unit utilisation[, kW/K]
-    t_mean: float | None  # the zone-temperature centre of the c term (None: no c term)
-    sigma: float  # residual standard deviation of one bucket mean, kW
-    var_design: float  # variance of the design load a + b, kW^2 (serial correlation included)
-    cov: np.ndarray  # covariance of `coef` (serial correlation included)
-    span: float  # sample time the window covers, s
-    n: int
+def fit_line(b: list[Bucket]) -> PowerLine | None:
+    """The power line ``P = a + b u [+ c (T - t_mean)]`` of a window of buckets (None: not fittable)."""
+    line = fit_power_line(b, utilisation_slope=False)
+    return None if isinstance(line, str) else line
 
 
-def fit_line(b: list[Bucket]) -> _Line | None:
-    n = np.array([x.n for x in b], dtype=np.float64)
-    p = np.array([x.it_power_sum for x in b]) / n
-    u = np.array([x.utilisation_sum for x in b]) / n
-    if len(b) < MIN_BUCKETS or float(np.sqrt(np.cov(u, aweights=n))) < MIN_UTIL_STD:
-        return None
-    cols = [np.ones_like(u), u]
-    t_mean = None
-    if all(x.zone_temperature_sum is not None for x in b):
-        t = np.array([x.zone_temperature_sum for x in b]) / n
-        if float(np.std(t)) > 0.05:
-            t_mean = float(np.average(t, weights=n))
-            cols.append(t - t_mean)
-    x = np.stack(cols, axis=1)
-    w = n / n.sum()
-    xtwx = x.T @ (x * w[:, None])
-    try:
-        inv = np.linalg.inv(xtwx)
-    except np.linalg.LinAlgError:
-        return None
-    coef = inv @ (x.T @ (w * p))
-    resid = p - x @ coef
-    dof = max(1, len(b) - x.shape[1])
-    s2 = float(np.sum(w * resid**2)) * len(b) / dof
-    span = max(x_.start for x_ in b) - min(x_.start for x_ in b)
-    n_eff = max(2.0, min(float(len(b)), span / INDEPENDENT_S + 1.0))
-    g = np.zeros(x.shape[1])
+def _var_design(line: PowerLine) -> float:
+    """Variance of the design load a + b, kW^2 (serial correlation included)."""
+    g = np.zeros(len(line.coef))
     g[:2] = 1.0
-    cov = inv * (s2 / len(b) * (len(b) / n_eff))
-    var = float(g @ cov @ g)
-    return _Line(coef, t_mean, math.sqrt(max(s2, 0.0)), max(var, 0.0), cov, span, len(b))
+    return max(float(g @ line.cov @ g), 0.0)
 
 
-def _regression(b: list[Bucket], peak: float) -> Estimate | None:
+def _regression(b: list[Bucket], peak: float) -> ServerUnitEstimate | None:
     line = fit_line(b)
     if line is None:
         return None
     design = float(line.coef[0] + line.coef[1])
     if design <= 0:
         return None
-    return Estimate(
+    return ServerUnitEstimate(
         server_units=design / peak,
-        stderr=math.sqrt(line.var_design) / peak,
+        stderr=math.sqrt(_var_design(line)) / peak,
         method="regression",
         window_s=line.span,
         n_buckets=line.n,
@@ -146,7 +104,7 @@ def _regression(b: list[Bucket], peak: float) -> Estimate | None:
     )
 
 
-def _predict(line: _Line, x: Bucket) -> float | None:
+def _predict(line: PowerLine, x: Bucket) -> float | None:
     """The line's power for one bucket's mean utilisation (and zone temperature), kW."""
     u = x.utilisation_sum / x.n
     p = float(line.coef[0] + line.coef[1] * u)
@@ -157,7 +115,7 @@ def _predict(line: _Line, x: Bucket) -> float | None:
     return p
 
 
-def _rescaled(inside: list[Bucket], t_end: float, peak: float) -> Estimate | None:
+def _rescaled(inside: list[Bucket], t_end: float, peak: float) -> ServerUnitEstimate | None:
     """Servers installed or removed scale the site's whole power line (idle floor, slope and inlet term
     alike): the newest `RECENT_BUCKETS` buckets' power against the line fitted on the window before them
     gives that scale, one parameter, so three samples suffice where a fresh three-parameter fit needs many
@@ -178,15 +136,16 @@ def _rescaled(inside: list[Bucket], t_end: float, peak: float) -> Estimate | Non
         return None
     # the newest buckets count as one independent bucket (they are serially correlated), so the scale's
     # error is the line's relative residual of one bucket
-    se_k = ref.sigma / (sum(pred) / len(pred))
-    se = math.hypot(k * math.sqrt(ref.var_design), design * se_k) / peak
+    se_k = math.sqrt(max(ref.s2, 0.0)) / (sum(pred) / len(pred))
+    se = math.hypot(k * math.sqrt(_var_design(ref)), design * se_k) / peak
     if abs(k - 1.0) * design / peak <= AGREE_Z * se + 1.0:
         return None
     span = max(x.start for x in recent) - min(x.start for x in recent)
-    return Estimate(k * design / peak, se, "regression", span, len(recent), float(ref.coef[0] / design))
+    idle = float(ref.coef[0] / design)
+    return ServerUnitEstimate(k * design / peak, se, "regression", span, len(recent), idle)
 
 
-def _ratio(b: list[Bucket]) -> Estimate | None:
+def _ratio(b: list[Bucket]) -> ServerUnitEstimate | None:
     """The artefact's model: sum of power over sum of modelled per-unit power (needs MIN_BUCKETS too)."""
     used = [x for x in b if x.per_unit_power_sum > 0]
     if len(used) < MIN_BUCKETS:
@@ -194,11 +153,13 @@ def _ratio(b: list[Bucket]) -> Estimate | None:
     ratios = np.array([x.it_power_sum / x.per_unit_power_sum for x in used])
     est = sum(x.it_power_sum for x in used) / sum(x.per_unit_power_sum for x in used)
     span = max(x.start for x in used) - min(x.start for x in used)
-    n_eff = max(2.0, min(float(len(used)), span / INDEPENDENT_S + 1.0))
-    return Estimate(est, float(np.std(ratios) / math.sqrt(n_eff)), "ratio", span, len(used), None)
+    se = float(np.std(ratios) / math.sqrt(n_eff(len(used), span)))
+    return ServerUnitEstimate(est, se, "ratio", span, len(used), None)
 
 
-def estimate(buckets: Iterable[Bucket], t_end: float, window_s: float, model: PowerModel) -> Estimate | None:
+def estimate(
+    buckets: Iterable[Bucket], t_end: float, window_s: float, model: PowerModel
+) -> ServerUnitEstimate | None:
     """The estimate at `t_end` from the buckets starting in [t_end - window, t_end) (None: no data)."""
     inside = sorted(
         (x for x in buckets if t_end - window_s <= x.start < t_end and x.n > 0), key=lambda x: x.start
@@ -208,13 +169,13 @@ def estimate(buckets: Iterable[Bucket], t_end: float, window_s: float, model: Po
     changed = _rescaled(inside, t_end, model.peak)
     if changed is not None:
         return changed
-    fits: list[Estimate] = []
+    fits: list[ServerUnitEstimate] = []
     for frac in WINDOW_FRACTIONS:
         sel = [x for x in inside if x.start >= t_end - frac * window_s]
         e = _regression(sel, model.peak)
         if e is not None:
             fits.append(e)
-    best: Estimate | None = None
+    best: ServerUnitEstimate | None = None
     for i, e in enumerate(fits):
         # a longer window must agree with every shorter one and be at least as sure (a change inside it
         # shows up as a misfit that inflates its error)
@@ -227,7 +188,7 @@ def estimate(buckets: Iterable[Bucket], t_end: float, window_s: float, model: Po
 
 
 @dataclass(frozen=True)
-class Policy:
+class RegenerationPolicy:
     """When an estimate may replace the active mu (settings ``mu_*``)."""
 
     threshold: float  # server units
@@ -237,22 +198,25 @@ class Policy:
 
 
 @dataclass(frozen=True)
-class Decision:
+class RegenerationDecision:
+    """What `decide` concluded: the status shown, since when a change is pending, and the server units to
+    regenerate the policy with now (None: no regeneration)."""
+
     status: str  # ok | uncertain | outside_envelope | ratio_model
     pending_since: float | None
     regenerate_to: float | None  # the new server_units, or None
 
 
 def decide(
-    est: Estimate,
+    est: ServerUnitEstimate,
     active: float,
     low: float,
     high: float,
     t: float,
     pending_since: float | None,
     last_regenerated: float | None,
-    policy: Policy,
-) -> Decision:
+    policy: RegenerationPolicy,
+) -> RegenerationDecision:
     """Hysteresis and dwell: regenerate only for a change beyond max(threshold, z x stderr) that lasted
     `sustain_s` (a day for the ratio model) and came at least `dwell_s` after the previous telemetry
     regeneration. An estimate outside
@@ -265,10 +229,10 @@ def decide(
     if abs(target - active) <= margin:
         if status == "ok" and abs(x - active) > policy.threshold:
             status = "uncertain"  # a difference the estimate is not sure of
-        return Decision(status, None, None)
+        return RegenerationDecision(status, None, None)
     since = t if pending_since is None else pending_since
     dwell_ok = last_regenerated is None or t - last_regenerated >= policy.dwell_s
     sustain = policy.sustain_s if est.method == "regression" else max(policy.sustain_s, RATIO_SUSTAIN_S)
     if t - since >= sustain and dwell_ok:
-        return Decision(status, None, target)
-    return Decision(status, since, None)
+        return RegenerationDecision(status, None, target)
+    return RegenerationDecision(status, since, None)
