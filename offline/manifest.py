@@ -61,14 +61,14 @@ class BuildRecord:
 def _mu_estimator(family: FamilySpec, scene: str | Path | None = None) -> dict[str, Any] | None:
     """The telemetry estimator's per-server power line, from ``scene`` (default: the family's own)."""
     try:
-        from plant import physics
+        from plant import kernel_layout as kl
         from plant.scene import load_scene
 
         p = load_scene(scene if scene is not None else family.scene).params()
         return {
             "kind": "linear_power",
-            "idle_kw_per_unit": float(p[physics.P_IDLE]),
-            "peak_kw_per_unit": float(p[physics.P_PEAK]),
+            "idle_kw_per_unit": float(p[kl.P_IDLE]),
+            "peak_kw_per_unit": float(p[kl.P_PEAK]),
         }
     except Exception:  # pragma: no cover - depends on plant internals
         return None

@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from plant import physics, psychro
+from plant import assets, physics, psychro
+from plant import kernel_layout as kl
 from plant.identify.parameters import mu_of_scene
 from plant.scene import Scene, load_scene
 from plant.spec import PREVIOUS_PREFIX, FamilySpec, SpecError, get_family
@@ -35,7 +36,7 @@ class PlantError(ValueError):
 
 
 class DCManager:
-    """Batched simulation of `n` scenes of one family (see plant.physics for the physics).
+    """Batched simulation of `n` scenes of one family (see plant.physics and plant.assets for the physics).
 
     The plant is the family's scene, or `scene` (a Scene or scene name/path), or the shipped plant variant
     `variant` (plant.variants). `physical_obs()` is what the controller sees (zone readings through the
@@ -96,19 +97,19 @@ class DCManager:
         # the identified plant parameters the policy may observe (policy_artefact.plant_context), per env
         self._context = np.array([self._plant_context(u) for u in self.servers])
         self.psi_arrays = {k: np.array([p[k] for p in self.psi]) for k in self.spec.psi_names}
-        self.state = np.zeros((self.n, physics.N_STATE))
+        self.state = np.zeros((self.n, kl.N_STATE))
         self.minute = np.zeros(self.n)
         self.step_idx = np.zeros(self.n, dtype=np.int64)
         self.schedule = np.zeros((self.n, self.episode_steps + 2))
-        self.out = np.zeros((self.n, physics.N_OUT))
-        self._act = np.zeros((self.n, physics.N_ACT))
+        self.out = np.zeros((self.n, kl.N_OUT))
+        self._act = np.zeros((self.n, kl.N_ACT))
         self._act_index = [
             {
-                "supply_air_temperature_setpoint": physics.A_TSA,
-                "airflow_fraction": physics.A_FLOW,
-                "dehumidifier_command": physics.A_DH,
-                "chilled_water_setpoint": physics.A_CHW,
-                "tower_fan_speed": physics.A_TOWER,
+                "supply_air_temperature_setpoint": kl.A_TSA,
+                "airflow_fraction": kl.A_FLOW,
+                "dehumidifier_command": kl.A_DH,
+                "chilled_water_setpoint": kl.A_CHW,
+                "tower_fan_speed": kl.A_TOWER,
             }[name]
             for name in self.spec.action_names
         ]
@@ -160,10 +161,10 @@ class DCManager:
         sp = self.psi[i]["temperature_setpoint"]
         ta = sp + rng.uniform(*self.initial_spread)
         p = self.params
-        p_base = physics.rack_it_power(p, self.servers[i], self.schedule[i, 0])
-        p_chip, p_sfan, v_sfan = physics.server_inlet_power(p, self.servers[i], p_base, ta)
+        p_base = assets.rack_it_power(p, self.servers[i], self.schedule[i, 0])
+        p_chip, p_sfan, v_sfan = assets.server_inlet_power(p, self.servers[i], p_base, ta)
         p_it = p_chip + p_sfan
-        tm = ta + (1.0 - p[physics.P_F_AIR]) * p_chip / physics.mass_air_conductance(p, v_sfan)
+        tm = ta + (1.0 - p[kl.P_F_AIR]) * p_chip / assets.mass_air_conductance(p, v_sfan)
         rh = self.psi[i].get("humidity_setpoint", 50.0) / 100.0 + rng.uniform(-0.03, 0.03)
         w = float(psychro.humidity_ratio_from_rh(ta, rh, psychro.P_STD))
         _db, _, _, wb = (float(v) for v in self.wx[int(day * 24) % self.wx.shape[0]])
@@ -173,13 +174,13 @@ class DCManager:
         # actual supply air; a fixed 10 K drop made velocity-form policies start ~5 K too cold)
         supply = ta - self._initial_coil_drop(p_it)
         self.out[i] = 0.0
-        self.out[i, physics.OUT["zone_air_temperature"]] = ta
-        self.out[i, physics.OUT["zone_relative_humidity"]] = 100.0 * rh
-        self.out[i, physics.OUT["supply_air_temperature"]] = supply
-        self.out[i, physics.OUT["it_power"]] = p_it
-        self.out[i, physics.OUT["chilled_water_temperature"]] = 10.0
-        self.out[i, physics.OUT["condenser_water_temperature"]] = wb + 4.0
-        self.out[i, physics.OUT["server_fan_power"]] = p_sfan
+        self.out[i, kl.OUT["zone_air_temperature"]] = ta
+        self.out[i, kl.OUT["zone_relative_humidity"]] = 100.0 * rh
+        self.out[i, kl.OUT["supply_air_temperature"]] = supply
+        self.out[i, kl.OUT["it_power"]] = p_it
+        self.out[i, kl.OUT["chilled_water_temperature"]] = 10.0
+        self.out[i, kl.OUT["condenser_water_temperature"]] = wb + 4.0
+        self.out[i, kl.OUT["server_fan_power"]] = p_sfan
         self._set_outdoor(i)
         for acc in self._accum.values():
             acc[i] = 0.0
@@ -195,7 +196,7 @@ class DCManager:
         rule's mid-range fraction), bounded to what a CRAC coil does (2..15 K)."""
         first = initial_previous_action(self._action_dicts, {})
         frac = first.get("airflow_fraction", 1.0)
-        drop = p_it / (self.params[physics.P_M_CRAC] * frac * physics.CP_AIR)
+        drop = p_it / (self.params[kl.P_M_CRAC] * frac * psychro.CP_AIR)
         return float(min(15.0, max(2.0, drop)))
 
     def _measure(self, rows: np.ndarray) -> None:
@@ -206,12 +207,10 @@ class DCManager:
 
     def _set_outdoor(self, i: int) -> None:
         db, w, pres, wb = self.wx[int(self.minute[i] // 60) % self.wx.shape[0]]
-        self.out[i, physics.OUT["outdoor_dry_bulb"]] = db
-        self.out[i, physics.OUT["outdoor_wet_bulb"]] = wb
+        self.out[i, kl.OUT["outdoor_dry_bulb"]] = db
+        self.out[i, kl.OUT["outdoor_wet_bulb"]] = wb
         rh_out = 100.0 * psychro.relative_humidity(db, w, pres)
-        self.out[i, physics.OUT["outdoor_relative_humidity"]] = min(
-            100.0, rh_out
-        )  # as physics.step reports it
+        self.out[i, kl.OUT["outdoor_relative_humidity"]] = min(100.0, rh_out)  # as physics.step reports it
 
     # --- step ----------------------------------------------------------------------------------------------
     def set_actions(self, act_phys: np.ndarray) -> None:
@@ -227,7 +226,7 @@ class DCManager:
         a = np.clip(a, lo, hi)
         self._act[:] = 0.0
         if self.plant_mode == 0:
-            self._act[:, physics.A_TOWER] = self.params[physics.P_TW_DEFAULT]
+            self._act[:, kl.A_TOWER] = self.params[kl.P_TW_DEFAULT]
         for j, k in enumerate(self._act_index):
             self._act[:, k] = a[:, j]
         self.applied_actions = a
@@ -260,16 +259,16 @@ class DCManager:
         if not self.ideal_sensors:
             h = self._true_history
             h[:, 1:] = h[:, :-1].copy()
-            h[:, 0, 0] = self.out[:, physics.OUT["zone_air_temperature"]]
-            h[:, 0, 1] = self.out[:, physics.OUT["zone_relative_humidity"]]
+            h[:, 0, 0] = self.out[:, kl.OUT["zone_air_temperature"]]
+            h[:, 0, 1] = self.out[:, kl.OUT["zone_relative_humidity"]]
             self._measure(rows)
         self.metrics = self._metrics()
         return self.metrics
 
     def _metrics(self) -> dict[str, np.ndarray]:
         o = self.out
-        ix = physics.OUT
-        m = {name: o[:, ix[name]].copy() for name in physics.OUT_NAMES}
+        ix = kl.OUT
+        m = {name: o[:, ix[name]].copy() for name in kl.OUT_NAMES}
         t = m["zone_air_temperature"]
         sp = self.psi_arrays["temperature_setpoint"]
         band = self.spec.sla.get("temperature_band", 1.0)
@@ -309,7 +308,7 @@ class DCManager:
         idx = np.minimum(self.step_idx, self.schedule.shape[1] - 2)
         hour = (self.minute / 60.0) % 24.0
         o = self.out
-        ix = physics.OUT
+        ix = kl.OUT
         zone_t = o[:, ix["zone_air_temperature"]] if self.ideal_sensors else self.measured[:, 0]
         zone_rh = o[:, ix["zone_relative_humidity"]] if self.ideal_sensors else self.measured[:, 1]
         values = {

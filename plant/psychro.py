@@ -19,6 +19,11 @@ H_FG0 = 2501.0  # kJ/kg, latent heat at 0 C
 H_FG = 2450.0  # kJ/kg, latent heat near room temperature (condensation / evaporation)
 CP_WATER = 4.186  # kJ/(kg K), liquid water
 RATIO_MW = 0.621945  # molecular weight ratio water / dry air
+AIR_DENSITY = 1.18  # kg/m3, the room's air (~25 C at sea level): its mass and heat capacity in a scene
+# kg/m3, standard air (20 C, 101.325 kPa: 1.204): the density that volumetric airflow ratings and BMS points
+# (m3/s, m3/h, CFM) are conventionally stated at, so a trend log's volumetric airflow converts to kg/s with it,
+# not with the room's 1.18 (a deliberately different quantity; plant.identify.trendlog)
+STANDARD_AIR_DENSITY = 1.2
 
 
 @njit(cache=True, fastmath=False)

@@ -2,7 +2,7 @@
 
 A scene is YAML in which every asset parameter is `{value, unit}`. `load_scene` validates names, units and
 physical ranges and reports the dotted path of the first bad field. `Scene.params()` flattens the scene into
-the float64 vector the simulator kernel reads (indices in `plant.physics`). Scene variants (mu) are made by
+the float64 vector the simulator kernel reads (layout in `plant.kernel_layout`). Scene variants (mu) are made by
 `Scene.with_servers(n)`, which rescales servers per rack.
 
 Optional fields (defaults switch the physics off, as in scenes written before it existed): the rack's
@@ -20,6 +20,9 @@ from typing import Any
 
 import numpy as np
 import yaml
+
+from plant import kernel_layout as kl
+from plant.psychro import AIR_DENSITY, CP_AIR
 
 SCENE_DIR = Path(__file__).parent / "scenes"
 
@@ -184,10 +187,70 @@ class Scene:
         return replace(self, rack=rack)
 
     def params(self) -> np.ndarray:
-        """Flatten into the kernel parameter vector (see plant.physics.P_* indices)."""
-        from plant import physics
-
-        return physics.params_from_scene(self)
+        """Flatten into the kernel parameter vector (layout: plant.kernel_layout.P_*)."""
+        r, k, a, pl, ch, cp, cw, tw = (
+            self.room,
+            self.rack,
+            self.acu,
+            self.plant,
+            self.chiller,
+            self.chw_pump,
+            self.cw_pump,
+            self.tower,
+        )
+        p = np.zeros(kl.N_PARAMS)
+        p[kl.P_C_AIR] = r["air_volume"] * AIR_DENSITY * CP_AIR * r["air_capacity_multiplier"]
+        p[kl.P_M_AIR] = r["air_volume"] * AIR_DENSITY
+        p[kl.P_C_MASS] = r["mass_heat_capacity"] * 1000.0
+        p[kl.P_K_MASS] = r["mass_air_conductance"]
+        p[kl.P_F_AIR] = r["it_heat_to_air_fraction"]
+        p[kl.P_UA] = r["envelope_ua"]
+        p[kl.P_M_OA] = r["outdoor_air_flow"]
+        p[kl.P_IDLE] = k["server_idle_power"]
+        p[kl.P_PEAK] = k["server_peak_power"]
+        p[kl.P_IT_SENS] = k["inlet_sensitivity"]
+        p[kl.P_IT_TREF] = k["inlet_reference_temperature"]
+        p[kl.P_SFAN_POWER] = k["fan_power"]
+        p[kl.P_SFAN_MIN] = k["fan_min_speed"]
+        p[kl.P_SFAN_T0] = k["fan_ramp_start"]
+        p[kl.P_SFAN_RAMP] = k["fan_ramp"]
+        p[kl.P_M_CRAC] = a["design_airflow"]
+        p[kl.P_FAN] = a["design_fan_power"]
+        p[kl.P_FMIN] = a["min_airflow_fraction"]
+        p[kl.P_CF_MAX] = a["coil_max_contact_factor"]
+        p[kl.P_ADP] = a["coil_adp_approach"]
+        d = self.dehumidifier
+        if d is not None:
+            p[kl.P_HAS_DH] = 1.0
+            p[kl.P_DH_M] = d["airflow"]
+            p[kl.P_DH_CF] = d["contact_factor"]
+            p[kl.P_DH_TEVAP] = d["evaporator_temperature"]
+            p[kl.P_DH_POWER] = d["rated_power"]
+            p[kl.P_HUM_CAP] = d["humidifier_capacity"] / 3600.0
+            p[kl.P_HUM_POWER] = d["humidifier_power"]
+        p[kl.P_CHW_RESET] = pl["chilled_water_reset_offset"]
+        p[kl.P_CH_CAP] = ch["capacity"]
+        p[kl.P_CH_ETA] = ch["carnot_efficiency"]
+        p[kl.P_CH_EVAP_APP] = ch["evaporator_approach"]
+        p[kl.P_CH_COND_APP] = ch["condenser_approach"]
+        p[kl.P_CH_PLC] = ch["part_load_coefficient"]
+        p[kl.P_CH_MIN_LIFT] = ch["min_lift"]
+        p[kl.P_CHW_MIN] = ch["chilled_water_min"]
+        p[kl.P_CHW_MAX] = ch["chilled_water_max"]
+        p[kl.P_CHWP_FLOW] = cp["design_flow"]
+        p[kl.P_CHWP_POWER] = cp["design_power"]
+        p[kl.P_CHWP_FMIN] = cp["min_flow_fraction"]
+        p[kl.P_CWP_FLOW] = cw["design_flow"]
+        p[kl.P_CWP_POWER] = cw["design_power"]
+        p[kl.P_TW_AIR] = tw["design_airflow"]
+        p[kl.P_TW_FAN] = tw["design_fan_power"]
+        p[kl.P_TW_NTU] = tw["ntu_design"]
+        p[kl.P_TW_NEXP] = tw["ntu_airflow_exponent"]
+        p[kl.P_TW_NAT] = tw["natural_draft_fraction"]
+        p[kl.P_TW_DRIFT] = tw["drift_fraction"]
+        p[kl.P_TW_COC] = tw["cycles_of_concentration"]
+        p[kl.P_TW_DEFAULT] = tw["default_fan_speed"]
+        return p
 
 
 def parse_scene(doc: Any, source: str = "<scene>") -> Scene:

@@ -26,6 +26,7 @@ from plant.identify.greybox import (
 )
 from plant.identify.parameters import MU_PARAMETERS, PlantMu
 from plant.identify.trendlog import TrendLog, TrendLogError
+from plant.psychro import AIR_DENSITY, CP_AIR
 from plant.scene import Scene
 from policy_artefact.plant_mu import knee_unseen
 
@@ -211,9 +212,9 @@ def template_room(scene: Scene) -> RoomParams:
         m_design=float(scene.acu["design_airflow"]),
         c_mass=float(r["mass_heat_capacity"]) * 1000.0,
         k_mass=float(r["mass_air_conductance"]),
-        g_env=float(r["envelope_ua"]) + float(r["outdoor_air_flow"]) * 1.006,
+        g_env=float(r["envelope_ua"]) + float(r["outdoor_air_flow"]) * CP_AIR,
         fan_kw=float(scene.acu["design_fan_power"]),
-        c_air=float(r["air_volume"]) * 1.18 * 1.006 * float(r["air_capacity_multiplier"]),
+        c_air=float(r["air_volume"]) * AIR_DENSITY * CP_AIR * float(r["air_capacity_multiplier"]),
         f_air=float(r["it_heat_to_air_fraction"]),
     )
 

@@ -6,7 +6,8 @@
 is the heat balance of `plant.physics.air_loop_substep` (G = envelope UA + infiltration m_oa c_p). The
 supply-air temperature, airflow, IT power and outdoor dry bulb are measured inputs, held constant over each
 sample interval (a trend row holds the interval's values at its end); the solution over an interval is
-exact (2x2 matrix exponential), so any sample period and irregular gaps are handled. The air node's time
+exact (`plant.two_node.step_batch`, the kernel's 2x2 solution over arrays), so any sample period and
+irregular gaps are handled. The air node's time
 constant (~30 s) is far below a 15-minute sample, so C_a and f stay at the template scene's values; what the
 log pins down is the airflow scale, the mass capacity and conductance, the envelope conductance and, when
 the fan power is not logged, the fan's design power (its heat is P_fan = P_design x speed^3).
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from plant import two_node
 from plant.identify.parameters import CP_SUPPLY_AIR, INLET_REFERENCE_C
 
 
@@ -52,24 +54,6 @@ class RoomParams:
     fan_kw: float  # kW at full speed (heat into the room air)
     c_air: float  # kJ/K (template)
     f_air: float  # 1 (template)
-
-
-def _expm2(
-    a11: np.ndarray, a12: float, a21: float, a22: float, h: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Elementwise exp(A h) of 2x2 matrices with real distinct eigenvalues (Sylvester's formula)."""
-    tr = a11 + a22
-    det = a11 * a22 - a12 * a21
-    s = np.sqrt(np.maximum(tr * tr * 0.25 - det, 1e-30))
-    l1, l2 = tr * 0.5 + s, tr * 0.5 - s
-    e1, e2 = np.exp(l1 * h), np.exp(l2 * h)
-    c = 1.0 / (l1 - l2)
-    return (
-        c * (e1 * (a11 - l2) - e2 * (a11 - l1)),
-        c * (e1 - e2) * a12,
-        c * (e1 - e2) * a21,
-        c * (e1 * (a22 - l2) - e2 * (a22 - l1)),
-    )
 
 
 def _terms(p: RoomParams, x: Inputs, j: int) -> tuple[np.ndarray, np.ndarray]:
@@ -112,18 +96,12 @@ def simulate(
         a22 = -k / cm
         b1 = (g_sup * x.t_supply[:, j] + p.g_env * x.t_out[:, j] + fan + f * x.p_it[:, j]) / ca
         b2 = (1.0 - f) * x.p_it[:, j] / cm
-        det = a11 * a22 - a12 * a21
-        xs1 = -(a22 * b1 - a12 * b2) / det
-        xs2 = -(-a21 * b1 + a11 * b2) / det
-        e11, e12, e21, e22 = _expm2(a11, a12, a21, a22, x.dt[:, j])
-        d1, d2 = ta - xs1, tm - xs2
-        ta_new = xs1 + e11 * d1 + e12 * d2
-        tm_new = xs2 + e21 * d1 + e22 * d2
+        ta_new, tm_new, mean = two_node.step_batch(
+            a11, a12, a21, a22, b1, b2, ta, tm, x.dt[:, j], with_mean=means is not None
+        )
         ok = x.valid[:, j]
-        if means is not None:  # integral of x over the interval: x* h + A^-1 (E - I) (x0 - x*)
-            y1 = (e11 - 1.0) * d1 + e12 * d2
-            y2 = e21 * d1 + (e22 - 1.0) * d2
-            means[:, j] = np.where(ok, xs1 + (a22 * y1 - a12 * y2) / det / x.dt[:, j], np.nan)
+        if means is not None and mean is not None:  # the exact time mean over the interval
+            means[:, j] = np.where(ok, mean, np.nan)
         ta = np.where(ok, ta_new, ta)
         tm = np.where(ok, tm_new, tm)
         out[:, j] = np.where(ok, ta, np.nan)

@@ -18,10 +18,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
+from plant.psychro import AIR_DENSITY, CP_AIR
 from plant.scene import Scene
 from policy_artefact.plant_mu import CP_SUPPLY_AIR, INLET_REFERENCE_C, MU_NAMES, MU_PARAMETERS
-
-AIR_DENSITY = 1.18  # kg/m3, as in plant.physics.params_from_scene
 
 
 @dataclass(frozen=True)
@@ -46,15 +45,15 @@ SLOPE_STEP_K = 1e-3  # K: right-difference step of the inlet slope (exact on the
 
 
 def _it_power(scene: Scene, n: float, util: float, t_in: float) -> tuple[float, float]:
-    """IT power (kW) and its slope (kW/K, right derivative) at inlet `t_in`, from plant.physics' own model
-    (electronics with leakage plus server fans: ``rack_it_power`` and ``server_inlet_power``)."""
-    from plant import physics
+    """IT power (kW) and its slope (kW/K, right derivative) at inlet `t_in`, from the simulator's own model
+    (electronics with leakage plus server fans: ``plant.assets.rack_it_power`` and ``server_inlet_power``)."""
+    from plant import assets
 
     p = scene.params()
-    base = physics.rack_it_power(p, float(n), float(util))
+    base = assets.rack_it_power(p, float(n), float(util))
 
     def total(t: float) -> float:
-        chip, fans, _ = physics.server_inlet_power(p, float(n), base, t)
+        chip, fans, _ = assets.server_inlet_power(p, float(n), base, t)
         return float(chip + fans)
 
     power = total(t_in)
@@ -73,7 +72,7 @@ def mu_of_scene(scene: Scene, server_units: float | None = None) -> PlantMu:
     load, slope = _it_power(scene, n, 1.0, INLET_REFERENCE_C)
     idle, _ = _it_power(scene, n, 0.0, INLET_REFERENCE_C)
     r = scene.room
-    c_air = r["air_volume"] * AIR_DENSITY * 1.006 * r["air_capacity_multiplier"] / 1000.0
+    c_air = r["air_volume"] * AIR_DENSITY * CP_AIR * r["air_capacity_multiplier"] / 1000.0
     return PlantMu(
         it_design_load=load,
         airflow_per_it_kw=float(scene.acu["design_airflow"]) / load,
@@ -102,7 +101,6 @@ def check_mu(values: Mapping[str, float]) -> PlantMu:
 
 
 __all__ = [
-    "AIR_DENSITY",
     "CP_SUPPLY_AIR",
     "INLET_REFERENCE_C",
     "MU_NAMES",

@@ -11,6 +11,7 @@ import yaml
 
 from plant.identify.fit import Identification
 from plant.identify.parameters import INLET_REFERENCE_C, MU_PARAMETERS, PlantMu
+from plant.psychro import CP_AIR
 from plant.scene import SCENE_DIR, Scene, parse_scene
 
 
@@ -72,7 +73,7 @@ def calibrated_doc(ident: Identification, template: str, source: str) -> dict[st
     _set(room, "mass_heat_capacity", r.c_mass / 1000.0)
     _set(room, "mass_air_conductance", r.k_mass)
     m_oa = float(room["outdoor_air_flow"]["value"])
-    _set(room, "envelope_ua", max(0.0, r.g_env - m_oa * 1.006))
+    _set(room, "envelope_ua", max(0.0, r.g_env - m_oa * CP_AIR))
     doc["building"]["name"] = f"{doc['building'].get('name', template)} (calibrated from {Path(source).name})"
     return doc
 

@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from plant.psychro import STANDARD_AIR_DENSITY
+
 
 class TrendLogError(ValueError):
     """A trend log or point map that cannot be used; `point` names the offending quantity."""
@@ -74,7 +76,6 @@ QUANTITIES: dict[str, Quantity] = {
         Quantity("hvac_power", POWER, False, 0.0, 20000.0, "total HVAC electrical power"),
     )
 }
-AIR_DENSITY = 1.2  # kg/m3 for volumetric airflow points
 
 
 @dataclass
@@ -156,9 +157,9 @@ def _convert(q: Quantity, unit: str, x: np.ndarray) -> np.ndarray:
     if unit == "%":
         return x / 100.0
     if unit == "m3/s":
-        return x * AIR_DENSITY
+        return x * STANDARD_AIR_DENSITY
     if unit == "cfm":
-        return x * 0.000471947 * AIR_DENSITY
+        return x * 0.000471947 * STANDARD_AIR_DENSITY
     return x
 
 

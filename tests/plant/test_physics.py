@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plant import physics
+from plant import kernel_layout as kl
 from plant.core import DCManager
 from plant.scene import load_scene
 from plant.spec import FAMILIES, get_family
@@ -46,16 +46,16 @@ def test_steady_state_matches_analytic_solution(flat_workload) -> None:
     scene = type(scene)(**{**scene.__dict__, "room": room})
     h, sim = run_constant("a", [120], [24.0], [18.0, 0.8], days=2, scene=scene, workload=flat_workload)
     p = sim.params
-    m = 0.8 * p[physics.P_M_CRAC]
-    p_it = 120 * (p[physics.P_IDLE] + 0.6 * (p[physics.P_PEAK] - p[physics.P_IDLE]))
-    p_fan = p[physics.P_FAN] * 0.8**3
-    cp = 1.006 + 1.86 * sim.state[0, physics.S_W]
+    m = 0.8 * p[kl.P_M_CRAC]
+    p_it = 120 * (p[kl.P_IDLE] + 0.6 * (p[kl.P_PEAK] - p[kl.P_IDLE]))
+    p_fan = p[kl.P_FAN] * 0.8**3
+    cp = 1.006 + 1.86 * sim.state[0, kl.S_W]
     g_env = 1e-3 * cp
     t_out = h["outdoor_dry_bulb"][-1, 0]
     ta = (m * cp * 18.0 + g_env * t_out + p_it + p_fan) / (m * cp + g_env)
-    tm = ta + (1 - p[physics.P_F_AIR]) * p_it / p[physics.P_K_MASS]
+    tm = ta + (1 - p[kl.P_F_AIR]) * p_it / p[kl.P_K_MASS]
     assert h["zone_air_temperature"][-1, 0] == pytest.approx(ta, abs=0.02)
-    assert sim.state[0, physics.S_TM] == pytest.approx(tm, abs=0.02)
+    assert sim.state[0, kl.S_TM] == pytest.approx(tm, abs=0.02)
     assert h["it_power"][-1, 0] == pytest.approx(p_it, rel=1e-9)
     assert h["crac_fan_power"][-1, 0] == pytest.approx(p_fan, rel=1e-9)  # affinity law: cube of flow
 
@@ -118,8 +118,8 @@ def test_every_action_changes_some_state(family: str) -> None:
 def test_air_node_is_stiff_and_substep_halving_converges() -> None:
     sim = DCManager("a", [150], [22.0])
     p = sim.params
-    ca, cm, k = p[physics.P_C_AIR], p[physics.P_C_MASS], p[physics.P_K_MASS]
-    g = p[physics.P_M_CRAC] * 1.006 + p[physics.P_UA]
+    ca, cm, k = p[kl.P_C_AIR], p[kl.P_C_MASS], p[kl.P_K_MASS]
+    g = p[kl.P_M_CRAC] * 1.006 + p[kl.P_UA]
     a = np.array([[-(k + g) / ca, k / ca], [k / cm, -k / cm]])
     lam = np.linalg.eigvals(a)
     assert 1.0 / np.abs(lam).max() < 60.0  # air time constant well under a minute

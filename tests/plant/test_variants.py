@@ -7,8 +7,8 @@ import pytest
 import yaml
 
 import plant
-from plant import SpecError, make_env, make_vec_env
-from plant import physics as ph
+from plant import SpecError, assets, make_env, make_vec_env, psychro
+from plant import kernel_layout as kl
 from plant.bms.scenario import ScenarioError, parse_scenario
 from plant.core import DCManager
 from plant.scene import SceneError, apply_overlay, load_scene, parse_scene
@@ -28,7 +28,7 @@ def test_registry_splits_are_disjoint_and_cover_every_family() -> None:
         assert variants("train", family=f) and variants("heldout", family=f), f
     for v in every:
         scene = v.scene()
-        assert scene.params().shape == (ph.N_PARAMS,)
+        assert scene.params().shape == (kl.N_PARAMS,)
         assert v.description, v.name
     with pytest.raises(SpecError, match="split must be"):
         variants("test")  # type: ignore[arg-type]
@@ -85,7 +85,7 @@ def test_variant_file_header_is_checked(tmp_path) -> None:
 def test_nominal_scenes_have_the_new_physics_off() -> None:
     for name in ("zone1", "zone2"):
         p = load_scene(name).params()
-        assert p[ph.P_IT_SENS] == 0.0 and p[ph.P_SFAN_POWER] == 0.0
+        assert p[kl.P_IT_SENS] == 0.0 and p[kl.P_SFAN_POWER] == 0.0
         assert load_scene(name).sensors == {
             "zone_temperature_noise": 0.0,
             "zone_humidity_noise": 0.0,
@@ -104,11 +104,11 @@ def test_leakage_steady_state_matches_analytic_fixed_point(flat_workload) -> Non
     scene = type(scene)(**{**scene.__dict__, "room": room})
     h, sim = run_constant("a", [120], [24.0], [20.0, 0.8], days=2, scene=scene, workload=flat_workload)
     p = sim.params
-    m = 0.8 * p[ph.P_M_CRAC]
-    cp = 1.006 + 1.86 * sim.state[0, ph.S_W]
-    p0 = 120 * (p[ph.P_IDLE] + 0.6 * (p[ph.P_PEAK] - p[ph.P_IDLE]))
-    s, tref = p[ph.P_IT_SENS], p[ph.P_IT_TREF]
-    p_fan = p[ph.P_FAN] * 0.8**3
+    m = 0.8 * p[kl.P_M_CRAC]
+    cp = 1.006 + 1.86 * sim.state[0, kl.S_W]
+    p0 = 120 * (p[kl.P_IDLE] + 0.6 * (p[kl.P_PEAK] - p[kl.P_IDLE]))
+    s, tref = p[kl.P_IT_SENS], p[kl.P_IT_TREF]
+    p_fan = p[kl.P_FAN] * 0.8**3
     g = m * cp + 1e-3 * cp
     t_out = h["outdoor_dry_bulb"][-1, 0]
     ta = (m * cp * 20.0 + 1e-3 * cp * t_out + p0 * (1 - s * tref) + p_fan) / (g - s * p0)
@@ -162,7 +162,7 @@ def test_leakage_variant_converges_under_substep_halving() -> None:
 def _obs_and_truth(variant: str, seed: int, steps: int = 96) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     env = make_env("a", mu=130, psi=24.0, seed=seed, variant=variant)
     env.reset()
-    seen, true, viol = [env.last_physical_obs[0]], [env.sim.out[0, ph.OUT["zone_air_temperature"]]], []
+    seen, true, viol = [env.last_physical_obs[0]], [env.sim.out[0, kl.OUT["zone_air_temperature"]]], []
     rng = np.random.default_rng(0)
     for _ in range(steps):
         _, _, _, _, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
@@ -190,7 +190,7 @@ def test_sensor_noise_and_lag_reach_the_observation_only() -> None:
 def test_lag_without_noise_is_exactly_one_step() -> None:
     sim = DCManager("b", [120], [24.0], variant="z2-fans")
     sim.reset_one(0, np.random.default_rng(0))
-    prev = sim.out[0, [ph.OUT["zone_air_temperature"], ph.OUT["zone_relative_humidity"]]].copy()
+    prev = sim.out[0, [kl.OUT["zone_air_temperature"], kl.OUT["zone_relative_humidity"]]].copy()
     j_t, j_rh = (
         sim.spec.obs_names.index("zone_air_temperature"),
         sim.spec.obs_names.index("zone_relative_humidity"),
@@ -200,7 +200,7 @@ def test_lag_without_noise_is_exactly_one_step() -> None:
         sim.step()
         obs = sim.physical_obs()[0]
         assert obs[j_t] == prev[0] and obs[j_rh] == prev[1]
-        prev = sim.out[0, [ph.OUT["zone_air_temperature"], ph.OUT["zone_relative_humidity"]]].copy()
+        prev = sim.out[0, [kl.OUT["zone_air_temperature"], kl.OUT["zone_relative_humidity"]]].copy()
 
 
 # --- API: env, vec env, scenario --------------------------------------------------------------------------
@@ -275,7 +275,7 @@ def test_training_coils_bracket_the_heldout_weak_coil() -> None:
     assert nominal < held < low
     assert not get_variant("z1-coil-low").heldout
     p = get_variant("z1-coil-low").scene().params()
-    t_sa, on, _, _ = ph.crac_coil(p, 25.0, 0.008, 12.0, 14.0, 101.325)
+    t_sa, on, _, _ = assets.crac_coil(p, 25.0, 0.008, 12.0, 14.0, 101.325)
     assert on == 1.0 and t_sa == pytest.approx(low, abs=1e-9)  # a 12 C setpoint is out of its reach
 
 
@@ -362,9 +362,9 @@ def test_first_supply_reading_is_the_coil_removing_the_it_heat() -> None:
     m.reset_one(0, np.random.default_rng(3))
     out = m.out[0]
     zone, supply, p_it = (
-        out[ph.OUT[k]] for k in ("zone_air_temperature", "supply_air_temperature", "it_power")
+        out[kl.OUT[k]] for k in ("zone_air_temperature", "supply_air_temperature", "it_power")
     )
-    expect = zone - p_it / (m.params[ph.P_M_CRAC] * 0.65 * ph.CP_AIR)
+    expect = zone - p_it / (m.params[kl.P_M_CRAC] * 0.65 * psychro.CP_AIR)
     assert supply == pytest.approx(expect, abs=1e-9)
     assert 3.0 < zone - supply < 8.0  # ~90 kW over 25 kg/s x 0.65: ~5.5 K, not the old fixed 10 K
     assert m.prev_actions[0][0] == pytest.approx(supply)
