@@ -64,7 +64,7 @@ MAX_GAP_S = 1800.0  # two samples further apart than this do not form a heat-bal
 MIN_INTERVALS = 24  # six hours of 15-minute intervals
 STORAGE_LAGS = 8  # the storage FIR spans 2 h of 15-minute intervals (the mass lags the air by 10-60 min)
 # std of the coil heat m y over the design load below which the airflow scale is not identifiable: with
-# the fan heat tied (above) a window of near-constant airflow still reads the level of m (within 3 % on
+# the fan heat tied (`SPECIFIC_FAN_HEAT`) a window of near-constant airflow still reads the level of m (within 3 % on
 # every training variant's day windows), but one without any coil variation has nothing to separate it
 # from the envelope and the storage
 MIN_COIL_SPREAD_ANY = 0.025

@@ -15,9 +15,9 @@ the idle floor and the inlet slope are identified rather than assumed. ``server_
 (the artefact's ``mu_estimator.peak_kw_per_unit``), which is exact for plants that do follow the model.
 
 Confidence: the standard error of D from the fit's residuals, inflated for serially correlated buckets (one
-independent bucket per `power_line.INDEPENDENT_S` of sample time). Windows: three nested windows ending now (1/24, 1/4
-and all of ``DCOPILOT_MU_WINDOW_MINUTES``); the estimate is the longest window that agrees with every
-shorter one, so a stationary plant gets the long, quiet window. A real change (servers installed) scales
+independent bucket per `power_line.INDEPENDENT_S` of sample time). Windows: three nested windows ending now
+(1/24, 1/4 and all of ``DCOPILOT_MU_WINDOW_MINUTES``); the estimate is the longest window that agrees with
+every shorter one, so a stationary plant gets the long, quiet window. A real change (servers installed) scales
 the whole line: the last hour's power against the line of the window before it (one parameter) reports it
 within an hour, where the nested windows alone need hours of new data. Without enough utilisation spread in
 any window, the artefact's ratio model is used and the status says so. Pure numpy: the service imports

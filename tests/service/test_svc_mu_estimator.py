@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from service.telemetry.power_line import Bucket
+from service.telemetry.power_line import Bucket, fit_power_line, n_eff
 from service.telemetry.server_units import (
     PowerModel,
     RegenerationPolicy,
@@ -129,3 +129,28 @@ def test_model_following_plant_is_exact():
     est = estimate(rows, 300.0 * 40, 86400.0, MODEL)
     assert est is not None and est.method == "regression"
     assert abs(est.server_units - 130.0) < 1e-6 and abs(est.idle_fraction - 0.5) < 1e-6
+
+
+def test_the_shared_power_line_fit():
+    """One fit (service.telemetry.power_line) for both estimates: the server-unit estimate's c term, the
+    plant-context estimate's c + d u term, the same refusals and one n_eff."""
+    u = 0.3 + 0.6 * (np.arange(48) % 12) / 11
+    t = 22.0 + 2.0 * np.sin(np.arange(48) / 5.0)
+    rows = [Bucket(900.0 * i, 2, 2 * (10 + 100 * ui + (3 + 4 * ui) * (ti - 22)), 2 * ui, 0.0, 2 * ti)
+            for i, (ui, ti) in enumerate(zip(u, t, strict=True))]  # fmt: skip
+    full = fit_power_line(rows, utilisation_slope=True)
+    assert not isinstance(full, str) and full.t_mean is not None
+    h = full.t_mean - 22.0  # the line restated about the window's mean temperature
+    want = [10 + 3 * h, 100 + 4 * h, 3, 4]
+    assert np.allclose(full.coef, want, rtol=1e-9) and full.s2 < 1e-18 and full.t_max == max(t)
+    line = fit_power_line(rows, utilisation_slope=False)
+    assert not isinstance(line, str) and len(line.coef) == 3  # no d term: a misfit, with a residual
+    assert line.s2 > 1e-3
+    flat = [Bucket(x.start, x.n, x.it_power_sum, x.utilisation_sum, 0.0, 2 * 22.0) for x in rows]
+    no_spread = fit_power_line(flat, utilisation_slope=True)  # zone temperature constant: no inlet terms
+    assert not isinstance(no_spread, str) and len(no_spread.coef) == 2 and no_spread.t_mean is None
+    assert fit_power_line(rows[:7], utilisation_slope=True) == "7 buckets (need 8)"
+    still = [Bucket(x.start, x.n, x.it_power_sum, 2 * 0.5, 0.0, None) for x in rows]
+    assert str(fit_power_line(still, utilisation_slope=False)).startswith("utilisation spread 0.000 < 0.03")
+    # n_eff: one independent bucket per hour, at least 2, at most the buckets
+    assert (n_eff(48, 0.0), n_eff(48, 47 * 900.0), n_eff(4, 86400.0)) == (2.0, 47 * 0.25 + 1.0, 4.0)
