@@ -1344,7 +1344,9 @@ paths:
         caller as actor, the given reason and `rollback_of` set, generates its policy and activates it.
         The history is never rewritten. A revision outside the current artefact's envelope is refused
         (422 outside_envelope) unless it was accepted as extrapolated before or allow_extrapolation is
-        true.
+        true. A rollback whose spec is already the active one (a repeat, or a rollback to the active revision)
+        is 409; concurrent rollbacks, from any process, make one revision (the zone's write lock in the
+        database).
       operationId: rollback_spec_v1_zones__zone_id__specs__revision__rollback_post
       security:
       - HTTPBearer: []
@@ -1406,7 +1408,109 @@ paths:
               schema:
                 $ref: '#/components/schemas/ErrorResponse'
         '409':
-          description: that revision is already active
+          description: that revision's spec is already active
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '413':
+          description: body larger than DCOPILOT_MAX_BODY_BYTES (too_large)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '422':
+          description: 'invalid request (schema, JSON: invalid_request) or input (names, units, numbers,
+            envelope: invalid_input, outside_envelope)'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '500':
+          description: internal error; the request was not applied
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '503':
+          description: database or artefact unavailable; retry after Retry-After
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+  /v1/zones/{zone_id}/specs/{revision}/rollback/preview:
+    post:
+      tags:
+      - specs
+      summary: 'Preview a rollback: what it would activate, writing nothing'
+      description: 'The (mu, psi) a rollback to `revision` would re-activate, the values that differ from
+        the active revision, the revision''s mu against the zone''s current telemetry estimate (a rollback
+        restores the old mu, e.g. 120 servers while the estimate says 145), the envelope verdict and whether
+        the rollback would be refused (already_active: 409). The body is optional. Needs the specs permission.'
+      operationId: preview_rollback_v1_zones__zone_id__specs__revision__rollback_preview_post
+      security:
+      - HTTPBearer: []
+      - APIKeyHeader: []
+      parameters:
+      - name: zone_id
+        in: path
+        required: true
+        schema:
+          type: string
+          minLength: 1
+          maxLength: 64
+          description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+            (upper-case BMS names are accepted and stored lower-case)
+          examples:
+          - dc1-zone1
+          title: Zone Id
+        description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
+          (upper-case BMS names are accepted and stored lower-case)
+      - name: revision
+        in: path
+        required: true
+        schema:
+          type: integer
+          maximum: 9223372036854775807
+          minimum: 1
+          description: per-zone revision number to re-activate
+          title: Revision
+        description: per-zone revision number to re-activate
+      requestBody:
+        content:
+          application/json:
+            schema:
+              anyOf:
+              - $ref: '#/components/schemas/RollbackDraft'
+              - type: 'null'
+              title: Body
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/RollbackPreview'
+        '401':
+          description: missing or unknown API key
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '403':
+          description: the key's role may not do this
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '404':
+          description: unknown zone, family or revision
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorResponse'
+        '409':
+          description: conflict with the current state (the message says which)
           content:
             application/json:
               schema:
@@ -2748,6 +2852,44 @@ components:
       additionalProperties: false
       type: object
       title: Meters
+    MuEstimateComparison:
+      properties:
+        name:
+          type: string
+          title: Name
+          description: the estimated mu value (server_units)
+        estimate:
+          type: number
+          title: Estimate
+          description: the zone's current telemetry estimate
+        stderr:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Stderr
+          description: its standard error
+        status:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Status
+          description: its status (ok, uncertain, outside_envelope, ...)
+        rollback:
+          type: number
+          title: Rollback
+          description: the value the rollback would activate
+        difference:
+          type: number
+          title: Difference
+          description: 'rollback - estimate (negative: fewer than the estimate)'
+      type: object
+      required:
+      - name
+      - estimate
+      - rollback
+      - difference
+      title: MuEstimateComparison
+      description: The revision's mu against the zone's current telemetry estimate of it.
     MuParameterOut:
       properties:
         name:
@@ -3177,6 +3319,12 @@ components:
       title: PolicyTrustOut
     RollbackCreate:
       properties:
+        allow_extrapolation:
+          type: boolean
+          title: Allow Extrapolation
+          description: re-activate a revision that is outside the current artefact's envelope (a revision
+            that was accepted as extrapolated may be re-activated without it)
+          default: false
         reason:
           type: string
           maxLength: 500
@@ -3185,6 +3333,13 @@ components:
           description: why (kept in the registry with who and when); required, not blank
           examples:
           - raise the setpoint for the summer efficiency campaign (ticket OPS-1234)
+      additionalProperties: false
+      type: object
+      required:
+      - reason
+      title: RollbackCreate
+    RollbackDraft:
+      properties:
         allow_extrapolation:
           type: boolean
           title: Allow Extrapolation
@@ -3193,9 +3348,93 @@ components:
           default: false
       additionalProperties: false
       type: object
+      title: RollbackDraft
+      description: 'A rollback as the operator considers it: what the rollback preview checks (no reason
+        needed yet).'
+    RollbackPreview:
+      properties:
+        zone_id:
+          type: string
+          title: Zone Id
+        family:
+          type: string
+          title: Family
+        revision:
+          type: integer
+          title: Revision
+          description: the revision that would be re-activated
+        active_revision:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Active Revision
+          description: the revision it is compared with
+        mu:
+          additionalProperties:
+            type: number
+          type: object
+          title: Mu
+          description: mu the new revision would get (the old revision's)
+        psi:
+          additionalProperties:
+            type: number
+          type: object
+          title: Psi
+          description: psi the new revision would get (the old revision's)
+        already_active:
+          type: boolean
+          title: Already Active
+          description: 'the active revision already has this spec: a rollback would be refused (409)'
+        inside_envelope:
+          type: boolean
+          title: Inside Envelope
+        envelope_violations:
+          items:
+            type: string
+          type: array
+          title: Envelope Violations
+        accepted:
+          type: boolean
+          title: Accepted
+          description: a rollback would be accepted (not already active; inside the envelope, earlier
+            accepted as extrapolated, or allow_extrapolation)
+        refusal:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Refusal
+          description: why a rollback would be refused (409 or 422)
+        changes:
+          items:
+            $ref: '#/components/schemas/SpecChange'
+          type: array
+          title: Changes
+          description: values that differ from the active revision
+        mu_estimate:
+          anyOf:
+          - $ref: '#/components/schemas/MuEstimateComparison'
+          - type: 'null'
+          description: 'the revision''s mu against the current telemetry estimate (null: no estimate)'
+        policy_output:
+          anyOf:
+          - $ref: '#/components/schemas/PolicyOutputPreview'
+          - type: 'null'
+          description: setpoints of the active and the re-activated policy at the last recorded step
+      type: object
       required:
-      - reason
-      title: RollbackCreate
+      - zone_id
+      - family
+      - revision
+      - active_revision
+      - mu
+      - psi
+      - already_active
+      - inside_envelope
+      - envelope_violations
+      - accepted
+      - changes
+      title: RollbackPreview
+      description: What rolling back to ``revision`` would activate; nothing is written.
     Safety:
       properties:
         acted:

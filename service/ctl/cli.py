@@ -2,7 +2,7 @@
 
   dcopilot zones list | zones show ZONE
   dcopilot specs list ZONE | specs preview ZONE ... | specs post ZONE ... --reason WHY
-  dcopilot specs rollback ZONE REVISION --reason WHY
+  dcopilot specs rollback ZONE REVISION --reason WHY [--dry-run]
   dcopilot keys list
 
 The service URL and key come from --url/--key or DCOPILOT_URL/DCOPILOT_API_KEY. Exit codes: 0 done, 1 the
@@ -80,6 +80,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("revision", type=int)
     p.add_argument("--reason", required=True)
     p.add_argument("--allow-extrapolation", action="store_true")
+    p.add_argument("--dry-run", action="store_true", help="show what it would activate, then stop")
     p.set_defaults(func=specs_rollback)
 
     keys = groups.add_parser("keys", help="API keys (admin)").add_subparsers(dest="cmd", required=True)

@@ -206,10 +206,41 @@ def specs_post(c: Client, args: argparse.Namespace) -> Any:
     return s if args.json else _preview_text(p) + "\n" + _revision_text(s, "posted")
 
 
+def _rollback_text(p: dict[str, Any]) -> str:
+    """The rollback preview: the verdict, what changes against the active revision, mu against the estimate."""
+    base = f"r{p['active_revision']}" if p["active_revision"] is not None else "none"
+    verdict = "would re-activate it" if p["accepted"] else f"REFUSED: {p['refusal']}"
+    lines = [f"rollback of zone {p['zone_id']} to r{p['revision']} (active: {base}): {verdict}"]
+    if p["changes"]:
+        rows = [
+            [f"{ch['section']}.{ch['name']}", ch["unit"], fmt(ch["active"]), fmt(ch["proposed"])]
+            for ch in p["changes"]
+        ]
+        lines.append(table(("value", "unit", "active", "rollback"), rows))
+    else:
+        lines.append("no change against the active revision")
+    est = p.get("mu_estimate")
+    if est:
+        err = f" ± {fmt(est['stderr'])}" if est.get("stderr") is not None else ""
+        lines.append(
+            f"mu {est['name']}: rollback {fmt(est['rollback'])}, current estimate {fmt(est['estimate'])}{err} "
+            f"({'+' if est['difference'] > 0 else ''}{fmt(est['difference'])})"
+        )
+    return "\n".join(lines)
+
+
 def specs_rollback(c: Client, args: argparse.Namespace) -> Any:
-    body = {"reason": args.reason, "allow_extrapolation": args.allow_extrapolation}
-    s = c.post(f"/v1/zones/{args.zone}/specs/{args.revision}/rollback", body)
-    return s if args.json else _revision_text(s, f"rolled back to r{s['rollback_of']}")
+    """Preview the rollback (what it would activate), then roll back unless --dry-run."""
+    path = f"/v1/zones/{args.zone}/specs/{args.revision}/rollback"
+    p = c.post(f"{path}/preview", {"allow_extrapolation": args.allow_extrapolation})
+    if not p["accepted"]:
+        raise RefusedError(_rollback_text(p))
+    if args.dry_run:
+        return p if args.json else _rollback_text(p)
+    s = c.post(path, {"reason": args.reason, "allow_extrapolation": args.allow_extrapolation})
+    if args.json:
+        return s
+    return _rollback_text(p) + "\n" + _revision_text(s, f"rolled back to r{s['rollback_of']}")
 
 
 def keys_list(c: Client, args: argparse.Namespace) -> Any:

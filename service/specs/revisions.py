@@ -1,5 +1,5 @@
-"""Operator steps around a spec post: preview a draft (nothing written) and roll back to an earlier revision
-(recorded as a new revision with its own actor and reason)."""
+"""Operator steps around a spec post: preview a draft (nothing written); the rollback is
+:mod:`service.specs.rollback`."""
 
 from __future__ import annotations
 
@@ -11,22 +11,20 @@ from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact
 from service.db.models import ActionStep, SpecRevision
-from service.errors import ConflictError, NotFoundError, OutsideEnvelopeError
+from service.errors import NotFoundError
 from service.families.service import ArtefactRegistry
 from service.specs import repository as repo
 from service.specs import service as specs
 from service.specs.schemas import (
     PolicyOutputPreview,
-    RollbackCreate,
     SpecChange,
     SpecDraft,
-    SpecOut,
     SpecPreview,
 )
 from service.zones import repository as zones_repo
 
 
-def _changes(
+def changes(
     art: Artefact, active: dict[str, dict[str, float]] | None, proposed: dict[str, dict[str, float]]
 ) -> list[SpecChange]:
     out = []
@@ -69,12 +67,12 @@ def preview(session: Session, registry: ArtefactRegistry, zone_id: str, body: Sp
         envelope_violations=violations,
         accepted=accepted,
         refusal=None if accepted else specs.refusal(violations),
-        changes=_changes(art, active, {"mu": mu, "psi": psi}),
-        policy_output=_policy_output(art, zones_repo.latest_step(session, zone.id), current, mu, psi),
+        changes=changes(art, active, {"mu": mu, "psi": psi}),
+        policy_output=policy_output(art, zones_repo.latest_step(session, zone.id), current, mu, psi),
     )
 
 
-def _policy_output(
+def policy_output(
     art: Artefact,
     step: ActionStep | None,
     current: SpecRevision | None,
@@ -102,41 +100,3 @@ def _policy_output(
         active=setpoints(dict(current.mu), dict(current.psi)) if current is not None else None,
         proposed=setpoints(mu, psi),
     )
-
-
-def rollback(
-    session: Session,
-    spec_service: specs.SpecService,
-    zone_id: str,
-    revision: int,
-    body: RollbackCreate,
-    actor: str,
-) -> SpecOut:
-    """Re-activate revision ``revision``'s (mu, psi) as a new revision that records the rollback."""
-    zone = zones_repo.lock(session, zone_id)
-    if zone is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
-    target = repo.by_revision(session, zone_id, revision)
-    if target is None:
-        raise NotFoundError(f"zone {zone_id!r} has no revision {revision}", "revision")
-    if target.id == zone.active_spec_id:
-        raise ConflictError(
-            f"revision {revision} is already the active revision of zone {zone_id!r}", "revision"
-        )
-    art = spec_service.registry.for_zone(zone.family)
-    change = specs.Activation(
-        mu=dict(target.mu),
-        psi=dict(target.psi),
-        source="operator",
-        actor=actor,
-        reason=body.reason,
-        allow_extrapolation=body.allow_extrapolation or target.extrapolated,
-        rollback_of=target.revision,
-    )
-    try:
-        rev = spec_service.activate(session, zone, art, change)
-    except OutsideEnvelopeError as exc:
-        raise OutsideEnvelopeError(
-            f"revision {revision} is outside the current artefact's envelope: {exc.message}", exc.field
-        ) from None
-    return specs.revision_view(rev, zone.active_spec_id)

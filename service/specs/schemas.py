@@ -123,12 +123,54 @@ class SpecPreview(BaseModel):
     )
 
 
-class RollbackCreate(StrictModel):
-    reason: Reason
+class RollbackDraft(StrictModel):
+    """A rollback as the operator considers it: what the rollback preview checks (no reason needed yet)."""
+
     allow_extrapolation: bool = Field(
         False,
         description="re-activate a revision that is outside the current artefact's envelope (a revision "
         "that was accepted as extrapolated may be re-activated without it)",
     )
 
+
+class RollbackCreate(RollbackDraft):
+    reason: Reason
+
     _reason_not_blank = field_validator("reason")(_not_blank)
+
+
+class MuEstimateComparison(BaseModel):
+    """The revision's mu against the zone's current telemetry estimate of it."""
+
+    name: str = Field(description="the estimated mu value (server_units)")
+    estimate: float = Field(description="the zone's current telemetry estimate")
+    stderr: float | None = Field(None, description="its standard error")
+    status: str | None = Field(None, description="its status (ok, uncertain, outside_envelope, ...)")
+    rollback: float = Field(description="the value the rollback would activate")
+    difference: float = Field(description="rollback - estimate (negative: fewer than the estimate)")
+
+
+class RollbackPreview(BaseModel):
+    """What rolling back to ``revision`` would activate; nothing is written."""
+
+    zone_id: str
+    family: str
+    revision: int = Field(description="the revision that would be re-activated")
+    active_revision: int | None = Field(description="the revision it is compared with")
+    mu: dict[str, float] = Field(description="mu the new revision would get (the old revision's)")
+    psi: dict[str, float] = Field(description="psi the new revision would get (the old revision's)")
+    already_active: bool = Field(
+        description="the active revision already has this spec: a rollback would be refused (409)"
+    )
+    inside_envelope: bool
+    envelope_violations: list[str]
+    accepted: bool = Field(description="a rollback would be accepted (not already active; inside the "
+                           "envelope, earlier accepted as extrapolated, or allow_extrapolation)")  # fmt: skip
+    refusal: str | None = Field(None, description="why a rollback would be refused (409 or 422)")
+    changes: list[SpecChange] = Field(description="values that differ from the active revision")
+    mu_estimate: MuEstimateComparison | None = Field(
+        None, description="the revision's mu against the current telemetry estimate (null: no estimate)"
+    )
+    policy_output: PolicyOutputPreview | None = Field(
+        None, description="setpoints of the active and the re-activated policy at the last recorded step"
+    )

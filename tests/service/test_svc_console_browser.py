@@ -207,7 +207,14 @@ def test_console_sign_in_zone_chart_post_with_preview_and_rollback(browser, live
     for name, proposed in out["proposed"].items():
         cells = page.locator(f"#preview tr[data-action='{name}'] td").all_inner_texts()
         assert cells[1:3] == [_num(out["active"][name]), _num(proposed)], (name, cells)
+    # an empty reason is refused in place: the message next to the field, nothing sent
+    page.click("#activate-btn")
+    page.wait_for_selector("#reason-error:has-text('A reason is required')")
+    assert page.evaluate("document.activeElement.id") == "reason"
+    assert not page.is_visible("#banner:not(.info)")  # no request, no 422 far away
+    assert len(svc.client("viewer").get("/v1/zones/hall-a1/specs").json()["specs"]) == 1
     page.fill("#reason", "browser test: warmer for the efficiency campaign")
+    assert not page.is_visible("#reason-error")
     page.click("#activate-btn")
     page.wait_for_selector("#banner.info:has-text('Revision r2 is active')")
     page.wait_for_selector("#revisions tr.active[data-revision='2']")
@@ -222,7 +229,21 @@ def test_console_sign_in_zone_chart_post_with_preview_and_rollback(browser, live
     assert "[22, 27]" in page.inner_text("#preview") and page.is_disabled("#activate-btn")
 
     # roll back to r1: a new revision r3 that says so
+    # the preview first: what r1 would re-activate against the active r2, and mu against the estimate
     page.click("#revisions tr[data-revision='1'] button.rollback")
+    cells = page.locator("#rollback-preview tr[data-change='temperature_setpoint'] td")
+    cells.first.wait_for()
+    assert cells.all_inner_texts() == ["temperature_setpoint (C)", "25.5", "24"]
+    api = svc.client("operator").post("/v1/zones/hall-a1/specs/1/rollback/preview").json()
+    assert api["accepted"] and api["active_revision"] == 2
+    if api["mu_estimate"] is not None:
+        est = page.inner_text("#rollback-preview .mu-vs-estimate")
+        assert f"restores {_num(api['mu_estimate']['rollback'])}" in est
+        assert f"estimate is {_num(api['mu_estimate']['estimate'])}" in est
+    # an empty reason is refused in place, nothing sent
+    page.click("#rollback-confirm")
+    page.wait_for_selector("#rollback-reason-error:has-text('A reason is required')")
+    assert len(svc.client("viewer").get("/v1/zones/hall-a1/specs").json()["specs"]) == 2
     page.fill("#rollback-reason", "browser test: back to commissioning")
     page.click("#rollback-confirm")
     page.wait_for_selector("#banner.info:has-text('r3 re-activates r1')")

@@ -84,8 +84,18 @@ def test_post_previews_then_activates_and_rollback(svc):
     specs = svc.client("viewer").get("/v1/zones/cli1/specs").json()["specs"]
     assert [s["revision"] for s in specs] == [2, 1] and specs[0]["reason"] == "cli: warmer"
     assert specs[0]["actor"] == "env:operator" and specs[0]["psi"] == {"temperature_setpoint": 25.5}
+    # --dry-run: what the rollback would activate against r2, nothing written
+    r = ctl(svc, "operator", "specs", "rollback", "cli1", "1", "--reason", "cli: back", "--dry-run")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("rollback of zone cli1 to r1 (active: r2): would re-activate it")
+    assert "psi.temperature_setpoint  C     25.5    24" in r.stdout and "rolled back" not in r.stdout
+    assert len(svc.client("viewer").get("/v1/zones/cli1/specs").json()["specs"]) == 2
     r = ctl(svc, "operator", "specs", "rollback", "cli1", "1", "--reason", "cli: back")
-    assert r.returncode == 0 and r.stdout.startswith("rolled back to r1: zone cli1 r3 is active"), r.stderr
+    assert r.returncode == 0 and "rolled back to r1: zone cli1 r3 is active" in r.stdout, r.stderr
+    assert r.stdout.startswith("rollback of zone cli1 to r1 (active: r2)")
+    # a repeat is refused before anything is posted: r3 already has r1's spec
+    r = ctl(svc, "operator", "specs", "rollback", "cli1", "1", "--reason", "cli: again")
+    assert r.returncode == 1 and "REFUSED" in r.stderr and "already active" in r.stderr
     r = ctl(svc, "viewer", "--json", "specs", "list", "cli1")
     listed = json.loads(r.stdout)
     assert [(s["revision"], s["rollback_of"], s["active"]) for s in listed] == [

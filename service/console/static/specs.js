@@ -15,6 +15,9 @@ export function initSpecs(ctx) {
   $("#allow-extrapolation").addEventListener("change", invalidatePreview);
   $("#rollback-form").addEventListener("submit", doRollback);
   $("#rollback-cancel").addEventListener("click", () => { $("#rollback-form").hidden = true; });
+  for (const sel of ["#reason", "#rollback-reason"]) {
+    $(sel).addEventListener("input", () => { if ($(sel).value.trim()) $(`${sel}-error`).hidden = true; });
+  }
 }
 
 export function buildSpecForm() {
@@ -96,7 +99,8 @@ async function doPreview() {
 async function doActivate() {
   const body = draft();
   if (JSON.stringify(body) !== app.state.previewDraft) { invalidatePreview(); banner("The form changed: preview again."); return; }
-  body.reason = $("#reason").value;
+  body.reason = requireReason("#reason");
+  if (body.reason == null) return;
   let rev;
   try { rev = await api("POST", `/v1/zones/${encodeURIComponent(app.state.zoneId)}/specs`, body); }
   catch (err) { app.showError(err); return; }
@@ -125,21 +129,56 @@ export async function loadRevisions() {
   $("#rollback-form").hidden = true;
 }
 
-function askRollback(r) {
+/** The reason typed in ``sel``, or null after saying, next to the field, that it is required. */
+function requireReason(sel) {
+  const input = $(sel), err = $(`${sel}-error`), value = input.value.trim();
+  err.hidden = value !== "";
+  input.setAttribute("aria-invalid", value === "" ? "true" : "false");
+  if (value !== "") return value;
+  err.textContent = "A reason is required: it is kept with who and when.";
+  input.focus();
+  return null;
+}
+
+/** Ask the service what a rollback to ``r`` would activate, and show it before the operator confirms. */
+async function askRollback(r) {
   app.state.rollbackRev = r;
   $("#rollback-what").textContent = `Re-activate r${r.revision} (${app.kv(r.psi, "psi")}) as a new revision:`;
   $("#rollback-reason").value = "";
+  $("#rollback-reason-error").hidden = true;
+  const box = $("#rollback-preview");
+  box.textContent = "";
   $("#rollback-form").hidden = false;
+  $("#rollback-confirm").disabled = true;
+  let p;
+  try { p = await api("POST", `/v1/zones/${encodeURIComponent(app.state.zoneId)}/specs/${r.revision}/rollback/preview`, {}); }
+  catch (err) { app.showError(err); $("#rollback-confirm").disabled = false; return; } // the service decides
+  if (p.refusal) box.append(h("p", { class: "refusal" }, p.refusal));
+  if (p.changes.length) {
+    box.append(h("table", { class: "changes" },
+      h("thead", {}, h("tr", {}, h("th", {}, "value"), h("th", {}, `active r${p.active_revision}`), h("th", {}, "rollback"))),
+      h("tbody", {}, p.changes.map((c) => h("tr", { "data-change": c.name },
+        h("td", {}, `${c.name} (${c.unit})`), h("td", {}, num(c.active)), h("td", {}, num(c.proposed)))))));
+  } else box.append(h("p", {}, "No change against the active revision."));
+  const est = p.mu_estimate;
+  if (est) {
+    box.append(h("p", { class: "mu-vs-estimate" }, `${est.name}: the rollback restores ${num(est.rollback)}; ` +
+      `the current estimate is ${num(est.estimate)}${est.stderr != null ? " ± " + num(est.stderr) : ""} ` +
+      `(${est.difference > 0 ? "+" : ""}${num(est.difference)}).`));
+  }
+  $("#rollback-confirm").disabled = !p.accepted;
   $("#rollback-reason").focus();
 }
 
 async function doRollback(ev) {
   ev.preventDefault();
   const r = app.state.rollbackRev;
+  const reason = requireReason("#rollback-reason");
+  if (reason == null) return;
   let rev;
   try {
     rev = await api("POST", `/v1/zones/${encodeURIComponent(app.state.zoneId)}/specs/${r.revision}/rollback`,
-                    { reason: $("#rollback-reason").value });
+                    { reason });
   } catch (err) { app.showError(err); return; }
   banner(`Rolled back: r${rev.revision} re-activates r${rev.rollback_of}.`, "info");
   await app.afterChange();
