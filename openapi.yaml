@@ -2389,16 +2389,18 @@ components:
           - patternProperties:
               ^[A-Za-z][A-Za-z0-9_]*$:
                 type: string
-                maxLength: 16
+                maxLength: 32
             propertyNames:
               maxLength: 64
               minLength: 1
             type: object
           - type: 'null'
           title: Units
-          description: 'optional name -> unit of the values sent; common spellings are accepted (C, °C,
-            degC; F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit
-            that is neither the family''s nor convertible to it is refused'
+          description: 'optional name -> unit of the values sent; common spellings and the BACnet engineering
+            unit names of the point list are accepted (C, °C, degC, degrees-celsius; F, °F, degF, degrees-fahrenheit:
+            converted to C; kW, kilowatts, W, watts, MW: converted to kW; %RH, percent-relative-humidity,
+            %; 1, fraction, no-units; L, liters); a unit that is neither the family''s nor convertible
+            to it is refused'
           examples:
           - it_power: W
             zone_air_temperature: degF
@@ -2548,16 +2550,18 @@ components:
           - patternProperties:
               ^[A-Za-z][A-Za-z0-9_]*$:
                 type: string
-                maxLength: 16
+                maxLength: 32
             propertyNames:
               maxLength: 64
               minLength: 1
             type: object
           - type: 'null'
           title: Units
-          description: 'optional name -> unit of the values sent; common spellings are accepted (C, °C,
-            degC; F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit
-            that is neither the family''s nor convertible to it is refused'
+          description: 'optional name -> unit of the values sent; common spellings and the BACnet engineering
+            unit names of the point list are accepted (C, °C, degC, degrees-celsius; F, °F, degF, degrees-fahrenheit:
+            converted to C; kW, kilowatts, W, watts, MW: converted to kW; %RH, percent-relative-humidity,
+            %; 1, fraction, no-units; L, liters); a unit that is neither the family''s nor convertible
+            to it is refused'
           examples:
           - it_power: W
             zone_air_temperature: degF
@@ -2599,11 +2603,22 @@ components:
         message:
           type: string
           title: Message
+          description: what is wrong; with several bad fields, every one of them
         field:
           anyOf:
           - type: string
           - type: 'null'
           title: Field
+          description: the (first) field at fault
+        errors:
+          anyOf:
+          - items:
+              $ref: '#/components/schemas/FieldError'
+            type: array
+          - type: 'null'
+          title: Errors
+          description: every bad field of the request, one entry each (422 invalid_request, and invalid_input
+            for bad readings); absent on other errors
       type: object
       required:
       - code
@@ -2727,6 +2742,27 @@ components:
       - main_policy
       - evaluation
       title: FamilyOut
+    FieldError:
+      properties:
+        code:
+          type: string
+          title: Code
+          description: what is wrong (missing, out_of_range, non_finite, a pydantic type, ...)
+        message:
+          type: string
+          title: Message
+        field:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Field
+          description: dotted path of the field, e.g. observation.it_power
+      type: object
+      required:
+      - code
+      - message
+      title: FieldError
+      description: One bad field of a request.
     Handoff:
       properties:
         state:
@@ -3667,16 +3703,18 @@ components:
           - patternProperties:
               ^[A-Za-z][A-Za-z0-9_]*$:
                 type: string
-                maxLength: 16
+                maxLength: 32
             propertyNames:
               maxLength: 64
               minLength: 1
             type: object
           - type: 'null'
           title: Units
-          description: 'optional name -> unit of the values sent; common spellings are accepted (C, °C,
-            degC; F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit
-            that is neither the family''s nor convertible to it is refused'
+          description: 'optional name -> unit of the values sent; common spellings and the BACnet engineering
+            unit names of the point list are accepted (C, °C, degC, degrees-celsius; F, °F, degF, degrees-fahrenheit:
+            converted to C; kW, kilowatts, W, watts, MW: converted to kW; %RH, percent-relative-humidity,
+            %; 1, fraction, no-units; L, liters); a unit that is neither the family''s nor convertible
+            to it is refused'
           examples:
           - it_power: W
             zone_air_temperature: degF
@@ -3742,16 +3780,18 @@ components:
           - patternProperties:
               ^[A-Za-z][A-Za-z0-9_]*$:
                 type: string
-                maxLength: 16
+                maxLength: 32
             propertyNames:
               maxLength: 64
               minLength: 1
             type: object
           - type: 'null'
           title: Units
-          description: 'optional name -> unit of the values sent; common spellings are accepted (C, °C,
-            degC; F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit
-            that is neither the family''s nor convertible to it is refused'
+          description: 'optional name -> unit of the values sent; common spellings and the BACnet engineering
+            unit names of the point list are accepted (C, °C, degC, degrees-celsius; F, °F, degF, degrees-fahrenheit:
+            converted to C; kW, kilowatts, W, watts, MW: converted to kW; %RH, percent-relative-humidity,
+            %; 1, fraction, no-units; L, liters); a unit that is neither the family''s nor convertible
+            to it is refused'
           examples:
           - it_power: W
             zone_air_temperature: degF
@@ -4168,16 +4208,18 @@ components:
           - patternProperties:
               ^[A-Za-z][A-Za-z0-9_]*$:
                 type: string
-                maxLength: 16
+                maxLength: 32
             propertyNames:
               maxLength: 64
               minLength: 1
             type: object
           - type: 'null'
           title: Units
-          description: 'optional name -> unit of the values sent; common spellings are accepted (C, °C,
-            degC; F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit
-            that is neither the family''s nor convertible to it is refused'
+          description: 'optional name -> unit of the values sent; common spellings and the BACnet engineering
+            unit names of the point list are accepted (C, °C, degC, degrees-celsius; F, °F, degF, degrees-fahrenheit:
+            converted to C; kW, kilowatts, W, watts, MW: converted to kW; %RH, percent-relative-humidity,
+            %; 1, fraction, no-units; L, liters); a unit that is neither the family''s nor convertible
+            to it is refused'
           examples:
           - it_power: W
             zone_air_temperature: degF

@@ -42,11 +42,13 @@ FamilyId = Annotated[
     ),
 ]
 Units = Annotated[
-    dict[VarName, Annotated[str, Field(max_length=16)]] | None,
+    dict[VarName, Annotated[str, Field(max_length=32)]] | None,
     Field(
-        description="optional name -> unit of the values sent; common spellings are accepted (C, °C, degC; "
-        "F, °F, degF: converted to C; kW, W, MW: converted to kW; %RH, %; 1 or fraction); a unit that is "
-        "neither the family's nor convertible to it is refused",
+        description="optional name -> unit of the values sent; common spellings and the BACnet engineering "
+        "unit names of the point list are accepted (C, °C, degC, degrees-celsius; F, °F, degF, "
+        "degrees-fahrenheit: converted to C; kW, kilowatts, W, watts, MW: converted to kW; %RH, "
+        "percent-relative-humidity, %; 1, fraction, no-units; L, liters); a unit that is neither the "
+        "family's nor convertible to it is refused",
         examples=[{"zone_air_temperature": "degF", "it_power": "W"}],
     ),
 ]
@@ -56,10 +58,23 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
+class FieldError(BaseModel):
+    """One bad field of a request."""
+
+    code: str = Field(description="what is wrong (missing, out_of_range, non_finite, a pydantic type, ...)")
+    message: str
+    field: str | None = Field(None, description="dotted path of the field, e.g. observation.it_power")
+
+
 class ErrorDetail(BaseModel):
     code: str
-    message: str
-    field: str | None = None
+    message: str = Field(description="what is wrong; with several bad fields, every one of them")
+    field: str | None = Field(None, description="the (first) field at fault")
+    errors: list[FieldError] | None = Field(
+        None,
+        description="every bad field of the request, one entry each (422 invalid_request, and "
+        "invalid_input for bad readings); absent on other errors",
+    )
 
 
 class ErrorResponse(BaseModel):

@@ -12,19 +12,30 @@ from collections.abc import Callable, Mapping
 
 from service.errors import InvalidInputError
 
-# spelling (lower-case, spaces removed) -> canonical unit
+# family unit -> the BACnet engineering unit the point list suggests (GET /v1/families/{f}/points)
+BACNET_UNITS = {"C": "degrees-celsius", "kW": "kilowatts", "%RH": "percent-relative-humidity", "L": "liters"}
+NO_UNITS = "no-units"  # BACnet's name for a value with no unit: the family's own unit, whatever it is
+
+
+def bacnet_units(unit: str) -> str:
+    """The BACnet engineering unit suggested for a family unit (``no-units`` where BACnet has none)."""
+    return BACNET_UNITS.get(unit, NO_UNITS)
+
+
+# spelling (lower-case; spaces, '-' and '_' removed) -> canonical unit
 _SPELLINGS: dict[str, str] = {
-    **dict.fromkeys(("c", "°c", "degc", "deg_c", "celsius", "degreescelsius", "ºc", "℃"), "C"),
-    **dict.fromkeys(("f", "°f", "degf", "deg_f", "fahrenheit", "degreesfahrenheit", "ºf", "℉"), "F"),
-    **dict.fromkeys(("k", "kelvin"), "K"),
+    **dict.fromkeys(("c", "°c", "degc", "celsius", "degreescelsius", "ºc", "℃"), "C"),
+    **dict.fromkeys(("f", "°f", "degf", "fahrenheit", "degreesfahrenheit", "ºf", "℉"), "F"),
+    **dict.fromkeys(("k", "kelvin", "degreeskelvin"), "K"),
     **dict.fromkeys(("kw", "kilowatt", "kilowatts"), "kW"),
     **dict.fromkeys(("w", "watt", "watts"), "W"),
     **dict.fromkeys(("mw", "megawatt", "megawatts"), "MW"),
-    **dict.fromkeys(("%rh", "rh", "%", "percent", "pct"), "%"),
-    **dict.fromkeys(("1", "fraction", "ratio", "-", ""), "1"),
+    **dict.fromkeys(("%rh", "rh", "%", "percent", "pct", "percentrelativehumidity"), "%"),
+    **dict.fromkeys(("1", "fraction", "ratio", ""), "1"),
     **dict.fromkeys(("l", "litre", "litres", "liter", "liters"), "L"),
     **dict.fromkeys(("servers", "server", "units"), "servers"),
     **dict.fromkeys(("l/kwh",), "L/kWh"),
+    "nounits": NO_UNITS,
 }
 # (declared canonical unit, family unit) -> conversion into the family unit
 _CONVERT: dict[tuple[str, str], Callable[[float], float]] = {
@@ -39,7 +50,7 @@ _CONVERT: dict[tuple[str, str], Callable[[float], float]] = {
 
 def canonical(unit: str) -> str | None:
     """The canonical unit of a spelling (`degC` -> `C`), or None when it is not known."""
-    return _SPELLINGS.get(unit.strip().lower().replace(" ", ""))
+    return _SPELLINGS.get(unit.strip().lower().replace(" ", "").replace("-", "").replace("_", ""))
 
 
 def _family_canonical(unit: str) -> str:
@@ -49,11 +60,14 @@ def _family_canonical(unit: str) -> str:
 def converter(name: str, declared: str, family_unit: str, where: str) -> Callable[[float], float]:
     """How to turn a value sent in `declared` into the family's `family_unit`; refuses other units."""
     have, want = canonical(declared), _family_canonical(family_unit)
-    if have is not None and (have == want or (have == "%" and family_unit == "%RH")):
+    same = declared.strip() == family_unit or (have == NO_UNITS and bacnet_units(family_unit) == NO_UNITS)
+    if same or (have is not None and (have == want or (have == "%" and family_unit == "%RH"))):
         return lambda x: x
     fn = _CONVERT.get((have, family_unit)) if have is not None else None
     if fn is None:
-        accepted = sorted({k for k, v in _SPELLINGS.items() if v == want and k} | {family_unit})
+        accepted = sorted(
+            {k for k, v in _SPELLINGS.items() if v == want and k} | {family_unit, bacnet_units(family_unit)}
+        )
         convertible = sorted(a for a, b in _CONVERT if b == family_unit)
         also = f", or convertible: {convertible}" if convertible else ""
         raise InvalidInputError(
@@ -94,6 +108,11 @@ def unit_hint(name: str, value: float, unit: str, low: float, high: float) -> st
     be plausible; else ''."""
     if low <= value <= high:
         return ""
+    if unit == "1" and 1.0 < value <= 100.0 and low <= value / 100.0 <= high:
+        return (
+            f"; {value:g} looks like a percentage; send {value / 100.0:g}, or declare the unit with "
+            f'"units": {{"{name}": "%"}} and the service converts it'
+        )
     for family_unit, other, fn in (("C", "F", _CONVERT[("F", "C")]), ("kW", "W", _CONVERT[("W", "kW")])):
         if unit != family_unit:
             continue

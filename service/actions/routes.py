@@ -85,8 +85,7 @@ async def _serve_batch(request: Request) -> Response:
         try:
             results.append(await actions.serve(step.zone_id, step))
         except DomainError as exc:
-            error = {"code": exc.code, "message": exc.message, "field": exc.field}
-            results.append({"zone_id": step.zone_id, "status": exc.status_code, "error": error})
+            results.append({"zone_id": step.zone_id, "status": exc.status_code, "error": exc.detail()})
     failed = sum(1 for r in results if "error" in r)
     body = {"results": results, "served": len(results) - failed, "failed": failed}
     return Response(orjson.dumps(body), media_type=JSON)

@@ -45,6 +45,7 @@ from policy_artefact.fallback_law import (
     control_roles,
     fallback_step,
 )
+from service import consistency
 from service.errors import InvalidInputError
 from service.settings import Settings
 from service.units import unit_hint
@@ -97,6 +98,7 @@ def check_observation(art: Artefact, observation: Mapping[str, float | None]) ->
         else:
             vec[i] = x
             out.usable[name] = float(x)
+    out.problems.extend(consistency.problems(out.usable))  # dry-bulb >= wet-bulb >= dew point
     return out
 
 

@@ -19,7 +19,7 @@ from service.actions.inputs import complete, readback
 from service.actions.recorder import StepRecorder
 from service.actions.safety import Band, Decision, SafetyLayer, check_observation
 from service.actions.schemas import ActionRequest
-from service.errors import InvalidInputError, UnavailableError
+from service.errors import ON_INVALID_HINT, InvalidInputError, UnavailableError
 from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache, ZoneNotCachedError
 from service.settings import Settings
@@ -62,9 +62,7 @@ class ActionService:
         check = check_observation(art, observation)
         on_invalid = req.on_invalid or self._s.actions_on_invalid
         if check.problems and on_invalid == "reject":
-            _, where, message = check.problems[0]
-            more = f" (+{len(check.problems) - 1} more)" if len(check.problems) > 1 else ""
-            raise InvalidInputError(message + more, where)
+            raise InvalidInputError.of(check.problems, ON_INVALID_HINT)
         now = time.time()
         active = entry.active
         psi = active.psi if active is not None else {}

@@ -14,6 +14,7 @@ from service.actions.safety import RECENT_STEPS
 from service.errors import NotFoundError, UnavailableError
 from service.families.repository import discover
 from service.families.schemas import ActionVarOut, FamilyList, FamilyOut, SiteOut, VarOut
+from service.units import bacnet_units
 
 
 class ArtefactRegistry:
@@ -124,11 +125,6 @@ METERS = (
     ("hvac_power", "kW", "cooling electrical power (optional; PUE and HVAC energy KPIs)"),
     ("water", "L", "water consumed over the last step (optional; WUE and water KPIs)"),
 )
-BACNET_UNITS = {"C": "degrees-celsius", "kW": "kilowatts", "%RH": "percent-relative-humidity", "L": "liters"}
-
-
-def _bacnet_units(unit: str) -> str:
-    return BACNET_UNITS.get(unit, "no-units")
 
 
 def points(art: Artefact) -> list[dict[str, Any]]:
@@ -149,7 +145,7 @@ def points(art: Artefact) -> list[dict[str, Any]]:
             "min": float(v["low"]), "max": float(v["high"]), "required": name not in optional,
             "description": v.get("description", "") + (f" ({note})" if note else ""),
             "bacnet_object_type": "analog-value" if scheduled else "analog-input",
-            "bacnet_units": _bacnet_units(v["unit"]),
+            "bacnet_units": bacnet_units(v["unit"]),
         })  # fmt: skip
     for v in m["actions"]:
         name = v["name"]
@@ -158,13 +154,13 @@ def points(art: Artefact) -> list[dict[str, Any]]:
             "min": float(v["low"]), "max": float(v["high"]), "required": True,
             "description": v.get("description", ""),
             "bacnet_object_type": "analog-value" if name.endswith("_setpoint") else "analog-output",
-            "bacnet_units": _bacnet_units(v["unit"]), "conservative": float(v["conservative"]),
+            "bacnet_units": bacnet_units(v["unit"]), "conservative": float(v["conservative"]),
         })  # fmt: skip
     for name, unit, text in METERS:
         out.append({
             "name": f"meters.{name}", "section": "meter", "direction": "read", "unit": unit, "min": 0.0,
             "max": None, "required": False, "description": text, "bacnet_object_type": "analog-input",
-            "bacnet_units": _bacnet_units(unit),
+            "bacnet_units": bacnet_units(unit),
         })  # fmt: skip
     return out
 

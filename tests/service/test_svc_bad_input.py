@@ -369,7 +369,9 @@ def test_bad_input(client, name, method, path, kw, status, field, text):
     r = client.request(method.upper(), path, **kw)
     assert r.status_code == status, r.text
     err = r.json()["error"]
-    assert set(err) == {"code", "message", "field"}
+    assert set(err) <= {"code", "message", "field", "errors"}
     assert err["field"] == field, err
+    if "errors" in err:  # every bad field; the first is the one named
+        assert err["errors"][0]["field"] == field and len(err["errors"]) >= 1, err
     assert text in err["message"], err
     assert _snapshot(client) == before

@@ -140,12 +140,14 @@ def test_ids_past_64_bits_are_422_naming_the_field(shared_service, method, path,
         make_zone(c, "guard-json")
         r = c.request(method, path, json={"reason": "overflow probe"} if method == "POST" else None)
     assert r.status_code == 422, r.text
-    assert r.json()["error"] == {
+    err = r.json()["error"]
+    assert err == {
         "code": "invalid_request",
         "field": field,
-        "message": r.json()["error"]["message"],
+        "message": err["message"],
+        "errors": [{"code": "less_than_equal", "field": field, "message": err["message"]}],
     }
-    assert "9223372036854775807" in r.json()["error"]["message"]
+    assert "9223372036854775807" in err["message"]
 
 
 def test_env_key_audit_actor_is_the_name_never_the_secret(shared_service) -> None:

@@ -66,7 +66,11 @@ def test_fallback_no_policy(ic):
 
 def test_rate_limit_in_policy_mode(ic):
     first = step(ic, "s4", observation=obs_a(zone_air_temperature=24.9))
-    second = step(ic, "s4", observation=obs_a(zone_air_temperature=23.1, it_power=10, outdoor_dry_bulb=-10))
+    second = step(
+        ic,
+        "s4",
+        observation=obs_a(zone_air_temperature=23.1, it_power=10, outdoor_dry_bulb=-10, outdoor_wet_bulb=-12),
+    )
     ov = second["safety"]["overrides"]
     max_delta = np.array([0.25 * 16, 0.25 * 0.7])
     d = np.abs(np.array([second["setpoints"][k] - first["setpoints"][k] for k in first["setpoints"]]))
