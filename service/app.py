@@ -27,7 +27,7 @@ from service.families.service import ArtefactRegistry
 from service.health.routes import router as health_router
 from service.keys.routes import router as keys_router
 from service.metrics import ServiceMetrics
-from service.middleware import RequestGuard
+from service.middleware import RequestGuard, SecurityHeaders
 from service.policies.cache import PolicyCache
 from service.policies.routes import router as policies_router
 from service.policies.service import WeightsStore
@@ -156,7 +156,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         authenticate=None if settings.auth_disabled else _authenticate(app),
         cached_principal=None if settings.auth_disabled else _cached_principal(app),
     )
-    app.add_middleware(HttpMetrics)  # outermost: counts the guard's refusals too
+    app.add_middleware(HttpMetrics)  # counts the guard's refusals too
+    app.add_middleware(SecurityHeaders)  # outermost: on every response, the guard's refusals included
     for router in (  # the control path first: routing tries routes in this order
         actions_router,
         health_router,

@@ -294,10 +294,26 @@ def test_swagger_ui_renders_offline(browser, live):
 
     context.route("**/*", only_the_service)
     page = context.new_page()
-    page.goto(svc.url + "/docs")
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("console", lambda m: m.type == "error" and errors.append(m.text))  # CSP violations land here
+    response = page.goto(svc.url + "/docs")
+    assert "script-src 'self';" in response.headers["content-security-policy"]
+    assert response.headers["x-frame-options"] == "DENY"
     page.wait_for_selector(".swagger-ui .info .title")
     assert "DCoPilot service" in page.inner_text(".swagger-ui .info .title")
     page.wait_for_selector(".opblock-summary-path[data-path='/v1/zones/{zone_id}/specs/preview']")
     assert page.locator(".opblock").count() >= 20
+    # an operation expands (its schema and example render under the CSP)
+    page.click(".opblock-summary-path[data-path='/v1/zones/{zone_id}/specs/preview']")
+    page.wait_for_selector(".opblock.is-open .opblock-section-request-body")
+    # the key given to Authorize stays in memory: nothing in localStorage
+    page.click(".btn.authorize")
+    page.fill(".modal-ux input[type='text'], .modal-ux input[type='password']", "op-test-key-0123456789")
+    page.locator(".modal-ux .auth-btn-wrapper .authorize").first.click()
+    page.wait_for_selector(".modal-ux .auth-btn-wrapper button:has-text('Logout')")
+    assert page.evaluate("window.ui.getConfigs().persistAuthorization") is False
+    assert page.evaluate("Object.keys(localStorage)") == []
     assert foreign == []  # nothing asked of a CDN or any other host
+    assert errors == []
     context.close()
