@@ -28,12 +28,15 @@ def _serve(args: argparse.Namespace, settings: Settings) -> int:
 
     if args.models_dir:
         settings.models_dir = Path(args.models_dir)
+    from service.logs import uvicorn_log_config
+
     uvicorn.run(
         create_app(settings),
         host=args.host or settings.host,
         port=args.port if args.port is not None else settings.port,
         log_level=args.log_level,
         access_log=settings.access_log,
+        log_config=uvicorn_log_config(),  # uvicorn's lines in the service's one format
     )
     return 0
 
@@ -54,6 +57,7 @@ def _migrate(args: argparse.Namespace, settings: Settings) -> int:
 
 
 def _create_key(args: argparse.Namespace, settings: Settings) -> int:
+    from service import audit
     from service.auth import create_key
     from service.db.engine import make_engine, make_session_factory
     from service.db.migrate import upgrade
@@ -67,15 +71,29 @@ def _create_key(args: argparse.Namespace, settings: Settings) -> int:
             f"created {row.role} key {row.key_prefix}… for {row.name!r}; it is shown only once",
             file=sys.stderr,
         )
+    audit.record("key.created", _cli_actor(), "", name=row.name, role=row.role, key_prefix=row.key_prefix)
     return 0
 
 
+def _cli_actor() -> str:
+    """Who ran an admin command: the operating-system user (the database knows no one else)."""
+    import getpass
+
+    try:
+        return f"cli:{getpass.getuser()}"
+    except Exception:  # no user name in a bare container
+        return "cli"
+
+
 def _revoke_key(args: argparse.Namespace, settings: Settings) -> int:
+    from service import audit
     from service.auth import revoke_key
     from service.db.engine import make_engine, make_session_factory
 
     with make_session_factory(make_engine(settings.database_url)).begin() as session:
         n = revoke_key(session, args.key_prefix)
+    if n:
+        audit.record("key.revoked", _cli_actor(), "", key=args.key_prefix, keys_revoked=n)
     print(f"revoked {n} key(s)")
     return 0 if n else 1
 
@@ -122,7 +140,10 @@ def main(argv: list[str] | None = None) -> int:
         from service.ctl.cli import main as ctl_main
 
         return ctl_main(argv[1:])
-    from service.settings import ROLES, Settings
+    from pydantic import ValidationError
+    from pydantic_settings import SettingsError
+
+    from service.settings import ROLES, Settings, settings_error_line
 
     parser = argparse.ArgumentParser(prog="dcopilot-service", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -157,16 +178,23 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=None)
     parser.add_argument("-v", "--verbose", action="store_true", help="log the migrations and start-up (INFO)")
     args = parser.parse_args(argv)
-    _configure_logging(args)
-    return int(args.func(args, Settings()))
+    try:
+        settings = Settings()
+    except (ValidationError, SettingsError) as exc:  # one line naming the setting, no traceback
+        print(f"dcopilot-service: {settings_error_line(exc)}", file=sys.stderr)
+        return 2
+    _configure_logging(args, settings)
+    return int(args.func(args, settings))
 
 
-def _configure_logging(args: argparse.Namespace) -> None:
+def _configure_logging(args: argparse.Namespace, settings: Settings) -> None:
     """serve logs at INFO (its own lines); admin commands at WARNING; alembic's per-step INFO lines only
-    with -v or --log-level debug."""
+    with -v or --log-level debug. One format (DCOPILOT_LOG_FORMAT) for every line."""
+    from service.logs import configure
+
     verbose = args.verbose or getattr(args, "log_level", "") == "debug"
     level = logging.INFO if verbose or args.command == "serve" else logging.WARNING
-    logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    configure(settings.log_format, level)
     if not verbose:
         logging.getLogger("alembic").setLevel(logging.WARNING)
 

@@ -54,6 +54,11 @@ class Settings(BaseSettings):
     host: str = Field("127.0.0.1", description="serve --host default")
     port: int = Field(8000, description="serve --port default")
     access_log: bool = Field(True, description="uvicorn access log")
+    log_format: Literal["text", "json"] = Field(
+        "text",
+        description="log lines (the service's, uvicorn's and the access log, each with a UTC timestamp): "
+        "'text', or 'json' (JSON lines: time, level, logger, message and an audit line's fields)",
+    )
     max_body_bytes: int = Field(
         4 * 1024 * 1024,
         ge=1024,
@@ -272,3 +277,17 @@ class Settings(BaseSettings):
             role, name, key = item.split(":", 2)
             out.append((role, name, key))
         return out
+
+
+def settings_error_line(exc: Exception) -> str:
+    """One line naming each bad setting (``DCOPILOT_<NAME>``) and what is wrong, for a start-up refusal."""
+    errors = getattr(exc, "errors", None)
+    if not callable(errors):
+        return f"invalid configuration: {exc}"
+    parts = []
+    for e in errors():
+        loc = ".".join(str(p) for p in e.get("loc", ()))
+        name = f"DCOPILOT_{loc.upper()}" if loc else "configuration"
+        msg = str(e.get("msg", "invalid")).removeprefix("Value error, ")
+        parts.append(msg if msg.startswith(name) else f"{name}: {msg}")
+    return "invalid setting: " + "; ".join(" ".join(p.split()) for p in parts)

@@ -20,6 +20,7 @@ from typing import Any
 
 from sqlalchemy import Engine
 
+from service import audit
 from service.actions import repository as repo
 from service.metrics import ServiceMetrics
 
@@ -77,7 +78,9 @@ class StepRecorder:
             zone_id, version, share, reason = self._distrust[0]
             try:
                 if repo.mark_distrusted(self._engine, zone_id, version, share, reason):
-                    log.warning("zone %s: policy distrusted (%s)", zone_id, reason)
+                    audit.record(
+                        "trust.distrusted", "safety-layer", reason, level=logging.WARNING, zone=zone_id
+                    )
             except Exception as exc:
                 log.error(
                     "could not store the distrust flag of zone %s (%s); retried", zone_id, type(exc).__name__

@@ -9,6 +9,7 @@ from typing import Literal
 from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact, GeneratedPolicy, SpecInputError
+from service import audit
 from service.db.models import PolicyTrustEvent, SpecRevision, Zone, utcnow
 from service.db.unit_of_work import after_commit
 from service.errors import InvalidInputError, NotFoundError, OutsideEnvelopeError
@@ -202,8 +203,10 @@ class SpecService:
                     created_at=utcnow(),
                 )
             )
+            audit.after_commit(session, "trust.cleared_by_spec", change.actor, why, zone=zone.id)
         session.flush()
         after_commit(session, lambda: self._serve_and_count(zone, rev, generated))
+        _audit(session, rev, zone.family)
         return rev
 
     def _serve_and_count(self, zone: Zone, rev: SpecRevision, generated: GeneratedPolicy) -> None:
@@ -229,6 +232,22 @@ class SpecService:
             raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
         rev = self.post_operator_spec(session, zone, body, actor)
         return revision_view(rev, zone.active_spec_id)
+
+
+def _audit(session: Session, rev: SpecRevision, family: str) -> None:
+    """The audit line of an activated revision: posted, rolled back or regenerated from telemetry."""
+    event = (
+        "spec.rollback"
+        if rev.rollback_of is not None
+        else "spec.regenerated"
+        if rev.source == "telemetry"
+        else "spec.posted"
+    )
+    audit.after_commit(
+        session, event, rev.actor, rev.reason, zone=rev.zone_id, revision=rev.revision, family=family,
+        rollback_of=rev.rollback_of, mu=rev.mu, psi=rev.psi, extrapolated=rev.extrapolated,
+        policy=rev.policy_id,
+    )  # fmt: skip
 
 
 def get_spec(session: Session, spec_id: int) -> SpecOut:

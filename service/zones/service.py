@@ -5,6 +5,7 @@ from __future__ import annotations
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from service import audit
 from service.actions.inputs import time_zone
 from service.db.models import ActionStep, SpecRevision, Zone, ZoneEvent, utcnow
 from service.db.unit_of_work import after_commit
@@ -98,6 +99,7 @@ class ZoneService:
                 raise ConflictError(
                     f"zone {zone_id!r} was created concurrently; retry the PUT", "zone_id"
                 ) from None
+            audit.after_commit(session, "zone.created", actor, "", zone=zone_id, family=art.family)
         else:
             if zone.family != art.family:
                 raise ConflictError(
@@ -136,6 +138,7 @@ class ZoneService:
                       detail={**purged, "revisions_kept": revisions, "family": zone.family}),
         )  # fmt: skip
         after_commit(session, lambda: self._cache.forget(zone_id))
+        audit.after_commit(session, "zone.archived", actor, reason, zone=zone_id, purged=purged)
         return ZoneArchived(
             zone_id=zone_id,
             archived_at=now,

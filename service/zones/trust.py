@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from sqlalchemy.orm import Session
 
+from service import audit
 from service.db.models import PolicyTrustEvent, Zone, utcnow
 from service.db.unit_of_work import after_commit
 from service.errors import ConflictError, NotFoundError
@@ -65,4 +66,5 @@ def re_enable(session: Session, cache: PolicyCache, zone_id: str, reason: str, a
     )
     rev = specs_repo.by_id(session, zone.active_spec_id)
     after_commit(session, lambda: cache.install(zone, rev, None))
+    audit.after_commit(session, "trust.re_enabled", actor, reason, zone=zone_id)
     return policy_trust(session, zone_id)

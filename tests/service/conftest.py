@@ -33,8 +33,11 @@ def free_port() -> int:
 class ServiceProcess:
     """``python -m service serve`` on 127.0.0.1 and a random port, with its own environment."""
 
-    def __init__(self, database_url: str, models_dir: Path, log: Path, **env: str) -> None:
+    def __init__(
+        self, database_url: str, models_dir: Path, log: Path, log_level: str = "warning", **env: str
+    ) -> None:
         self.port = free_port()
+        self.log_level = log_level  # uvicorn's --log-level (its access lines need "info")
         self.url = f"http://127.0.0.1:{self.port}"
         self.env = {
             **os.environ,
@@ -58,7 +61,7 @@ class ServiceProcess:
                     "--port",
                     str(self.port),
                     "--log-level",
-                    "warning",
+                    self.log_level,
                 ],
                 cwd=ROOT,
                 env=self.env,
@@ -120,8 +123,8 @@ def sqlite_url(tmp_path: Path) -> str:
 def start_service(tmp_path: Path) -> Iterator:
     started: list[ServiceProcess] = []
 
-    def start(database_url: str, models: Path, **env: str) -> ServiceProcess:
-        svc = ServiceProcess(database_url, models, tmp_path / f"service-{len(started)}.log", **env)
+    def start(database_url: str, models: Path, log_level: str = "warning", **env: str) -> ServiceProcess:
+        svc = ServiceProcess(database_url, models, tmp_path / f"service-{len(started)}.log", log_level, **env)
         started.append(svc)
         return svc.start()
 

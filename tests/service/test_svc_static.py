@@ -72,7 +72,10 @@ def test_migrate_and_create_key_commands(tmp_path):
         text=True,
     )
     assert r.returncode == 0 and r.stdout.strip().startswith("dcp_"), r.stderr
-    assert "INFO" not in r.stderr and "shown only once" in r.stderr
+    # quiet: no migration lines; the one INFO line is the key's audit line
+    info = [x for x in r.stderr.splitlines() if " INFO " in x]
+    assert len(info) == 1 and "dcopilot.audit: audit key.created" in info[0], r.stderr
+    assert "shown only once" in r.stderr
 
 
 def test_console_assets_are_package_data():
