@@ -289,5 +289,5 @@ def settings_error_line(exc: Exception) -> str:
         loc = ".".join(str(p) for p in e.get("loc", ()))
         name = f"DCOPILOT_{loc.upper()}" if loc else "configuration"
         msg = str(e.get("msg", "invalid")).removeprefix("Value error, ")
-        parts.append(msg if msg.startswith(name) else f"{name}: {msg}")
+        parts.append(msg if msg.startswith((name, "DCOPILOT_")) else f"{name}: {msg}")
     return "invalid setting: " + "; ".join(" ".join(p.split()) for p in parts)

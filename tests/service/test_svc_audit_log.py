@@ -134,6 +134,7 @@ def test_text_format_is_one_format_for_app_and_access_lines(start_service, sqlit
         ({"DCOPILOT_API_KEYS": "operator:nokey"}, "DCOPILOT_API_KEYS"),
         ({"DCOPILOT_PORT": "eighty"}, "DCOPILOT_PORT"),
         ({"DCOPILOT_LOG_FORMAT": "xml"}, "DCOPILOT_LOG_FORMAT"),
+        ({"DCOPILOT_HANDOFF_ENTER_NOW_MARGIN_C": "0.1"}, "DCOPILOT_HANDOFF_ENTER_NOW_MARGIN_C"),
     ],
 )
 def test_a_bad_setting_is_one_line_and_a_nonzero_exit(env, setting, tmp_path):

@@ -68,7 +68,17 @@ def test_the_point_lists_bacnet_units_are_accepted(c, shared_service):
     # no-units is the family's own unit only where the point list suggests it: not for a temperature
     err = act(c, observation=obs, units={"zone_air_temperature": "no-units"}).json()["error"]
     assert err["field"] == "units.zone_air_temperature" and "degrees-celsius" in err["message"]
+    # family c's humidity points: percent-relative-humidity
     op = shared_service.client("operator")
+    make_zone(op, "egc", family="c")
+    points = shared_service.client("viewer").get("/v1/families/c/points").json()["points"]
+    obs_c = obs_a(zone_relative_humidity=50.0, outdoor_relative_humidity=60.0)
+    units = {
+        p["name"]: p["bacnet_units"] for p in points if p["section"] == "observation" and p["name"] in obs_c
+    }
+    assert units["zone_relative_humidity"] == "percent-relative-humidity"
+    r = c.post("/v1/zones/egc/actions", json={"timestamp": time.time(), "observation": obs_c, "units": units})
+    assert r.status_code == 200, r.text
     r = op.post(
         "/v1/zones/eg/specs/preview",
         json={"mu": {"server_units": 130}, "psi": {"temperature_setpoint": 75.2},
