@@ -155,3 +155,29 @@ def test_a_bad_setting_is_one_line_and_a_nonzero_exit(env, setting, tmp_path):
     lines = r.stderr.splitlines()
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     assert lines[0].startswith(f"dcopilot-service: invalid setting: {setting}"), lines[0]
+
+
+def test_the_safety_layers_distrust_is_one_warning_audit_line(tmp_path, caplog):
+    from service.actions.recorder import StepRecorder
+    from service.db.engine import make_engine
+    from service.db.migrate import upgrade
+    from service.metrics import ServiceMetrics
+
+    engine = make_engine(f"sqlite:///{tmp_path / 'r.db'}")
+    upgrade(engine)
+    with engine.begin() as conn:
+        conn.execute(Zone.__table__.insert().values(id="z1", family="a", created_by="t", version=3))
+    recorder = StepRecorder(engine, ServiceMetrics(10), 0.2, 100)
+    with caplog.at_level("INFO", logger="dcopilot.audit"):
+        recorder.distrust("z1", 3, 0.4, 1.7e9)
+        recorder.distrust("z1", 3, 0.5, 1.7e9 + 900)  # already distrusted: no second line
+        recorder.flush()
+    engine.dispose()
+    lines = [r for r in caplog.records if r.name == "dcopilot.audit"]
+    assert len(lines) == 1 and lines[0].levelname == "WARNING"
+    assert lines[0].audit == {
+        "event": "trust.distrusted",
+        "actor": "safety-layer",
+        "reason": "the fallback served 40% of the rolling window's control steps (step t=1700000000)",
+        "zone": "z1",
+    }
