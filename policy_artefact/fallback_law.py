@@ -46,9 +46,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from policy_artefact.manifest import Manifest
 
 # The vocabulary the law speaks: control role -> the family's variable name. A manifest may rename any of
 # them in an optional ``control_roles`` object (see :func:`control_roles`); nothing else hard-codes them.
@@ -82,7 +85,7 @@ SAFE_SIDE: dict[str, float] = {
 }
 
 
-def control_roles(manifest: Mapping[str, Any]) -> dict[str, str]:
+def control_roles(manifest: Manifest | Mapping[str, Any]) -> dict[str, str]:
     """Role -> name for an artefact manifest: :data:`DEFAULT_ROLES` overridden by ``control_roles``."""
     roles = dict(DEFAULT_ROLES)
     extra = manifest.get("control_roles") or {}

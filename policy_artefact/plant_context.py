@@ -30,8 +30,11 @@ Defined once here so that training and serving agree.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from policy_artefact.manifest import Observation, Var
 
 PREFIX = "plant_"
 AIRFLOW = "airflow_per_it_kw"
@@ -57,21 +60,21 @@ def context_name(parameter: str) -> str:
     return PREFIX + parameter
 
 
-def context_map(observations: Sequence[Mapping[str, Any]]) -> dict[str, str]:
+def context_map(observations: Sequence[Observation]) -> dict[str, str]:
     """observation name -> plant parameter, for the manifest observations that are plant context."""
-    return {str(o["name"]): str(o["plant_parameter"]) for o in observations if o.get("plant_parameter")}
+    return {o.name: o.plant_parameter for o in observations if o.plant_parameter}
 
 
-def nominal_value(entry: Mapping[str, Any], it_design_load_kw: float) -> float:
+def nominal_value(entry: Observation, it_design_load_kw: float) -> float:
     """The entry's parameter on the artefact's nominal plant at IT design load `it_design_load_kw` (kW)."""
-    par = entry.get("plant_parameter")
-    if par == AIRFLOW:
-        return float(entry["nominal_design_airflow"]) / max(float(it_design_load_kw), 1e-9)
-    if par == SENSITIVITY:
-        return float(entry["nominal_value"])
+    par, nominal = entry.plant_parameter, entry.nominal
+    if par == AIRFLOW and nominal is not None:
+        return nominal / max(float(it_design_load_kw), 1e-9)
+    if par == SENSITIVITY and nominal is not None:
+        return nominal
     raise ValueError(f"no nominal rule for plant parameter {par!r}")
 
 
-def clipped(entry: Mapping[str, Any], value: float) -> float:
+def clipped(entry: Var, value: float) -> float:
     """`value` inside the entry's trained range ``[low, high]``."""
-    return min(float(entry["high"]), max(float(entry["low"]), float(value)))
+    return entry.clip(value)

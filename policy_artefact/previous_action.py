@@ -21,7 +21,10 @@ other action sits at the middle of its range. Defined once here so that training
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from policy_artefact.manifest import Observation
 
 PREFIX = "previous_"
 SUPPLY_SETPOINT, SUPPLY_READING = "supply_air_temperature_setpoint", "supply_air_temperature"
@@ -47,9 +50,9 @@ def previous_observations(actions: Sequence[Mapping[str, Any]]) -> list[dict[str
     ]
 
 
-def previous_action_map(observations: Sequence[Mapping[str, Any]]) -> dict[str, str]:
+def previous_action_map(observations: Sequence[Observation]) -> dict[str, str]:
     """observation name -> action name, for the manifest observations that are previous actions."""
-    return {str(o["name"]): str(o["previous_action"]) for o in observations if o.get("previous_action")}
+    return {o.name: o.previous_action for o in observations if o.previous_action}
 
 
 def initial_previous_action(

@@ -19,5 +19,5 @@ def prepare(ctx: Context) -> Method:
         key="cpn",
         label="CPN (conditional policy)",
         make=lambda specs: CPNController(ctx.fam, tensors, low, high, specs),
-        info={"artefact": str(art.path), "hidden": art.manifest.get("cpn", {}).get("hidden")},
+        info={"artefact": str(art.path), "hidden": art.manifest.cpn.hidden if art.manifest.cpn else None},
     )

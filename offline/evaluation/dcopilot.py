@@ -26,8 +26,8 @@ def method_from_artefact(ctx: Context, art: Artefact, key: str, label: str) -> M
             "artefact": str(art.path),
             "version": art.artefact_version,
             "version_hash": art.version_hash,
-            "reward_form": (art.manifest.get("reward_form") or {}).get("source"),
-            "budgets": (art.manifest.get("build") or {}).get("budgets"),
+            "reward_form": art.manifest.reward_form.source,
+            "budgets": art.manifest.build.budgets if art.manifest.build else None,
         },
     )
 

@@ -66,7 +66,7 @@ def make_context(
     fam = cfg.env.family(fam.name)  # the artefact's policy interface (previous-action inputs if built so)
     source = ""
     if art is not None:
-        source = (art.manifest.get("reward_form") or {}).get("source") or ""
+        source = art.manifest.reward_form.source or ""
     pending = (
         art is None
         and (work / "resolved_config.yaml").exists()
@@ -75,8 +75,8 @@ def make_context(
     if not source and not pending:  # pending: the build has not selected its form yet (DRL baselines wait)
         source = _default_source(fam, cfg, work)
     if art is not None:
-        env = art.manifest.get("trained_envelope") or {}
-        extra = [Spec.from_dict(d) for d in (env.get("grid") or []) + (env.get("validation_specs") or [])]
+        env = art.manifest.trained_envelope
+        extra = [Spec.make(d.mu, d.psi) for d in (*env.grid, *env.validation_specs)] if env else []
     else:  # the build's grid and validation specs are deterministic functions of its configuration
         grid = make_grid(fam, cfg.grid.n_mu, cfg.grid.n_psi)
         extra = [*grid, *random_interior(fam, cfg.distill.val_specs, cfg.distill.val_seed, grid)]

@@ -64,8 +64,8 @@ def fig7(ctx: Context) -> dict[str, Any]:
 
 
 def _estimate_servers(art: Artefact, obs: np.ndarray, names: list[str]) -> float:
-    est = art.manifest.get("mu_estimator") or {}
-    idle, peak = float(est.get("idle_kw_per_unit", 0.6)), float(est.get("peak_kw_per_unit", 1.5))
+    est = art.manifest.mu_estimator
+    idle, peak = (est.idle_kw_per_unit, est.peak_kw_per_unit) if est else (0.6, 1.5)
     p_it = float(obs[names.index("it_power")])
     u = float(obs[names.index("workload_utilisation")])
     return float(np.clip(round(p_it / (idle + (peak - idle) * u)), 100.0, 150.0))

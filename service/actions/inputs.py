@@ -83,10 +83,10 @@ def _family(art: Artefact) -> _Family:
         index = {name: i for i, name in enumerate(art.action_names)}
         previous = tuple((o, a, index[a]) for o, a in art.previous_actions.items())
         fam = _Family(
-            {v["name"]: v["unit"] for v in m["observations"]},
+            {v.name: v.unit for v in m.observations},
             frozenset(art.obs_names),
             previous,
-            m["actions"],
+            [a.as_json() for a in m.actions],
         )
         hit = _FAMILY[id(art)] = (art, fam)
     return hit[1]

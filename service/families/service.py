@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from policy_artefact import Artefact
+from policy_artefact.manifest import Var
 from policy_artefact.previous_action import SUPPLY_READING, SUPPLY_SETPOINT
 from service.actions.inputs import optional_observations
 from service.actions.safety import RECENT_STEPS
@@ -55,26 +56,26 @@ class ArtefactRegistry:
 
 def family_view(art: Artefact) -> FamilyOut:
     m = art.manifest
-    site = m.get("site")
+    site = m.site
     return FamilyOut(
         family=art.family,
         base_family=art.base_family,
-        site=SiteOut(site=site["site"], scene_file=site["scene_file"], scene_sha256=site["scene_sha256"])
+        site=SiteOut(site=site.site, scene_file=site.scene_file, scene_sha256=site.scene_sha256 or "")
         if site
         else None,
-        title=m.get("title", ""),
-        objective=m.get("operator_objective", ""),
+        title=m.title,
+        objective=m.operator_objective,
         artefact_version=art.artefact_version,
         artefact_hash=art.version_hash,
-        created_at=m["created_at"],
-        observations=[VarOut(**_var(v)) for v in m["observations"]],
-        actions=[ActionVarOut(**_var(v), conservative=float(v["conservative"])) for v in m["actions"]],
-        mu=[VarOut(**_var(v)) for v in m["mu"]],
-        psi=[VarOut(**_var(v)) for v in m["psi"]],
-        sla=dict(m["sla"]),
-        main_policy={**m["main_policy"], "n_params": art.spec.n_params},
-        mu_estimator=m.get("mu_estimator"),
-        evaluation=m.get("evaluation", {}),
+        created_at=m.created_at,
+        observations=[VarOut(**_var(v)) for v in m.observations],
+        actions=[ActionVarOut(**_var(v), conservative=v.conservative) for v in m.actions],
+        mu=[VarOut(**_var(v)) for v in m.mu],
+        psi=[VarOut(**_var(v)) for v in m.psi],
+        sla=m.sla.as_json(),
+        main_policy={**m.main_policy.as_json(), "n_params": art.spec.n_params},
+        mu_estimator=m.mu_estimator.as_json() if m.mu_estimator else None,
+        evaluation=m.evaluation.as_json(),
     )
 
 
@@ -84,14 +85,8 @@ def family_list(registry: ArtefactRegistry) -> FamilyList:
     )
 
 
-def _var(v: dict[str, Any]) -> dict[str, Any]:
-    return {
-        "name": v["name"],
-        "unit": v["unit"],
-        "low": float(v["low"]),
-        "high": float(v["high"]),
-        "description": v.get("description", ""),
-    }
+def _var(v: Var) -> dict[str, Any]:
+    return {"name": v.name, "unit": v.unit, "low": v.low, "high": v.high, "description": v.description}
 
 
 # observations a BMS does not measure: the service derives them, or a default stands in (actions/inputs.py)
@@ -140,25 +135,25 @@ def points(art: Artefact) -> list[dict[str, Any]]:
     """
     m = art.manifest
     out, optional = [], optional_observations(art)
-    for v in m["observations"]:
-        name = v["name"]
+    for v in m.observations:
+        name = v.name
         note = derived_note(art, name)
         scheduled = note is not None or name.startswith("workload_")
         out.append({
-            "name": name, "section": "observation", "direction": "read", "unit": v["unit"],
-            "min": float(v["low"]), "max": float(v["high"]), "required": name not in optional,
-            "description": v.get("description", "") + (f" ({note})" if note else ""),
+            "name": name, "section": "observation", "direction": "read", "unit": v.unit,
+            "min": v.low, "max": v.high, "required": name not in optional,
+            "description": v.description + (f" ({note})" if note else ""),
             "bacnet_object_type": "analog-value" if scheduled else "analog-input",
-            "bacnet_units": _bacnet_units(v["unit"]),
+            "bacnet_units": _bacnet_units(v.unit),
         })  # fmt: skip
-    for v in m["actions"]:
-        name = v["name"]
+    for a in m.actions:
+        name = a.name
         out.append({
-            "name": name, "section": "setpoint", "direction": "write", "unit": v["unit"],
-            "min": float(v["low"]), "max": float(v["high"]), "required": True,
-            "description": v.get("description", ""),
+            "name": name, "section": "setpoint", "direction": "write", "unit": a.unit,
+            "min": a.low, "max": a.high, "required": True,
+            "description": a.description,
             "bacnet_object_type": "analog-value" if name.endswith("_setpoint") else "analog-output",
-            "bacnet_units": _bacnet_units(v["unit"]), "conservative": float(v["conservative"]),
+            "bacnet_units": _bacnet_units(a.unit), "conservative": a.conservative,
         })  # fmt: skip
     for name, unit, text in METERS:
         out.append({

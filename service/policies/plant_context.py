@@ -65,7 +65,7 @@ def design_load(
     the active spec's server count; see the module docstring)."""
     if "it_design_load" in est:
         return est["it_design_load"][0]
-    peak = float((art.manifest.get("mu_estimator") or {}).get("peak_kw_per_unit", 1.0))
+    peak = art.manifest.mu_estimator.peak_kw_per_unit if art.manifest.mu_estimator else 1.0
     if active_mu and SERVER_UNITS in active_mu:
         return float(active_mu[SERVER_UNITS]) * peak
     if SERVER_UNITS in art.mu_names:
@@ -80,7 +80,7 @@ def resolve(
     """observation name -> the value the zone's policy reads, for each plant-context input of `art`."""
     if art is None or not art.plant_context:
         return {}
-    entries = {o["name"]: o for o in art.manifest["observations"]}
+    entries = {o.name: o for o in art.manifest.observations}
     est, doubtful = _estimates(mu_vector), _estimates(mu_vector, "uncertain")
     beyond = _estimates(mu_vector, "outside_envelope")
     out: dict[str, ContextValue] = {}

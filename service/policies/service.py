@@ -136,9 +136,9 @@ def export_weights(
     m = art.manifest
     meta = {
         "format": WEIGHTS_FORMAT,
-        "observations": m["observations"],
-        "actions": m["actions"],
-        "normalisation": m["normalisation"],
+        "observations": [v.as_json() for v in m.observations],
+        "actions": [v.as_json() for v in m.actions],
+        "normalisation": m.normalisation.as_json(),
         "action_mapping": ACTION_MAPPING,
     }
     if fmt == "json":

@@ -8,8 +8,8 @@ Limits are by unit, falling back to ten envelope widths around the envelope for 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
 
+from policy_artefact import Manifest
 from service.errors import InvalidInputError
 from service.units import unit_hint
 
@@ -31,15 +31,15 @@ def hard_range(unit: str, low: float, high: float) -> tuple[float, float, bool]:
     return low - WIDTHS * width, high + WIDTHS * width, False
 
 
-def check_hard_limits(manifest: Mapping[str, Any], mu: Mapping[str, float], psi: Mapping[str, float]) -> None:
+def check_hard_limits(manifest: Manifest, mu: Mapping[str, float], psi: Mapping[str, float]) -> None:
     """Raise :class:`InvalidInputError` naming the first value outside its hard physical range."""
-    for section, values in (("mu", mu), ("psi", psi)):
-        for var in manifest[section]:
-            name, unit = var["name"], var["unit"]
+    for section, variables, values in (("mu", manifest.mu, mu), ("psi", manifest.psi, psi)):
+        for var in variables:
+            name, unit = var.name, var.unit
             if name not in values:
                 continue
             x = float(values[name])
-            lo, hi, open_lo = hard_range(unit, float(var["low"]), float(var["high"]))
+            lo, hi, open_lo = hard_range(unit, var.low, var.high)
             if (lo < x if open_lo else lo <= x) and x <= hi:
                 continue
             where = f"{section}.{name}"

@@ -30,8 +30,8 @@ def _changes(
     art: Artefact, active: dict[str, dict[str, float]] | None, proposed: dict[str, dict[str, float]]
 ) -> list[SpecChange]:
     out = []
-    for section in ("mu", "psi"):
-        units = {v["name"]: v["unit"] for v in art.manifest[section]}
+    for section, variables in (("mu", art.manifest.mu), ("psi", art.manifest.psi)):
+        units = {v.name: v.unit for v in variables}
         for name, value in proposed[section].items():
             before = active[section].get(name) if active is not None else None
             if before is None or abs(float(before) - value) > 1e-9:

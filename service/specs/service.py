@@ -31,7 +31,7 @@ def in_family_units(
     """mu and psi converted into the family's units where `units` declares another (`F`, `degC`, ...)."""
     if not units:
         return mu, psi
-    known = {v["name"]: v["unit"] for sec in ("mu", "psi") for v in art.manifest[sec]}
+    known = {v.name: v.unit for v in (*art.manifest.mu, *art.manifest.psi)}
     converted = convert({**(mu or {}), **(psi or {})}, units, known, "spec")
     return (
         None if mu is None else {k: converted[k] for k in mu},

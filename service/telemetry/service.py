@@ -41,7 +41,7 @@ RecentSteps = Callable[[str], list[tuple[float, dict[str, float]]]]
 def _points(art: Artefact) -> dict[str, tuple[str, float, float]]:
     """name -> (unit, low, high) of every reading a sample may carry: the artefact's observations, then the
     plant points beyond them (`PLANT_POINTS`; an observation of the same name wins)."""
-    points = {v["name"]: (v["unit"], float(v["low"]), float(v["high"])) for v in art.manifest["observations"]}
+    points = {v.name: (v.unit, v.low, v.high) for v in art.manifest.observations}
     return {**PLANT_POINTS, **points}
 
 

@@ -11,6 +11,7 @@ from plant.scene import load_scene
 from plant.spec import get_family
 from plant.variants import variant_scene, variants
 from policy_artefact import load_artefact
+from policy_artefact.manifest import Observation
 from policy_artefact.plant_context import (
     AIRFLOW,
     SENSITIVITY,
@@ -21,20 +22,27 @@ from policy_artefact.plant_context import (
 )
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
-ENTRY = {"name": "plant_airflow_per_it_kw", "unit": "kg/s/kW", "low": 0.1, "high": 0.5,
-         "plant_parameter": AIRFLOW, "nominal_design_airflow": 25.0}  # fmt: skip
+ENTRY = Observation.model_validate(
+    {"name": "plant_airflow_per_it_kw", "unit": "kg/s/kW", "low": 0.1, "high": 0.5,
+     "plant_parameter": AIRFLOW, "nominal_design_airflow": 25.0}
+)  # fmt: skip
+IT_POWER = Observation(name="it_power", unit="kW", low=0.0, high=250.0)
 
 
 def test_contract_rules() -> None:
     assert context_name(AIRFLOW) == "plant_airflow_per_it_kw"
-    assert context_map([ENTRY, {"name": "it_power"}]) == {"plant_airflow_per_it_kw": AIRFLOW}
+    assert context_map([ENTRY, IT_POWER]) == {"plant_airflow_per_it_kw": AIRFLOW}
     assert nominal_value(ENTRY, 125.0) == pytest.approx(0.2)  # 25 kg/s over 125 kW
     assert clipped(ENTRY, 0.05) == 0.1 and clipped(ENTRY, 0.9) == 0.5 and clipped(ENTRY, 0.3) == 0.3
     with pytest.raises(ValueError, match="no nominal rule"):
-        nominal_value({**ENTRY, "plant_parameter": "thermal_capacity"}, 125.0)
+        nominal_value(IT_POWER, 125.0)
+    with pytest.raises(ValueError, match=r"plant_parameter='thermal_capacity' is not one of"):
+        Observation.model_validate({**ENTRY.as_json(), "plant_parameter": "thermal_capacity"})
     # the inlet sensitivity does not scale with the servers: the nominal plant's own value at any load
-    sens = {"name": "plant_inlet_sensitivity", "unit": "%/K", "low": 0.0, "high": 6.5,
-            "plant_parameter": SENSITIVITY, "nominal_value": 0.0}  # fmt: skip
+    sens = Observation.model_validate(
+        {"name": "plant_inlet_sensitivity", "unit": "%/K", "low": 0.0, "high": 6.5,
+         "plant_parameter": SENSITIVITY, "nominal_value": 0.0}
+    )  # fmt: skip
     assert context_name(SENSITIVITY) == "plant_inlet_sensitivity"
     assert nominal_value(sens, 125.0) == 0.0 == nominal_value(sens, 40.0)
     assert clipped(sens, 9.0) == 6.5
@@ -46,7 +54,8 @@ def test_manifest_refuses_a_context_nominal_rule_that_is_missing_or_outside_its_
 
     from artefact_fixtures import make_test_artefact
 
-    from policy_artefact.artefact import ArtefactError, validate_manifest
+    from policy_artefact import ArtefactError
+    from policy_artefact.validation import validate_manifest
 
     fam = get_family("a").as_dict()
     make_test_artefact(
@@ -83,9 +92,9 @@ def test_committed_artefact_reads_the_plant_and_covers_its_held_out_variants(fam
     service's input is then never clipped on them)."""
     art = load_artefact(MODELS / family)
     assert art.plant_context == {"plant_airflow_per_it_kw": AIRFLOW}
-    entry = next(o for o in art.manifest["observations"] if o["name"] == "plant_airflow_per_it_kw")
+    entry = next(o for o in art.manifest.observations if o.name == "plant_airflow_per_it_kw")
     fam = get_family(family)
-    assert entry["nominal_design_airflow"] == load_scene(fam.scene).acu["design_airflow"]
+    assert entry.nominal_design_airflow == load_scene(fam.scene).acu["design_airflow"]
     lo, hi = art.context_bounds[AIRFLOW]
     units = (fam.mu[0].low, fam.mu[0].high)
     for v in variants():

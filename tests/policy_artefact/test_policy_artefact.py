@@ -24,11 +24,11 @@ from policy_artefact import (
     MainPolicySpec,
     NumpyHyperNetwork,
     SpecInputError,
+    atomic_io,
     load_artefact,
     normalise_spec,
     write_artefact,
 )
-from policy_artefact import artefact as artefact_mod
 from policy_artefact.pins import PINS_FILE
 
 
@@ -138,12 +138,12 @@ def test_roundtrip(tmp_path: Path):
     again = load_artefact(tmp_path / "c")
     assert again.version_hash == art.version_hash and len(art.version_hash) == 64
     m = again.manifest
-    assert m["schema_version"] == 1 and m["family"] == "c"
+    assert m.schema_version == 1 and m.family == "c"
     assert again.obs_names == [v["name"] for v in fam["observations"]]
     assert again.psi_names == ["temperature_setpoint", "humidity_setpoint"]
-    assert set(m["files"]) == {"hypernet.safetensors"}
-    assert m["sla"]["humidity_band"] == 5.0
-    assert m["mu_estimator"]["kind"] == "linear_power"
+    assert set(m.files) == {"hypernet.safetensors"}
+    assert m.sla.humidity_band == 5.0
+    assert m.mu_estimator is not None and m.mu_estimator.kind == "linear_power"
     pol = again.generate({"server_units": 120}, {"temperature_setpoint": 24, "humidity_setpoint": 50})
     obs = np.array([0.5 * (v["low"] + v["high"]) for v in fam["observations"]])
     a = pol.action(obs)
@@ -251,7 +251,7 @@ def test_atomic_write_failure_keeps_old(tmp_path: Path, monkeypatch):
     before = {p.name: p.read_bytes() for p in old.path.iterdir()}
 
     # 1. failure mid-write (after the weights file, before the manifest)
-    real = artefact_mod._write_synced
+    real = atomic_io.write_synced
     calls = {"n": 0}
 
     def flaky(path, data):
@@ -260,10 +260,10 @@ def test_atomic_write_failure_keeps_old(tmp_path: Path, monkeypatch):
             raise OSError("disk full (simulated)")
         real(path, data)
 
-    monkeypatch.setattr(artefact_mod, "_write_synced", flaky)
+    monkeypatch.setattr(atomic_io, "write_synced", flaky)
     with pytest.raises(OSError, match="simulated"):
         make_test_artefact(tmp_path / "a", fam, 1)
-    monkeypatch.setattr(artefact_mod, "_write_synced", real)
+    monkeypatch.setattr(atomic_io, "write_synced", real)
     assert {p.name: p.read_bytes() for p in old.path.iterdir()} == before
     assert load_artefact(tmp_path / "a").version_hash == old.version_hash
 
@@ -271,14 +271,14 @@ def test_atomic_write_failure_keeps_old(tmp_path: Path, monkeypatch):
     def boom(tmp, dest):
         raise OSError("rename failed (simulated)")
 
-    monkeypatch.setattr(artefact_mod, "_swap_into_place", boom)
+    monkeypatch.setattr(atomic_io, "swap_into_place", boom)
     with pytest.raises(OSError, match="simulated"):
         make_test_artefact(tmp_path / "a", fam, 2)
     monkeypatch.undo()
     assert load_artefact(tmp_path / "a").version_hash == old.version_hash
 
     # 3. an invalid manifest never replaces a good artefact
-    bad = dict(old.manifest)
+    bad = old.manifest.to_json()
     bad.pop("normalisation")
     with pytest.raises(ArtefactError):
         write_artefact(tmp_path / "a", bad, {"hypernet": {}})
@@ -290,14 +290,14 @@ def test_atomic_write_failure_keeps_old(tmp_path: Path, monkeypatch):
     # 4. a successful overwrite replaces the artefact completely
     new = make_test_artefact(tmp_path / "a", fam, 5)
     assert new.version_hash != old.version_hash
-    assert load_artefact(tmp_path / "a").manifest["artefact_version"] == "test-5"
+    assert load_artefact(tmp_path / "a").manifest.artefact_version == "test-5"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a", PINS_FILE]  # no temporary leftovers
 
 
 def test_swap_fallback_without_renameat2(tmp_path: Path, monkeypatch):
     fam = family_dict("a")
     make_test_artefact(tmp_path / "a", fam, 0)
-    monkeypatch.setattr(artefact_mod, "_exchange", lambda a, b: False)
+    monkeypatch.setattr(atomic_io, "exchange", lambda a, b: False)
     new = make_test_artefact(tmp_path / "a", fam, 7)
     assert load_artefact(tmp_path / "a").version_hash == new.version_hash
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a", PINS_FILE]  # no temporary leftovers

@@ -7,6 +7,7 @@ import json
 import pytest
 
 from policy_artefact import ArtefactError, load_artefact
+from policy_artefact.manifest import Observation
 from policy_artefact.previous_action import (
     initial_previous_action,
     previous_action_map,
@@ -26,7 +27,7 @@ def test_entries_and_initial_rule():
         "previous_airflow_fraction",
     ]
     assert obs[0]["low"] == 12.0 and obs[1]["high"] == 1.0 and obs[0]["unit"] == "C"
-    assert previous_action_map(obs) == {
+    assert previous_action_map([Observation.model_validate(o) for o in obs]) == {
         "previous_supply_air_temperature_setpoint": "supply_air_temperature_setpoint",
         "previous_airflow_fraction": "airflow_fraction",
     }

@@ -27,19 +27,19 @@ def site_art(tmp_path: Path):
 def test_site_artefact_roundtrip(site_art, tmp_path: Path) -> None:
     art = load_artefact(site_art.path)
     assert (art.family, art.base_family, art.site) == ("a@site-x", "a", "site-x")
-    block = art.manifest["site"]
-    assert block == {
+    block = art.manifest.site
+    assert block is not None and block.as_json() == {
         "base_family": "a",
         "site": "site-x",
         "scene_file": "scene.yaml",
         "scene_sha256": hashlib.sha256(SCENE).hexdigest(),
     }
-    assert art.files["scene.yaml"] == block["scene_sha256"]  # pinned by the manifest like any file
+    assert art.files["scene.yaml"] == block.scene_sha256  # pinned by the manifest like any file
     assert art.scene_path is not None and art.scene_path.read_bytes() == SCENE
     assert read_pins(tmp_path / PINS_FILE)["a@site-x"] == art.version_hash
     base = make_test_artefact(tmp_path / "a", get_family("a").as_dict(), 0, hidden=(16,), hyper_hidden=(32,))
     assert (base.family, base.base_family, base.site, base.scene_path) == ("a", "a", None, None)
-    assert "site" not in base.manifest
+    assert base.manifest.site is None and "site" not in base.manifest.to_json()
 
 
 def test_tampered_scene_is_refused(site_art) -> None:
@@ -66,7 +66,8 @@ def test_tampered_scene_is_refused(site_art) -> None:
         (lambda m: m.update(site="site-x"), "site", "must be an object"),
         (lambda m: m["site"].update(site="site-y"), "site.site", "'site-y'"),
         (lambda m: m["site"].update(base_family="c"), "site.base_family", "says 'a'"),
-        (lambda m: m["site"].pop("scene_file"), "site.scene_file", "non-empty string"),
+        (lambda m: m["site"].pop("scene_file"), "site.scene_file", "is missing"),
+        (lambda m: m["site"].update(scene_file=""), "site.scene_file", "non-empty string"),
         (lambda m: m["site"].update(scene_file="other.yaml"), "site.scene_file", "not listed in files"),
         (lambda m: m["site"].update(scene_file="../scene.yaml"), "site.scene_file", "plain file name"),
         (lambda m: m["site"].update(scene_sha256="0" * 64), "site.scene_sha256", "does not match"),
