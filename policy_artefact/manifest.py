@@ -13,69 +13,62 @@ naming the field. The JSON Schema (:meth:`Manifest.model_json_schema`) is in FOR
 
 from __future__ import annotations
 
-import math
 from functools import cached_property
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from policy_artefact.architecture import MainPolicySpec
 from policy_artefact.ids import HYPERNET_FILE, plain_file_name, split_family_id
+from policy_artefact.manifest_provenance import (
+    Build,
+    Evaluation,
+    Executor,
+    RewardForm,
+    Seeds,
+    SpecPoint,
+    TrainedEnvelope,
+)
+from policy_artefact.manifest_types import (
+    FieldError,
+    Finite,
+    Layers,
+    Name,
+    Positive,
+    PositiveInt,
+    Section,
+    positive,
+)
 from policy_artefact.plant_context import AIRFLOW, NOMINAL_KEYS
 from policy_artefact.plant_context import PARAMETERS as CONTEXT_PARAMETERS
 
+__all__ = [
+    "SCHEMA_VERSION",
+    "Action",
+    "Build",
+    "CpnSection",
+    "Evaluation",
+    "Executor",
+    "FieldError",
+    "HypernetworkSection",
+    "MainPolicySection",
+    "Manifest",
+    "ManifestDraft",
+    "MuEstimator",
+    "Normalisation",
+    "Observation",
+    "RewardForm",
+    "Section",
+    "Seeds",
+    "SiteBlock",
+    "Sla",
+    "SpecPoint",
+    "TrainedEnvelope",
+    "Var",
+]
+
 SCHEMA_VERSION = 1
 VARIABLE_SECTIONS = ("observations", "actions", "mu", "psi")
-
-
-class FieldError(ValueError):
-    """A refusal raised inside a model: ``field`` is relative to the object validated (``""``: the object
-    itself), ``template`` the message with ``{field}`` where the full field path goes."""
-
-    def __init__(self, field: str, template: str, file: str | None = None) -> None:
-        super().__init__(template.replace("{field}", field or "value"))
-        self.field, self.template, self.file = field, template, file
-
-
-def _finite(x: Any) -> Any:
-    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
-        raise FieldError("", f"{{field}} must be a finite number, got {x!r}")
-    return x
-
-
-def _positive(x: Any) -> Any:
-    if _finite(x) <= 0:
-        raise FieldError("", f"{{field}} must be positive, got {x!r}")
-    return x
-
-
-def _positive_int(x: Any) -> Any:
-    if isinstance(x, bool) or not isinstance(x, int) or x <= 0:
-        raise FieldError("", f"{{field}} must be a positive integer, got {x!r}")
-    return x
-
-
-def _name(x: Any) -> Any:
-    if not isinstance(x, str) or not x:
-        raise FieldError("", f"{{field}} must be a non-empty string, got {x!r}")
-    return x
-
-
-Finite = Annotated[float, BeforeValidator(_finite)]
-Positive = Annotated[float, Field(gt=0), BeforeValidator(_positive)]
-PositiveInt = Annotated[int, Field(gt=0), BeforeValidator(_positive_int)]
-Name = Annotated[str, Field(min_length=1), BeforeValidator(_name)]
-Layers = Annotated[list[PositiveInt], Field(min_length=1, description="hidden layer widths")]
-
-
-class Section(BaseModel):
-    """A manifest object: frozen, strict types, extra keys kept."""
-
-    model_config = ConfigDict(frozen=True, strict=True, extra="allow")
-
-    def as_json(self) -> dict[str, Any]:
-        """The object as the manifest's JSON holds it (the keys it was given, extras included)."""
-        return self.model_dump(exclude_unset=True)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -176,30 +169,19 @@ class Sla(Section):
     def _extra_bands_positive(self) -> Sla:
         for k, v in (self.model_extra or {}).items():
             try:
-                _positive(v)
+                positive(v)
             except FieldError as exc:
                 raise FieldError(k, exc.template) from None
         return self
 
+    @cached_property
+    def by_name(self) -> dict[str, float]:
+        """name -> half-band, extra bands included (computed once: the safety layer reads it every step)."""
+        return {k: float(v) for k, v in self.as_json().items() if v is not None}
+
     def band(self, name: str) -> float | None:
         """The half-band called ``name`` (a role's name), None when the SLA has none."""
-        extra = self.model_extra or {}
-        value = getattr(self, name) if name in type(self).model_fields else extra.get(name)
-        return None if value is None else float(value)
-
-
-class SpecPoint(Section):
-    mu: dict[str, Finite]
-    psi: dict[str, Finite]
-
-
-class TrainedEnvelope(Section):
-    """The build's envelope and the specs it trained and validated on (provenance)."""
-
-    mu: dict[str, list[Finite]] = Field(default_factory=dict, description="name -> [low, high]")
-    psi: dict[str, list[Finite]] = Field(default_factory=dict, description="name -> [low, high]")
-    grid: list[SpecPoint] = Field(default_factory=list)
-    validation_specs: list[SpecPoint] = Field(default_factory=list)
+        return self.by_name.get(name)
 
 
 class Normalisation(Section):
@@ -227,58 +209,6 @@ class HypernetworkSection(Section):
 class CpnSection(Section):
     hidden: Layers
     file: str | None = None
-
-
-class RewardForm(Section):
-    """The selected reward expression and how it was chosen (provenance)."""
-
-    source: str | None = None
-    fitness: float | None = None
-    sla_met_all: bool | None = None
-    scores: list[Any] | dict[str, Any] | None = None
-    proposer: str | None = None
-    scoring: Any = None
-    top_k: list[dict[str, Any]] = Field(default_factory=list)
-    candidates_scored: int | None = None
-    llm_usage: dict[str, Any] = Field(default_factory=dict)
-
-
-class Seeds(Section):
-    build: int | None = None
-    reward: int | None = None
-    distillation: list[int] = Field(default_factory=list)
-    shipped_distillation_seed: int | None = None
-    shipped_cpn_seed: int | None = None
-    selection: str | None = None
-    selection_fallback: str | None = None
-    eval_seed: int | None = None
-
-
-class Evaluation(Section):
-    """The build's held-out evaluation summary (``summary`` : policy -> metric -> value)."""
-
-    summary: dict[str, dict[str, Any]] = Field(default_factory=dict)
-    vs_retrained_expert: dict[str, Any] = Field(default_factory=dict)
-    n_heldout_specs: int | None = None
-    experts: dict[str, Any] = Field(default_factory=dict)
-    distillation: dict[str, Any] = Field(default_factory=dict)
-    files: list[str] = Field(default_factory=list)
-
-
-class Executor(Section):
-    kind: str
-    workers: int | None = None
-
-
-class Build(Section):
-    """How the artefact was built: command, executor, budgets, resolved configuration, training plants."""
-
-    command: str | None = None
-    executor: Executor | None = None
-    budgets: dict[str, Any] | None = None
-    config_file: str | None = None
-    finished_at: str | None = None
-    plants: list[str] | None = None
 
 
 class SiteBlock(Section):

@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from policy_artefact import Artefact, MainPolicySpec, write_artefact
+from policy_artefact import Artefact, MainPolicySpec, ManifestDraft, write_artefact
 
 
 def make_test_artefact(
@@ -117,4 +117,5 @@ def make_test_artefact(
             scene = Path(__file__).resolve().parents[1] / "plant" / "scenes" / "zone1.yaml"
         extra["scene.yaml"] = scene if isinstance(scene, bytes) else Path(scene)
         manifest["site"] = {"base_family": fam["name"], "site": site, "scene_file": "scene.yaml"}
-    return write_artefact(dest, manifest, {"hypernet": net.state_dict()}, extra_files=extra)
+    draft = ManifestDraft.model_validate(manifest)  # refused here, naming the field, if malformed
+    return write_artefact(dest, draft, {"hypernet": net.state_dict()}, extra_files=extra)

@@ -43,7 +43,7 @@ def test_tiny_build_artefact_loads_and_beats_random(tiny_build):
     root, _ = tiny_build
     art = load_artefact(root / "a")
     m = art.manifest
-    assert m["family"] == "a" and m["schema_version"] == 1
+    assert m.family == "a" and m.schema_version == 1
     for f in (
         "resolved_config.yaml",
         "quality_table.csv",
@@ -52,16 +52,17 @@ def test_tiny_build_artefact_loads_and_beats_random(tiny_build):
         "curves_hyper.csv",
         "seed_selection.json",
     ):
-        assert f in m["files"], f
-    assert m["seeds"]["selection"] == "validation" and m["seeds"]["shipped_distillation_seed"] == 0
-    assert {"policy training", "policy rollout", "hypernetwork training"} <= set(m["timings"])
-    assert set(m["timings"]) & set(PAPER_STAGES)
-    assert (root / "a" / "cpn.safetensors").is_file() and m["cpn"]["hidden"]
-    assert m["reward_form"]["source"] and m["evaluation"]["summary"]
-    assert m["build"]["budgets"]["grid"] == {"n_mu": 2, "n_psi": 2}
+        assert f in m.files, f
+    assert m.seeds.selection == "validation" and m.seeds.shipped_distillation_seed == 0
+    assert {"policy training", "policy rollout", "hypernetwork training"} <= set(m.timings)
+    assert set(m.timings) & set(PAPER_STAGES)
+    assert (root / "a" / "cpn.safetensors").is_file() and m.cpn is not None and m.cpn.hidden
+    assert m.reward_form.source and m.evaluation.summary
+    assert m.build is not None and m.build.budgets is not None
+    assert m.build.budgets["grid"] == {"n_mu": 2, "n_psi": 2}
 
     # the pipeline's own held-out comparison
-    s = m["evaluation"]["summary"]
+    s = m.evaluation.summary
     assert s["hyper_s0"]["mean_temperature_violation"] < s["random"]["mean_temperature_violation"]
 
     # independently, through the service's loader and a plain gymnasium env

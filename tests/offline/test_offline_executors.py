@@ -48,5 +48,6 @@ def test_small_build_on_local_ray(tmp_path):
     cfg = load_config("a", budget="tiny", overrides=overrides)
     res = build_family("a", cfg, out_dir=tmp_path / "a", work_dir=tmp_path / "w", log=lambda *a: None)
     art = load_artefact(tmp_path / "a")
-    assert art.manifest["build"]["executor"]["kind"] == "ray"
+    build = art.manifest.build
+    assert build is not None and build.executor is not None and build.executor.kind == "ray"
     assert res.timings["policy training"] > 0

@@ -78,18 +78,24 @@ def test_tiny_site_build(tmp_path: Path, monkeypatch) -> None:
     art = load_artefact(folder)
     assert (art.family, art.base_family, art.site) == ("a@site-x", "a", "site-x")
     m = art.manifest
-    assert m["site"]["scene_file"] == "scene.yaml" and art.files["scene.yaml"] == m["site"]["scene_sha256"]
+    assert m.site is not None and m.build is not None
+    assert m.site.scene_file == "scene.yaml" and art.files["scene.yaml"] == m.site.scene_sha256
     assert (folder / "scene.yaml").read_bytes() == scene.read_bytes()
-    assert m["build"]["plants"] == [str(scene.resolve())]
+    assert m.build.plants == [str(scene.resolve())]
     resolved = yaml.safe_load((folder / "resolved_config.yaml").read_text())
     assert resolved["env"]["plants"] == [str(scene.resolve())] and resolved["family"] == "a"
     # the telemetry estimator's power line is the site's (0 idle, 0.3 kW peak), not the nominal 0.5/1.0
-    assert m["mu_estimator"] == {"kind": "linear_power", "idle_kw_per_unit": 0.0, "peak_kw_per_unit": 0.3}
-    assert [v["name"] for v in m["mu"]] == [v.name for v in get_family("a").mu]  # served as family a
+    assert m.mu_estimator is not None
+    assert m.mu_estimator.as_json() == {
+        "kind": "linear_power",
+        "idle_kw_per_unit": 0.0,
+        "peak_kw_per_unit": 0.3,
+    }
+    assert [v.name for v in m.mu] == [v.name for v in get_family("a").mu]  # served as family a
     assert read_pins(tmp_path / "models" / PINS_FILE) == {"a@site-x": art.version_hash}
     assert (tmp_path / "runs" / "build_a@site-x" / "makespan.txt").is_file()
-    assert m["evaluation"]["summary"]["hyper_s0"]["mean_temperature_violation"] >= 0
-    assert m["teacher"]["kind"] == "mpc" and resolved["teacher"]["kind"] == "mpc"
+    assert m.evaluation.summary["hyper_s0"]["mean_temperature_violation"] >= 0
+    assert m.teacher is not None and m.teacher["kind"] == "mpc" and resolved["teacher"]["kind"] == "mpc"
     assert art.previous_actions == {
         "previous_supply_air_temperature_setpoint": "supply_air_temperature_setpoint",
         "previous_airflow_fraction": "airflow_fraction",

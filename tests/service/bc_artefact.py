@@ -81,7 +81,7 @@ def build_bc_artefact(dest: Path, family: str = "a", steps: int = 400):
         opt.zero_grad()
         loss.backward()
         opt.step()
-    manifest = {k: v for k, v in base.manifest.items() if k not in ("files", "schema_version")}
+    manifest = {k: v for k, v in base.manifest.to_json().items() if k not in ("files", "schema_version")}
     manifest["hypernetwork"] = net.config()
     manifest["artefact_version"] = "bc-test"
     tmp = write_artefact(dest, manifest, {"hypernet": net.state_dict()})

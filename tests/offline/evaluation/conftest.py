@@ -21,7 +21,7 @@ def tiny_artefact(dest: Path, family: str = "a") -> Path:
     cpn = ConditionalPolicyNetwork(
         len(fam.mu), len(fam.psi), len(fam.observations), len(fam.actions), hidden=(32,)
     )
-    manifest = {k: v for k, v in art.manifest.items() if k not in ("files", "schema_version")}
+    manifest = {k: v for k, v in art.manifest.to_json().items() if k not in ("files", "schema_version")}
     manifest["cpn"] = cpn.config()
     write_artefact(dest, manifest, {"hypernet": hyper, "cpn": cpn.state_dict()})
     return dest
