@@ -65,8 +65,8 @@ def _bounds(variables: list[Any], key: str) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class Artefact:
     """A verified artefact. Per-artefact constants (names, bound arrays, the previous-action and
-    plant-context maps) are cached properties of the manifest, computed once on first use; an artefact is
-    compared and hashed by identity, so it can key a cache of what callers derive from it."""
+    plant-context maps) are cached properties derived from :attr:`manifest`, computed once on first use; an
+    artefact is compared and hashed by identity, so it can key a cache of what callers derive from it."""
 
     path: Path
     manifest: Manifest
