@@ -32,6 +32,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -503,6 +504,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -598,6 +600,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -687,6 +690,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -832,6 +836,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -915,6 +920,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -1005,6 +1011,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -1090,6 +1097,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -1270,6 +1278,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -1361,6 +1370,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -1462,6 +1472,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -1553,6 +1564,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -1583,9 +1595,9 @@ paths:
             - '1700000000'
             - '2026-12-16T02:00:00Z'
           - type: 'null'
-          description: steps at or before this time
+          description: 'steps before this time (half-open: a step at `to` is the next window''s)'
           title: To
-        description: steps at or before this time
+        description: 'steps before this time (half-open: a step at `to` is the next window''s)'
       - name: after
         in: query
         required: false
@@ -1684,9 +1696,10 @@ paths:
       - actions
       summary: The zone's KPIs over a window, from its step records
       description: 'Violation C·h and %RH·h, share of steps out of band, HVAC energy, water, PUE, WUE
-        and the fallback share over the steps with from <= time <= to (ISO 8601 or epoch seconds; omitted:
-        open). Each record counts one nominal control step; the numbers are the sums over the records
-        that GET /v1/zones/{zone_id}/history returns for the same window.'
+        and the fallback share over the steps with from <= time < to (ISO 8601 or epoch seconds; omitted:
+        open; half-open, so tiled windows such as days midnight to midnight add up to the whole). Each
+        record counts one nominal control step; the numbers are the sums over the records that GET /v1/zones/{zone_id}/history
+        returns for the same window.'
       operationId: get_kpi_v1_zones__zone_id__kpi_get
       security:
       - HTTPBearer: []
@@ -1703,6 +1716,7 @@ paths:
             (upper-case BMS names are accepted and stored lower-case)
           examples:
           - dc1-zone1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
         description: letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive
           (upper-case BMS names are accepted and stored lower-case)
@@ -1733,9 +1747,9 @@ paths:
             - '1700000000'
             - '2026-12-16T02:00:00Z'
           - type: 'null'
-          description: steps at or before this time
+          description: 'steps before this time (half-open: a step at `to` is the next window''s)'
           title: To
-        description: steps at or before this time
+        description: 'steps before this time (half-open: a step at `to` is the next window''s)'
       responses:
         '200':
           description: Successful Response
@@ -2476,6 +2490,7 @@ components:
           type: string
           maxLength: 64
           minLength: 1
+          pattern: ^[A-Za-z0-9][A-Za-z0-9_.-]*$
           title: Zone Id
           description: the zone this step is for
           examples:
@@ -3324,8 +3339,12 @@ components:
           enum:
           - ok
           - violating
+          - stale
           - unknown
           title: State
+          description: 'ok | violating: the last step was inside | outside its SLA bands; stale: the last
+            step reached the service more than stale_after_s ago (the BMS is silent: its last state is
+            not known to hold; the violation fields are the last step''s); unknown: no step yet'
         temperature_violation:
           anyOf:
           - type: number
@@ -3350,9 +3369,28 @@ components:
             format: date-time
           - type: 'null'
           title: Last Step At
+          description: the last step's timestamp (the BMS's clock)
+        last_step_received_at:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Last Step Received At
+          description: when the service received the last step (server clock)
+        last_step_age_s:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Last Step Age S
+          description: seconds from last_step_received_at to this response (server clock)
+        stale_after_s:
+          type: number
+          title: Stale After S
+          description: the age past which the state is stale (DCOPILOT_ZONE_STALE_AFTER_S)
       type: object
       required:
       - state
+      - stale_after_s
       title: SlaState
     SpecChange:
       properties:

@@ -39,6 +39,7 @@ from service.telemetry.routes import router as telemetry_router
 from service.telemetry.service import TelemetryService
 from service.zones.routes import router as zones_router
 from service.zones.service import ZoneService
+from service.zones.staleness import seed_last_steps
 
 log = logging.getLogger("dcopilot.service")
 VERSION = "0.1.0"
@@ -81,7 +82,7 @@ def _startup(app: FastAPI, settings: Settings) -> None:
         settings.database_url, settings.db_connect_timeout_s, settings.db_statement_timeout_s
     )
     sessions = make_session_factory(engine)
-    metrics = ServiceMetrics(settings.max_zone_labels)
+    metrics = ServiceMetrics(settings.max_zone_labels, settings.zone_stale_after_s)
     registry = ArtefactRegistry.from_dir(
         settings.models_dir, settings.artefact_pins, settings.artefact_verify == "pinned"
     )
@@ -94,6 +95,7 @@ def _startup(app: FastAPI, settings: Settings) -> None:
         metrics.artefact_refused.labels(folder, reason).set(1)
     cache = PolicyCache(engine, sessions, registry, metrics, settings.policy_cache_ttl_s)
     restored = cache.warm()
+    seed_last_steps(metrics, sessions, cache)
     recorder = StepRecorder(engine, metrics, settings.step_flush_interval_s, settings.step_queue_max)
     recorder.start()
     monitor = DatabaseMonitor(
@@ -111,7 +113,7 @@ def _startup(app: FastAPI, settings: Settings) -> None:
     app.state.weights = WeightsStore()
     app.state.actions = ActionService(cache, settings, metrics, recorder)
     app.state.specs = specs = SpecService(registry, cache, metrics)
-    app.state.zones = ZoneService(specs, cache)
+    app.state.zones = ZoneService(specs, cache, settings.zone_stale_after_s)
     app.state.telemetry = TelemetryService(specs, metrics, settings, recorder.recent, cache)
     app.state.authenticator = Authenticator(sessions, settings.env_keys, settings.auth_cache_ttl_s)
     app.state.authenticator.db_ok = lambda: monitor.ok

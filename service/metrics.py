@@ -2,11 +2,16 @@
 
 Labels are bounded: family (artefact folders), source/mode/kind (fixed vocabularies), route (route
 templates) and zone (capped at ``max_zone_labels``; later zones share the label ``_other``).
+
+A zone's last-step age and SLA state are computed at scrape time (:class:`ZoneLastSteps`): a zone whose
+BMS went silent shows a growing age and an SLA state of 0, never a frozen "in band".
 """
 
 from __future__ import annotations
 
 import threading
+import time
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from prometheus_client import (
@@ -19,6 +24,8 @@ from prometheus_client import (
     Histogram,
     disable_created_metrics,
 )
+from prometheus_client.core import GaugeMetricFamily
+from prometheus_client.registry import Collector
 
 disable_created_metrics()  # no *_created series: they double the scrape for no dashboard value
 
@@ -43,8 +50,73 @@ VIOLATION_KINDS = ("temperature", "humidity")
 OTHER_ZONE = "_other"
 
 
+class ZoneLastSteps(Collector):
+    """Per zone label: the wall-clock time this process received the zone's last control step and whether
+    that step was inside every SLA band. Exported at scrape time as
+
+    - ``dcopilot_zone_last_step_age_seconds{zone}``: scrape time minus that time (grows while the zone is
+      silent; measured on the server's clock whatever DCOPILOT_STALENESS_CLOCK says);
+    - ``dcopilot_zone_sla_ok{zone}``: 1 when the last step was in band, 0 when it was not **or when it is
+      older than ``stale_after_s``** (a silent zone is not known to be in band);
+    - ``dcopilot_zone_stale_after_seconds``: that threshold (DCOPILOT_ZONE_STALE_AFTER_S), so alert rules
+      compare against the service's own setting.
+
+    Only zones ``live(label)`` accepts are exported (the app passes the policy cache: an archived zone's
+    series disappear); ``_other`` holds the newest step of the zones past the label cap.
+    """
+
+    def __init__(self, stale_after_s: float, clock: Callable[[], float] = time.time) -> None:
+        self.stale_after_s, self._clock = stale_after_s, clock
+        self._last: dict[str, tuple[float, bool | None]] = {}
+        self.live: Callable[[str], bool] = lambda _zone: True
+
+    def seen(self, zone: str, at: float, sla_ok: bool | None) -> None:
+        """A step of zone label `zone` received at `at` (epoch s); `sla_ok` None (no band judged) keeps the
+        previous state."""
+        old = self._last.get(zone)
+        if old is not None and old[0] > at:
+            return  # a seeded (restart) or out-of-order time never moves the last step back
+        self._last[zone] = (at, old[1] if sla_ok is None and old is not None else sla_ok)
+
+    def describe(self) -> Iterator[GaugeMetricFamily]:
+        return iter(self._families())
+
+    def collect(self) -> Iterator[GaugeMetricFamily]:
+        age, ok, threshold = self._families()
+        now = self._clock()
+        for zone, (at, in_band) in list(self._last.items()):
+            if zone != OTHER_ZONE and not self.live(zone):
+                continue
+            seconds = max(0.0, now - at)
+            age.add_metric([zone], seconds)
+            if in_band is not None:
+                ok.add_metric([zone], 1.0 if in_band and seconds <= self.stale_after_s else 0.0)
+        threshold.add_metric([], self.stale_after_s)
+        return iter((age, ok, threshold))
+
+    @staticmethod
+    def _families() -> tuple[GaugeMetricFamily, GaugeMetricFamily, GaugeMetricFamily]:
+        return (
+            GaugeMetricFamily(
+                "dcopilot_zone_last_step_age_seconds",
+                "seconds since this process received the zone's last control step (server clock)",
+                labels=["zone"],
+            ),
+            GaugeMetricFamily(
+                "dcopilot_zone_sla_ok",
+                "1 when the last step was inside every SLA band and is at most "
+                "dcopilot_zone_stale_after_seconds old, else 0",
+                labels=["zone"],
+            ),
+            GaugeMetricFamily(
+                "dcopilot_zone_stale_after_seconds",
+                "a zone whose last step is older than this is stale (DCOPILOT_ZONE_STALE_AFTER_S)",
+            ),
+        )
+
+
 class ServiceMetrics:
-    def __init__(self, max_zone_labels: int = 200) -> None:
+    def __init__(self, max_zone_labels: int = 200, zone_stale_after_s: float = 1800.0) -> None:
         self.registry = r = CollectorRegistry(auto_describe=True)
         self._max_zones = max_zone_labels
         self._zones: set[str] = set()
@@ -153,12 +225,8 @@ class ServiceMetrics:
             ["zone", "kind"],
             registry=r,
         )
-        self.zone_sla_ok = Gauge(
-            "dcopilot_zone_sla_ok",
-            "1 when the last observation was inside every SLA band",
-            ["zone"],
-            registry=r,
-        )
+        self.zone_last_steps = ZoneLastSteps(zone_stale_after_s)  # age and sla_ok, at scrape time
+        r.register(self.zone_last_steps)
         self.zone_fallback = Gauge(
             "dcopilot_zone_fallback_active",
             "1 when the last action came from the fallback",

@@ -14,6 +14,9 @@ MAX_DB_INT = 2**63 - 1
 VarName = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
 
 
+ZONE_ID_INPUT_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+
+
 def _fold_zone_id(v: object) -> object:
     """Zone ids are case-insensitive: a BMS's `DC1-ZONE1` is the zone `dc1-zone1`."""
     return v.lower() if isinstance(v, str) else v
@@ -29,6 +32,9 @@ ZoneId = Annotated[
         description="letters, digits, '-', '_' and '.', starting with a letter or digit; case-insensitive "
         "(upper-case BMS names are accepted and stored lower-case)",
         examples=["dc1-zone1"],
+        # the pattern a client's id must match (before folding): pydantic leaves the validated pattern out
+        # of the JSON schema behind the folding validator, so the contract states it here
+        json_schema_extra={"pattern": ZONE_ID_INPUT_PATTERN},
     ),
 ]
 FamilyId = Annotated[

@@ -228,6 +228,14 @@ class Settings(BaseSettings):
 
     # metrics ---------------------------------------------------------------------------------------------
     max_zone_labels: int = Field(200, ge=1, description="per-zone metric series; further zones -> '_other'")
+    zone_stale_after_s: float = Field(
+        1800.0,
+        gt=0,
+        description="a zone whose last control step reached the service longer ago than this (server wall "
+        "clock) is stale: its zone view's SLA state reads 'stale', dcopilot_zone_sla_ok reads 0 and the "
+        "shipped alert DCoPilotZoneSilent fires (default: two missed 15-min steps, when the BMS has also "
+        "stopped holding the last setpoints, DCOPILOT_SETPOINT_VALIDITY_S)",
+    )
 
     @field_validator("api_keys")
     @classmethod

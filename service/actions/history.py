@@ -35,7 +35,7 @@ def step_view(step: ActionStep) -> dict[str, Any]:
 
 
 def epoch_window(t_from: float | None, t_to: float | None) -> tuple[float | None, float | None]:
-    """The [from, to] window in epoch seconds (query times are :data:`service.timestamps.QueryTimestamp`);
+    """The half-open [from, to) window in epoch seconds (query times are :data:`service.timestamps.QueryTimestamp`);
     `to` before `from` is an error."""
     if t_from is not None and t_to is not None and t_to < t_from:
         raise InvalidInputError("to: must not be before from", "to")

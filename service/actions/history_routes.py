@@ -20,7 +20,10 @@ WindowFrom = Annotated[
     QueryTimestamp | None,
     Query(alias="from", description="steps at or after this time (ISO 8601 or epoch s)"),
 ]
-WindowTo = Annotated[QueryTimestamp | None, Query(alias="to", description="steps at or before this time")]
+WindowTo = Annotated[
+    QueryTimestamp | None,
+    Query(alias="to", description="steps before this time (half-open: a step at `to` is the next window's)"),
+]
 
 
 @router.get(
@@ -64,7 +67,8 @@ def get_history(
     response_model_by_alias=True,
     summary="The zone's KPIs over a window, from its step records",
     description="Violation C·h and %RH·h, share of steps out of band, HVAC energy, water, PUE, WUE and the "
-    "fallback share over the steps with from <= time <= to (ISO 8601 or epoch seconds; omitted: open). "
+    "fallback share over the steps with from <= time < to (ISO 8601 or epoch seconds; omitted: open; "
+    "half-open, so tiled windows such as days midnight to midnight add up to the whole). "
     "Each record counts one nominal control step; the numbers are the sums over the records that "
     "GET /v1/zones/{zone_id}/history returns for the same window.",
 )

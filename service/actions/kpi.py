@@ -4,7 +4,8 @@ Every record counts one nominal control step (`DCOPILOT_CONTROL_STEP_S`, 15 min)
 sum of the steps' temperature violation times the step length in hours, energy the sum of the metered
 power times the step length. PUE and WUE use the steps that carry the meter and an IT power reading.
 The numbers are exactly these sums over the records `GET /v1/zones/{id}/history` returns for the same
-window (tested).
+window (tested). The window is half-open, from <= t < to: a day from midnight to midnight counts its 96
+steps, and tiled daily reports sum to the whole.
 """
 
 from __future__ import annotations

@@ -23,6 +23,7 @@ from service.errors import InvalidInputError, UnavailableError
 from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache, ZoneNotCachedError
 from service.settings import Settings
+from service.zones.staleness import in_band
 
 
 class ActionService:
@@ -173,8 +174,7 @@ class ActionService:
             if v is not None:
                 m.child(m.zone_violation, zone, kind).set(v)
                 m.child(m.zone_violation_total, zone, kind).inc(v * self._s.control_step_s)
-        if t_v is not None or h_v is not None:
-            m.child(m.zone_sla_ok, zone).set(1.0 if (t_v or 0) <= 0 and (h_v or 0) <= 0 else 0.0)
+        m.zone_last_steps.seen(zone, time.time(), in_band(t_v, h_v))
         it = usable.get("it_power")
         meters = req.meters
         if meters is not None and it is not None and it > 0:

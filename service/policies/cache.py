@@ -114,6 +114,10 @@ class PolicyCache:
             self._metrics.version_checks.labels("skipped").inc()
         return entry
 
+    def holds(self, zone_id: str) -> bool:
+        """Whether this process has the zone loaded (archived zones are dropped within the TTL)."""
+        return zone_id in self._zones
+
     def load(self, zone_id: str) -> CachedZone:
         """Load a zone this process has not seen (blocking: call it off the event loop)."""
         entry = self._zones.get(zone_id)

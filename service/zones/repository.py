@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from typing import Any, cast
 
-from sqlalchemy import CursorResult, delete, select, update
+from sqlalchemy import CursorResult, delete, func, select, update
 from sqlalchemy.orm import Session
 
 from service.db.models import ActionStep, PolicyTrustEvent, SpecRevision, TelemetryAggregate, Zone, ZoneEvent
@@ -63,6 +63,18 @@ def list_with_active(session: Session) -> list[tuple[Zone, SpecRevision | None]]
 def latest_step(session: Session, zone_id: str) -> ActionStep | None:
     q = select(ActionStep).where(ActionStep.zone_id == zone_id).order_by(ActionStep.id.desc()).limit(1)
     return session.scalar(q)
+
+
+def last_steps(session: Session) -> list[ActionStep]:
+    """Every live zone's latest step record (one grouped read over the (zone_id, id) index): at start-up
+    the last-step age metric starts from the stored step, so a zone already silent is not absent."""
+    newest = (
+        select(func.max(ActionStep.id))
+        .join(Zone, Zone.id == ActionStep.zone_id)
+        .where(Zone.archived_at.is_(None))
+        .group_by(ActionStep.zone_id)
+    )
+    return list(session.scalars(select(ActionStep).where(ActionStep.id.in_(newest))))
 
 
 def add(session: Session, zone: Zone) -> None:

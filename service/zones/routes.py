@@ -4,7 +4,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path, Query, Response
 
-from service.deps import CacheDep, ReadPrincipal, SessionDep, SpecsPrincipal, ZonesDep
+from service.deps import CacheDep, ReadPrincipal, SessionDep, SettingsDep, SpecsPrincipal, ZonesDep
 from service.errors import InvalidInputError
 from service.schemas import ERROR_RESPONSES, ErrorResponse, ZoneId
 from service.zones import service, trust
@@ -55,15 +55,15 @@ def archive_zone(
 
 
 @router.get("", response_model=ZoneList, summary="Every zone with its active spec")
-def list_zones(session: SessionDep, _: ReadPrincipal) -> ZoneList:
-    return service.list_zones(session)
+def list_zones(session: SessionDep, settings: SettingsDep, _: ReadPrincipal) -> ZoneList:
+    return service.list_zones(session, settings.zone_stale_after_s)
 
 
 @router.get(
     "/{zone_id}", response_model=ZoneOut, summary="One zone: active spec and policy, SLA, mu estimate"
 )
-def get_zone(zone_id: ZonePath, session: SessionDep, _: ReadPrincipal) -> ZoneOut:
-    return service.get_zone(session, zone_id)
+def get_zone(zone_id: ZonePath, session: SessionDep, settings: SettingsDep, _: ReadPrincipal) -> ZoneOut:
+    return service.get_zone(session, zone_id, settings.zone_stale_after_s)
 
 
 @router.get(

@@ -26,11 +26,24 @@ class ZonePut(StrictModel):
 
 
 class SlaState(BaseModel):
-    state: Literal["ok", "violating", "unknown"]
+    state: Literal["ok", "violating", "stale", "unknown"] = Field(
+        description="ok | violating: the last step was inside | outside its SLA bands; stale: the last step "
+        "reached the service more than stale_after_s ago (the BMS is silent: its last state is not known to "
+        "hold; the violation fields are the last step's); unknown: no step yet"
+    )
     temperature_violation: float | None = Field(None, description="C outside the band at the last step")
     humidity_violation: float | None = Field(None, description="%RH outside the band at the last step")
     mode: str | None = Field(None, description="policy | fallback at the last step")
-    last_step_at: datetime | None = None
+    last_step_at: datetime | None = Field(None, description="the last step's timestamp (the BMS's clock)")
+    last_step_received_at: datetime | None = Field(
+        None, description="when the service received the last step (server clock)"
+    )
+    last_step_age_s: float | None = Field(
+        None, description="seconds from last_step_received_at to this response (server clock)"
+    )
+    stale_after_s: float = Field(
+        description="the age past which the state is stale (DCOPILOT_ZONE_STALE_AFTER_S)"
+    )
 
 
 class TrustEventOut(BaseModel):

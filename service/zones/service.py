@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import time
+from typing import Literal
+
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -16,24 +19,35 @@ from service.telemetry.schemas import MuVectorOut
 from service.timestamps import to_datetime
 from service.zones import repository as repo
 from service.zones.schemas import SlaState, ZoneArchived, ZoneList, ZoneOut, ZonePut
+from service.zones.staleness import in_band
 from service.zones.trust import zone_trust
 
 
-def sla_view(step: ActionStep | None) -> SlaState:
+def sla_view(step: ActionStep | None, stale_after_s: float, now: float | None = None) -> SlaState:
+    """The zone's SLA state from its last step; stale once that step was received more than
+    `stale_after_s` ago (server clock: a silent BMS never shows a frozen "in band")."""
     if step is None:
-        return SlaState(state="unknown")
+        return SlaState(state="unknown", stale_after_s=stale_after_s)
     t_v, h_v = step.temperature_violation, step.humidity_violation
-    violating = (t_v or 0.0) > 0 or (h_v or 0.0) > 0
+    age = max(0.0, (time.time() if now is None else now) - step.received_at)
+    state: Literal["ok", "violating", "stale"] = (
+        "stale" if age > stale_after_s else "ok" if in_band(t_v, h_v) is not False else "violating"
+    )
     return SlaState(
-        state="violating" if violating else "ok",
+        state=state,
         temperature_violation=t_v,
         humidity_violation=h_v,
         mode=step.mode,
         last_step_at=to_datetime(step.t),
+        last_step_received_at=to_datetime(step.received_at),
+        last_step_age_s=age,
+        stale_after_s=stale_after_s,
     )
 
 
-def zone_view(session: Session, zone: Zone, active: SpecRevision | None, step: ActionStep | None) -> ZoneOut:
+def zone_view(
+    session: Session, zone: Zone, active: SpecRevision | None, step: ActionStep | None, stale_after_s: float
+) -> ZoneOut:
     return ZoneOut(
         id=zone.id,
         family=zone.family,
@@ -46,7 +60,7 @@ def zone_view(session: Session, zone: Zone, active: SpecRevision | None, step: A
         version=zone.version,
         active_spec=specs.revision_view(active, zone.active_spec_id) if active is not None else None,
         active_policy_id=active.policy_id if active is not None else None,
-        sla=sla_view(step),
+        sla=sla_view(step, stale_after_s),
         mu_estimate=zone.mu_estimate,
         mu_estimate_stderr=zone.mu_estimate_stderr,
         mu_estimate_status=zone.mu_estimate_status,
@@ -60,8 +74,8 @@ def zone_view(session: Session, zone: Zone, active: SpecRevision | None, step: A
 class ZoneService:
     """Creating and updating zones (a PUT may carry a spec, activated through :class:`SpecService`)."""
 
-    def __init__(self, spec_service: specs.SpecService, cache: PolicyCache) -> None:
-        self._specs, self._cache = spec_service, cache
+    def __init__(self, spec_service: specs.SpecService, cache: PolicyCache, stale_after_s: float) -> None:
+        self._specs, self._cache, self._stale_after_s = spec_service, cache, stale_after_s
 
     def put(self, session: Session, zone_id: str, body: ZonePut, actor: str) -> tuple[ZoneOut, bool]:
         """Create the zone or update its title/auto_mu (and optionally post a spec); returns
@@ -117,7 +131,8 @@ class ZoneService:
             if created:
                 new_zone = zone
                 after_commit(session, lambda: self._cache.install(new_zone, None, None))
-        return zone_view(session, zone, rev, repo.latest_step(session, zone_id)), created
+        view = zone_view(session, zone, rev, repo.latest_step(session, zone_id), self._stale_after_s)
+        return view, created
 
     def archive(self, session: Session, zone_id: str, reason: str, actor: str) -> ZoneArchived:
         """Archive the zone: it stops serving, its telemetry aggregates and step records are deleted, and
@@ -166,17 +181,16 @@ def live_zone(session: Session, zone_id: str) -> Zone:
     return zone
 
 
-def get_zone(session: Session, zone_id: str) -> ZoneOut:
+def get_zone(session: Session, zone_id: str, stale_after_s: float) -> ZoneOut:
     zone = live_zone(session, zone_id)
-    return zone_view(
-        session, zone, specs_repo.by_id(session, zone.active_spec_id), repo.latest_step(session, zone_id)
-    )
+    active = specs_repo.by_id(session, zone.active_spec_id)
+    return zone_view(session, zone, active, repo.latest_step(session, zone_id), stale_after_s)
 
 
-def list_zones(session: Session) -> ZoneList:
+def list_zones(session: Session, stale_after_s: float) -> ZoneList:
     return ZoneList(
         zones=[
-            zone_view(session, z, r, repo.latest_step(session, z.id))
+            zone_view(session, z, r, repo.latest_step(session, z.id), stale_after_s)
             for z, r in repo.list_with_active(session)
         ]
     )

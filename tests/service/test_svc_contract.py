@@ -196,3 +196,25 @@ def test_openapi_served(shared_service):
     doc = shared_service.client(None).get("/openapi.json").json()
     for path in ("/v1/zones/{zone_id}", "/v1/zones/{zone_id}/actions", "/v1/policies/{policy_id}/weights"):
         assert path in doc["paths"]
+
+
+def test_openapi_zone_id_declares_the_pattern_the_server_enforces(shared_service):
+    """Every {zone_id} path parameter states the pattern; ids it refuses get 422, ids it allows do not."""
+    import re
+
+    c = shared_service.client("admin")
+    doc = c.get("/openapi.json").json()
+    patterns = {
+        p["schema"].get("pattern")
+        for path in doc["paths"].values()
+        for op in path.values()
+        for p in op.get("parameters", [])
+        if p["name"] == "zone_id"
+    }
+    assert patterns == {r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"}
+    pattern = re.compile(patterns.pop())
+    for zid, ok in (("Hall1.Zone_2-a", True), ("9z", True), ("-z", False), ("_z", False), ("z z", False),
+                    ("z:y", False), ("zöne", False)):  # fmt: skip
+        assert bool(pattern.match(zid)) is ok, zid
+        r = c.get(f"/v1/zones/{zid}")
+        assert r.status_code == (404 if ok else 422), (zid, r.text)

@@ -192,7 +192,8 @@ def test_kpi_equals_the_sums_over_the_history(svc):
         _act(it, "kpi1", T0 + 900 * i, obs_a(zone_air_temperature=t, it_power=80.0 + i),
              meters=meters, on_invalid="fallback")  # fmt: skip
     _wait_steps(op, "kpi1", len(temps))
-    window = {"from": datetime.fromtimestamp(T0 + 900 * 2, UTC).isoformat(), "to": str(T0 + 900 * 9)}
+    # half-open [from, to): the step at `to` (step 10) belongs to the next window
+    window = {"from": datetime.fromtimestamp(T0 + 900 * 2, UTC).isoformat(), "to": str(T0 + 900 * 10)}
     steps, after = [], None
     while True:  # page through the history with a small page
         page = op.get("/v1/zones/kpi1/history", params={**window, "limit": 3, **({"after": after} if after else {})}).json()  # fmt: skip
@@ -231,6 +232,35 @@ def test_kpi_equals_the_sums_over_the_history(svc):
     # a bad window is refused
     r = op.get("/v1/zones/kpi1/kpi", params={"from": str(T0 + 900), "to": str(T0)})
     assert r.status_code == 422 and r.json()["error"]["field"] == "to"
+
+
+def test_kpi_days_midnight_to_midnight_tile_the_whole(svc):
+    """Two days and the next midnight's step: each day counts its 96 steps, the days sum to the whole."""
+    op = svc.client("operator")
+    make_zone(op, "kpi2")
+    n = 2 * 96 + 1
+    temps = [24.0 + 1.5 * math.sin(i / 7) for i in range(n)]  # in and out of the 23..25 C band
+    steps = [{"zone_id": "kpi2", "timestamp": T0 + 900 * i, "observation": obs_a(zone_air_temperature=t),
+              "meters": {"hvac_power": 10.0 + i % 5}} for i, t in enumerate(temps)]  # fmt: skip
+    r = svc.client("integrator").post("/v1/actions/batch", json={"steps": steps})
+    assert r.status_code == 200 and r.json()["served"] == n, r.text
+    _wait_steps(op, "kpi2", n)
+    day = 86400.0
+    whole = op.get("/v1/zones/kpi2/kpi", params={"from": str(T0), "to": str(T0 + 3 * day)}).json()
+    days = [op.get("/v1/zones/kpi2/kpi", params={"from": str(T0 + k * day), "to": str(T0 + (k + 1) * day)}).json()
+            for k in range(3)]  # fmt: skip
+    assert [d["steps"] for d in days] == [96, 96, 1] and whole["steps"] == n
+    for key in ("temperature_violation_ch", "hvac_energy_kwh", "it_energy_kwh"):
+        assert sum(d[key] for d in days) == pytest.approx(whole[key], rel=1e-12), key
+    assert whole["temperature_violation_ch"] > 0
+    assert days[0]["last_step"] == datetime.fromtimestamp(T0 + day - 900, UTC).isoformat().replace(
+        "+00:00", "Z"
+    )
+    # the history reads the same window the same way
+    page = op.get(
+        "/v1/zones/kpi2/history", params={"from": str(T0), "to": str(T0 + day), "limit": 5000}
+    ).json()
+    assert len(page["steps"]) == 96
 
 
 def test_point_list_for_bms_mapping(svc):
