@@ -58,7 +58,7 @@ class ZoneLastSteps(Collector):
       silent; measured on the server's clock whatever DCOPILOT_STALENESS_CLOCK says);
     - ``dcopilot_zone_sla_ok{zone}``: 1 when the last step was in band, 0 when it was not **or when it is
       older than ``stale_after_s``** (a silent zone is not known to be in band);
-    - ``dcopilot_zone_stale_after_seconds``: that threshold (DCOPILOT_ZONE_STALE_AFTER_S), so alert rules
+    - ``dcopilot_stale_after_seconds``: that threshold (DCOPILOT_ZONE_STALE_AFTER_S), so alert rules
       compare against the service's own setting.
 
     Only zones ``live(label)`` accepts are exported (the app passes the policy cache: an archived zone's
@@ -105,11 +105,11 @@ class ZoneLastSteps(Collector):
             GaugeMetricFamily(
                 "dcopilot_zone_sla_ok",
                 "1 when the last step was inside every SLA band and is at most "
-                "dcopilot_zone_stale_after_seconds old, else 0",
+                "dcopilot_stale_after_seconds old, else 0",
                 labels=["zone"],
             ),
             GaugeMetricFamily(
-                "dcopilot_zone_stale_after_seconds",
+                "dcopilot_stale_after_seconds",
                 "a zone whose last step is older than this is stale (DCOPILOT_ZONE_STALE_AFTER_S)",
             ),
         )

@@ -3,6 +3,9 @@
 global:
   scrape_interval: 5s
   evaluation_interval: 5s
+# alert rules (a silent zone, the service down): relative to this file, mounted beside it by docker-compose
+rule_files:
+  - alerts.yml
 scrape_configs:
   - job_name: dcopilot
     metrics_path: /metrics

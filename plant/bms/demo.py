@@ -15,7 +15,14 @@ from plant.bms.emulator import Emulator, EmulatorMode, RunResult
 from plant.bms.report import write_report
 from plant.bms.scenario import Scenario, load_scenario
 from plant.bms.service_process import ServiceProcess, emulator_env
-from plant.bms.summary import format_glossary, format_phases, format_run_info, phases, run_info
+from plant.bms.summary import (
+    clock_warning,
+    format_glossary,
+    format_phases,
+    format_run_info,
+    phases,
+    run_info,
+)
 from plant.progress import Stage
 
 log = logging.getLogger("plant.bms")
@@ -77,6 +84,8 @@ def run_demo(
           f"{time.monotonic() - t0:.0f} s wall; retraining window of the baseline {retrain_window_days:g} days")  # fmt: skip
     print(format_run_info(info))
     print(format_phases(rows))
+    for warning in filter(None, map(clock_warning, results)):
+        print(warning)
     print(f"\ncolumns:\n{format_glossary()}")
     print(f"\nreport: {page}")
     return results, rows
@@ -99,6 +108,9 @@ def run_emulator(args: Any) -> int:
         res = emu.run()
         rows = phases(res)
         print(f"{format_run_info(info)}\n{format_phases(rows)}", flush=True)
+        warning = clock_warning(res)
+        if warning:
+            print(warning, flush=True)
         if args.report is not None:
             write_report([res], rows, args.report, info)
         if not args.repeat:

@@ -39,6 +39,12 @@ def readback_points(
 
 
 EPOCH = datetime(2026, 1, 1, tzinfo=UTC)
+CLOCK_FIX = (
+    "the emulator's simulated clock runs faster than the wall clock, and a service on the default "
+    "DCOPILOT_STALENESS_CLOCK=server judges each timestamp against its own clock; start the service with "
+    "DCOPILOT_STALENESS_CLOCK=zone (as docker/docker-compose.yml does), or emulate in real time with "
+    "--step-wall-s 900"
+)
 STALE_LAG_S = 7200.0  # a `stale` gateway fault delivers readings this old
 TELEMETRY_FIELDS = ("it_power", "workload_utilisation", "zone_air_temperature", "zone_relative_humidity")
 TELEMETRY_EXTRA = (
@@ -102,6 +108,9 @@ class RunResult:
     wall_s: float
     retries: int
     outage_s: float
+    # steps the service served as `stale` although the emulator sent a current reading (no `stale` fault):
+    # the service judges the accelerated clock against its wall clock (see summary.clock_warning)
+    clock_stale_steps: int = 0
 
 
 def zone_id_for(z: ZoneScenario, mode: str) -> str:
@@ -129,6 +138,7 @@ class Emulator:
         self.zones: list[ZoneRun] = []
         self.records: list[EventRecord] = []
         self.outage_until = -1  # steps before this one cannot reach the service (network_outage)
+        self.clock_stale_steps = 0
 
     # --- set-up -------------------------------------------------------------------------------------------
     def _commission(self) -> None:
@@ -192,8 +202,9 @@ class Emulator:
         mu = ev.mu if ev.type == "server_installation" else None
         reason = ev.reason or ev.label()
         out = self.client.post_spec(run.zone_id, psi=ev.psi, mu=mu, reason=reason)
-        log.info("  spec posted: policy %s, generated in %s us, inside envelope: %s", out.get("policy_id"),
-                 out.get("generation_us"), out.get("inside_envelope"))  # fmt: skip
+        gen_us = out.get("generation_us")
+        log.info("  spec posted: policy %s, generated in %s, inside envelope: %s", out.get("policy_id"),
+                 "-" if gen_us is None else f"{gen_us / 1000:.2g} ms", out.get("inside_envelope"))  # fmt: skip
 
     # --- one step -----------------------------------------------------------------------------------------
     def _sensors(self, run: ZoneRun, step: int) -> dict[str, float | None]:
@@ -223,7 +234,8 @@ class Emulator:
         stamp = now.timestamp()
         obs = self._sensors(run, step)
         obs.update({name: float(run.sim.prev_actions[0, j]) for j, name in run.readback})
-        if any(f.mode == "stale" for f in run.faults):
+        stale_fault = any(f.mode == "stale" for f in run.faults)
+        if stale_fault:
             stamp -= STALE_LAG_S
         # telemetry carries only readings inside their physical range (a BMS drops failed meters there);
         # the action request carries everything and the service's safety layer judges it
@@ -272,6 +284,11 @@ class Emulator:
             run.open_events.clear()
             run.policy_id = policy
         safety = resp.get("safety") or {}
+        if "stale" in (safety.get("fallback_reasons") or []) and not stale_fault:
+            if not self.clock_stale_steps:
+                log.warning("[%s] zone %s: the service calls a current reading stale: %s", self.mode,
+                            run.zone_id, CLOCK_FIX)  # fmt: skip
+            self.clock_stale_steps += 1
         sp = run.psi["temperature_setpoint"]
         band = fs.sla["temperature_band"]
         row: dict[str, Any] = {
@@ -331,6 +348,7 @@ class Emulator:
             time.monotonic() - t_start,
             self.client.stats.retries - retries0,
             self.client.stats.outage_s - outage0,
+            self.clock_stale_steps,
         )
 
 

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from plant.bms.emulator import RunResult
+from plant.bms.emulator import CLOCK_FIX, RunResult
 
 PHASE_EVENTS = ("sla_change", "server_installation")
 
@@ -123,6 +123,18 @@ def format_phases(rows: Sequence[dict[str, Any]]) -> str:
     lines = [head, "-" * len(head)]
     lines += [" ".join(cell(k, w, f, r.get(k)) for k, _, w, f in COLUMNS) for r in rows]
     return "\n".join(lines)
+
+
+def clock_warning(result: RunResult) -> str | None:
+    """A warning for the summary when the service served current readings as `stale` (the accelerated
+    clock against a service on the wall clock), with the fix; None when it did not."""
+    n = result.clock_stale_steps
+    if not n:
+        return None
+    return (
+        f"WARNING: the service served {n} of {len(result.rows)} steps from its fallback as `stale` although "
+        f"the readings were current: {CLOCK_FIX}"
+    )
 
 
 def run_info(families: dict[str, Any], scenario: str, used: Collection[str]) -> dict[str, Any]:

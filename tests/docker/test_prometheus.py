@@ -98,6 +98,7 @@ def test_prometheus_scrapes_demo_metrics(tmp_path: Path) -> None:
         cfg = yaml.safe_load((ROOT / "docker" / "prometheus" / "prometheus.yml").read_text())
         cfg["global"]["scrape_interval"] = "1s"
         cfg["scrape_configs"][0]["static_configs"][0]["targets"] = [f"127.0.0.1:{svc.port}"]
+        cfg["rule_files"] = [str(ROOT / "docker" / "prometheus" / rf) for rf in cfg["rule_files"]]
         (tmp_path / "prometheus.yml").write_text(yaml.safe_dump(cfg))
         port = free_port()
         prom_url = f"http://127.0.0.1:{port}"
@@ -166,6 +167,12 @@ def test_prometheus_scrapes_demo_metrics(tmp_path: Path) -> None:
                 _value(prom_url, f'process_start_time_seconds{{instance="127.0.0.1:{svc.port}"}}') or 0
             ) > 0
             assert _query(prom_url, "python_info")
+            # the last-step age of the zone that just ran is fresh; the shipped alert rules are loaded
+            age = _value(prom_url, 'min by (zone) (dcopilot_zone_last_step_age_seconds{zone="hall1-zone1"})')
+            assert age is not None and 0 <= age < 60
+            rules = httpx.get(f"{prom_url}/api/v1/rules", timeout=5).json()["data"]["groups"]
+            loaded = {r["name"]: r["health"] for g in rules for r in g["rules"]}
+            assert loaded == {"DCoPilotZoneSilent": "ok", "DCoPilotServiceDown": "ok"}, loaded
             _dashboard_queries_answer(prom_url)
             # the live exposition after a whole run passes Prometheus's own linter
             _promtool_clean(httpx.get(f"{svc.url}/metrics", timeout=5).text)

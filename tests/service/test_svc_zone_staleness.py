@@ -40,7 +40,7 @@ def test_age_and_sla_ok_are_computed_at_scrape_time() -> None:
     assert reg.get_sample_value("dcopilot_zone_sla_ok", {"zone": "z1"}) == 1.0
     assert reg.get_sample_value("dcopilot_zone_sla_ok", {"zone": "z2"}) == 0.0
     assert reg.get_sample_value("dcopilot_zone_sla_ok", {"zone": "z3"}) is None
-    assert reg.get_sample_value("dcopilot_zone_stale_after_seconds") == 1800.0
+    assert reg.get_sample_value("dcopilot_stale_after_seconds") == 1800.0
     # nobody sets anything: the next scrape 1,801 s later sees the age grow and the in-band zone drop to 0
     now[0] = 2801.0
     assert reg.get_sample_value("dcopilot_zone_last_step_age_seconds", {"zone": "z1"}) == 1801.0
@@ -88,7 +88,7 @@ def test_a_silent_zone_turns_stale_in_the_view_and_metrics_and_stays_so_across_a
     m = _samples(anon)
     assert 0 <= m[("dcopilot_zone_last_step_age_seconds", _zone("s1"))] < STALE_S
     assert m[("dcopilot_zone_sla_ok", _zone("s1"))] == 1.0
-    assert m[("dcopilot_zone_stale_after_seconds", ())] == STALE_S
+    assert m[("dcopilot_stale_after_seconds", ())] == STALE_S
     assert ("dcopilot_zone_last_step_age_seconds", _zone("s2")) not in m  # no step yet: no age
 
     # the BMS goes silent: nothing is posted, the scrape and the view see the age pass the threshold
