@@ -2,6 +2,7 @@
 
   dcopilot zones list | zones show ZONE
   dcopilot specs list ZONE | specs preview ZONE ... | specs post ZONE ... --reason WHY
+      (values in another unit: --psi temperature_setpoint=75 --units temperature_setpoint=F)
   dcopilot specs rollback ZONE REVISION --reason WHY
   dcopilot keys list
 
@@ -40,6 +41,13 @@ def _spec_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--psi", action="append", metavar="NAME=VALUE", help="SLA value (repeat); omitted: keep")
     p.add_argument("--mu", action="append", metavar="NAME=VALUE", help="dynamics value; omitted: estimate")
     p.add_argument("--allow-extrapolation", action="store_true", help="accept outside the trained envelope")
+    p.add_argument(
+        "--units",
+        action="append",
+        metavar="NAME=UNIT",
+        help="the unit a --psi/--mu value is given in (repeat), e.g. temperature_setpoint=F: the service "
+        "converts it (the preview shows both)",
+    )
 
 
 def parser() -> argparse.ArgumentParser:

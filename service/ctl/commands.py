@@ -6,16 +6,16 @@ import argparse
 from typing import Any
 
 from service.ctl.client import Client
-from service.ctl.tables import block, fmt, pairs, table, when
+from service.ctl.tables import block, duration, fmt, number, pairs, plus_minus, table, when
 
 
 def _mu(z: dict[str, Any]) -> str:
     """The mu estimate with its standard error and status where the zone view has them."""
     if z.get("mu_estimate") is None:
         return "-"
-    err = f"±{fmt(z['mu_estimate_stderr'])}" if z.get("mu_estimate_stderr") is not None else ""
     status = z.get("mu_estimate_status")
-    return f"{fmt(z['mu_estimate'])}{err}" + (f" ({status})" if status and status != "ok" else "")
+    text = plus_minus(z["mu_estimate"], z.get("mu_estimate_stderr"))
+    return text + (f" ({status})" if status and status != "ok" else "")
 
 
 def _zone_row(z: dict[str, Any]) -> list[Any]:
@@ -23,6 +23,8 @@ def _zone_row(z: dict[str, Any]) -> list[Any]:
     state = sla.get("state", "unknown")
     if state == "violating":
         state += f" {fmt(sla.get('temperature_violation'))} C"
+    elif state == "stale":  # the BMS is silent: how long
+        state += f" {duration(sla.get('last_step_age_s'))}"
     return [
         z["id"],
         z["family"],
@@ -69,6 +71,10 @@ def zones_show(c: Client, args: argparse.Namespace) -> Any:
         ("controller at last step", sla.get("mode") or "-"),
         ("last step (UTC)", when(sla.get("last_step_at"))),
         (
+            "last step age",
+            f"{duration(sla.get('last_step_age_s'))} (stale after {duration(sla.get('stale_after_s'))})",
+        ),
+        (
             "active revision",
             f"r{spec['revision']} by {spec['actor']} at {when(spec['created_at'])}" if spec else "-",
         ),
@@ -84,9 +90,9 @@ def zones_show(c: Client, args: argparse.Namespace) -> Any:
         ("auto mu", z.get("auto_mu")),
     ]
     for p in (z.get("mu_vector") or {}).get("parameters", []):
-        err = f" ± {fmt(p['stderr'])}" if p.get("stderr") is not None else ""
         why = f" ({p['reason']})" if p.get("reason") else ""
-        items.append((f"mu {p['name']}", f"{fmt(p['estimate'])}{err} {p['unit']} [{p['status']}]{why}"))
+        value = plus_minus(p["estimate"], p.get("stderr"), p["unit"])
+        items.append((f"mu {p['name']}", f"{value} [{p['status']}]{why}"))
     if trust:
         items.append(
             (
@@ -132,6 +138,19 @@ def _parse_pairs(items: list[str] | None, option: str) -> dict[str, float] | Non
     return out
 
 
+def _parse_units(items: list[str] | None) -> dict[str, str] | None:
+    """`--units NAME=UNIT` pairs (the service names the accepted spellings if one is not)."""
+    if not items:
+        return None
+    out: dict[str, str] = {}
+    for item in items:
+        name, sep, unit = item.partition("=")
+        if not sep or not name.strip() or not unit.strip():
+            raise UsageError(f"--units expects NAME=UNIT (e.g. temperature_setpoint=F), got {item!r}")
+        out[name.strip()] = unit.strip()
+    return out
+
+
 class UsageError(Exception):
     pass
 
@@ -143,10 +162,26 @@ def _draft(args: argparse.Namespace) -> dict[str, Any]:
         body["psi"] = psi
     if mu is not None:
         body["mu"] = mu
+    units = _parse_units(args.units)
+    if units is not None:
+        given = {**(psi or {}), **(mu or {})}
+        unused = sorted(set(units) - set(given))
+        if unused:
+            raise UsageError(f"--units names {unused}, which no --psi or --mu gives")
+        body["units"] = units
     return body
 
 
-def _preview_text(p: dict[str, Any]) -> str:
+def _entered(draft: dict[str, Any], name: str) -> str:
+    """' (75 F entered)' where the draft gave `name` in another unit, else ''."""
+    unit = (draft.get("units") or {}).get(name)
+    if unit is None:
+        return ""
+    value = {**(draft.get("psi") or {}), **(draft.get("mu") or {})}[name]
+    return f" ({number(value)} {unit} entered)"
+
+
+def _preview_text(p: dict[str, Any], draft: dict[str, Any] | None = None) -> str:
     verdict = (
         ("inside the trained envelope: a post would be accepted" if p["inside_envelope"]
          else "outside the trained envelope: accepted as extrapolated (flagged)")
@@ -159,7 +194,12 @@ def _preview_text(p: dict[str, Any]) -> str:
     ]
     if p["changes"]:
         rows = [
-            [f"{ch['section']}.{ch['name']}", ch["unit"], fmt(ch["active"]), fmt(ch["proposed"])]
+            [
+                f"{ch['section']}.{ch['name']}",
+                ch["unit"],
+                fmt(ch["active"]),
+                fmt(ch["proposed"]) + _entered(draft or {}, ch["name"]),
+            ]
             for ch in p["changes"]
         ]
         lines.append(table(("value", "unit", "active", "proposed"), rows))
@@ -176,12 +216,13 @@ def _preview_text(p: dict[str, Any]) -> str:
 
 
 def specs_preview(c: Client, args: argparse.Namespace) -> Any:
-    p = c.post(f"/v1/zones/{args.zone}/specs/preview", _draft(args))
+    draft = _draft(args)
+    p = c.post(f"/v1/zones/{args.zone}/specs/preview", draft)
     if args.json:
         return p
     if not p["accepted"]:
-        raise RefusedError(_preview_text(p))
-    return _preview_text(p)
+        raise RefusedError(_preview_text(p, draft))
+    return _preview_text(p, draft)
 
 
 class RefusedError(Exception):
@@ -191,7 +232,7 @@ class RefusedError(Exception):
 def _revision_text(s: dict[str, Any], what: str) -> str:
     return (
         f"{what}: zone {s['zone_id']} r{s['revision']} is active (psi {pairs(s['psi'])}; mu {pairs(s['mu'])}; "
-        f"policy {s['policy_id']}, generated in {s['generation_us'] / 1000:.2f} ms)"
+        f"policy {s['policy_id']}, generated in {number(s['generation_us'] / 1000, 3)} ms)"
     )
 
 
@@ -199,11 +240,11 @@ def specs_post(c: Client, args: argparse.Namespace) -> Any:
     draft = _draft(args)
     p = c.post(f"/v1/zones/{args.zone}/specs/preview", draft)
     if not p["accepted"]:
-        raise RefusedError(_preview_text(p))
+        raise RefusedError(_preview_text(p, draft))
     if args.dry_run:
-        return p if args.json else _preview_text(p)
+        return p if args.json else _preview_text(p, draft)
     s = c.post(f"/v1/zones/{args.zone}/specs", {**draft, "reason": args.reason})
-    return s if args.json else _preview_text(p) + "\n" + _revision_text(s, "posted")
+    return s if args.json else _preview_text(p, draft) + "\n" + _revision_text(s, "posted")
 
 
 def specs_rollback(c: Client, args: argparse.Namespace) -> Any:

@@ -2,8 +2,44 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
+
+SIGNIFICANT = 4  # digits a number keeps (all of its integer digits, whatever this says)
+MAX_DECIMALS = 4  # and never more decimals than this: 7.08e-13 is "0", not an exponent
+
+
+def number(v: float, significant: int = SIGNIFICANT, max_decimals: int = MAX_DECIMALS) -> str:
+    """A float as a person reads it: `significant` digits, at most `max_decimals` decimals, no exponent,
+    no trailing zeros (145.00000000071 -> '145', 721.1719999986599 -> '721.2', 1e-11 -> '0')."""
+    if not math.isfinite(v):
+        return str(v)
+    if v == 0:
+        return "0"
+    decimals = min(max_decimals, max(0, significant - 1 - math.floor(math.log10(abs(v)))))
+    text = f"{v:.{decimals}f}"
+    if "." in text:
+        text = text.rstrip("0").rstrip(".")
+    return "0" if text in ("-0", "") else text
+
+
+def plus_minus(v: float | None, err: float | None, unit: str = "") -> str:
+    """'estimate ± error unit', both with :func:`number` (the error with 2 significant digits)."""
+    if v is None:
+        return "-"
+    text = number(v) + (f" ± {number(err, 2)}" if err is not None else "")
+    return f"{text} {unit}" if unit else text
+
+
+def duration(seconds: float | None) -> str:
+    """An age as a person reads it: '40 s', '12 min', '5.2 h', '152 d'."""
+    if seconds is None:
+        return "-"
+    for limit, unit, scale in ((120, "s", 1), (7200, "min", 60), (172800, "h", 3600)):
+        if seconds < limit:
+            return f"{number(seconds / scale, 2)} {unit}"
+    return f"{number(seconds / 86400, 3)} d"
 
 
 def fmt(v: Any) -> str:
@@ -12,7 +48,7 @@ def fmt(v: Any) -> str:
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, float):
-        return f"{v:.4g}" if abs(v) < 1e4 else f"{v:.0f}"
+        return number(v)
     return str(v)
 
 

@@ -113,3 +113,50 @@ def test_roles_usage_and_unreachable(svc):
     assert not any(k in r.stdout for k in KEYS.values())
     r = ctl(svc, "viewer", "--url", "http://127.0.0.1:9", "zones", "list")
     assert r.returncode == 3 and "cannot reach the service at http://127.0.0.1:9" in r.stderr
+
+
+def test_numbers_are_formatted_for_people():
+    """The floats of issue 27 (an estimate's error of 7e-13, a slope of 1e-11 %/K, a generation time of
+    721.1719999986599 us) read as numbers, never exponents or 16 digits."""
+    from service.ctl.tables import duration, fmt, number, pairs, plus_minus
+
+    assert plus_minus(145.00000000071, 7.08e-13) == "145 ± 0"
+    assert plus_minus(1e-11, 4.1e-12, "%/K") == "0 ± 0 %/K"
+    assert plus_minus(120.34, 2.345, "kW") == "120.3 ± 2.3 kW"
+    assert number(721.1719999986599) == "721.2" and number(721.1719999986599 / 1000, 3) == "0.721"
+    assert [fmt(v) for v in (24.0, 25.5, 0.123456, 0.0012345, -1e-5, 12345.678, 1e6)] == [
+        "24", "25.5", "0.1235", "0.0012", "0", "12346", "1000000",
+    ]  # fmt: skip
+    assert pairs({"temperature_setpoint": 23.000000000004, "server_units": 120.0}) == (
+        "temperature_setpoint=23, server_units=120"
+    )
+    assert [duration(x) for x in (40, 720, 5.2 * 3600, 13e6)] == ["40 s", "12 min", "5.2 h", "150 d"]
+    # a silent zone's row says stale and for how long, not "ok"
+    from service.ctl.commands import _zone_row
+
+    z = {"id": "z", "family": "a", "sla": {"state": "stale", "last_step_age_s": 13e6, "mode": "policy"},
+         "active_spec": None, "policy_trust": None}  # fmt: skip
+    assert _zone_row(z)[2] == "stale 150 d"
+
+
+def test_fahrenheit_entry_is_converted_and_both_are_shown(svc):
+    make_zone(svc.client("operator"), "cli2")
+    r = ctl(svc, "operator", "specs", "preview", "cli2", "--psi", "temperature_setpoint=77",
+            "--units", "temperature_setpoint=F")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "psi.temperature_setpoint  C     24      25 (77 F entered)" in r.stdout
+    r = ctl(svc, "operator", "specs", "post", "cli2", "--psi", "temperature_setpoint=74.3",
+            "--units", "temperature_setpoint=°F", "--reason", "cli: tenant asked in F")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "23.5 (74.3 °F entered)" in r.stdout and "psi temperature_setpoint=23.5;" in r.stdout
+    active = svc.client("viewer").get("/v1/zones/cli2").json()["active_spec"]
+    assert active["psi"]["temperature_setpoint"] == pytest.approx(23.5, abs=1e-9)
+    assert "generated in " in r.stdout and "e-" not in r.stdout.split("generated in ")[1]
+    # a refused unit is the service's message; a malformed or unused --units is a usage error
+    r = ctl(svc, "operator", "specs", "preview", "cli2", "--psi", "temperature_setpoint=297",
+            "--units", "temperature_setpoint=kW")  # fmt: skip
+    assert r.returncode == 1 and "unit 'kW' of 'temperature_setpoint' is not accepted" in r.stderr
+    r = ctl(svc, "operator", "specs", "preview", "cli2", "--psi", "temperature_setpoint=75", "--units", "F")
+    assert r.returncode == 2 and "NAME=UNIT" in r.stderr
+    r = ctl(svc, "operator", "specs", "preview", "cli2", "--units", "temperature_setpoint=F")
+    assert r.returncode == 2 and "no --psi or --mu gives" in r.stderr
