@@ -94,8 +94,32 @@ def live(tmp_path_factory, models_dir):
         if len(viewer.get("/v1/zones/hall-a1/history").json()["steps"]) == STEPS:
             break
         time.sleep(0.05)
+    _silent_zone(svc, f"sqlite:///{d / 'registry.db'}")
     yield svc, served
     svc.stop()
+
+
+SILENT_DAYS = 152  # hall-a2's BMS went silent five months ago
+
+
+def _silent_zone(svc, url: str) -> None:
+    """Zone hall-a2, in band at its last step, which reached the service 152 days ago (the step record is
+    written as the recorder would have written it then)."""
+    from sqlalchemy import create_engine
+    from sqlalchemy.orm import Session
+
+    from service.db.models import ActionStep
+
+    make_zone(svc.client("operator"), "hall-a2")
+    then = time.time() - SILENT_DAYS * 86400
+    engine = create_engine(url)
+    with Session(engine) as s:
+        s.add(ActionStep(zone_id="hall-a2", t=then, received_at=then, spec_id=None, policy_id=None, mode="policy",
+                         reasons="", temperature_violation=0.0, humidity_violation=None,
+                         observation=obs_a(), action={"supply_air_temperature_setpoint": 18.0}, compute_us=50.0,
+                         meters=None, valid_until=then + 1800, overrides=""))  # fmt: skip
+        s.commit()
+    engine.dispose()
 
 
 def _num(v: float) -> str:
@@ -280,3 +304,134 @@ def test_swagger_ui_renders_offline(browser, live):
     assert page.locator(".opblock").count() >= 20
     assert foreign == []  # nothing asked of a CDN or any other host
     context.close()
+
+
+def _in_viewport(page, selector: str) -> bool:
+    return page.eval_on_selector(
+        selector,
+        "e => { const r = e.getBoundingClientRect(); return r.height > 0 && r.top >= 0 && "
+        "r.bottom <= window.innerHeight + 1 && r.left >= 0 && r.right <= window.innerWidth; }",
+    )
+
+
+def test_console_stale_zone_banner_in_view_fahrenheit_entry_and_legend(browser, live):
+    svc, _ = live
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    _sign_in(page, svc.url, "operator")
+    # a zone whose last step is 152 days old is stale with its age, never a green "in band"
+    row = page.locator("#zones tr[data-zone='hall-a2']")
+    row.wait_for()
+    sla = row.locator("td.sla").inner_text()
+    assert sla == f"stale: no step for {SILENT_DAYS} d" and "in band" not in sla
+    assert row.locator("td.sla .badge").get_attribute("class") == "badge bad"
+    assert page.locator("#zones tr[data-zone='hall-a1'] td.sla").inner_text() != sla  # fresh: not stale
+    row.click()
+    page.wait_for_selector("#zone-facts [data-fact='last step received']")
+    fact = page.inner_text("#zone-facts [data-fact='last step received']")
+    assert f"{SILENT_DAYS} d ago (stale after 30 min)" in fact
+
+    # a 422 far down the page: the banner is where the operator is looking
+    page.fill("#psi-fields input[name='temperature_setpoint']", "75")
+    page.click("#preview-btn")
+    page.wait_for_selector("#banner:not(.info):has-text('422')")
+    assert "physically implausible" in page.inner_text("#banner") and "Fahrenheit" in page.inner_text(
+        "#banner"
+    )
+    assert page.evaluate("window.scrollY") > 300  # the form is below the fold: the page was scrolled
+    assert _in_viewport(page, "#banner")
+    page.click("#banner .dismiss")
+    assert not page.is_visible("#banner")
+
+    # the same value in °F: converted by the service, both shown
+    page.select_option("select[data-unit-for='temperature_setpoint']", "F")
+    assert page.input_value("#psi-fields input[name='temperature_setpoint']") == "167"  # 75 C, kept
+    page.fill("#psi-fields input[name='temperature_setpoint']", "77")
+    assert page.inner_text("[data-both='temperature_setpoint']") == "= 25 °C"
+    assert "(71.6..80.6 °F)" in page.inner_text("#psi-fields")
+    page.click("#preview-btn")
+    page.wait_for_selector("#preview.accepted")
+    cells = page.locator("#preview tr[data-change='temperature_setpoint'] td").all_inner_texts()
+    assert cells == ["temperature_setpoint (C)", "24", "25 (77 °F entered)", "+1"]
+    assert _in_viewport(page, "#preview h3")
+    page.fill("#reason", "browser test: the tenant asked for 77 F")
+    page.click("#activate-btn")
+    page.wait_for_selector("#banner.info:has-text('Revision r2 is active')")
+    active = svc.client("viewer").get("/v1/zones/hall-a2").json()["active_spec"]
+    assert active["psi"]["temperature_setpoint"] == pytest.approx(25.0, abs=1e-9)
+    # the generation time and the numbers read as numbers
+    assert "e-" not in page.inner_text("#banner") and "generated in " in page.inner_text("#banner")
+
+    # the chart's legend names the out-of-band markers and the off-scale marker
+    page.click("#zones tr[data-zone='hall-a1']")
+    page.wait_for_selector("svg[data-panel='temperature'] .pt.outside")
+    legend = page.eval_on_selector_all(
+        "svg[data-panel='temperature'] .legend-item",
+        "els => els.map(e => [e.dataset.kind, e.textContent, (e.querySelector('.marker') || {}).getAttribute"
+        " ? e.querySelector('.marker').getAttribute('fill') : null])",
+    )
+    marker = page.get_attribute("svg[data-panel='temperature'] .pt.outside", "fill")
+    assert ["dot", "outside the band", marker] in legend
+    assert ["tri", "off scale (drawn at the edge)", marker] in legend
+    boxes = page.eval_on_selector_all(
+        "svg[data-panel='temperature'] .legend-item text",
+        "els => els.map(e => e.getBBox().x + e.getBBox().width)",
+    )
+    assert max(boxes) <= 960  # inside the chart (the legend wraps)
+    assert errors == []
+    page.close()
+
+
+def _overflow(page) -> dict:
+    """Horizontal overflow of the page and of each card, and whether each rollback button is wholly visible."""
+    return page.evaluate(
+        """() => ({
+        page: document.documentElement.scrollWidth - window.innerWidth,
+        cards: [...document.querySelectorAll('.card')].filter((c) => c.offsetParent)
+                 .map((c) => c.scrollWidth - c.clientWidth),
+        buttons: [...document.querySelectorAll('#revisions button.rollback')].map((b) => {
+          const r = b.getBoundingClientRect(), card = b.closest('.card').getBoundingClientRect();
+          return r.width > 0 && r.left >= card.left && r.right <= card.right && r.right <= window.innerWidth;
+        }),
+      })"""
+    )
+
+
+def test_console_layout_fits_1400_and_reflows_at_420(browser, live):
+    svc, _ = live
+    op = svc.client("operator")
+    for i, t in enumerate((23.5, 24.5)):  # revisions with long reasons: the history table is at its widest
+        r = op.post(
+            "/v1/zones/hall-a2/specs",
+            json={
+                "psi": {"temperature_setpoint": t},
+                "reason": (
+                    f"layout test {i}: a long operator reason that explains the change in some detail, " * 2
+                ),
+            },
+        )
+        assert r.status_code == 201, r.text
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    _sign_in(page, svc.url, "operator")
+    page.click("#zones tr[data-zone='hall-a2']")
+    page.wait_for_selector("#revisions button.rollback")
+    got = _overflow(page)
+    assert got["page"] <= 0 and max(got["cards"]) <= 1, got
+    assert len(got["buttons"]) >= 2 and all(got["buttons"]), got
+    # 420 px (a phone, a narrow side panel): one column, tables as labelled cards, nothing cut off
+    page.set_viewport_size({"width": 420, "height": 900})
+    page.wait_for_timeout(100)
+    got = _overflow(page)
+    assert got["page"] <= 0 and max(got["cards"]) <= 1, got
+    assert len(got["buttons"]) >= 2 and all(got["buttons"]), got
+    lefts = page.eval_on_selector_all(".grid2 > .card", "els => els.map(e => e.getBoundingClientRect().left)")
+    assert len(set(lefts)) == 1  # the two form cards are stacked
+    assert page.eval_on_selector("#zones tbody tr", "e => getComputedStyle(e).display") == "block"
+    label = page.eval_on_selector(
+        "#zones tr[data-zone='hall-a2'] td.sla", "e => getComputedStyle(e, '::before').content"
+    )
+    assert label == '"SLA"'
+    page.click("#revisions tr[data-revision='1'] button.rollback")
+    assert _in_viewport(page, "#rollback-reason") and _in_viewport(page, "#rollback-confirm")
+    page.close()

@@ -76,9 +76,28 @@ export function render(container, panel) {
   if (!ys.length) ys.push(0, 1);
   let lo = Math.min(...ys), hi = Math.max(...ys);
   const pad = Math.max(0.5, (hi - lo) * 0.08); lo -= pad; hi += pad;
-  const pw = W - M.l - M.r, ph = H - M.t - M.b;
+  // legend first: its rows (it wraps) set the plot's top margin
+  const outsideAt = (i) => panel.value[i] != null && panel.band[i] &&
+    (panel.value[i] < panel.band[i].lo - 1e-9 || panel.value[i] > panel.band[i].hi + 1e-9);
+  const anyOff = panel.value.some((v) => v != null && (v < lo || v > hi));
+  const anyOutside = panel.value.some((v, i) => v != null && !(v < lo || v > hi) && outsideAt(i));
+  const items = [["line", COLORS.value, panel.title], ["band", COLORS.band, "SLA band"]]
+    .concat((panel.setpoints || []).map((s, k) => ["dash", SETPOINT_COLORS[k % SETPOINT_COLORS.length], s.label || s.name]))
+    .concat(anyOutside ? [["dot", COLORS.fallback, "outside the band"]] : [])
+    .concat(anyOff ? [["tri", COLORS.fallback, "off scale (drawn at the edge)"]] : [])
+    .concat([["box", COLORS.policy, "policy acted"], ["box", COLORS.fallback, "fallback acted"]]);
+  const placed = [];
+  let lx = M.l, row = 0;
+  for (const [kind, color, label] of items) {
+    const w = 32 + label.length * 6.2;
+    if (lx > M.l && lx + w > W - M.r) { lx = M.l; row++; }
+    placed.push({ kind, color, label, x: lx, y: 14 + 16 * row });
+    lx += w;
+  }
+  const mt = M.t + 16 * row;
+  const pw = W - M.l - M.r, ph = H - mt - M.b;
   const x = (t) => M.l + ((t - t0) / (t1 - t0 || 1)) * pw;
-  const y = (v) => M.t + (1 - (Math.min(hi, Math.max(lo, v)) - lo) / (hi - lo)) * ph;
+  const y = (v) => mt + (1 - (Math.min(hi, Math.max(lo, v)) - lo) / (hi - lo)) * ph;
   const offScale = (v) => v < lo || v > hi;
   const dt = panel.stepS || (n > 1 ? (panel.t[n - 1] - panel.t[0]) / (n - 1) : 900);
 
@@ -88,12 +107,12 @@ export function render(container, panel) {
     el("text", { x: M.l - 6, y: y(v) + 4, "text-anchor": "end" }, axis).textContent = v;
   }
   for (const t of timeTicks(t0, t1)) {
-    el("line", { x1: x(t), x2: x(t), y1: M.t, y2: M.t + ph }, grid);
+    el("line", { x1: x(t), x2: x(t), y1: mt, y2: mt + ph }, grid);
     el("text", { x: x(t), y: H - M.b + STRIP + 18, "text-anchor": "middle" }, axis).textContent = fmtTime(t);
   }
-  el("text", { x: 12, y: M.t + ph / 2, transform: `rotate(-90 12 ${M.t + ph / 2})`, "text-anchor": "middle" },
+  el("text", { x: 12, y: mt + ph / 2, transform: `rotate(-90 12 ${mt + ph / 2})`, "text-anchor": "middle" },
      axis).textContent = panel.unit;
-  el("rect", { x: M.l, y: M.t, width: pw, height: ph, fill: "none", stroke: "#c9d0d6" }, svg);
+  el("rect", { x: M.l, y: mt, width: pw, height: ph, fill: "none", stroke: "#c9d0d6" }, svg);
 
   // SLA band: stepped polygons over the steps where it is known
   const bandG = el("g", { class: "series-band" }, svg);
@@ -145,7 +164,7 @@ export function render(container, panel) {
   }
 
   // which controller acted: merged runs of the same mode
-  const strip = el("g", { class: "series-controller" }, svg), sy = M.t + ph + 4;
+  const strip = el("g", { class: "series-controller" }, svg), sy = mt + ph + 4;
   let i = 0;
   while (i < n) {
     let j = i;
@@ -160,20 +179,19 @@ export function render(container, panel) {
 
   // legend
   const lg = el("g", { class: "legend" }, svg);
-  const items = [["line", COLORS.value, panel.title], ["band", COLORS.band, "SLA band"]]
-    .concat((panel.setpoints || []).map((s) => ["dash", s.color, s.label || s.name]))
-    .concat([["box", COLORS.policy, "policy acted"], ["box", COLORS.fallback, "fallback acted"]]);
-  let lx = M.l;
-  for (const [kind, color, label] of items) {
+  for (const { kind, color, label, x: lx0, y: ly } of placed) {
+    const item = el("g", { class: "legend-item", "data-kind": kind }, lg);
     if (kind === "line" || kind === "dash") {
-      el("line", { x1: lx, x2: lx + 18, y1: 14, y2: 14, stroke: color, "stroke-width": 2,
-                   "stroke-dasharray": kind === "dash" ? "5 3" : "" }, lg);
+      el("line", { x1: lx0, x2: lx0 + 18, y1: ly, y2: ly, stroke: color, "stroke-width": 2,
+                   "stroke-dasharray": kind === "dash" ? "5 3" : "" }, item);
+    } else if (kind === "dot") {
+      el("circle", { class: "marker", cx: lx0 + 9, cy: ly, r: 2.6, fill: color }, item);
+    } else if (kind === "tri") {
+      el("path", { class: "marker", d: `M${lx0 + 5},${ly - 6} L${lx0 + 13},${ly - 6} L${lx0 + 9},${ly} Z`, fill: color }, item);
     } else {
-      el("rect", { x: lx, y: 9, width: 18, height: 10, fill: color, stroke: kind === "band" ? COLORS.bandEdge : "none" }, lg);
+      el("rect", { x: lx0, y: ly - 5, width: 18, height: 10, fill: color, stroke: kind === "band" ? COLORS.bandEdge : "none" }, item);
     }
-    const tx = el("text", { x: lx + 23, y: 18 }, lg);
-    tx.textContent = label;
-    lx += 32 + label.length * 6.2;
+    el("text", { x: lx0 + 23, y: ly + 4 }, item).textContent = label;
   }
   return svg;
 }

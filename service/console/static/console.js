@@ -7,7 +7,7 @@
  */
 
 import { ApiError, api, forgetKey, storeKey, storedKey } from "./api.js";
-import { $, badge, banner, h, num, when } from "./dom.js";
+import { $, badge, banner, duration, h, num, plusMinus, when } from "./dom.js";
 import { loadChart } from "./history.js";
 import { buildSpecForm, initSpecs, loadRevisions } from "./specs.js";
 
@@ -67,6 +67,12 @@ async function family(name) {
 
 function slaBadge(sla) {
   if (!sla || sla.state === "unknown") return badge("unknown", "unknown");
+  if (sla.state === "stale") {  // the BMS is silent: its last "in band" is not known to hold
+    const b = badge(`stale: no step for ${duration(sla.last_step_age_s)}`, "bad");
+    b.title = `the last control step reached the service ${duration(sla.last_step_age_s)} ago ` +
+              `(stale after ${duration(sla.stale_after_s)}); check the BMS gateway`;
+    return b;
+  }
   if (sla.state === "ok") return badge("in band", "ok");
   const parts = [];
   if (sla.temperature_violation) parts.push(`${num(sla.temperature_violation)} C`);
@@ -83,15 +89,13 @@ const MU_STATUS = { ok: "ok", uncertain: "warn", outside_envelope: "bad", ratio_
 /* The telemetry estimate of mu with its confidence: standard error and status where the zone view has them. */
 function muText(z) {
   if (z.mu_estimate == null) return h("span", { class: "muted" }, "no telemetry yet");
-  const err = z.mu_estimate_stderr != null ? ` ± ${num(z.mu_estimate_stderr, 1)}` : "";
   const st = z.mu_estimate_status;
-  return h("span", { class: "mu-estimate" }, `${num(z.mu_estimate, 1)}${err} servers `,
+  return h("span", { class: "mu-estimate" }, `${plusMinus(z.mu_estimate, z.mu_estimate_stderr, "servers")} `,
     st ? badge(st.replace(/_/g, " "), MU_STATUS[st] || "unknown") : null,
     z.mu_pending_since ? badge("change pending", "warn") : null);
 }
 
 const MU_VECTOR_STATUS = { ok: "ok", uncertain: "warn", not_identifiable: "unknown", outside_envelope: "bad" };
-const sig = (v) => (v == null ? "—" : Number(v.toPrecision(3)).toString());
 /* The whole identified mu (reported, not used): estimate ± standard error and status per parameter, the
    reason as the row's tooltip. */
 function muVectorText(z) {
@@ -99,7 +103,7 @@ function muVectorText(z) {
   if (!v) return h("span", { class: "muted" }, "no telemetry yet");
   return h("span", { class: "mu-vector" }, ...v.parameters.map((p) =>
     h("div", { "data-mu": p.name, title: p.reason || null },
-      `${p.name}: ${sig(p.estimate)}${p.stderr != null ? " ± " + sig(p.stderr) : ""} ${p.unit} `,
+      `${p.name}: ${plusMinus(p.estimate, p.stderr, p.unit)} `,
       badge(p.status.replace(/_/g, " "), MU_VECTOR_STATUS[p.status] || "unknown"))));
 }
 
@@ -116,12 +120,15 @@ async function loadZones(quiet) {
       const u = fam ? (fam.psi.find((x) => x.name === k) || {}).unit || "" : "";
       return `${k.replace(/_setpoint$/, "")} ${num(v)} ${u}`;
     }).join(", ") + ` (r${z.active_spec.revision})` : "no spec";
+    // data-label: the column name, shown beside each cell where the table reflows into cards (console.css)
     body.append(h("tr", { "data-zone": z.id, class: z.id === state.zoneId ? "selected" : null,
                           onclick: () => selectZone(z.id) },
-      h("td", {}, h("b", {}, z.id), z.title ? h("div", { class: "muted" }, z.title) : null),
-      h("td", {}, z.family), h("td", { class: "sla" }, slaBadge(z.sla)), h("td", { class: "mode" }, modeBadge(z.sla && z.sla.mode)),
-      h("td", { class: "trust" }, trustBadge(z)), h("td", { class: "psi" }, psi), h("td", { class: "mu" }, muText(z)),
-      h("td", {}, when(z.sla && z.sla.last_step_at))));
+      h("td", { "data-label": "zone" }, h("b", {}, z.id), z.title ? h("div", { class: "muted" }, z.title) : null),
+      h("td", { "data-label": "family" }, z.family), h("td", { class: "sla", "data-label": "SLA" }, slaBadge(z.sla)),
+      h("td", { class: "mode", "data-label": "controller" }, modeBadge(z.sla && z.sla.mode)),
+      h("td", { class: "trust", "data-label": "policy trust" }, trustBadge(z)),
+      h("td", { class: "psi", "data-label": "active SLA" }, psi), h("td", { class: "mu", "data-label": "mu estimate" }, muText(z)),
+      h("td", { class: "last", "data-label": "last step (UTC)" }, when(z.sla && z.sla.last_step_at))));
   }
   $("#zones-empty").hidden = state.zones.length > 0;
   if (state.zoneId && quiet) {
@@ -151,6 +158,8 @@ function renderFacts() {
   const facts = [
     ["SLA", slaBadge(z.sla)], ["controller at last step", modeBadge(z.sla && z.sla.mode)],
     ["last step (UTC)", when(z.sla && z.sla.last_step_at)],
+    ["last step received", z.sla && z.sla.last_step_age_s != null
+      ? `${duration(z.sla.last_step_age_s)} ago (stale after ${duration(z.sla.stale_after_s)})` : "—"],
     ["active revision", s ? `r${s.revision} by ${s.actor}, ${when(s.created_at)}` : "none"],
     ["active SLA", s ? kv(s.psi, "psi") : "—"], ["active mu", s ? kv(s.mu, "mu") : "—"],
     ["mu estimate", muText(z)], ["estimate at (sample time)", when(z.mu_estimate_at)],

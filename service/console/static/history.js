@@ -23,7 +23,8 @@ export async function loadChart(state, showError) {
   let after = null;
   try {
     for (let page = 0; page < 40; page++) {
-      const q = new URLSearchParams({ from: String(from), to: String(to), limit: "5000" });
+      // the window is half-open [from, to): one second past the last step keeps it in
+      const q = new URLSearchParams({ from: String(from), to: String(to + 1), limit: "5000" });
       if (after != null) q.set("after", after);
       const res = await api("GET", `/v1/zones/${encodeURIComponent(state.zoneId)}/history?${q}`);
       steps.push(...res.steps);

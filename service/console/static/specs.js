@@ -4,6 +4,7 @@
 import { api } from "./api.js";
 import { $, badge, banner, h, num, when } from "./dom.js";
 import { fmtTime } from "./chart.js";
+import { draftUnits, entered, trainedRange, unitPicker } from "./units.js";
 
 let app = null; // {state, showError, afterChange, kv}
 
@@ -29,8 +30,9 @@ export function buildSpecForm() {
         placeholder: !fill ? (section === "mu" && app.state.zone.mu_estimate != null && v.name === "server_units"
           ? `estimate ${num(app.state.zone.mu_estimate, 1)}` : current != null ? `keep ${num(current)}` : "required") : null,
         oninput: invalidatePreview });
-      fs.append(h("div", { class: "field" }, h("label", {}, `${v.name} (${v.unit})`), input,
-        h("span", { class: "muted" }, `trained ${v.low}..${v.high}`)));
+      fs.append(h("div", { class: "field" }, h("label", {}, `${v.name} (${v.unit})`),
+        h("span", { class: "entry" }, input, unitPicker(input, v.unit, invalidatePreview)),
+        h("span", { class: "muted" }, trainedRange(v))));
     }
   }
   $("#reason").value = "";
@@ -43,6 +45,8 @@ function draft() {
     if (input.value === "") continue;
     (body[input.dataset.section] = body[input.dataset.section] || {})[input.name] = Number(input.value);
   }
+  const units = draftUnits($("#spec-form"));
+  if (Object.keys(units).length) body.units = units;
   return body;
 }
 
@@ -72,7 +76,7 @@ async function doPreview() {
     box.append(h("table", { class: "changes" },
       h("thead", {}, h("tr", {}, h("th", {}, "value"), h("th", {}, "active"), h("th", {}, "proposed"), h("th", {}, "change"))),
       h("tbody", {}, p.changes.map((c) => h("tr", { "data-change": c.name },
-        h("td", {}, `${c.name} (${c.unit})`), h("td", {}, num(c.active)), h("td", {}, num(c.proposed)),
+        h("td", {}, `${c.name} (${c.unit})`), h("td", {}, num(c.active)), h("td", {}, num(c.proposed) + entered(body, c.name)),
         h("td", {}, c.active == null ? "new" : (c.proposed - c.active > 0 ? "+" : "") + num(c.proposed - c.active)))))));
   } else box.append(h("p", {}, "No change against the active revision."));
   const out = p.policy_output;
@@ -89,6 +93,7 @@ async function doPreview() {
       }))));
   }
   box.hidden = false;
+  box.querySelector("h3").scrollIntoView({ block: "nearest" });  // the verdict where the operator looks
   $("#activate-btn").disabled = !p.accepted;
   $("#activate-btn").title = p.accepted ? "post this spec and make it active" : "the preview was refused";
 }
@@ -118,9 +123,11 @@ export async function loadRevisions() {
     if (r.extrapolated) flags.push(badge("extrapolated", "warn"));
     if (r.source === "telemetry") flags.push(badge("telemetry", "unknown"));
     body.append(h("tr", { "data-revision": r.revision, class: r.active ? "active" : null },
-      h("td", {}, `r${r.revision}`, h("div", {}, flags)), h("td", {}, when(r.created_at)), h("td", {}, r.actor),
-      h("td", { class: "psi" }, app.kv(r.psi, "psi")), h("td", {}, app.kv(r.mu, "mu")), h("td", { class: "why" }, r.reason || "—"),
-      h("td", {}, r.active ? null : h("button", { type: "button", class: "rollback", onclick: () => askRollback(r) }, `Roll back to r${r.revision}`))));
+      h("td", { "data-label": "rev" }, `r${r.revision}`, h("div", {}, flags)),
+      h("td", { class: "when", "data-label": "when (UTC)" }, when(r.created_at)), h("td", { "data-label": "who" }, r.actor),
+      h("td", { class: "psi", "data-label": "SLA" }, app.kv(r.psi, "psi")), h("td", { "data-label": "mu" }, app.kv(r.mu, "mu")),
+      h("td", { class: "why", "data-label": "why" }, r.reason || "—"),
+      h("td", { class: "act", "data-label": "" }, r.active ? null : h("button", { type: "button", class: "rollback", onclick: () => askRollback(r) }, `Roll back to r${r.revision}`))));
   }
   $("#rollback-form").hidden = true;
 }
@@ -131,6 +138,7 @@ function askRollback(r) {
   $("#rollback-reason").value = "";
   $("#rollback-form").hidden = false;
   $("#rollback-reason").focus();
+  $("#rollback-form").scrollIntoView({ block: "nearest" });  // the whole form, Confirm included (layout)
 }
 
 async function doRollback(ev) {
