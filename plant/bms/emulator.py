@@ -204,7 +204,7 @@ class Emulator:
         out = self.client.post_spec(run.zone_id, psi=ev.psi, mu=mu, reason=reason)
         gen_us = out.get("generation_us")
         log.info("  spec posted: policy %s, generated in %s, inside envelope: %s", out.get("policy_id"),
-                 "-" if gen_us is None else f"{gen_us / 1000:.2g} ms", out.get("inside_envelope"))  # fmt: skip
+                 "-" if gen_us is None else f"{gen_us / 1000:.2f} ms", out.get("inside_envelope"))  # fmt: skip
 
     # --- one step -----------------------------------------------------------------------------------------
     def _sensors(self, run: ZoneRun, step: int) -> dict[str, float | None]:

@@ -5,6 +5,8 @@ every current reading `stale`, and the summary must say so with the fix; on the 
 from __future__ import annotations
 
 import argparse
+import logging
+import re
 from pathlib import Path
 
 import pytest
@@ -18,7 +20,8 @@ pytestmark = pytest.mark.slow
 SCENARIO = {
     "name": "clock", "days": 0.125, "seed": 1, "start_day": 180,
     "zones": [{"id": "z1", "family": "a", "mu": {"server_units": 120}, "psi": {"temperature_setpoint": 24.0}}],
-    "events": [{"day": 4 / 96, "type": "sensor_fault", "zone": "z1", "mode": "stale", "hours": 1}],
+    "events": [{"day": 4 / 96, "type": "sensor_fault", "zone": "z1", "mode": "stale", "hours": 1},
+               {"day": 9 / 96, "type": "sla_change", "zone": "z1", "psi": {"temperature_setpoint": 23.5}}],
 }  # fmt: skip
 STEPS = 12
 
@@ -48,7 +51,12 @@ def test_the_summary_warns_when_the_service_judges_the_fast_clock_stale(
 
 
 def test_no_warning_on_the_zone_clock(
-    tmp_path: Path, demo_models: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, demo_models: Path, capsys: pytest.CaptureFixture[str], caplog: pytest.LogCaptureFixture
 ) -> None:
+    caplog.set_level(logging.INFO, logger="plant.bms")
     out = _emulate(tmp_path, demo_models, "zone", capsys)
     assert "WARNING" not in out and "hall" not in out and "z1" in out  # the phase table was printed
+    assert "calls a current reading stale" not in caplog.text
+    # the spec post's generation time reads in ms with two decimals (was '721.1719999986599 us')
+    (line,) = [r.getMessage() for r in caplog.records if "spec posted" in r.getMessage()]
+    assert re.search(r"generated in \d+\.\d\d ms,", line), line
