@@ -129,7 +129,8 @@ def test_history_records_each_step_in_order_and_pages(svc):
     assert [s["temperature_violation"] for s in steps] == pytest.approx([0, 0, 0, 0.5, 1.0])
     assert steps[0]["time"].startswith("2023-11-14T22:13:20")
     # time window (ISO and epoch) and paging
-    win = viewer.get("/v1/zones/hz/history", params={"from": t0 + 900, "to": "2023-11-14T22:58:20Z"}).json()
+    # half-open [from, to): the step at `to` (t0 + 3600, 23:13:20) belongs to the next window
+    win = viewer.get("/v1/zones/hz/history", params={"from": t0 + 900, "to": "2023-11-14T23:13:20Z"}).json()
     assert [s["t"] for s in win["steps"]] == [t0 + 900, t0 + 1800, t0 + 2700]
     p1 = viewer.get("/v1/zones/hz/history", params={"limit": 2}).json()
     p2 = viewer.get("/v1/zones/hz/history", params={"limit": 2, "after": p1["next_after"]}).json()

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import time
 
+import pytest
 from prometheus_client import CollectorRegistry
 from prometheus_client.parser import text_string_to_metric_families
-from svc_testlib import make_zone, obs_a
+from svc_testlib import make_zone, obs_a, postgres_url
 
 from service.metrics import OTHER_ZONE, ZoneLastSteps
 
@@ -67,11 +68,12 @@ def _wait_for_step(c, zone: str) -> dict:
     raise AssertionError("the step record was never written")
 
 
+@pytest.mark.parametrize("backend", ["sqlite", "postgresql"])
 def test_a_silent_zone_turns_stale_in_the_view_and_metrics_and_stays_so_across_a_restart(
-    start_service, sqlite_url, models_dir
+    start_service, sqlite_url, models_dir, backend
 ) -> None:
     env = {"DCOPILOT_ZONE_STALE_AFTER_S": str(STALE_S)}
-    svc = start_service(sqlite_url, models_dir, **env)
+    svc = start_service(sqlite_url if backend == "sqlite" else postgres_url(), models_dir, **env)
     admin, ic, anon = svc.client("admin"), svc.client("integrator"), svc.client(None)
     make_zone(admin, "s1")
     make_zone(admin, "s2")
