@@ -8,6 +8,11 @@ with the server inlet (= zone air) temperature by leakage, plus optional server 
 the inlet (power by the cube law, part of the metered IT power; airflow sets the equipment-to-air
 conductance). With the defaults (no leakage, no fans) the kernel computes exactly what it did before.
 
+Contained aisles (`rack_inlet_temperature`): the servers breathe the supply air plus a recirculated
+fraction r of the zone (hot-aisle/return) air; r = 1, the default, is the open well-mixed room whose
+servers breathe the zone air. The coil may have a sensible capacity limit (`coil_capacity_limit`, 0 = none),
+which is how a scene's cooling is sized against its IT load.
+
 Every function reads the scene's parameter vector `p` (layout: `plant.kernel_layout`). Units: temperatures
 C, power kW, mass flow kg/s, humidity ratio kg/kg.
 """
@@ -31,6 +36,7 @@ from plant.kernel_layout import (
     P_CHWP_FLOW,
     P_CHWP_FMIN,
     P_CHWP_POWER,
+    P_COIL_CAP,
     P_CWP_FLOW,
     P_DH_CF,
     P_DH_M,
@@ -47,6 +53,7 @@ from plant.kernel_layout import (
     P_K_MASS,
     P_M_CRAC,
     P_PEAK,
+    P_RECIRC,
     P_SFAN_MIN,
     P_SFAN_POWER,
     P_SFAN_RAMP,
@@ -95,6 +102,27 @@ def server_inlet_power(
         return p_chip, 0.0, 0.0
     v = min(1.0, max(p[P_SFAN_MIN], p[P_SFAN_MIN] + p[P_SFAN_RAMP] * (t_in - p[P_SFAN_T0])))
     return p_chip, servers * p[P_SFAN_POWER] * v * v * v, v
+
+
+@njit(cache=True)
+def rack_inlet_temperature(p: np.ndarray, t_supply: float, t_zone: float) -> float:
+    """Server inlet (C) = supply + r (zone - supply), r the recirculation fraction; the zone air when r = 1."""
+    r = p[P_RECIRC]
+    if r >= 1.0:
+        return t_zone
+    return t_supply + r * (t_zone - t_supply)
+
+
+@njit(cache=True)
+def coil_capacity_limit(p: np.ndarray, t_sa: float, t_ret: float, m_sup: float, cp: float) -> float:
+    """Supply air (C) no colder than a coil of sensible capacity Q_max (kW) delivers: t_ret - Q_max/(m c_p).
+
+    Q_max = 0 is an unlimited coil (the nominal scenes): t_sa is returned unchanged.
+    """
+    cap = p[P_COIL_CAP]
+    if cap <= 0.0 or m_sup <= 0.0:
+        return t_sa
+    return max(t_sa, t_ret - cap / (m_sup * cp))
 
 
 @njit(cache=True)

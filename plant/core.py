@@ -18,7 +18,7 @@ from plant.identify.parameters import mu_of_scene
 from plant.scene import Scene, load_scene
 from plant.spec import PREVIOUS_PREFIX, FamilySpec, SpecError, get_family
 from plant.weather import load_weather
-from plant.workload import WorkloadConfig, workload_schedule
+from plant.workload import WorkloadConfig, step_schedule, workload_schedule
 from policy_artefact.plant_context import PARAMETERS as CONTEXT_PARAMETERS
 from policy_artefact.plant_context import context_name
 from policy_artefact.previous_action import initial_previous_action
@@ -41,6 +41,12 @@ class DCManager:
     The plant is the family's scene, or `scene` (a Scene or scene name/path), or the shipped plant variant
     `variant` (plant.variants). `physical_obs()` is what the controller sees (zone readings through the
     scene's sensors: `measured`), `metrics` and `out` are the true values.
+
+    The workload is `workload` (the bursty AI workload's parameters) or, when that is not given, the
+    scene's step load schedule if it has one. In a supervisory scene (`scene.integration`) the site's fan PI
+    owns the airflow: the airflow action is ignored, the loop holds `loop_setpoint` (default: each zone's
+    SLA temperature setpoint; `set_loop_setpoint`), and `previous_airflow_fraction` reads back the
+    achieved airflow.
     """
 
     def __init__(
@@ -91,6 +97,10 @@ class DCManager:
         self.weather = load_weather(self.scene.weather_file)
         self.wx = self.weather.table()
         self.workload_cfg = workload or WorkloadConfig()
+        self.step_load = self.scene.workload if workload is None else None
+        self.supervisory = self.scene.integration == "supervisory"
+        # C, the local loop's setpoint per zone (NaN: the zone's SLA temperature setpoint)
+        self.loop_setpoint = np.full(self.n, np.nan)
         self.start_day = start_day
         self.plant_mode = 1 if "chilled_water_setpoint" in self.spec.action_names else 0
         self.servers = np.array([m["server_units"] for m in self.mu], dtype=np.float64)
@@ -157,7 +167,11 @@ class DCManager:
         day = self.start_day if self.start_day is not None else int(rng.integers(0, 365))
         self.minute[i] = day * 1440.0
         self.step_idx[i] = 0
-        self.schedule[i] = workload_schedule(rng, self.episode_steps + 2, day * 24.0, self.workload_cfg)
+        n_sched = self.episode_steps + 2
+        if self.step_load is not None:
+            self.schedule[i] = step_schedule(rng, n_sched, day * 24.0, self.step_load)
+        else:
+            self.schedule[i] = workload_schedule(rng, n_sched, day * 24.0, self.workload_cfg)
         sp = self.psi[i]["temperature_setpoint"]
         ta = sp + rng.uniform(*self.initial_spread)
         p = self.params
@@ -168,7 +182,10 @@ class DCManager:
         rh = self.psi[i].get("humidity_setpoint", 50.0) / 100.0 + rng.uniform(-0.03, 0.03)
         w = float(psychro.humidity_ratio_from_rh(ta, rh, psychro.P_STD))
         _db, _, _, wb = (float(v) for v in self.wx[int(day * 24) % self.wx.shape[0]])
-        self.state[i] = (ta, tm, w, wb + 4.0)
+        first = initial_previous_action(self._action_dicts, {})
+        loop_start = first.get("airflow_fraction", 0.5 * (p[kl.P_LOOP_UMIN] + p[kl.P_LOOP_UMAX]))
+        # the local loop starts from the initial airflow (its integral term; unused in direct zones)
+        self.state[i] = (ta, tm, w, wb + 4.0, loop_start)
         # the observation before the first step is that of a plant already running: the supply air a coil
         # removing the present IT heat at the initial airflow delivers (a BMS's first reading is the coil's
         # actual supply air; a fixed 10 K drop made velocity-form policies start ~5 K too cold)
@@ -181,6 +198,8 @@ class DCManager:
         self.out[i, kl.OUT["chilled_water_temperature"]] = 10.0
         self.out[i, kl.OUT["condenser_water_temperature"]] = wb + 4.0
         self.out[i, kl.OUT["server_fan_power"]] = p_sfan
+        self.out[i, kl.O_INLET] = assets.rack_inlet_temperature(p, supply, ta)
+        self.out[i, kl.O_FLOW] = loop_start
         self._set_outdoor(i)
         for acc in self._accum.values():
             acc[i] = 0.0
@@ -213,6 +232,15 @@ class DCManager:
         self.out[i, kl.OUT["outdoor_relative_humidity"]] = min(100.0, rh_out)  # as physics.step reports it
 
     # --- step ----------------------------------------------------------------------------------------------
+    def set_loop_setpoint(self, setpoint: np.ndarray | float) -> None:
+        """C: the local loop's temperature setpoint per zone (supervisory scenes), applied from the next
+        `set_actions`; NaN restores the zone's SLA temperature setpoint."""
+        sp = np.broadcast_to(np.asarray(setpoint, dtype=np.float64), (self.n,)).copy()
+        finite = sp[np.isfinite(sp)]
+        if finite.size and (finite.min() < 5.0 or finite.max() > 45.0):
+            raise PlantError(f"loop_setpoint: expected C within [5, 45], got {sp.tolist()}")
+        self.loop_setpoint = sp
+
     def set_actions(self, act_phys: np.ndarray) -> None:
         """Physical actions (n, n_actions) in family order; non-finite values raise PlantError."""
         a = np.asarray(act_phys, dtype=np.float64).reshape(self.n, len(self._act_index))
@@ -229,6 +257,8 @@ class DCManager:
             self._act[:, kl.A_TOWER] = self.params[kl.P_TW_DEFAULT]
         for j, k in enumerate(self._act_index):
             self._act[:, k] = a[:, j]
+        sla = self.psi_arrays["temperature_setpoint"]
+        self._act[:, kl.A_LOOP_SP] = np.where(np.isnan(self.loop_setpoint), sla, self.loop_setpoint)
         self.applied_actions = a
 
     def step(self) -> dict[str, np.ndarray]:
@@ -256,6 +286,9 @@ class DCManager:
         self.minute += STEP_SECONDS / 60.0
         self.step_idx += 1
         self.prev_actions[:] = self.applied_actions
+        if self.supervisory and "airflow_fraction" in self.spec.action_names:
+            # the site's loop owned the fan: the BMS reads back the airflow it achieved
+            self.prev_actions[:, self.spec.action_names.index("airflow_fraction")] = self.out[:, kl.O_FLOW]
         if not self.ideal_sensors:
             h = self._true_history
             h[:, 1:] = h[:, :-1].copy()

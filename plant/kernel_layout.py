@@ -59,14 +59,25 @@ P_SFAN_POWER = 45  # kW per server, server fans at full speed (0 = fans not mode
 P_SFAN_MIN = 46  # 1, server fan minimum speed
 P_SFAN_T0 = 47  # C, inlet temperature where the fans leave their minimum speed
 P_SFAN_RAMP = 48  # 1/K, fan speed increase per K of inlet above P_SFAN_T0
-N_PARAMS = 49
+# real-site realism (defaults reproduce the nominal scenes bit for bit)
+P_RECIRC = 49  # 1, server inlet = supply + r (zone - supply); 1 = open room (servers breathe zone air)
+P_COIL_CAP = 50  # kW, sensible capacity limit of the coil (0 = unlimited)
+P_SUBDIV = 51  # sub-step divisor: each sub-step is split into this many (light rooms)
+P_LOOP_ON = 52  # 0 direct (airflow is an action), 1 supervisory (the site's local fan PI owns the airflow)
+P_LOOP_CV = 53  # 0: the loop reads zone air, 1: rack inlet
+P_LOOP_KP = 54  # 1/K, airflow fraction per K of error
+P_LOOP_TI = 55  # s, integral time
+P_LOOP_UMIN = 56  # 1, minimum airflow fraction the loop commands
+P_LOOP_UMAX = 57  # 1, maximum airflow fraction the loop commands
+N_PARAMS = 58
 
 # --- state layout -----------------------------------------------------------------------------------------
 S_TA = 0  # room air temperature
 S_TM = 1  # equipment/structure temperature
 S_W = 2  # room humidity ratio
 S_TCW = 3  # condenser water leaving tower (warm start of the plant loop)
-N_STATE = 4
+S_LOOP_I = 4  # the local loop's integral term (airflow fraction), supervisory zones
+N_STATE = 5
 
 # --- action layout (physical) -----------------------------------------------------------------------------
 A_TSA = 0
@@ -74,7 +85,8 @@ A_FLOW = 1
 A_DH = 2
 A_CHW = 3
 A_TOWER = 4
-N_ACT = 5
+A_LOOP_SP = 5  # C, the local loop's temperature setpoint (supervisory zones)
+N_ACT = 6
 
 # --- per-step outputs -------------------------------------------------------------------------------------
 OUT_NAMES = (
@@ -106,6 +118,8 @@ OUT_NAMES = (
     "outdoor_relative_humidity",
     "mass_temperature",
     "server_fan_power",  # the server fans' share of it_power
+    "rack_inlet_temperature",  # server inlet at the step end: supply + r (zone - supply); zone air if r = 1
+    "achieved_airflow_fraction",  # the CRAC fan's airflow fraction, mean over the step (commanded or loop)
 )
 OUT = {n: i for i, n in enumerate(OUT_NAMES)}
 N_OUT = len(OUT_NAMES)
@@ -137,3 +151,5 @@ O_WB = OUT["outdoor_wet_bulb"]
 O_ORH = OUT["outdoor_relative_humidity"]
 O_TM = OUT["mass_temperature"]
 O_SFAN = OUT["server_fan_power"]
+O_INLET = OUT["rack_inlet_temperature"]
+O_FLOW = OUT["achieved_airflow_fraction"]

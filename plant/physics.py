@@ -21,10 +21,12 @@ from numba import njit
 from plant.assets import (
     chiller_power,
     chw_pump_power,
+    coil_capacity_limit,
     crac_coil,
     crac_fan,
     humidity_unit,
     mass_air_conductance,
+    rack_inlet_temperature,
     rack_it_power,
     server_inlet_power,
     tower_effectiveness,
@@ -34,6 +36,7 @@ from plant.kernel_layout import (
     A_CHW,
     A_DH,
     A_FLOW,
+    A_LOOP_SP,
     A_TOWER,
     A_TSA,
     O_BLOW,
@@ -47,7 +50,9 @@ from plant.kernel_layout import (
     O_ENV_IN,
     O_EVAP,
     O_FAN,
+    O_FLOW,
     O_HEAT_IN,
+    O_INLET,
     O_IT,
     O_IT_E,
     O_ORH,
@@ -71,19 +76,26 @@ from plant.kernel_layout import (
     P_CWP_FLOW,
     P_CWP_POWER,
     P_F_AIR,
+    P_FMIN,
     P_IT_SENS,
     P_K_MASS,
+    P_LOOP_CV,
+    P_LOOP_ON,
     P_M_AIR,
     P_M_OA,
+    P_RECIRC,
     P_SFAN_POWER,
+    P_SUBDIV,
     P_TW_DEFAULT,
     P_TW_FAN,
     P_UA,
+    S_LOOP_I,
     S_TA,
     S_TCW,
     S_TM,
     S_W,
 )
+from plant.local_loop import fan_pi
 from plant.psychro import (
     CP_AIR,
     CP_VAP,
@@ -213,11 +225,17 @@ def dc_step(
     """DCManager kernel: advance every scene of the batch by one control step of `dt_step` seconds.
 
     plant_mode 0: chilled water follows the supply-air setpoint (reset) and the tower fan runs at its
-    default speed; plant_mode 1: chilled-water setpoint and tower fan are actions.
+    default speed; plant_mode 1: chilled-water setpoint and tower fan are actions. The step is solved in
+    `n_sub` x the scene's sub-step divisor sub-steps (a light room divides the 60 s sub-step). In a
+    supervisory zone (`P_LOOP_ON`) the site's fan PI (`plant.local_loop`) sets the airflow every sub-step
+    from the loop setpoint `act[:, A_LOOP_SP]`; the airflow action is ignored.
     """
+    n_sub = n_sub * int(p[P_SUBDIV])
     h = dt_step / n_sub
     nb = state.shape[0]
     inlet_model = p[P_IT_SENS] > 0.0 or p[P_SFAN_POWER] > 0.0
+    contained = p[P_RECIRC] < 1.0
+    loop_on = p[P_LOOP_ON] > 0.5
     for i in range(nb):
         ta = state[i, S_TA]
         tm = state[i, S_TM]
@@ -238,18 +256,31 @@ def dc_step(
         stored0 = p[P_C_AIR] * ta + p[P_C_MASS] * tm
         heat_in = sup_removed = env_in = 0.0
         t_db = t_wb = pres = w_out = 0.0
+        flow_sum = 0.0
+        t_sa = ta
+        loop_i = state[i, S_LOOP_I]
+        frac = min(1.0, max(p[P_FMIN], act[i, A_FLOW]))
         for k in range(n_sub):
             t_db, w_out, pres, t_wb = _weather_at(wx, minute[i] + (k + 0.5) * h / 60.0)
             t_sa, cool_on, coil_wet, w_adp = crac_coil(p, ta, w, t_sa_set, t_chw, pres)
+            cp = CP_AIR + CP_VAP * w
+            if loop_on:  # the site's fan PI on its own reading at the sub-step start
+                reading = rack_inlet_temperature(p, t_sa, ta) if p[P_LOOP_CV] > 0.5 else ta
+                cmd, loop_i = fan_pi(p, reading, act[i, A_LOOP_SP], loop_i, h)
+                m_sup, p_fan = crac_fan(p, cmd)
+                frac = min(1.0, max(p[P_FMIN], cmd))
+            if cool_on > 0.0:
+                t_sa = coil_capacity_limit(p, t_sa, ta, m_sup, cp)
             g_dh, w_dh, vapour, p_dh = humidity_unit(p, act[i, A_DH], w, pres)
-            # servers breathe the room air: inlet-dependent power frozen at the sub-step start
+            # servers breathe the room air (or, in a contained aisle, supply + recirculated zone air):
+            # inlet-dependent power frozen at the sub-step start
             if inlet_model:
-                p_chip, p_sfan, v_sfan = server_inlet_power(p, servers[i], p_base, ta)
+                t_in = rack_inlet_temperature(p, t_sa, ta) if contained else ta
+                p_chip, p_sfan, v_sfan = server_inlet_power(p, servers[i], p_base, t_in)
                 k_mass = mass_air_conductance(p, v_sfan)
             else:
                 p_chip, p_sfan, k_mass = p_base, 0.0, p[P_K_MASS]
             p_it = p_chip + p_sfan
-            cp = CP_AIR + CP_VAP * w
             g_sup = cool_on * m_sup * cp
             ta, tm, w, ta_mean, w_mean, cond_coil, _cond_dh, q_dh, g_env = air_loop_substep(
                 p, ta, tm, w, t_sa, g_sup, coil_wet, m_sup * cool_on, w_adp, g_dh, w_dh, vapour, p_dh, p_chip,
@@ -284,7 +315,9 @@ def dc_step(
             heat_in += (p_it + p_fan + q_dh) * h
             sup_removed += g_sup * (ta_mean - t_sa) * h
             env_in += g_env * (t_db - ta_mean) * h
+            flow_sum += frac
         state[i, S_TA] = ta
+        state[i, S_LOOP_I] = loop_i
         state[i, S_TM] = tm
         state[i, S_W] = w
         state[i, S_TCW] = t_cw
@@ -317,3 +350,5 @@ def dc_step(
         out[i, O_ORH] = min(100.0, 100.0 * relative_humidity(t_db, w_out, pres))
         out[i, O_TM] = tm
         out[i, O_SFAN] = e_sfan / T
+        out[i, O_INLET] = rack_inlet_temperature(p, t_sa, ta)
+        out[i, O_FLOW] = flow_sum / n_sub

@@ -6,8 +6,11 @@ the float64 vector the simulator kernel reads (layout in `plant.kernel_layout`).
 `Scene.with_servers(n)`, which rescales servers per rack.
 
 Optional fields (defaults switch the physics off, as in scenes written before it existed): the rack's
-inlet-temperature leakage and server fans (`RACK_DEFAULTS`) and the room's `sensors` (noise and lag of
-the zone readings, `SENSOR_DEFAULTS`). A file with `base:` is an overlay on a full scene (`apply_overlay`):
+inlet-temperature leakage and server fans (`RACK_DEFAULTS`), the room's `sensors` (noise and lag of
+the zone readings, `SENSOR_DEFAULTS`), the room's contained aisle and sub-step divisor (`ROOM_DEFAULTS`),
+the coil's capacity limit (`ACU_DEFAULTS`), the room's `local_loop` (the site's fan PI of a supervisory
+zone, `LOOP_DEFAULTS`) and its `workload` (a step load schedule, `plant.workload.StepLoad`); docs/plant.md
+tables them with units. A file with `base:` is an overlay on a full scene (`apply_overlay`):
 the plant variants in `scenes/variants/` are written that way (registry in `plant.variants`).
 """
 
@@ -23,6 +26,7 @@ import yaml
 
 from plant import kernel_layout as kl
 from plant.psychro import AIR_DENSITY, CP_AIR
+from plant.workload import StepLoad, WorkloadError, parse_step_load
 
 SCENE_DIR = Path(__file__).parent / "scenes"
 
@@ -40,7 +44,11 @@ ROOM_SCHEMA = {
     "it_heat_to_air_fraction": ("1", 0.0, 1.0),
     "envelope_ua": ("kW/K", 0.0, 100.0),
     "outdoor_air_flow": ("kg/s", 1e-3, 50.0),
+    # real-site fields (optional; the defaults are today's open, well-mixed room at the 60 s sub-step)
+    "rack_inlet_recirculation": ("1", 0.0, 1.0),
+    "substep_divisor": ("1", 1.0, 15.0),
 }
+ROOM_DEFAULTS = {"rack_inlet_recirculation": 1.0, "substep_divisor": 1.0}
 RACK_SCHEMA = {
     "count": ("racks", 1.0, 1000.0),
     "servers_per_rack": ("servers", 0.0, 100.0),
@@ -76,7 +84,28 @@ ACU_SCHEMA = {
     "min_airflow_fraction": ("1", 0.05, 1.0),
     "coil_max_contact_factor": ("1", 0.3, 0.99),
     "coil_adp_approach": ("K", 0.0, 10.0),
+    "coil_capacity": ("kW", 0.0, 1e5),  # sensible limit; 0 = unlimited (the nominal scenes)
 }
+ACU_DEFAULTS = {"coil_capacity": 0.0}
+# The site's local fan loop (room `local_loop:`, optional; default direct: the airflow is an action).
+LOOP_SCHEMA = {
+    "integration": ("mode", None, None),  # direct | supervisory
+    "controlled_temperature": ("point", None, None),  # zone_air | rack_inlet
+    "proportional_gain": ("1/K", 0.0, 5.0),
+    "integral_time": ("s", 1.0, 3600.0),
+    "min_airflow_fraction": ("1", 0.05, 1.0),
+    "max_airflow_fraction": ("1", 0.05, 1.0),
+}
+LOOP_DEFAULTS: dict[str, Any] = {
+    "integration": "direct",
+    "controlled_temperature": "zone_air",
+    "proportional_gain": 0.4,
+    "integral_time": 60.0,
+    "min_airflow_fraction": 0.3,
+    "max_airflow_fraction": 1.0,
+}
+INTEGRATIONS = ("direct", "supervisory")
+LOOP_POINTS = ("zone_air", "rack_inlet")
 DEHUM_SCHEMA = {
     "airflow": ("kg/s", 0.01, 50.0),
     "contact_factor": ("1", 0.1, 0.99),
@@ -135,7 +164,7 @@ def _field(node: Any, key: str, path: str, schema: dict) -> Any:
     return x
 
 
-def _asset(node: Any, path: str, schema: dict, defaults: dict[str, float] | None = None) -> dict[str, Any]:
+def _asset(node: Any, path: str, schema: dict, defaults: dict[str, Any] | None = None) -> dict[str, Any]:
     if not isinstance(node, dict):
         raise SceneError(f"{path}: expected a mapping of parameters, got {type(node).__name__}")
     unknown = sorted(set(node) - set(schema) - {"name"})
@@ -176,6 +205,20 @@ class Scene:
     cw_pump: dict[str, Any]
     tower: dict[str, Any]
     sensors: dict[str, float] = field(default_factory=lambda: dict(SENSOR_DEFAULTS))
+    local_loop: dict[str, Any] = field(default_factory=lambda: dict(LOOP_DEFAULTS))
+    workload: StepLoad | None = None  # None: the seeded bursty AI workload (plant.workload)
+
+    @property
+    def integration(self) -> str:
+        """`direct` (the airflow fraction is the controller's action) or `supervisory` (the site's fan PI
+        holds `local_loop.controlled_temperature` at the loop setpoint; plant.local_loop)."""
+        return str(self.local_loop["integration"])
+
+    @property
+    def cooling_sizing(self) -> float | None:
+        """The coil's capacity limit over the IT design load (x), None for an unlimited coil."""
+        cap = float(self.acu["coil_capacity"])
+        return cap / (self.server_units * self.rack["server_peak_power"]) if cap > 0 else None
 
     @property
     def server_units(self) -> float:
@@ -250,6 +293,16 @@ class Scene:
         p[kl.P_TW_DRIFT] = tw["drift_fraction"]
         p[kl.P_TW_COC] = tw["cycles_of_concentration"]
         p[kl.P_TW_DEFAULT] = tw["default_fan_speed"]
+        p[kl.P_RECIRC] = r["rack_inlet_recirculation"]
+        p[kl.P_COIL_CAP] = a["coil_capacity"]
+        p[kl.P_SUBDIV] = r["substep_divisor"]
+        lp = self.local_loop
+        p[kl.P_LOOP_ON] = 1.0 if lp["integration"] == "supervisory" else 0.0
+        p[kl.P_LOOP_CV] = 1.0 if lp["controlled_temperature"] == "rack_inlet" else 0.0
+        p[kl.P_LOOP_KP] = lp["proportional_gain"]
+        p[kl.P_LOOP_TI] = lp["integral_time"]
+        p[kl.P_LOOP_UMIN] = lp["min_airflow_fraction"]
+        p[kl.P_LOOP_UMAX] = lp["max_airflow_fraction"]
         return p
 
 
@@ -266,10 +319,23 @@ def parse_scene(doc: Any, source: str = "<scene>") -> Scene:
     rooms = _list(b, "rooms", p, 1, 1)
     rp = f"{p}.rooms[0]"
     room_node = rooms[0]
-    room = _asset({k: v for k, v in room_node.items() if k in ROOM_SCHEMA or k == "name"}, rp, ROOM_SCHEMA)
-    extra = sorted(set(room_node) - set(ROOM_SCHEMA) - {"name", "racks", "acus", "dehumidifiers", "sensors"})
+    room = _asset(
+        {k: v for k, v in room_node.items() if k in ROOM_SCHEMA or k == "name"},
+        rp,
+        ROOM_SCHEMA,
+        ROOM_DEFAULTS,
+    )
+    sections = {"name", "racks", "acus", "dehumidifiers", "sensors", "local_loop", "workload"}
+    extra = sorted(set(room_node) - set(ROOM_SCHEMA) - sections)
     if extra:
         raise SceneError(f"{rp}: unknown field(s) {extra}")
+    if room["substep_divisor"] != int(room["substep_divisor"]):
+        raise SceneError(f"{rp}.substep_divisor: expected a whole number of sub-steps per sub-step")
+    loop = _local_loop(room_node.get("local_loop") or {}, f"{rp}.local_loop")
+    try:
+        workload = parse_step_load(room_node.get("workload"), f"{rp}.workload")
+    except WorkloadError as exc:
+        raise SceneError(str(exc)) from None
     racks = _list(room_node, "racks", rp, 1, 1)
     rack = _asset(racks[0], f"{rp}.racks[0]", RACK_SCHEMA, RACK_DEFAULTS)
     if rack["server_peak_power"] < rack["server_idle_power"]:
@@ -279,7 +345,7 @@ def parse_scene(doc: Any, source: str = "<scene>") -> Scene:
     if sensors["measurement_lag"] != int(sensors["measurement_lag"]):
         raise SceneError(f"{rp}.sensors.measurement_lag: expected a whole number of control steps")
     acus = _list(room_node, "acus", rp, 1, 1)
-    acu = _asset(acus[0], f"{rp}.acus[0]", ACU_SCHEMA)
+    acu = _asset(acus[0], f"{rp}.acus[0]", ACU_SCHEMA, ACU_DEFAULTS)
     dehums = _list(room_node, "dehumidifiers", rp, 0, 1)
     dehum = _asset(dehums[0], f"{rp}.dehumidifiers[0]", DEHUM_SCHEMA) if dehums else None
     if "plant" not in b:
@@ -309,12 +375,26 @@ def parse_scene(doc: Any, source: str = "<scene>") -> Scene:
         cw_pump=loops["condenser"],
         tower=tower,
         sensors=sensors,
+        local_loop=loop,
+        workload=workload,
     )
+
+
+def _local_loop(node: Any, path: str) -> dict[str, Any]:
+    """The room's `local_loop:` section validated (defaults: `LOOP_DEFAULTS`, a direct zone)."""
+    loop = _asset(node, path, LOOP_SCHEMA, LOOP_DEFAULTS)
+    loop.pop("name")
+    for key, allowed in (("integration", INTEGRATIONS), ("controlled_temperature", LOOP_POINTS)):
+        if loop[key] not in allowed:
+            raise SceneError(f"{path}.{key}: {loop[key]!r} is not one of {list(allowed)}")
+    if loop["min_airflow_fraction"] > loop["max_airflow_fraction"]:
+        raise SceneError(f"{path}.min_airflow_fraction: must be <= max_airflow_fraction")
+    return loop
 
 
 # Overlay groups -> where the asset sits in a full scene document.
 OVERLAY_GROUPS = ("building", "room", "sensors", "rack", "acu", "dehumidifier", "plant", "chiller", "chw_pump",
-                  "cw_pump", "tower")  # fmt: skip
+                  "cw_pump", "tower", "local_loop", "workload")  # fmt: skip
 
 
 def _overlay_target(doc: dict, group: str, where: str) -> dict:
@@ -324,8 +404,8 @@ def _overlay_target(doc: dict, group: str, where: str) -> dict:
         return b
     if group == "room":
         return room
-    if group == "sensors":
-        return room.setdefault("sensors", {})
+    if group in ("sensors", "local_loop", "workload"):
+        return room.setdefault(group, {})
     if group in ("rack", "acu", "dehumidifier"):
         items = room.get(f"{group}s") or []
         if not items:
@@ -344,10 +424,14 @@ def _base_value(target: dict, key: str, group: str, where: str) -> tuple[float, 
     item = target.get(key)
     if isinstance(item, dict) and "value" in item:
         return float(item["value"]), str(item["unit"])
-    schema, defaults = {
+    tables: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
         "rack": (RACK_SCHEMA, RACK_DEFAULTS),
         "sensors": (SENSOR_SCHEMA, SENSOR_DEFAULTS),
-    }.get(group, ({}, {}))
+        "room": (ROOM_SCHEMA, ROOM_DEFAULTS),
+        "acu": (ACU_SCHEMA, ACU_DEFAULTS),
+        "local_loop": (LOOP_SCHEMA, LOOP_DEFAULTS),
+    }
+    schema, defaults = tables.get(group, ({}, {}))
     if key in defaults:
         return defaults[key], schema[key][0]
     raise SceneError(f"{where}: 'scale' needs a value of {key!r} in the base scene")

@@ -8,6 +8,7 @@ variant:
   description: what differs from the nominal scene and why it matters
   families: [a, d, e]     # task families it is meant for (their scene must be the base)
   heldout: false          # true: held out -- no training, tuning or selection may use it
+  extrapolation: false    # true (held-out only): deliberately outside the training range of mu
 base: zone1
 overrides: {acu: {design_airflow: {scale: 0.6}}}
 ```
@@ -17,6 +18,8 @@ overrides: {acu: {design_airflow: {scale: 0.6}}}
 a scenario zone's `variant:` run on it. The held-out split is the transfer bench: nothing in this repository
 may train, tune or select on it; code that trains or tunes over variants calls `assert_not_heldout` on its
 names. (`plant.variants` at package level is the function; import helpers from `plant.variants` the module.)
+Held-out variants marked `extrapolation` (the real-site bench of issue 24: light, contained, step-loaded
+rooms) lie outside what the training variants span, on purpose; the others are interpolation.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ class Variant:
     families: tuple[str, ...]
     heldout: bool
     path: Path
+    extrapolation: bool = False  # held out *and* outside the training range of mu (a site unlike ours)
 
     def scene(self) -> Scene:
         return load_scene(self.path)
@@ -69,7 +73,11 @@ def _parse(path: Path) -> Variant:
     heldout = head.get("heldout", False)
     if not isinstance(heldout, bool):
         raise SceneError(f"{path}.variant.heldout: expected true or false, got {heldout!r}")
-    return Variant(path.stem, str(head.get("description", "")).strip(), base, families, heldout, path)
+    extrapolation = head.get("extrapolation", False)
+    if not isinstance(extrapolation, bool) or (extrapolation and not heldout):
+        raise SceneError(f"{path}.variant.extrapolation: expected true (held-out variants only) or false")
+    description = str(head.get("description", "")).strip()
+    return Variant(path.stem, description, base, families, heldout, path, extrapolation)
 
 
 @cache
@@ -120,8 +128,9 @@ def variants_table(split: Split = "all") -> str:
     """Markdown table of the variants of `split`, every figure read from the loaded scenes (vs their base)."""
     rows = [
         "| variant | families | split | airflow (x nominal) | coil CF / ADP K | capacity (x) | envelope UA (x) "
-        "| idle floor | inlet %/K (ref C) | server fans kW | sensor noise K, %RH / lag |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| idle floor | inlet %/K (ref C) | server fans kW | sensor noise K, %RH / lag "
+        "| site: aisle r / cooling x IT / load / integration |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for v in variants(split):
         s, b = v.scene(), load_scene(v.base)
@@ -144,9 +153,23 @@ def variants_table(split: Split = "all") -> str:
             f"| {_ratio(s.room['envelope_ua'], b.room['envelope_ua'])} "
             f"| {100 * k['server_idle_power'] / k['server_peak_power']:.0f} % of {k['server_peak_power']:g} kW "
             f"| {inlet} | {k['fan_power']:g} "
-            f"| {sn['zone_temperature_noise']:g}, {sn['zone_humidity_noise']:g} / {sn['measurement_lag']:g} |"
+            f"| {sn['zone_temperature_noise']:g}, {sn['zone_humidity_noise']:g} / {sn['measurement_lag']:g} "
+            f"| {_site(s)} |"
         )
     return "\n".join(rows)
+
+
+def _site(s: Scene) -> str:
+    """The real-site fields of a scene in one cell: '-' for an open, unlimited, bursty, direct room."""
+    r = s.room["rack_inlet_recirculation"]
+    sizing = s.cooling_sizing
+    parts = (
+        "open" if r >= 1.0 else f"r {r:g}",
+        "-" if sizing is None else f"{sizing:.2g}x",
+        "bursty" if s.workload is None else f"steps {'/'.join(f'{x:g}' for x in s.workload.levels)}",
+        s.integration,
+    )
+    return "-" if parts == ("open", "-", "bursty", "direct") else " / ".join(parts)
 
 
 # Mixtures of the training variants (domain randomisation) ------------------------------------------------

@@ -247,7 +247,8 @@ def test_heldout_variants_lie_inside_the_training_range_of_mu(base: str) -> None
     names = ("airflow_per_it_kw", "thermal_capacity", "inlet_sensitivity", "idle_fraction")
     train = [mu_of_scene(load_scene(base)).as_dict()]
     train += [mu_of_scene(v.scene()).as_dict() for v in variants("train") if v.base == base]
-    held = [v for v in variants("heldout") if v.base == base]
+    # `extrapolation` variants (issue 24's real sites) are outside the training range on purpose
+    held = [v for v in variants("heldout") if v.base == base and not v.extrapolation]
     assert held
     for v in held:
         mu = mu_of_scene(v.scene()).as_dict()

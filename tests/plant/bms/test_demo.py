@@ -82,17 +82,18 @@ def test_faults_fall_back_and_restart_is_ridden_out(tmp_path: Path, demo_models:
 
 
 def test_held_out_variants_scenario_runs_through_its_events(tmp_path: Path, demo_models: Path) -> None:
-    """The shipped held-out scenario: four zones on plants never trained on, an SLA change on the
+    """The shipped held-out scenario: six zones on plants never trained on, an SLA change on the
     independent plant whose telemetry estimate lies far outside the envelope (0.3 kW servers read as ~50
     servers of 1 kW): the psi-only post must be served with the envelope edge, not refused."""
     results, phases = run_demo("held-out-variants", tmp_path / "report", demo_models, baseline=False)
     (res,) = results
-    assert len(res.rows) == 4 * 7 * 96  # every zone, every step
+    assert len(res.rows) == 6 * 7 * 96  # every zone, every step
     sla = [rec for rec in res.events if rec.event.type == "sla_change"]
     assert len(sla) == 2 and all(rec.new_policy is not None and rec.sim_latency_h == 0.0 for rec in sla)
     indep = [r for r in res.rows if r["zone"] == "v-independent" and r["day"] >= 3.5]
     assert {r["band_high"] for r in indep} == {27.0}  # judged against the new 26 C SLA
-    assert {p["zone"] for p in phases} == {"v-independent", "v-combined", "v-weak-coil", "v-fans"}
+    assert {p["zone"] for p in phases} == {"v-independent", "v-combined", "v-weak-coil", "v-fans",
+                                           "v-light-steps", "v-light-steps-sup"}  # fmt: skip
 
 
 def test_a_metered_crac_fan_reaches_the_service(tmp_path: Path, demo_models: Path) -> None:
