@@ -25,6 +25,7 @@ import numpy as np
 import yaml
 
 from plant import kernel_layout as kl
+from plant.loop_config import INTEGRATIONS, LOOP_DEFAULTS, LOOP_POINTS, LOOP_SCHEMA
 from plant.psychro import AIR_DENSITY, CP_AIR
 from plant.workload import StepLoad, WorkloadError, parse_step_load
 
@@ -87,25 +88,7 @@ ACU_SCHEMA = {
     "coil_capacity": ("kW", 0.0, 1e5),  # sensible limit; 0 = unlimited (the nominal scenes)
 }
 ACU_DEFAULTS = {"coil_capacity": 0.0}
-# The site's local fan loop (room `local_loop:`, optional; default direct: the airflow is an action).
-LOOP_SCHEMA = {
-    "integration": ("mode", None, None),  # direct | supervisory
-    "controlled_temperature": ("point", None, None),  # zone_air | rack_inlet
-    "proportional_gain": ("1/K", 0.0, 5.0),
-    "integral_time": ("s", 1.0, 3600.0),
-    "min_airflow_fraction": ("1", 0.05, 1.0),
-    "max_airflow_fraction": ("1", 0.05, 1.0),
-}
-LOOP_DEFAULTS: dict[str, Any] = {
-    "integration": "direct",
-    "controlled_temperature": "zone_air",
-    "proportional_gain": 0.4,
-    "integral_time": 60.0,
-    "min_airflow_fraction": 0.3,
-    "max_airflow_fraction": 1.0,
-}
-INTEGRATIONS = ("direct", "supervisory")
-LOOP_POINTS = ("zone_air", "rack_inlet")
+
 DEHUM_SCHEMA = {
     "airflow": ("kg/s", 0.01, 50.0),
     "contact_factor": ("1", 0.1, 0.99),
