@@ -185,9 +185,11 @@ def test_step_schedule_steps_exactly_at_the_boundary_and_is_known_a_step_ahead()
     sim = fresh(scene, days=2)
     u = sim.schedule[0, : sim.episode_steps]
     hour = (np.arange(u.size) / 4.0) % 24.0
-    want = np.select([hour < 7, hour < 9, hour < 17, hour < 19], [0.5, 0.75, 1.0, 0.75], 0.5)
+    want = np.select([hour < 7, hour < 9, hour < 18], [0.5, 0.75, 1.0], 0.5)
     assert np.array_equal(u, want)
-    assert u[27] == 0.5 and u[28] == 0.75 and u[35] == 0.75 and u[36] == 1.0 and u[68] == 0.75
+    # 07:00 is step 28, 09:00 step 36, 18:00 step 72: the 0.5 step down lands inside one control step
+    assert u[27] == 0.5 and u[28] == 0.75 and u[35] == 0.75 and u[36] == 1.0
+    assert u[71] == 1.0 and u[72] == 0.5 and np.abs(np.diff(u)).max() == 0.5
     j = sim.spec.obs_names.index("workload_next")
     k = sim.spec.obs_names.index("workload_utilisation")
     for step in range(40):
@@ -231,7 +233,7 @@ def test_batch_jobs_add_their_utilisation_for_their_hours() -> None:
     [
         ({"step_hours": {"value": [0, 7.1], "unit": "h"}, "step_levels": {"value": [0.5, 1.0], "unit": "1"}},
          r"workload\.step_hours: every hour must fall on a 15-minute step boundary"),
-        ({"step_levels": {"value": [0.5, 0.75, 1.2, 0.75, 0.5], "unit": "1"}},
+        ({"step_levels": {"value": [0.5, 0.75, 1.2, 0.5], "unit": "1"}},
          r"workload\.step_levels: utilisation must lie in \[0, 1\]"),
         ({"profile": {"value": "square", "unit": "profile"}}, r"workload\.profile: 'square' is not one of"),
         ({"batch_hours": {"value": 1.1, "unit": "h"}}, r"workload\.batch_hours: must be a whole number"),
