@@ -236,9 +236,9 @@ class DCManager:
         """C: the local loop's temperature setpoint per zone (supervisory scenes), applied from the next
         `set_actions`; NaN restores the zone's SLA temperature setpoint."""
         sp = np.broadcast_to(np.asarray(setpoint, dtype=np.float64), (self.n,)).copy()
-        finite = sp[np.isfinite(sp)]
-        if finite.size and (finite.min() < 5.0 or finite.max() > 45.0):
-            raise PlantError(f"loop_setpoint: expected C within [5, 45], got {sp.tolist()}")
+        given = ~np.isnan(sp)
+        if np.any(given & ~((sp >= 5.0) & (sp <= 45.0))):
+            raise PlantError(f"loop_setpoint: expected C within [5, 45] (or NaN), got {sp.tolist()}")
         self.loop_setpoint = sp
 
     def set_actions(self, act_phys: np.ndarray) -> None:

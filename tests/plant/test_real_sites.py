@@ -12,7 +12,7 @@ import yaml
 
 from plant import kernel_layout as kl
 from plant import physics, psychro
-from plant.core import DCManager
+from plant.core import DCManager, PlantError
 from plant.scene import Scene, SceneError, apply_overlay, parse_scene
 from plant.variants import VARIANT_DIR, get_variant
 from plant.workload import WorkloadConfig
@@ -309,8 +309,9 @@ def test_supervisory_zone_ignores_the_airflow_action_and_reads_back_the_achieved
     sim = runs[0][1]
     assert sim.prev_actions[0, 1] == sim.out[0, kl.O_FLOW] != sim.applied_actions[0, 1]
     assert abs(runs[0][0][-8:] - 23.5).max() < 0.1  # the loop holds the setpoint it was given
-    with pytest.raises(Exception, match="loop_setpoint"):
-        sim.set_loop_setpoint(80.0)
+    for bad in (80.0, np.inf):
+        with pytest.raises(PlantError, match=r"loop_setpoint: expected C within \[5, 45\]"):
+            sim.set_loop_setpoint(bad)
 
 
 def test_local_loop_on_rack_inlet() -> None:
