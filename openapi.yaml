@@ -2186,11 +2186,7 @@ components:
           type: number
           title: Timestamp
         mode:
-          type: string
-          enum:
-          - policy
-          - fallback
-          title: Mode
+          $ref: '#/components/schemas/Controller'
         setpoints:
           additionalProperties:
             type: number
@@ -2487,6 +2483,13 @@ components:
       - observation
       - zone_id
       title: BatchStep
+    Controller:
+      type: string
+      enum:
+      - policy
+      - fallback
+      title: Controller
+      description: Which controller set a step's setpoints (the response's mode and safety.controller).
     ErrorDetail:
       properties:
         code:
@@ -2513,6 +2516,20 @@ components:
       required:
       - error
       title: ErrorResponse
+    FallbackReason:
+      type: string
+      enum:
+      - missing
+      - non_finite
+      - out_of_range
+      - stale
+      - sla_violation
+      - recovering
+      - policy_distrusted
+      - no_policy
+      title: FallbackReason
+      description: Why the fallback serves a step (safety.fallback_reasons), in the order the guards give
+        them.
     FamilyList:
       properties:
         families:
@@ -2626,11 +2643,7 @@ components:
     Handoff:
       properties:
         state:
-          type: string
-          enum:
-          - policy
-          - fallback
-          title: State
+          $ref: '#/components/schemas/Controller'
           description: the SLA hand-off latch
         in_band_steps:
           type: integer
@@ -2852,12 +2865,7 @@ components:
           type: string
           title: Action
         kind:
-          type: string
-          enum:
-          - clamp
-          - rate_limit
-          - envelope
-          title: Kind
+          $ref: '#/components/schemas/OverrideKind'
           description: 'clamp: actuator bounds; rate_limit: max change per step; envelope: a move predicted
             to take the zone within DCOPILOT_ENVELOPE_MARGIN_C of its band edge'
         requested:
@@ -2873,6 +2881,14 @@ components:
       - requested
       - applied
       title: Override
+    OverrideKind:
+      type: string
+      enum:
+      - clamp
+      - rate_limit
+      - envelope
+      title: OverrideKind
+      description: What changed one of the policy's setpoints (safety.overrides[].kind).
     Permission:
       type: string
       enum:
@@ -3203,18 +3219,14 @@ components:
           title: Acted
           description: the safety layer changed the policy's output or replaced it
         controller:
-          type: string
-          enum:
-          - policy
-          - fallback
-          title: Controller
+          $ref: '#/components/schemas/Controller'
           description: which controller set the setpoints
         fallback:
           type: boolean
           title: Fallback
         fallback_reasons:
           items:
-            type: string
+            $ref: '#/components/schemas/FallbackReason'
           type: array
           title: Fallback Reasons
           description: 'why the fallback acts: missing | non_finite | out_of_range | stale (readings);

@@ -23,6 +23,7 @@ from policy_artefact.fallback_law import (
     FallbackState,
     FallbackTuning,
     LawInputs,
+    cold_start,
     fallback_step,
 )
 
@@ -129,27 +130,11 @@ class FallbackController:
         """Physical observations (n, obs_dim) and psi arrays -> physical actions (n, n_actions)."""
         names = self.family.obs_names
         obs = np.atleast_2d(obs)
+        readings = {name: obs[:, i] for i, name in enumerate(names)}
         if self.state is None:  # cold start: the measured supply air is what was last applied
-            start = np.tile(self.layout.conservative, (obs.shape[0], 1))
-            if DEFAULT_ROLES["supply_temperature"] in names:
-                sa = obs[:, names.index(DEFAULT_ROLES["supply_temperature"])]
-                s = self.layout.supply
-                start[:, s] = np.clip(sa, self.layout.low[s], self.layout.high[s])
-            self.hand_over(start)
+            sa = readings.get(DEFAULT_ROLES["supply_temperature"])
+            self.hand_over(cold_start(self.layout, sa, scenes=obs.shape[0]))
         assert self.state is not None
-
-        def col(role: str) -> np.ndarray | None:
-            name = DEFAULT_ROLES[role]
-            return obs[:, names.index(name)] if name in names else None
-
-        x = LawInputs(
-            zone_temperature=obs[:, names.index(DEFAULT_ROLES["zone_temperature"])],
-            temperature_setpoint=np.asarray(psi[DEFAULT_ROLES["temperature_setpoint"]], dtype=np.float64),
-            supply_temperature=col("supply_temperature"),
-            utilisation=col("utilisation"),
-            it_power=col("it_power"),
-            zone_humidity=col("zone_humidity"),
-            humidity_setpoint=psi.get(DEFAULT_ROLES["humidity_setpoint"]),
-        )
+        x = LawInputs.from_readings(readings, psi, names)
         out, self.state = fallback_step(x, self.state, self.layout, self.tuning)
         return out

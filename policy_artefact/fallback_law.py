@@ -44,53 +44,36 @@ batched evaluation runs the same code as the service.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-# The vocabulary the law speaks: control role -> the family's variable name. A manifest may rename any of
-# them in an optional ``control_roles`` object (see :func:`control_roles`); nothing else hard-codes them.
-DEFAULT_ROLES: dict[str, str] = {
-    "zone_temperature": "zone_air_temperature",  # observation, C
-    "supply_temperature": "supply_air_temperature",  # observation, C (optional)
-    "utilisation": "workload_utilisation",  # observation, 1 (optional, load feedforward)
-    "it_power": "it_power",  # observation, kW (optional: fits the load model of the feedforward)
-    "zone_humidity": "zone_relative_humidity",  # observation, %RH (optional)
-    "supply_setpoint": "supply_air_temperature_setpoint",  # action, C
-    "airflow": "airflow_fraction",  # action, 1 (optional)
-    "humidity_unit": "dehumidifier_command",  # action, >0 dehumidify (optional)
-    # action, C (optional): the water the cooling coil is fed with, what limits its reach; the envelope's
-    # lever when the coil cannot reach its supply setpoint (absent: every other actuator is)
-    "coil_water_setpoint": "chilled_water_setpoint",
-    "temperature_setpoint": "temperature_setpoint",  # psi, C
-    "humidity_setpoint": "humidity_setpoint",  # psi, %RH (optional)
-    "temperature_band": "temperature_band",  # sla, C
-    "humidity_band": "humidity_band",  # sla, %RH (optional)
-}
+# the contract's vocabulary lives in policy_artefact.roles; re-exported for the imports that name it here
+from policy_artefact.float_ops import INF as _INF
+from policy_artefact.float_ops import NAN as _NAN
+from policy_artefact.float_ops import as_float as _f
+from policy_artefact.float_ops import clip_float
+from policy_artefact.float_ops import finite as _fin
+from policy_artefact.float_ops import ieee_div as _div
+from policy_artefact.float_ops import np_max as _max
+from policy_artefact.float_ops import np_min as _min
+from policy_artefact.float_ops import towards as _towards_one
+from policy_artefact.roles import DEFAULT_ROLES, SAFE_SIDE, control_roles
 
-
-# Safe-side actuator values (maximum cooling, humidity unit off): what the offline writer puts in a
-# manifest's ``conservative`` field and where the plant's fallback ramps the actuators it does not regulate.
-SAFE_SIDE: dict[str, float] = {
-    "supply_air_temperature_setpoint": 18.0,
-    "airflow_fraction": 1.0,
-    "dehumidifier_command": 0.0,
-    "chilled_water_setpoint": 7.0,
-    "tower_fan_speed": 1.0,
-}
-
-
-def control_roles(manifest: Mapping[str, Any]) -> dict[str, str]:
-    """Role -> name for an artefact manifest: :data:`DEFAULT_ROLES` overridden by ``control_roles``."""
-    roles = dict(DEFAULT_ROLES)
-    extra = manifest.get("control_roles") or {}
-    unknown = sorted(set(extra) - set(DEFAULT_ROLES))
-    if unknown:
-        raise ValueError(f"manifest control_roles has unknown role(s) {unknown}; roles are {sorted(roles)}")
-    roles.update({str(k): str(v) for k, v in extra.items()})
-    return roles
+__all__ = [
+    "DEFAULT_ROLES",
+    "SAFE_SIDE",
+    "ActionLayout",
+    "FallbackState",
+    "FallbackTuning",
+    "LawInputs",
+    "clip_float",
+    "cold_start",
+    "control_roles",
+    "fallback_step",
+]
 
 
 @dataclass(frozen=True)
@@ -189,6 +172,59 @@ class LawInputs:
     )
     zone_humidity: np.ndarray | float | None = None
     humidity_setpoint: np.ndarray | float | None = None
+
+    @classmethod
+    def from_readings(
+        cls,
+        readings: Mapping[str, Any],
+        setpoints: Mapping[str, Any],
+        observed: Collection[str],
+        roles: Mapping[str, str] = DEFAULT_ROLES,
+    ) -> LawInputs:
+        """The law's inputs from readings and psi by name (scalars or one array per name), through ``roles``.
+
+        A reading the family observes (``observed``) but ``readings`` lacks this step is NaN (not to be
+        trusted: the load fit still counts the step); one the family does not observe is None (the term
+        is off). The temperature setpoint is NaN when absent, the humidity setpoint None.
+        """
+        nan = float("nan")
+
+        def reading(role: str) -> Any:
+            name = roles[role]
+            return readings.get(name, nan) if name in observed else None
+
+        zone = readings.get(roles["zone_temperature"], nan)
+        return cls(
+            zone_temperature=zone,
+            temperature_setpoint=setpoints.get(roles["temperature_setpoint"], nan),
+            supply_temperature=reading("supply_temperature"),
+            utilisation=reading("utilisation"),
+            it_power=reading("it_power"),
+            zone_humidity=reading("zone_humidity"),
+            humidity_setpoint=setpoints.get(roles["humidity_setpoint"]),
+        )
+
+
+def cold_start(
+    layout: ActionLayout,
+    supply_air: np.ndarray | float | None = None,
+    readback: Mapping[int, float] | None = None,
+    scenes: int | None = None,
+) -> np.ndarray:
+    """The setpoints the law starts from when it applied none itself (bumpless as far as the plant is
+    known): ``readback`` (action index -> the setpoint the plant runs, as read back) where given, else the
+    measured supply air for the supply setpoint and the safe side elsewhere, each clipped to its bounds.
+    ``scenes``: a batch of that many rows (``supply_air`` one value per scene)."""
+    start = layout.conservative.copy() if scenes is None else np.tile(layout.conservative, (scenes, 1))
+    s, low, high = layout.supply, layout.low, layout.high
+    if supply_air is not None:
+        if np.ndim(supply_air) == 0:
+            start[s] = clip_float(float(supply_air), float(low[s]), float(high[s]))
+        else:
+            start[..., s] = _clip(supply_air, low[s], high[s])
+    for j, v in (readback or {}).items():
+        start[..., j] = clip_float(float(v), float(low[j]), float(high[j]))
+    return start
 
 
 def fallback_step(
@@ -332,10 +368,8 @@ def _finite_or(x: np.ndarray | float | None, default: np.ndarray) -> np.ndarray:
 
 # --- one zone, Python floats -------------------------------------------------------------------------------
 # Line for line the arithmetic of :func:`fallback_step` (same operations in the same order, so the same
-# IEEE doubles); numpy's NaN-propagating maximum/minimum/clip are :func:`_max` / :func:`_min` / :func:`clip_float`.
+# IEEE doubles); numpy's NaN-propagating maximum/minimum/clip are those of :mod:`policy_artefact.float_ops`.
 _SCALAR = (float, int, np.floating, np.integer)
-_NAN = float("nan")
-_INF = float("inf")
 
 
 def _scalars(x: LawInputs, state: FallbackState) -> bool:
@@ -354,42 +388,6 @@ def _scalars(x: LawInputs, state: FallbackState) -> bool:
         if v is not None and not isinstance(v, _SCALAR) and not (isinstance(v, np.ndarray) and v.ndim == 0):
             return False
     return state.load_fit is None or np.ndim(state.load_fit) == 1
-
-
-def _f(v: Any) -> float:
-    return _NAN if v is None else float(v)  # np.asarray(None, dtype=float64) is NaN too
-
-
-def _max(a: float, b: float) -> float:
-    """``np.maximum``: NaN propagates, ties keep ``a``."""
-    return a if a >= b or a != a else b
-
-
-def _min(a: float, b: float) -> float:
-    """``np.minimum``: NaN propagates, ties keep ``a``."""
-    return a if a <= b or a != a else b
-
-
-def clip_float(x: float, lo: float, hi: float) -> float:
-    """``np.clip`` of one Python float (NaN propagates): ``min(max(x, lo), hi)`` as numpy rounds it."""
-    return _min(_max(x, lo), hi)
-
-
-def _fin(v: float) -> bool:
-    return v - v == 0.0  # finite: inf - inf and nan - nan are nan
-
-
-def _div(a: float, b: float) -> float:
-    """IEEE division (numpy's result where Python raises)."""
-    if b != 0.0:
-        return a / b
-    if a != a or a == 0.0:
-        return _NAN
-    return _INF if (a > 0) == (np.copysign(1.0, b) > 0) else -_INF
-
-
-def _towards_one(x: float, goal: float, step: float) -> float:
-    return x + clip_float(goal - x, -step, step)
 
 
 def _fallback_step_one(

@@ -20,6 +20,8 @@ from prometheus_client import (
     disable_created_metrics,
 )
 
+from service.actions.safety.vocabulary import Controller, FallbackReason, OverrideKind
+
 disable_created_metrics()  # no *_created series: they double the scrape for no dashboard value
 
 GENERATION_BUCKETS = (2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 5e-2, 0.1, 1.0)
@@ -27,18 +29,10 @@ ACTION_BUCKETS = (5e-6, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 5e-3, 1e-2, 0.
 HTTP_BUCKETS = (1e-4, 2.5e-4, 5e-4, 1e-3, 2.5e-3, 5e-3, 1e-2, 2.5e-2, 5e-2, 0.1, 0.25, 1.0, 5.0)
 
 # the vocabularies of the bounded labels
-OVERRIDE_KINDS = ("clamp", "rate_limit", "envelope", "fallback")
-FALLBACK_REASONS = (
-    "missing",
-    "non_finite",
-    "out_of_range",
-    "stale",
-    "sla_violation",
-    "recovering",
-    "policy_distrusted",
-    "no_policy",
-)
-CONTROLLERS = ("policy", "fallback")
+# the safety counter's kind label: an override kind (per changed action) or the fallback (per reason)
+OVERRIDE_KINDS = (*OverrideKind, Controller.FALLBACK)
+FALLBACK_REASONS = tuple(FallbackReason)
+CONTROLLERS = tuple(Controller)
 VIOLATION_KINDS = ("temperature", "humidity")
 OTHER_ZONE = "_other"
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from functools import cached_property
 from pathlib import Path
 from typing import Literal
@@ -10,10 +11,23 @@ from typing import Literal
 from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from policy_artefact.fallback_law import FallbackTuning
 from service.telemetry.mu_vector import SPECIFIC_FAN_HEAT, SPECIFIC_FAN_HEAT_SPREAD
 
 ROLES = ("viewer", "integrator", "operator", "admin")
 _KEY_NAME = re.compile(r"[A-Za-z0-9._-]{1,32}")
+_LAW = FallbackTuning()  # the fallback law's defaults: the fallback_* settings below start from them
+# the law's constants a deployment may set (DCOPILOT_FALLBACK_<NAME>); the rest keep the law's defaults
+FALLBACK_TUNABLE = (
+    "gain",
+    "damping",
+    "max_supply_step_c",
+    "target_offset_c",
+    "cooling_fade_start_c",
+    "humidity_gain",
+    "humidity_damping",
+    "humidity_target_offset_rh",
+)
 
 
 class Settings(BaseSettings):
@@ -148,25 +162,27 @@ class Settings(BaseSettings):
     )
     distrust_window_s: float = Field(86400.0, gt=0, description="rolling window of the distrust share (s)")
     fallback_gain: float = Field(
-        0.4, ge=0, le=1, description="fallback law: C of supply setpoint per C of zone error per step"
+        _LAW.gain, ge=0, le=1, description="fallback law: C of supply setpoint per C of zone error per step"
     )
     fallback_damping: float = Field(
-        0.25, ge=0, le=1, description="fallback law: C of supply setpoint per C change of zone error"
+        _LAW.damping, ge=0, le=1, description="fallback law: C of supply setpoint per C change of zone error"
     )
     fallback_max_supply_step_c: float = Field(
-        1.5, gt=0, description="fallback law: supply-setpoint rate limit (C per step)"
+        _LAW.max_supply_step_c, gt=0, description="fallback law: supply-setpoint rate limit (C per step)"
     )
     fallback_target_offset_c: float = Field(
-        0.25, ge=0, description="fallback law drives the zone to (setpoint - offset), inside the band"
+        _LAW.target_offset_c,
+        ge=0,
+        description="fallback law drives the zone to (setpoint - offset), inside the band",
     )
     fallback_cooling_fade_start_c: float = Field(
-        1.0,
+        _LAW.cooling_fade_start_c,
         ge=0,
         description="fallback law: the airflow ramp's extra cooling is compensated in full while the zone is "
         "at most this far above its target, fading out over the next 1 C",
     )
     fallback_humidity_gain: float = Field(
-        0.015,
+        _LAW.humidity_gain,
         ge=0,
         le=1,
         description="fallback law: humidity-unit command per %RH of humidity error per step (the integral "
@@ -174,10 +190,15 @@ class Settings(BaseSettings):
         "sensor 0.03 already swings the RH 7.5 %RH in 2 h)",
     )
     fallback_humidity_damping: float = Field(
-        0.02, ge=0, le=1, description="fallback law: humidity-unit command per %RH change of humidity error"
+        _LAW.humidity_damping,
+        ge=0,
+        le=1,
+        description="fallback law: humidity-unit command per %RH change of humidity error",
     )
     fallback_humidity_target_offset_rh: float = Field(
-        0.0, ge=0, description="fallback law drives the zone's RH to (setpoint - offset)"
+        _LAW.humidity_target_offset_rh,
+        ge=0,
+        description="fallback law drives the zone's RH to (setpoint - offset)",
     )
 
     # telemetry -------------------------------------------------------------------------------------------
@@ -263,6 +284,12 @@ class Settings(BaseSettings):
                     f"DCOPILOT_HANDOFF_ENTER_MARGIN_{unit.upper()} ({enter:g}): past it one step hands off"
                 )
         return self
+
+    @cached_property
+    def fallback_tuning(self) -> FallbackTuning:
+        """The fallback law's constants: :data:`FALLBACK_TUNABLE` from the ``fallback_*`` settings, the
+        rest the law's own defaults (one :class:`FallbackTuning` for the service and the emulator)."""
+        return replace(_LAW, **{name: getattr(self, f"fallback_{name}") for name in FALLBACK_TUNABLE})
 
     @cached_property
     def env_keys(self) -> list[tuple[str, str, str]]:

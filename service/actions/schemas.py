@@ -4,7 +4,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
-from service.actions.safety import RECENT_STEPS
+from service.actions.safety.clock import RECENT_STEPS
+from service.actions.safety.vocabulary import Controller, FallbackReason, OverrideKind
 from service.schemas import ErrorDetail, NonNegativeFloat, StrictModel, Units, VarName, ZoneId
 from service.timestamps import Timestamp
 
@@ -39,7 +40,7 @@ class ActionRequest(StrictModel):
 
 class Override(BaseModel):
     action: str
-    kind: Literal["clamp", "rate_limit", "envelope"] = Field(
+    kind: OverrideKind = Field(
         description="clamp: actuator bounds; rate_limit: max change per step; envelope: a move predicted "
         "to take the zone within DCOPILOT_ENVELOPE_MARGIN_C of its band edge"
     )
@@ -48,16 +49,16 @@ class Override(BaseModel):
 
 
 class Handoff(BaseModel):
-    state: Literal["policy", "fallback"] = Field(description="the SLA hand-off latch")
+    state: Controller = Field(description="the SLA hand-off latch")
     in_band_steps: int = Field(description="consecutive steps inside the band with the return margin")
     return_after_steps: int = Field(description="steps in band before the policy gets the zone back")
 
 
 class Safety(BaseModel):
     acted: bool = Field(description="the safety layer changed the policy's output or replaced it")
-    controller: Literal["policy", "fallback"] = Field(description="which controller set the setpoints")
+    controller: Controller = Field(description="which controller set the setpoints")
     fallback: bool
-    fallback_reasons: list[str] = Field(
+    fallback_reasons: list[FallbackReason] = Field(
         description="why the fallback acts: missing | non_finite | out_of_range | stale (readings); "
         "sla_violation (outside the band beyond the hand-off margin); recovering (back in band, the dwell "
         "before the policy returns); policy_distrusted (see /v1/zones/{zone_id}/policy-trust); no_policy"
@@ -80,7 +81,7 @@ class StepSla(BaseModel):
 class ActionOut(BaseModel):
     zone_id: str
     timestamp: float
-    mode: Literal["policy", "fallback"]
+    mode: Controller
     setpoints: dict[str, float]
     policy_id: str | None
     spec_id: int | None

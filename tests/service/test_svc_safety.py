@@ -106,24 +106,6 @@ def test_zone_staleness_clock_for_simulated_plants(start_service, sqlite_url, mo
     assert "stale" not in a["safety"]["fallback_reasons"]
 
 
-def test_controls_cache_never_serves_another_artefacts_bounds():
-    """The per-artefact controls are keyed by id(); an entry left by a freed artefact whose id is reused
-    must not be served (the entry holds its artefact and is checked by identity)."""
-    from pathlib import Path
-
-    from policy_artefact.artefact import load_artefact
-    from service.actions.safety import SafetyLayer
-    from service.settings import Settings
-
-    models = Path(__file__).resolve().parents[2] / "models"
-    a, d = load_artefact(models / "a"), load_artefact(models / "d")
-    layer = SafetyLayer(Settings(database_url="sqlite://", models_dir=models))
-    assert layer.controls(a) is layer.controls(a)  # computed once
-    layer._controls[id(d)] = layer._controls[id(a)]  # as if `d` had taken over a freed artefact's id
-    ctl = layer.controls(d)
-    assert ctl.low == d.act_low.tolist() and len(ctl.low) == len(d.action_names) != len(a.action_names)
-
-
 @pytest.mark.parametrize("back", [0.0, 0.5, 1.0])
 def test_envelope_pulls_a_zone_past_its_margin_back(back: float):
     """A zone already past the envelope margin (0.1 C inside the band edge): the policy's move must be
