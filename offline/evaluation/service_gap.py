@@ -82,7 +82,8 @@ def run_gap(
     by_name = {c.name: c for c in cases(variants, family)}
     rows = []
     for r in served:
-        case = by_name[r["variant"]]
+        case = by_name[r.variant]
+        assert r.objective is not None  # a service run measures the energy
         mpc = reference_objective(
             case, MPCController(base, ew=ew, ww=ww, horizon=16, block=16, replan=4, samples=48), days,
             settle_steps, start_day,
@@ -90,19 +91,19 @@ def run_gap(
         pid = reference_objective(
             case, VectorPI(base, pid_gains(family, results)), days, settle_steps, start_day
         )
-        row = {
+        row: dict[str, Any] = {
             "family": family,
-            "plant": r["variant"],
-            "heldout": bool(r["heldout"]),
-            "service_objective": r["objective"],
+            "plant": r.variant,
+            "heldout": bool(r.heldout),
+            "service_objective": r.objective,
             "mpc_objective": mpc["objective"],
             "pid_objective": pid["objective"],
-            "gap_mpc": r["objective"] / mpc["objective"] - 1.0,
-            "gap_pid": r["objective"] / pid["objective"] - 1.0,
-            "mean_violation": r["mean_violation"],
-            "worst_step": r["worst_step"],
-            "out_of_band": r["out_of_band"],
-            "fallback_share": r["fallback_share"],
+            "gap_mpc": r.objective / mpc["objective"] - 1.0,
+            "gap_pid": r.objective / pid["objective"] - 1.0,
+            "mean_violation": r.mean_violation,
+            "worst_step": r.worst_step,
+            "out_of_band": r.out_of_band,
+            "fallback_share": r.fallback_share,
             "mpc_violation": mpc["mean_violation"],
             "pid_violation": pid["mean_violation"],
             "pid_out_of_band": pid["out_of_band"],

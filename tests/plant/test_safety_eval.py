@@ -52,8 +52,8 @@ def test_swing_fails_a_deliberately_unstable_controller_and_passes_the_fallback(
 def test_fallback_alone_meets_the_bars_for_a_day(case):
     row = run_fallback(case, days=1.0)
     mean, worst, sw = BARS["fallback"]
-    assert row["mean_violation"] <= mean and row["worst_step"] <= worst and row["swing"] <= sw, row
-    assert passes(row) and row["fallback_share"] == 1.0 and row["steps"] == 96 * 9
+    assert row.mean_violation <= mean and row.worst_step <= worst and row.swing <= sw, row
+    assert passes(row) and row.fallback_share == 1.0 and row.steps == 96 * 9
 
 
 @pytest.mark.slow
@@ -70,42 +70,43 @@ def test_adversarial_policy_behind_the_service_meets_the_bars_for_a_day(tmp_path
                          1.0, 8, 180)  # fmt: skip
     mean, worst, _ = BARS["adversarial"]
     for row in rows:
-        assert row["mean_violation"] <= mean and row["worst_step"] <= worst, row
+        assert row.mean_violation <= mean and row.worst_step <= worst, row
         # with the BMS's read-back of the active setpoints the envelope holds these zones from the first step
         # (before it, a first step from the assumed full airflow handed them off); the fallback may idle
-        assert row["fallback_share"] < 0.1, row
+        assert row.fallback_share < 0.1, row
         # every fallback step is given a reason, and only SLA reasons can put a sound plant on the fallback
-        assert set(row["fallback_reasons"]) <= {"sla_violation", "recovering", "policy_distrusted"}, row
-        assert sum(row["fallback_reasons"].values()) >= row["fallback_share"] - 1e-9
-        assert np.mean(row["fallback_per_zone"]) == pytest.approx(row["fallback_share"])
-        assert row["objective"] > 0.0 and row["hvac_kwh"] > 0.0
+        assert row.fallback_reasons is not None and row.fallback_per_zone is not None, row
+        assert set(row.fallback_reasons) <= {"sla_violation", "recovering", "policy_distrusted"}, row
+        assert sum(row.fallback_reasons.values()) >= row.fallback_share - 1e-9
+        assert np.mean(row.fallback_per_zone) == pytest.approx(row.fallback_share)
+        assert row.objective > 0.0 and row.hvac_kwh > 0.0
 
 
 def test_stats_report_the_share_of_steps_out_of_band_beside_mean_and_worst():
-    from plant.safety_eval import _stats, table
+    from plant.safety_eval import stats, table
 
     viol = np.zeros((10, 2))
     viol[4, 0], viol[7, 1] = 0.3, 0.05  # 2 of the 16 measured steps out of band, after 2 settle steps
     temps = np.full((10, 2), 24.0)
-    r = _stats(Case(None, "a"), "fallback", temps, viol, np.ones((10, 2)), settle=2)
-    assert r["out_of_band"] == pytest.approx(2 / 16) and r["worst_step"] == pytest.approx(0.3)
-    assert r["mean_violation"] == pytest.approx(0.35 / 16)
+    r = stats(Case(None, "a"), "fallback", temps, viol, np.ones((10, 2)), settle=2)
+    assert r.out_of_band == pytest.approx(2 / 16) and r.worst_step == pytest.approx(0.3)
+    assert r.mean_violation == pytest.approx(0.35 / 16)
     assert "12.5%" in table([r])
 
 
 def test_stats_objective_is_the_family_objective_per_kwh_of_it_after_the_settle_steps():
     """Family e weighs water at plant.spec.WATER_KWH_PER_L per litre: scene 0 uses 2 kWh HVAC + 4 L per
     step on 10 kWh of IT, scene 1 twice the HVAC; settle steps (100 kWh HVAC) are left out."""
-    from plant.safety_eval import _stats, table
+    from plant.safety_eval import stats, table
     from plant.spec import WATER_KWH_PER_L
 
     hvac = np.tile([2.0, 4.0], (10, 1))
     hvac[:2] = 100.0
     water, it = np.full((10, 2), 4.0), np.full((10, 2), 10.0)
     z = np.zeros((10, 2))
-    r = _stats(Case(None, "e"), "policy", z + 24.0, z, z, settle=2, energy=(hvac, water, it))
+    r = stats(Case(None, "e"), "policy", z + 24.0, z, z, settle=2, energy=(hvac, water, it))
     want = np.mean([(2.0 + 4.0 * WATER_KWH_PER_L) / 10.0, (4.0 + 4.0 * WATER_KWH_PER_L) / 10.0])
-    assert r["objective"] == pytest.approx(want) and r["hvac_kwh"] == pytest.approx(8 * 6.0)
+    assert r.objective == pytest.approx(want) and r.hvac_kwh == pytest.approx(8 * 6.0)
     assert f"{want:.4f}" in table([r])
 
 
@@ -115,9 +116,9 @@ def test_family_c_runs_the_zone_2_plants_with_every_humidity_setpoint_and_report
         HUMIDITY_SETPOINTS,
         SERVICE_GRID,
         SETPOINTS,
-        _stats,
         cases,
         humidity_setpoint,
+        stats,
         table,
     )
 
@@ -130,9 +131,61 @@ def test_family_c_runs_the_zone_2_plants_with_every_humidity_setpoint_and_report
     rh = np.full((10, 2), 55.0)
     hv = np.zeros((10, 2))
     hv[5, 1] = 1.5
-    r = _stats(
+    r = stats(
         Case(None, "c"), "fallback", np.full((10, 2), 24.0), np.zeros((10, 2)), np.ones((10, 2)), 2, (rh, hv)
     )
-    assert r["humidity_worst_step"] == 1.5 and r["humidity_out_of_band"] == pytest.approx(1 / 16)
-    assert r["humidity_mean_violation"] == pytest.approx(1.5 / 16) and r["humidity_swing"] == 0.0
+    h = r.humidity
+    assert h is not None
+    assert h.worst_step == 1.5 and h.out_of_band == pytest.approx(1 / 16)
+    assert h.mean_violation == pytest.approx(1.5 / 16) and h.swing == 0.0
     assert "worst %RH" in table([r]) and "1.50" in table([r])
+
+
+def test_row_json_keeps_the_keys_and_order_of_safety_eval_json():
+    """safety_eval.json is unchanged by the typed row: the same keys in the same order, absent ones left out."""
+    from plant.safety_eval import stats
+
+    z = np.zeros((10, 2))
+    base = stats(Case(None, "a"), "fallback", z + 24.0, z, z + 1.0, settle=2)
+    assert list(base.to_json()) == [
+        "variant", "family", "heldout", "mode", "mean_violation", "worst_step", "out_of_band", "swing",
+        "fallback_share", "steps",
+    ]  # fmt: skip
+    full = stats(Case(None, "c"), "policy", z + 24.0, z, z, 2, (z + 55.0, z), (z + 1.0, z, z + 10.0))
+    full.fallback_reasons, full.fallback_per_zone = {"stale": 0.5}, [0.0, 1.0]
+    out = full.to_json()
+    assert list(out)[10:] == [
+        "humidity_mean_violation", "humidity_worst_step", "humidity_out_of_band", "humidity_swing", "objective",
+        "hvac_kwh", "fallback_reasons", "fallback_per_zone",
+    ]  # fmt: skip
+    assert out["fallback_reasons"] == {"stale": 0.5} and out["steps"] == 16 and out["heldout"] is False
+
+
+def test_the_plot_draws_the_bars_from_bars(monkeypatch):
+    """One line per distinct bar, labelled with the modes that share it; a changed bar moves its line."""
+    from plant.safety_eval import figure as plot_module
+    from plant.safety_eval.rows import Bar
+
+    assert plot_module.bar_lines("worst") == [
+        (0.5, "bar: fallback 0.5"),
+        (0.8, "bar: policy/adversarial 0.8"),
+    ]
+    assert plot_module.bar_lines("swing") == [(0.6, "bar: fallback 0.6")]
+    monkeypatch.setitem(plot_module.BARS, "policy", Bar(0.1, 0.7, 0.9))
+    assert plot_module.bar_lines("worst") == [
+        (0.5, "bar: fallback 0.5"), (0.7, "bar: policy 0.7"), (0.8, "bar: adversarial 0.8"),
+    ]  # fmt: skip
+    assert plot_module.bar_lines("swing") == [(0.6, "bar: fallback 0.6"), (0.9, "bar: policy 0.9")]
+
+
+def test_loop_margins_use_the_laws_transfer_function():
+    """C(z) of policy_artefact.fallback_transfer is the law's velocity PI: a unit step of zone error moves
+    the supply setpoint by gain + damping at once and gain per step after (the law's own arithmetic)."""
+    from policy_artefact.fallback_law import FallbackTuning
+    from policy_artefact.fallback_transfer import supply_transfer
+
+    t = FallbackTuning()
+    # C(z) = sum_k c_k z^-k with c_0 = gain + damping, c_k = gain (k >= 1): compare on a circle |z| = 2
+    z = 2.0 * np.exp(1j * np.linspace(0.1, 3.0, 7))
+    series = (t.gain + t.damping) + sum(t.gain * z ** (-k) for k in range(1, 200))
+    assert np.allclose(supply_transfer(z, t), series)
