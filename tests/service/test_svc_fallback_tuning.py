@@ -1,33 +1,60 @@
-"""The service's fallback law runs the emulator's constants: the settings' defaults are the law's defaults
-(policy_artefact.fallback_law.FallbackTuning, which plant.controllers.FallbackController uses), and a setting
+"""The service's fallback law runs the emulator's constants: one FallbackTuning
+(policy_artefact.fallback_law, which plant.controllers.FallbackController uses) gives the settings' defaults,
+Settings.fallback_tuning builds the law's tuning from the settings, and a setting (or its DCOPILOT_ env var)
 reaches the law."""
 
 from __future__ import annotations
 
 from dataclasses import fields
 
+import pytest
+
 from policy_artefact.fallback_law import FallbackTuning
 from service.actions.safety import SafetyLayer
-from service.settings import Settings
+from service.settings import FALLBACK_TUNABLE, Settings
 
-EXPOSED = {
-    "gain": "fallback_gain",
-    "damping": "fallback_damping",
-    "max_supply_step_c": "fallback_max_supply_step_c",
-    "target_offset_c": "fallback_target_offset_c",
-    "cooling_fade_start_c": "fallback_cooling_fade_start_c",
-    "humidity_gain": "fallback_humidity_gain",
-    "humidity_damping": "fallback_humidity_damping",
-    "humidity_target_offset_rh": "fallback_humidity_target_offset_rh",
+# the env var names are the deployment's interface: they do not move with the refactor
+ENV = {
+    "gain": "DCOPILOT_FALLBACK_GAIN",
+    "damping": "DCOPILOT_FALLBACK_DAMPING",
+    "max_supply_step_c": "DCOPILOT_FALLBACK_MAX_SUPPLY_STEP_C",
+    "target_offset_c": "DCOPILOT_FALLBACK_TARGET_OFFSET_C",
+    "cooling_fade_start_c": "DCOPILOT_FALLBACK_COOLING_FADE_START_C",
+    "humidity_gain": "DCOPILOT_FALLBACK_HUMIDITY_GAIN",
+    "humidity_damping": "DCOPILOT_FALLBACK_HUMIDITY_DAMPING",
+    "humidity_target_offset_rh": "DCOPILOT_FALLBACK_HUMIDITY_TARGET_OFFSET_RH",
 }
 
 
 def test_service_defaults_are_the_laws_defaults_humidity_terms_included():
     layer = SafetyLayer(Settings(auth_disabled=True))
-    assert layer.tuning == FallbackTuning()
-    assert {f.name for f in fields(FallbackTuning) if f.name.startswith("humidity")} <= set(EXPOSED)
-    for field, setting in EXPOSED.items():
-        assert Settings.model_fields[setting].default == getattr(FallbackTuning(), field), field
+    assert layer.tuning == FallbackTuning() == Settings(auth_disabled=True).fallback_tuning
+    assert set(FALLBACK_TUNABLE) == set(ENV)
+    assert {f.name for f in fields(FallbackTuning) if f.name.startswith("humidity")} <= set(FALLBACK_TUNABLE)
+    for name in FALLBACK_TUNABLE:
+        assert Settings.model_fields[f"fallback_{name}"].default == getattr(FallbackTuning(), name), name
+    # the documented defaults of the env vars (docs/service.md), unchanged now that the settings read them
+    # from FallbackTuning instead of a copy
+    assert {n: Settings.model_fields[f"fallback_{n}"].default for n in FALLBACK_TUNABLE} == {
+        "gain": 0.4,
+        "damping": 0.25,
+        "max_supply_step_c": 1.5,
+        "target_offset_c": 0.25,
+        "cooling_fade_start_c": 1.0,
+        "humidity_gain": 0.015,
+        "humidity_damping": 0.02,
+        "humidity_target_offset_rh": 0.0,
+    }
+
+
+@pytest.mark.parametrize("name", sorted(ENV))
+def test_each_env_var_reaches_the_law(monkeypatch, name):
+    value = getattr(FallbackTuning(), name) / 2 + 0.01
+    monkeypatch.setenv(ENV[name], str(value))
+    t = SafetyLayer(Settings(auth_disabled=True)).tuning
+    assert getattr(t, name) == pytest.approx(value)
+    others = {f.name for f in fields(FallbackTuning)} - {name}
+    assert all(getattr(t, o) == getattr(FallbackTuning(), o) for o in others)
 
 
 def test_humidity_settings_reach_the_law():
