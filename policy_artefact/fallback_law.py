@@ -188,19 +188,19 @@ class LawInputs:
         is off). The temperature setpoint is NaN when absent, the humidity setpoint None.
         """
         nan = float("nan")
-
-        def reading(role: str) -> Any:
-            name = roles[role]
-            return readings.get(name, nan) if name in observed else None
-
-        zone = readings.get(roles["zone_temperature"], nan)
+        sa, u, p, rh = (
+            roles["supply_temperature"],
+            roles["utilisation"],
+            roles["it_power"],
+            roles["zone_humidity"],
+        )
         return cls(
-            zone_temperature=zone,
+            zone_temperature=readings.get(roles["zone_temperature"], nan),
             temperature_setpoint=setpoints.get(roles["temperature_setpoint"], nan),
-            supply_temperature=reading("supply_temperature"),
-            utilisation=reading("utilisation"),
-            it_power=reading("it_power"),
-            zone_humidity=reading("zone_humidity"),
+            supply_temperature=readings.get(sa, nan) if sa in observed else None,
+            utilisation=readings.get(u, nan) if u in observed else None,
+            it_power=readings.get(p, nan) if p in observed else None,
+            zone_humidity=readings.get(rh, nan) if rh in observed else None,
             humidity_setpoint=setpoints.get(roles["humidity_setpoint"]),
         )
 

@@ -32,9 +32,18 @@ def window_steps(s: Settings) -> int:
 
 
 def distrust_guard(d: DistrustState, x: StepInputs, s: Settings) -> Verdict:
-    """Count this step (an SLA fallback if an earlier guard said so), then ``policy_distrusted`` while
-    the flag is set."""
-    record(d, x.timestamp, any(r in SLA_REASONS for r in x.reasons), s)
+    """Count this step in the rolling window (an SLA fallback if an earlier guard said so) and set the
+    flag (``newly``) when the share first exceeds ``distrust_share``; then ``policy_distrusted`` while the
+    flag is set."""
+    t, h = x.timestamp, d.history
+    sla = any(r in SLA_REASONS for r in x.reasons)
+    h.append((t, sla))
+    d.fallbacks += sla
+    while h and h[0][0] <= t - s.distrust_window_s:  # steps that fell out of the window
+        d.fallbacks -= h.popleft()[1]
+    d.share = d.fallbacks / max(1, round(s.distrust_window_s / s.control_step_s))  # window_steps(s)
+    d.newly = d.share > s.distrust_share and not d.distrusted
+    d.distrusted = d.distrusted or d.newly
     if not d.distrusted:
         return PASS
     zone = x.zone_id
@@ -44,19 +53,6 @@ def distrust_guard(d: DistrustState, x: StepInputs, s: Settings) -> Verdict:
         f"{s.distrust_share:.0%}): the zone stays on the fallback until an operator re-enables the policy "
         f"(POST /v1/zones/{zone}/policy-trust) or a new spec revision is activated",
     )
-
-
-def record(d: DistrustState, timestamp: float, sla_fallback: bool, s: Settings) -> None:
-    """Append the step to the rolling window, drop what fell out of it, and set the flag (``newly``)
-    when the share first exceeds ``distrust_share``."""
-    h = d.history
-    h.append((timestamp, sla_fallback))
-    d.fallbacks += sla_fallback
-    while h and h[0][0] <= timestamp - s.distrust_window_s:
-        d.fallbacks -= h.popleft()[1]
-    d.share = d.fallbacks / window_steps(s)
-    d.newly = d.share > s.distrust_share and not d.distrusted
-    d.distrusted = d.distrusted or d.newly
 
 
 def sync_trust(d: DistrustState, version: int, distrusted: bool) -> bool:

@@ -26,6 +26,8 @@ from service.settings import Settings
 
 SUPPLY_HEADROOM_C = 1.0  # below this much supply-air headroom the policy may not cut airflow
 COIL_SHORT_C = 0.5  # supply air this far above its last setpoint = the coil is at its reach
+# enum members as module constants: a class attribute lookup of a member costs ~0.27 us (Python 3.11)
+_ENVELOPE = OverrideKind.ENVELOPE
 
 
 @dataclass
@@ -82,7 +84,7 @@ def envelope_guard(e: EnvelopeState, x: StepInputs, s: Settings) -> Verdict:
     out = [clip_float(v, lo, hi) for v, lo, hi in zip(out, low, high, strict=True)]
     names = c.action_names
     ovs = [
-        override(names, j, OverrideKind.ENVELOPE, want[j], out[j])
+        override(names, j, _ENVELOPE, want[j], out[j])
         for j in range(len(out))
         if abs(out[j] - want[j]) > 1e-9
     ]

@@ -14,9 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from service.actions.safety.step import PASS, Band, StepInputs, Verdict, fallback
+from service.actions.safety.step import PASS, StepInputs, Verdict, fallback
 from service.actions.safety.vocabulary import Controller, FallbackReason
 from service.settings import Settings
+
+# enum members as module constants: a class attribute lookup of a member costs ~0.27 us (Python 3.11)
+_POLICY, _FALLBACK = Controller.POLICY, Controller.FALLBACK
 
 
 @dataclass
@@ -30,19 +33,39 @@ class HandoffState:
     def report(self, s: Settings) -> dict[str, Any]:
         """The response's ``safety.handoff``."""
         return {
-            "state": Controller.FALLBACK if self.on_fallback else Controller.POLICY,
+            "state": _FALLBACK if self.on_fallback else _POLICY,
             "in_band_steps": self.in_band_steps,
             "return_after_steps": s.handoff_return_steps,
         }
 
 
 def handoff_guard(h: HandoffState, x: StepInputs, s: Settings) -> Verdict:
-    """Move the latch on this step's readings; while it is on the fallback, ``sla_violation`` (outside the
-    band) or ``recovering`` (inside, the dwell before the policy returns)."""
-    update(h, x.t_band, x.h_band, x.temp, x.rh, s, x.t_v, x.h_v)
+    """Move the latch on this step's readings, then, while it is on the fallback, ``sla_violation``
+    (outside the band) or ``recovering`` (inside, the dwell before the policy returns).
+
+    Enter past the margin outside the band on ``handoff_enter_steps`` consecutive steps (at once past the
+    larger margin); return after the dwell inside the band with margin. Without any reading to judge by
+    the latch holds (a missing reading is its own reason)."""
+    t_v, h_v = x.t_v or 0.0, x.h_v or 0.0
+    if x.temp is None and x.rh is None:
+        pass
+    elif t_v > s.handoff_enter_margin_c or h_v > s.handoff_enter_margin_rh:
+        h.outside_steps += 1
+        now = t_v > s.handoff_enter_now_margin_c or h_v > s.handoff_enter_now_margin_rh
+        if now or h.on_fallback or h.outside_steps >= s.handoff_enter_steps:
+            h.on_fallback, h.in_band_steps = True, 0
+    else:
+        h.outside_steps = 0
+        if h.on_fallback:
+            t_band, h_band, rh = x.t_band, x.h_band, x.rh
+            inside = (t_band is None or t_band.inside_by(x.temp, s.handoff_return_margin_c)) and (
+                h_band is None or rh is None or h_band.inside_by(rh, s.handoff_return_margin_rh)
+            )
+            h.in_band_steps = h.in_band_steps + 1 if inside else 0
+            if h.in_band_steps >= s.handoff_return_steps:
+                h.on_fallback, h.in_band_steps = False, 0
     if not h.on_fallback:
         return PASS
-    t_v, h_v = x.t_v or 0.0, x.h_v or 0.0
     if t_v > 0 or h_v > 0:
         return fallback(
             FallbackReason.SLA_VIOLATION,
@@ -54,38 +77,3 @@ def handoff_guard(h: HandoffState, x: StepInputs, s: Settings) -> Verdict:
         FallbackReason.RECOVERING,
         f"back in band {h.in_band_steps}/{s.handoff_return_steps} steps; the policy returns after the dwell",
     )
-
-
-def update(
-    h: HandoffState,
-    t_band: Band | None,
-    h_band: Band | None,
-    temp: float | None,
-    rh: float | None,
-    s: Settings,
-    t_v: float | None = None,
-    h_v: float | None = None,
-) -> None:
-    """Enter past the margin outside the band on ``handoff_enter_steps`` consecutive steps (at once past
-    the larger margin); return after the dwell inside the band with margin. Without any reading to judge
-    by the latch holds (a missing reading is its own reason). ``t_v`` / ``h_v``: the violations when the
-    caller has them (else computed from the bands)."""
-    if temp is None and rh is None:
-        return
-    t = (t_v if t_v is not None else t_band.violation(temp) if t_band else None) or 0.0
-    hv = (h_v if h_v is not None else h_band.violation(rh) if h_band else None) or 0.0
-    if t > s.handoff_enter_margin_c or hv > s.handoff_enter_margin_rh:
-        h.outside_steps += 1
-        now = t > s.handoff_enter_now_margin_c or hv > s.handoff_enter_now_margin_rh
-        if now or h.on_fallback or h.outside_steps >= s.handoff_enter_steps:
-            h.on_fallback, h.in_band_steps = True, 0
-        return
-    h.outside_steps = 0
-    if not h.on_fallback:
-        return
-    inside = (t_band is None or t_band.inside_by(temp, s.handoff_return_margin_c)) and (
-        h_band is None or rh is None or h_band.inside_by(rh, s.handoff_return_margin_rh)
-    )
-    h.in_band_steps = h.in_band_steps + 1 if inside else 0
-    if h.in_band_steps >= s.handoff_return_steps:
-        h.on_fallback, h.in_band_steps = False, 0

@@ -29,6 +29,9 @@ from service.actions.safety.step import Band, ObservationCheck, Override, Rule, 
 from service.actions.safety.vocabulary import Controller, FallbackReason
 from service.settings import Settings
 
+# enum members as module constants: a class attribute lookup of a member costs ~0.27 us (Python 3.11)
+_POLICY, _FALLBACK = Controller.POLICY, Controller.FALLBACK
+
 
 @dataclass
 class ZoneSafety:
@@ -95,6 +98,7 @@ class SafetyLayer:
         self._s = settings
         self._zones: dict[str, ZoneSafety] = {}
         self.guards = guards
+        self._rules = tuple(g.rule for g in guards)
         self.tuning: FallbackTuning = settings.fallback_tuning
 
     @property
@@ -151,8 +155,8 @@ class SafetyLayer:
         )
         messages: list[str] = []
         overrides: list[Override] = []
-        for g, state in zip(self.guards, z.states, strict=True):
-            v = g.rule(state, x, s)
+        for rule, state in zip(self._rules, z.states, strict=True):
+            v = rule(state, x, s)
             if v.reasons:
                 x.reasons.extend(v.reasons)
                 messages.extend(v.messages)
@@ -166,7 +170,7 @@ class SafetyLayer:
         d = z.distrust
         return Decision(
             x.setpoints,
-            Controller.FALLBACK if x.reasons else Controller.POLICY,
+            _FALLBACK if x.reasons else _POLICY,
             x.reasons,
             messages,
             overrides,
@@ -207,7 +211,7 @@ class SafetyLayer:
         if h_band is not None:
             rh = usable.get(h_band.reading)
             h_v = h_band.violation(rh)
-        own = z.last_action if self.recent(z, timestamp) else None
+        own = z.last_action if clock.recent(z.clock, timestamp, self._s) else None
         if own is None:
             start = cold_start(c.layout, usable.get(c.roles["supply_temperature"]), readback)
             refs = [start] if readback and len(readback) == len(start) else []

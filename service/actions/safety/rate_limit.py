@@ -14,6 +14,9 @@ from service.actions.safety.step import Override, StepInputs, Verdict, override
 from service.actions.safety.vocabulary import OverrideKind
 from service.settings import Settings
 
+# enum members as module constants: a class attribute lookup of a member costs ~0.27 us (Python 3.11)
+_CLAMP, _RATE_LIMIT = OverrideKind.CLAMP, OverrideKind.RATE_LIMIT
+
 
 def rate_limit_guard(_: None, x: StepInputs, s: Settings) -> Verdict:
     """Clamp (a fallback step), or clamp and rate limit from ``x.start`` (a policy step)."""
@@ -55,12 +58,12 @@ def clamp_limit(
     out = [clip_float(v, lo, hi) for v, lo, hi in zip(req, low, high, strict=True)]
     for i, (r, o) in enumerate(zip(req, out, strict=True)):
         if o != r:
-            overrides.append(override(names, i, OverrideKind.CLAMP, r, o))
+            overrides.append(override(names, i, _CLAMP, r, o))
     if previous is not None and max_step is not None:
         steps = max_step.tolist() if isinstance(max_step, np.ndarray) else max_step
         limited = [clip_float(o, p - m, p + m) for o, p, m in zip(out, previous.tolist(), steps, strict=True)]
         for i, (o, v) in enumerate(zip(out, limited, strict=True)):
             if abs(v - o) > 1e-9:
-                overrides.append(override(names, i, OverrideKind.RATE_LIMIT, o, v))
+                overrides.append(override(names, i, _RATE_LIMIT, o, v))
         out = limited
     return np.array(out, dtype=np.float64), overrides
