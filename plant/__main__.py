@@ -7,7 +7,7 @@
 - `python -m plant identify --trend-log FILE --points POINTS.yaml --family a`: mu from a BMS trend log.
 - `python -m plant trendlog --out FILE`: a 14-day trend log of a (perturbed) scene, for identification tests.
 - `python -m plant safety-eval`: the safety net on every plant variant (fallback alone, policy + safety
-  layer, adversarial policy + safety layer); see plant/safety_eval.py.
+  layer, adversarial policy + safety layer); see plant/safety_eval/.
 - `python -m plant handover`: the fallback law taking over from a policy that ran the zone hot, per variant
   (overshoot through the band, steps until the policy may return); see plant/handover.py.
 - `python -m plant variants [--split train|heldout|all]`: the plant variants as a Markdown table.
