@@ -63,6 +63,10 @@ def test_observation_guard_gives_each_reason_once_with_every_message():
     assert v.reasons == (FallbackReason.MISSING, FallbackReason.NON_FINITE)
     assert len(v.messages) == 3 and "observation.zone_air_temperature is missing" in v.messages[0]
     assert observation_guard(None, inputs(), s).reasons == ()
+    x = inputs()
+    x.check.problems.append(("unplausible", "observation.it_power", "?"))  # not a word of the vocabulary
+    with pytest.raises(ValueError, match="'unplausible' is not a valid FallbackReason"):
+        observation_guard(None, x, s)
     c = check_readings(CONSTS, {"zone_air_temperature": 99.0})
     assert c.problems[0][0] == "out_of_range" and "[0, 60] C" in c.problems[0][2]
     assert c.vector[0] == 30.0  # an unusable reading holds the bound mid-point

@@ -61,4 +61,6 @@ def observation_guard(_: None, x: StepInputs, s: Settings) -> Verdict:
     problems = x.check.problems
     if not problems:
         return PASS
-    return Verdict(tuple(dict.fromkeys(p[0] for p in problems)), tuple(p[2] for p in problems))
+    return Verdict(
+        tuple(dict.fromkeys(FallbackReason(p[0]) for p in problems)), tuple(p[2] for p in problems)
+    )

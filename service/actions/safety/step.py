@@ -24,7 +24,9 @@ Override = dict[str, float | str]  # {"action", "kind", "requested", "applied"}:
 class ObservationCheck:
     vector: np.ndarray  # manifest order; unusable readings hold the bound mid-point
     usable: dict[str, float]
-    problems: list[tuple[FallbackReason, str, str]] = field(default_factory=list)  # (reason, field, message)
+    # (reason, field, message); reason a FallbackReason value (str, so that checks outside the package can
+    # add problems without importing it; the observation guard turns it into the enum, refusing others)
+    problems: list[tuple[str, str, str]] = field(default_factory=list)
 
 
 @dataclass(slots=True)
