@@ -28,11 +28,11 @@ def check_readings(c: ArtefactConstants, observation: Mapping[str, float | None]
             f"observation has unknown name(s) {unknown}; family {c.family!r} observes {list(c.obs_names)}",
             f"observation.{unknown[0]}",
         )
-    vec = c.obs_mid.copy()
+    vec, lows, highs = c.obs_mid.copy(), c.obs_low, c.obs_high
     out = ObservationCheck(vec, {})
     for i, name in enumerate(c.obs_names):
         x = observation.get(name)
-        lo, hi = c.obs_low[i], c.obs_high[i]
+        lo, hi = lows[i], highs[i]
         if x is not None and lo <= x <= hi:  # the common case first, with no message built
             vec[i] = x
             out.usable[name] = float(x)

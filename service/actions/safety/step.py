@@ -62,8 +62,9 @@ class StepInputs:
 @dataclass(slots=True)
 class Verdict:
     """A guard's ruling: reasons the fallback must act (each with its message), or new setpoints with
-    the overrides that made them (not frozen: a frozen dataclass costs ~0.5 us more to build, per guard
-    per step). Treat as read-only."""
+    the overrides that made them. Treat as read-only (not frozen: a frozen dataclass took 2-3 times as long
+    to build here, 3.1-5.1 against 1.1-2.2 us on the shared 2-core machine, and up to three are built per
+    step)."""
 
     reasons: tuple[FallbackReason, ...] = ()
     messages: tuple[str, ...] = ()
