@@ -285,3 +285,18 @@ def test_artefact_constants_of_an_artefact_without_weak_references_are_bounded()
         assert cache.get(art).obs_high == [art.obs_high[0]]  # type: ignore[arg-type]
     assert len(cache) == mod.STRONG_CACHE
     assert cache.get(held[-1]) is cache.get(held[-1])  # type: ignore[arg-type]
+
+
+def test_the_guards_stay_small_and_read_the_manifest_in_one_place():
+    """Issue 28's bars for the package: each guard module <= 150 lines, none over 500, and the manifest
+    read by string only in constants.py (the one place to switch to typed fields)."""
+    from pathlib import Path
+
+    import service.actions.safety as pkg
+
+    files = {p.name: p.read_text() for p in Path(pkg.__file__).parent.glob("*.py")}
+    guards = ("observation", "clock", "handoff", "distrust", "controller", "rate_limit", "envelope", "coil")
+    assert {f"{g}.py" for g in guards} <= set(files)
+    assert all(len(files[f"{g}.py"].splitlines()) <= 150 for g in guards)
+    assert all(len(text.splitlines()) <= 500 for text in files.values())
+    assert [name for name, text in files.items() if ".manifest" in text] == ["constants.py"]
