@@ -31,10 +31,28 @@ Defined once here so that training and serving agree.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Protocol
 
-if TYPE_CHECKING:
-    from policy_artefact.manifest import Observation, Var
+
+class Bounded(Protocol):
+    """A manifest variable with a trained range (``policy_artefact.manifest.Var``, structurally: the
+    manifest imports this module, so this module names no manifest type)."""
+
+    def clip(self, value: float) -> float: ...
+
+
+class ContextEntry(Protocol):
+    """A manifest observation as the plant-context rules read it (``policy_artefact.manifest.Observation``)."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def plant_parameter(self) -> str | None: ...
+
+    @property
+    def nominal(self) -> float | None: ...
+
 
 PREFIX = "plant_"
 AIRFLOW = "airflow_per_it_kw"
@@ -60,12 +78,12 @@ def context_name(parameter: str) -> str:
     return PREFIX + parameter
 
 
-def context_map(observations: Sequence[Observation]) -> dict[str, str]:
+def context_map(observations: Sequence[ContextEntry]) -> dict[str, str]:
     """observation name -> plant parameter, for the manifest observations that are plant context."""
     return {o.name: o.plant_parameter for o in observations if o.plant_parameter}
 
 
-def nominal_value(entry: Observation, it_design_load_kw: float) -> float:
+def nominal_value(entry: ContextEntry, it_design_load_kw: float) -> float:
     """The entry's parameter on the artefact's nominal plant at IT design load `it_design_load_kw` (kW)."""
     par, nominal = entry.plant_parameter, entry.nominal
     if par == AIRFLOW and nominal is not None:
@@ -75,6 +93,6 @@ def nominal_value(entry: Observation, it_design_load_kw: float) -> float:
     raise ValueError(f"no nominal rule for plant parameter {par!r}")
 
 
-def clipped(entry: Var, value: float) -> float:
+def clipped(entry: Bounded, value: float) -> float:
     """`value` inside the entry's trained range ``[low, high]``."""
     return entry.clip(value)
