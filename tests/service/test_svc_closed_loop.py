@@ -14,11 +14,13 @@ import pytest
 from bc_artefact import EVAL_MU, EVAL_PSI, EVAL_SEED, build_bc_artefact
 from conftest import ROOT
 
+from policy_artefact import Manifest
+
 pytestmark = pytest.mark.slow
 
 
-def _figure(manifest: dict) -> tuple[float, float]:
-    s = manifest.get("evaluation", {}).get("summary", {}).get("hyper_over_seeds", {})
+def _figure(manifest: Manifest) -> tuple[float, float]:
+    s = manifest.evaluation.summary.get("hyper_over_seeds", {})
     return float(s.get("mean_temperature_violation", 0.1)), float(s.get("worst_temperature_violation", 1.0))
 
 
@@ -37,9 +39,9 @@ def test_one_day_closed_loop(start_service, sqlite_url, artefact_models):
 
     manifest = load_artefact(artefact_models / "a").manifest
     mean_fig, worst_fig = _figure(manifest)
-    mid = lambda vs: {v["name"]: 0.5 * (v["low"] + v["high"]) for v in vs}  # noqa: E731
-    mu = EVAL_MU if manifest["artefact_version"] == "bc-test" else mid(manifest["mu"])
-    psi = EVAL_PSI if manifest["artefact_version"] == "bc-test" else mid(manifest["psi"])
+    mid = lambda vs: {v.name: 0.5 * (v.low + v.high) for v in vs}  # noqa: E731
+    mu = EVAL_MU if manifest.artefact_version == "bc-test" else mid(manifest.mu)
+    psi = EVAL_PSI if manifest.artefact_version == "bc-test" else mid(manifest.psi)
     svc = start_service(sqlite_url, artefact_models)
     op, ic = svc.client("operator"), svc.client("integrator")
     r = op.put(

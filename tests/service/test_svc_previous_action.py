@@ -186,7 +186,7 @@ def test_complete_fills_only_what_is_left_out(client: TestClient) -> None:
     assert derived == {PREV_AF: 0.42} and math.isclose(obs[PREV_SA] or 0.0, 18.0)
     # cold: the contract's initial rule; a non-finite supply reading counts as none (mid-range)
     _, derived = complete(art, obs_a(supply_air_temperature=float("nan")), None, T0, "UTC")
-    actions = art.manifest["actions"]
+    actions = [a.as_json() for a in art.manifest.actions]
     assert (
         derived
         == {PREV_SA: 20.0, PREV_AF: 0.65}

@@ -14,7 +14,7 @@ import pytest
 import torch
 
 from offline.common.hypernet import HyperNetwork
-from policy_artefact import MainPolicySpec, load_artefact, normalise_spec
+from policy_artefact import load_artefact, normalise_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"
@@ -119,11 +119,9 @@ def test_numpy_runtime_matches_torch_on_committed_weights(torch_free_run: dict, 
     """The torch-free child generated theta and an action; torch (the training module) agrees."""
     got = torch_free_run["families"][family]
     art = load_artefact(MODELS / family)
-    spec = MainPolicySpec.from_manifest(
-        len(art.obs_names), len(art.action_names), art.manifest["main_policy"]
-    )
-    hcfg = art.manifest["hypernetwork"]
-    net = HyperNetwork(len(art.mu_names), len(art.psi_names), spec, hcfg["embed_dim"], hcfg["hidden"])
+    spec = art.manifest.main_policy.spec(len(art.obs_names), len(art.action_names))
+    hcfg = art.manifest.hypernetwork
+    net = HyperNetwork(len(art.mu_names), len(art.psi_names), spec, hcfg.embed_dim, list(hcfg.hidden))
     import safetensors.torch
 
     net.load_state_dict(safetensors.torch.load_file(str(MODELS / family / "hypernet.safetensors")))
