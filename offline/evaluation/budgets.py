@@ -7,6 +7,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from offline.evaluation.metarl_settings import MAMLSettings, PEARLSettings
 from plant.spec import FAMILIES
 
 
@@ -53,6 +54,9 @@ class Budget:
     piecewise_families: tuple[str, ...] = tuple(FAMILIES)
     fig11_seeds: tuple[int, ...] = (0, 1, 2)
     fig11_families: tuple[str, ...] = ("a",)
+    # meta-RL baselines (offline/evaluation/metarl_settings.py says what each setting means)
+    maml: MAMLSettings = field(default_factory=MAMLSettings)
+    pearl: PEARLSettings = field(default_factory=PEARLSettings)
     # figures
     fig7_points: int = 11
     fig7_seeds: tuple[int, ...] = (0, 1)
@@ -109,6 +113,8 @@ QUICK = Budget(
     fig8_days=40.0,
     fig8_window_days=3.0,
     fig8_steps=8_192,
+    maml=MAMLSettings(iterations=30, tasks=6, episodes=4, horizon=32),
+    pearl=PEARLSettings(iterations=30, grad_steps=25, meta_batch=6),
 )
 
 # what the tests run: quick, smaller still
@@ -138,6 +144,10 @@ SMOKE = dataclasses.replace(
     fig8_days=2.0,
     fig8_window_days=0.5,
     fig8_steps=4_096,
+    maml=MAMLSettings(iterations=3, tasks=2, episodes=2, horizon=8),
+    pearl=PEARLSettings(
+        iterations=3, warmup_iterations=1, horizon=8, grad_steps=4, meta_batch=2, batch=16, context=8
+    ),
 )
 
 BUDGETS = {b.name: b for b in (QUICK, FULL, SMOKE)}

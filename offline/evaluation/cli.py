@@ -16,7 +16,19 @@ from offline.common.config import DEFAULT_WORK_DIR as DEFAULT_BUILD_WORK
 from plant.spec import FAMILIES
 
 # = runner.ALL_METHODS (kept here so building the parser imports nothing heavy; a test checks they agree)
-METHODS = ("pid", "fixed_drl", "cpn", "abl", "piecewise", "dcopilot_small", "dcopilot", "oracle", "mpc")
+METHODS = (
+    "pid",
+    "fixed_drl",
+    "cpn",
+    "abl",
+    "piecewise",
+    "dcopilot_small",
+    "dcopilot",
+    "maml",
+    "pearl",
+    "oracle",
+    "mpc",
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

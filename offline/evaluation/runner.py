@@ -18,11 +18,34 @@ import numpy as np
 
 from offline.common.config import BuildConfig, load_config, read_config
 from offline.common.types import Log, Spec, make_grid, random_interior
-from offline.evaluation import ablation, cpn, dcopilot, fixed_drl, mpc, oracle, pid, piecewise, scenarios
+from offline.evaluation import (
+    ablation,
+    cpn,
+    dcopilot,
+    fixed_drl,
+    mpc,
+    oracle,
+    pid,
+    piecewise,
+    scenarios,
+)
 from offline.evaluation.base import Context, Method, cached
 from offline.evaluation.budgets import Budget
 from offline.evaluation.protocol import episodes, heldout_specs, simulate
 from plant.spec import FamilySpec, get_family
+
+
+def _maml(ctx: Context) -> Method:
+    from offline.evaluation import maml  # imports torch: only when run
+
+    return maml.prepare(ctx)
+
+
+def _pearl(ctx: Context) -> Method:
+    from offline.evaluation import pearl  # imports torch: only when run
+
+    return pearl.prepare(ctx)
+
 
 PREPARE: dict[str, Callable[[Context], Method]] = {
     "pid": pid.prepare,
@@ -32,15 +55,12 @@ PREPARE: dict[str, Callable[[Context], Method]] = {
     "piecewise": piecewise.prepare,
     "dcopilot_small": ablation.prepare_small,
     "dcopilot": dcopilot.prepare,
+    "maml": _maml,
+    "pearl": _pearl,
     "oracle": oracle.prepare,
     "mpc": mpc.prepare,
 }
 ALL_METHODS = tuple(PREPARE)
-NOT_RUN = {
-    "maml": "MAML zero-shot (paper Fig. 10) was not run: no meta-RL implementation in the repository (SB3 has "
-    "none) and no time on the 2 shared cores for one; fig10 compares the methods that exist instead.",
-    "pearl": "PEARL zero-shot (paper Fig. 10) was not run, for the same reason as MAML.",
-}
 
 
 def make_context(
@@ -195,7 +215,6 @@ def run_family(
         status[key] = "ok"
     if figures:
         status.update(_figure_data(ctx, raw))
-    status.update({k: v for k, v in NOT_RUN.items()})
     sfile = raw / "status.json"
     if sfile.exists():  # runs of other methods of this family keep their entries
         old = json.loads(sfile.read_text())

@@ -27,8 +27,22 @@ METRICS = (
     "hvac_energy",
     "water",
 )
-ORDER = ("pid", "fixed_drl", "cpn", "abl", "piecewise", "dcopilot_small", "dcopilot", "oracle", "mpc")
+ORDER = (
+    "pid",
+    "fixed_drl",
+    "cpn",
+    "abl",
+    "maml",
+    "pearl",
+    "piecewise",
+    "dcopilot_small",
+    "dcopilot",
+    "oracle",
+    "mpc",
+)
 ZERO_SHOT = ("pid", "fixed_drl", "cpn", "abl")
+# a method's training and adaptation cost, copied from its record's info when it has them (maml, pearl)
+COST_KEYS = ("meta_train_s", "meta_env_steps", "adapt_experience_steps", "adapt_grad_steps", "adapt_s_mean")
 VIOLATION_BAR = 0.2  # C
 HUMIDITY_BAR = 1.0  # %RH (0.2 of the 5 %RH band, as 0.2 C is of the 1 C band)
 OBJECTIVE_BAR = 0.03  # relative to the oracle
@@ -111,6 +125,9 @@ def summary_table(raw: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> list[di
                 row[f"viol_diff_{ref}"] = None if g is None else g["violation_diff"]
                 row[f"gap_{ref}_n"] = None if g is None else g["n"]
             row["objective_metric"] = key
+            info = r.get("info") or {}
+            for k in COST_KEYS:  # the meta-RL baselines' training and adaptation cost
+                row[k] = info.get(k)
             rows.append(row)
     return rows
 
