@@ -32,6 +32,7 @@ from torch.func import functional_call, grad, vmap
 from offline.common.types import Spec
 from offline.evaluation.base import Context, Method, ThetaController, cached
 from offline.evaluation.metarl_common import (
+    DEPLOY_PLANTS,
     Batch,
     collect,
     discounted_returns,
@@ -138,8 +139,11 @@ def rollout(
     steps: int,
     noise_seed: int,
     stochastic: bool = True,
+    plants: Sequence[str] | None = DEPLOY_PLANTS,
+    plant_shift: int = 0,
 ) -> Batch:
-    """Env ``i`` runs policy ``thetas[i]`` (Gaussian with its own log-std, or its mean)."""
+    """Env ``i`` runs policy ``thetas[i]`` (Gaussian with its own log-std, or its mean); ``plants`` as in
+    ``collect`` (None: the training plants)."""
     mspec = ctx.mspec()
     rng = np.random.default_rng(noise_seed)
     params = [from_theta(t, mspec) for t in thetas]
@@ -154,7 +158,7 @@ def rollout(
             return m
         return m + std * rng.standard_normal(m.shape).astype(np.float32)
 
-    return collect(ctx, reward, specs, seeds, steps, act)
+    return collect(ctx, reward, specs, seeds, steps, act, plants=plants, plant_shift=plant_shift)
 
 
 def task_data(b: Batch, thetas: np.ndarray, mspec: MainPolicySpec, tasks: int, gamma: float) -> Data:
@@ -205,14 +209,17 @@ def meta_train(ctx: Context, s: MAMLSettings, seed: int = SEED) -> dict[str, Any
         p = {k: v.detach() for k, v in policy.named_parameters()}
         theta = to_theta(p, mspec)
         th = np.repeat(theta[None], len(specs), axis=0)
-        b_tr = rollout(ctx, reward, specs, episode_seeds(base, len(specs)), th, s.horizon, seed + it)
+        seeds_tr = episode_seeds(base, len(specs))
+        b_tr = rollout(ctx, reward, specs, seeds_tr, th, s.horizon, seed + it, plants=None, plant_shift=it)
         tr = task_data(b_tr, th, mspec, nt, gamma)
         with torch.no_grad():
             adapted = maml.batched_adapt(p, tr)
         th_val = np.stack([to_theta({k: v[j] for k, v in adapted.items()}, mspec) for j in range(nt)])
         th_val = np.tile(th_val, (s.episodes, 1))
         seeds_val = episode_seeds(base + 500, len(specs))
-        b_val = rollout(ctx, reward, specs, seeds_val, th_val, s.horizon, seed + 10**6 + it)
+        b_val = rollout(
+            ctx, reward, specs, seeds_val, th_val, s.horizon, seed + 10**6 + it, plants=None, plant_shift=it
+        )
         val = task_data(b_val, th_val, mspec, nt, gamma)
         env_steps += b_tr.steps + b_val.steps
         for _ in range(s.outer_epochs):

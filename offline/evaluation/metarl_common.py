@@ -14,6 +14,7 @@ from offline.reward.compiler import CompiledReward
 from offline.stages.simulate import make_vec, set_env_seeds
 from plant.core import STEPS_PER_DAY
 
+DEPLOY_PLANTS = ("nominal",)  # where adaptation experience and deployed returns come from (the protocol's)
 # obs_n (n, obs_dim), step t -> raw action (n, act_dim); the plant applies clip(raw, -1, 1)
 ActFn = Callable[[np.ndarray, int], np.ndarray]
 # called after every step with (obs, raw action, reward, next obs), each (n, ...)
@@ -59,17 +60,23 @@ def collect(
     steps: int,
     act: ActFn,
     observe: ObserveFn | None = None,
+    plants: Sequence[str] | None = None,
+    plant_shift: int = 0,
 ) -> Batch:
-    """One ``steps``-long episode per ``(specs[i], seeds[i])`` on the build's training plants (cycled) with
-    its initial spread; env ``i``'s workload/weather comes from ``seeds[i]`` whatever its position.
-    ``observe`` sees each step's transitions as they happen (online context inference)."""
+    """One ``steps``-long episode per ``(specs[i], seeds[i])`` with the build's initial spread; env ``i``'s
+    workload/weather comes from ``seeds[i]`` whatever its position and its plant is
+    ``plants[(i + plant_shift) % len(plants)]`` (default: the build's training plants; a deployment runs on
+    ``DEPLOY_PLANTS``, the protocol's nominal plant). ``observe`` sees each step's transitions as they
+    happen (online context inference)."""
+    names = tuple(ctx.cfg.env.plants) if plants is None else tuple(plants)
+    k = plant_shift % len(names)
     venv = make_vec(
         ctx.fam,
         specs,
         seed=0,
         days=steps / STEPS_PER_DAY,
         reward_fn=reward,
-        plants=tuple(ctx.cfg.env.plants),
+        plants=names[k:] + names[:k],
         initial_spread=tuple(ctx.cfg.env.initial_spread),
     )
     set_env_seeds(venv, [int(s) for s in seeds])

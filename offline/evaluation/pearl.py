@@ -25,6 +25,7 @@ import torch
 from offline.common.types import Spec
 from offline.evaluation.base import Context, Method, cached
 from offline.evaluation.metarl_common import (
+    DEPLOY_PLANTS,
     Batch,
     collect,
     episode_seeds,
@@ -59,8 +60,11 @@ def _rollout(
     z: np.ndarray | None,
     rng: np.random.Generator,
     deterministic: bool = False,
+    plants: Sequence[str] | None = DEPLOY_PLANTS,
+    plant_shift: int = 0,
 ) -> Batch:
-    """Env ``i`` acts with latent ``z[i]`` (uniform random actions when ``z`` is None)."""
+    """Env ``i`` acts with latent ``z[i]`` (uniform random actions when ``z`` is None); ``plants`` as in
+    ``collect`` (None: the training plants)."""
     n, ad = len(specs), len(ctx.fam.actions)
 
     def act(obs: np.ndarray, t: int) -> np.ndarray:
@@ -68,7 +72,7 @@ def _rollout(
             return rng.uniform(-1.0, 1.0, size=(n, ad)).astype(np.float32)
         return agent.act(obs, z, deterministic, rng)
 
-    return collect(ctx, reward, specs, seeds, steps, act)
+    return collect(ctx, reward, specs, seeds, steps, act, plants=plants, plant_shift=plant_shift)
 
 
 def meta_train(ctx: Context, s: PEARLSettings, seed: int = SEED) -> dict[str, Any]:
@@ -91,9 +95,9 @@ def meta_train(ctx: Context, s: PEARLSettings, seed: int = SEED) -> dict[str, An
             else:  # latent from each spec's posterior on its own buffer
                 c = np.stack([buf.context(s.context, rng, s.reward_scale) for buf in buffers])
                 z = agent.sample_posterior(c, rng)
-        b = _rollout(
-            ctx, agent, reward, grid, episode_seeds(TRAIN_SEEDS + it * 1000, len(grid)), s.horizon, z, rng
-        )
+        seeds = episode_seeds(TRAIN_SEEDS + it * 1000, len(grid))
+        # every spec meets every training plant in turn (plants[(j + it) % n]), as the experts' envs do
+        b = _rollout(ctx, agent, reward, grid, seeds, s.horizon, z, rng, plants=None, plant_shift=it)
         env_steps += b.steps
         for j, buf in enumerate(buffers):
             buf.add(b.obs[:, j], b.act[:, j], b.rew[:, j], b.next_obs[:, j])
@@ -184,6 +188,7 @@ def online_return(
         steps,
         lambda obs, t: agent.act(obs, oc.z(agent), True, None),
         oc.add if infer else None,
+        plants=DEPLOY_PLANTS,
     )
     return float(b.rew.sum(0).mean())
 

@@ -1,0 +1,129 @@
+"""MAML and PEARL are real meta-RL methods: tiny models, meta-trained on family (a)'s training grid with the
+committed artefact's reward form, adapt to held-out specs (the protocol's) and earn a higher return there than
+unadapted, and they fail when the adaptation is fed another spec's experience (the negative check). Seeded:
+every number below is deterministic on CPU with one thread."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from offline.common.types import Spec
+from offline.evaluation.base import Context
+from offline.evaluation.budgets import SMOKE
+from offline.evaluation.metarl_settings import MAMLSettings, PEARLSettings
+
+MODELS = Path(__file__).resolve().parents[3] / "models"
+EVAL_SEEDS = list(range(900, 908))  # disjoint from training, adaptation and protocol seeds
+
+
+@pytest.fixture(scope="module")
+def ctx(tmp_path_factory: pytest.TempPathFactory) -> Context:
+    from offline.evaluation.runner import make_context
+
+    torch.set_num_threads(1)
+    c = make_context("a", SMOKE, MODELS, tmp_path_factory.mktemp("cache"), tmp_path_factory.mktemp("work"))
+    assert c.reward_source and c.artefact is not None  # the artefact's selected reward form
+    return c
+
+
+@pytest.fixture(scope="module")
+def ctx3(ctx: Context) -> Context:
+    """The same envelope on a 3 x 3 grid (corners, edge midpoints, centre) for the tiny meta-trainings."""
+    grid = ctx.cfg.grid.model_copy(update={"n_mu": 3, "n_psi": 3})
+    return dataclasses.replace(ctx, cfg=ctx.cfg.model_copy(update={"grid": grid}))
+
+
+def far_spec(ctx: Context, spec: Spec) -> Spec:
+    """The same servers, the setpoint 3 C away (inside the envelope): a wrong spec to adapt on."""
+    v = ctx.fam.psi[0]
+    sp = spec.psi_dict[v.name]
+    other = sp + 3.0 if sp + 3.0 <= v.high else sp - 3.0
+    return Spec.make(spec.mu_dict, {**spec.psi_dict, v.name: other})
+
+
+MAML_TINY = MAMLSettings(iterations=40, tasks=6, episodes=4, horizon=32)
+
+
+@pytest.mark.slow
+def test_maml_adaptation_improves_the_return_on_held_out_specs(ctx: Context) -> None:
+    from offline.evaluation import maml
+
+    meta = maml.meta_train(ctx, MAML_TINY)
+    assert meta["env_steps"] == 40 * 2 * 6 * 4 * 32
+    theta = meta["theta"]
+    H = MAML_TINY.horizon
+    gains, wrong_gains = [], []
+    for j, spec in enumerate(ctx.specs):
+        before = maml.episode_return(ctx, theta, spec, EVAL_SEEDS, H)
+        own = maml.adapt_to(ctx, theta, spec, MAML_TINY, j)
+        wrong = maml.adapt_to(ctx, theta, far_spec(ctx, spec), MAML_TINY, j)
+        assert own["experience_steps"] == 4 * 32 and own["grad_steps"] == 1
+        after = maml.episode_return(ctx, own["theta"], spec, EVAL_SEEDS, H)
+        after_wrong = maml.episode_return(ctx, wrong["theta"], spec, EVAL_SEEDS, H)
+        print(
+            f"MAML {spec.key()}: before {before:.1f}, adapted {after:.1f}, adapted elsewhere {after_wrong:.1f}"
+        )
+        gains.append((after - before) / abs(before))
+        wrong_gains.append((after_wrong - before) / abs(before))
+    # every held-out spec gains (one noisy policy-gradient step: 18-98 % over three adaptation seeds, docs)
+    assert min(gains) > 0.1 and np.mean(gains) > 0.3
+    assert np.mean(gains) > np.mean(wrong_gains) + 0.3  # the gain comes from that spec's own experience
+
+
+PEARL_TINY = PEARLSettings(iterations=60, grad_steps=40, meta_batch=9, batch=128, context=16)
+
+
+@pytest.mark.slow
+def test_pearl_inferred_context_improves_the_return_on_held_out_specs(ctx3: Context) -> None:
+    from offline.evaluation import pearl
+
+    ctx = ctx3
+    meta = pearl.meta_train(ctx, PEARL_TINY)
+    agent = pearl.load_agent(ctx, PEARL_TINY, meta["state"])
+    H, L = PEARL_TINY.horizon, PEARL_TINY.latent
+    gains, wrong_gains = [], []
+    for j, spec in enumerate(ctx.specs):
+        z_own = agent.posterior_mean(pearl.context_at(ctx, agent, spec, PEARL_TINY, 77 + j)[None])[0]
+        c_far = pearl.context_at(ctx, agent, far_spec(ctx, spec), PEARL_TINY, 77 + j)
+        z_far = agent.posterior_mean(c_far[None])[0]
+        prior = pearl.fixed_z_return(ctx, agent, spec, np.zeros(L), EVAL_SEEDS, H)
+        own = pearl.fixed_z_return(ctx, agent, spec, z_own, EVAL_SEEDS, H)
+        wrong = pearl.fixed_z_return(ctx, agent, spec, z_far, EVAL_SEEDS, H)
+        online = pearl.online_return(ctx, agent, PEARL_TINY, spec, EVAL_SEEDS, H)  # as deployed
+        print(
+            f"PEARL {spec.key()}: prior z {prior:.1f}, inferred z {own:.1f}, other spec's z {wrong:.1f}, "
+            f"online {online:.1f}"
+        )
+        gains.append((own - prior) / abs(prior))
+        wrong_gains.append((wrong - prior) / abs(prior))
+        # as deployed (z from the zone's own last transitions, re-inferred every step) vs the prior's z
+        assert online > prior + 0.2 * abs(prior)
+    assert np.mean(gains) > 0.2  # z from one 16-step context of the spec itself (noisier: 16-98 %, docs)
+    assert np.mean(gains) > np.mean(wrong_gains) + 0.5  # another spec's transitions mislead it
+
+
+def test_both_run_as_evaluation_methods_and_record_their_cost(ctx: Context, tmp_path: Path) -> None:
+    from offline.evaluation.runner import run_family
+
+    status = run_family(
+        "a", SMOKE, ["maml", "pearl"], tmp_path, MODELS, tmp_path / "cache", tmp_path / "work", figures=False
+    )
+    assert status == {"maml": "ok", "pearl": "ok"}
+    m = json.loads((tmp_path / "raw" / "a" / "maml.json").read_text())
+    s = SMOKE.maml
+    assert m["info"]["meta_env_steps"] == s.iterations * 2 * s.tasks * s.episodes * s.horizon
+    assert m["info"]["adapt_experience_steps"] == s.episodes * s.horizon
+    assert m["info"]["adapt_grad_steps"] == s.inner_steps and m["info"]["meta_train_s"] > 0
+    p = json.loads((tmp_path / "raw" / "a" / "pearl.json").read_text())
+    grid = ctx.cfg.grid.n_mu * ctx.cfg.grid.n_psi
+    assert p["info"]["meta_env_steps"] == SMOKE.pearl.iterations * grid * SMOKE.pearl.horizon
+    assert p["info"]["adapt_experience_steps"] == SMOKE.pearl.context and p["info"]["adapt_grad_steps"] == 0
+    for rec in (m, p):
+        n = len(SMOKE.seeds) * len(ctx.specs)
+        assert len(rec["rows"]) == n and all(np.isfinite(r["temperature_violation"]) for r in rec["rows"])
