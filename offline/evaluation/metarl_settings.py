@@ -31,6 +31,13 @@ class MAMLSettings:
     first_order: bool = False
     log_std_init: float = -1.0
 
+    def __post_init__(self) -> None:
+        if self.episodes < 2:  # the advantage baseline is the mean over a spec's episodes
+            raise ValueError(f"maml.episodes must be >= 2, got {self.episodes}")
+        for name in ("iterations", "tasks", "horizon", "inner_steps", "outer_epochs"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"maml.{name} must be >= 1, got {getattr(self, name)}")
+
 
 @dataclass(frozen=True)
 class PEARLSettings:
@@ -56,3 +63,10 @@ class PEARLSettings:
     kl_weight: float = 0.1
     reward_scale: float = 0.05
     tau: float = 0.005
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.context <= self.horizon:  # a context is a window of one stored episode
+            raise ValueError(f"pearl.context must be in 1..horizon ({self.horizon}), got {self.context}")
+        for name in ("iterations", "horizon", "grad_steps", "meta_batch", "batch", "latent", "hidden"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"pearl.{name} must be >= 1, got {getattr(self, name)}")

@@ -83,8 +83,6 @@ def meta_train(ctx: Context, s: PEARLSettings, seed: int = SEED) -> dict[str, An
     grid = training_specs(ctx)
     od, ad = len(ctx.fam.observations), len(ctx.fam.actions)
     agent = PEARLAgent(od, ad, s, gamma)
-    if s.context > s.horizon:
-        raise ValueError(f"pearl.context ({s.context}) must not exceed pearl.horizon ({s.horizon})")
     buffers = [Replay(s.iterations * s.horizon, od, ad, s.horizon) for _ in grid]
     t0, env_steps, curve = time.perf_counter(), 0, []
     for it in range(s.iterations):

@@ -127,3 +127,12 @@ def test_both_run_as_evaluation_methods_and_record_their_cost(ctx: Context, tmp_
     for rec in (m, p):
         n = len(SMOKE.seeds) * len(ctx.specs)
         assert len(rec["rows"]) == n and all(np.isfinite(r["temperature_violation"]) for r in rec["rows"])
+
+
+def test_settings_reject_what_the_methods_cannot_run() -> None:
+    with pytest.raises(ValueError, match=r"maml.episodes must be >= 2"):
+        MAMLSettings(episodes=1)  # no baseline: every advantage would be zero
+    with pytest.raises(ValueError, match=r"pearl.context must be in 1..horizon \(32\), got 40"):
+        PEARLSettings(context=40)
+    with pytest.raises(ValueError, match=r"pearl.grad_steps must be >= 1"):
+        PEARLSettings(grad_steps=0)
