@@ -18,6 +18,7 @@ policy, deterministic like every other method.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import math
 import time
@@ -89,8 +90,22 @@ def to_theta(p: Params, mspec: MainPolicySpec) -> np.ndarray:
 
 
 def from_theta(theta: np.ndarray, mspec: MainPolicySpec) -> Params:
+    """Parameters of :class:`MainPolicy` from a flat theta."""
     t = torch.as_tensor(np.asarray(theta, dtype=np.float32))
     return {n.replace(".", "_"): t[a:b].reshape(shape).clone() for n, a, b, shape in mspec.param_slices()}
+
+
+def stack_thetas(thetas: np.ndarray, mspec: MainPolicySpec) -> Params:
+    """(K, P) thetas -> parameters with a leading K axis (for ``vmap``)."""
+    params = [from_theta(t, mspec) for t in thetas]
+    return {k: torch.stack([p[k] for p in params]) for k in params[0]}
+
+
+def log_prob(policy: MainPolicy, p: Params, obs: Tensor, act: Tensor) -> Tensor:
+    """Gaussian log-density of raw actions ``act`` under ``policy`` with parameters ``p``."""
+    out: Tensor = functional_call(policy, p, (obs,))
+    z = (act - out) * torch.exp(-p["log_std"])
+    return (-0.5 * z.pow(2) - p["log_std"] - 0.5 * math.log(2 * math.pi)).sum(-1)
 
 
 class MAML:
@@ -100,9 +115,7 @@ class MAML:
         self.policy, self.s = policy, s
 
     def log_prob(self, p: Params, obs: Tensor, act: Tensor) -> Tensor:
-        out: Tensor = functional_call(self.policy, p, (obs,))
-        z = (act - out) * torch.exp(-p["log_std"])
-        return (-0.5 * z.pow(2) - p["log_std"] - 0.5 * math.log(2 * math.pi)).sum(-1)
+        return log_prob(self.policy, p, obs, act)
 
     def inner_loss(self, p: Params, d: Data) -> Tensor:
         ratio = torch.exp(self.log_prob(p, d["obs"], d["act"]) - d["logp"])
@@ -146,8 +159,7 @@ def rollout(
     ``collect`` (None: the training plants)."""
     mspec = ctx.mspec()
     rng = np.random.default_rng(noise_seed)
-    params = [from_theta(t, mspec) for t in thetas]
-    stacked = {k: torch.stack([p[k] for p in params]) for k in params[0]}
+    stacked = stack_thetas(thetas, mspec)
     pol = MainPolicy(mspec, 0.0, 0)
     std = torch.exp(stacked["log_std"]).numpy()
 
@@ -169,13 +181,10 @@ def task_data(b: Batch, thetas: np.ndarray, mspec: MainPolicySpec, tasks: int, g
     adv = ret - ret.mean(axis=1, keepdims=True)
     adv = (adv / (adv.reshape(-1, tasks).std(axis=0) + 1e-6)).reshape(T, n)
     pol = MainPolicy(mspec, 0.0, 0)
-    params = [from_theta(t, mspec) for t in thetas]
-    stacked = {k: torch.stack([p[k] for p in params]) for k in params[0]}
+    stacked = stack_thetas(thetas, mspec)
     obs, act = torch.as_tensor(b.obs), torch.as_tensor(b.act)  # (T, n, .)
-    with torch.no_grad():
-        lp = vmap(lambda p, o, a: MAML(pol, MAMLSettings()).log_prob(p, o, a), in_dims=(0, 1, 1), out_dims=1)(
-            stacked, obs, act
-        )
+    with torch.no_grad():  # the sampling policy's log-density of each action (the ratios' denominator)
+        lp = vmap(lambda p, o, a: log_prob(pol, p, o, a), in_dims=(0, 1, 1), out_dims=1)(stacked, obs, act)
 
     def per_task(x: Tensor) -> Tensor:  # (T, n, ...) -> (tasks, T * K, ...)
         x = x.reshape(T, K, tasks, *x.shape[2:]).movedim(2, 0)
@@ -290,7 +299,8 @@ def prepare(ctx: Context) -> Method:
     def thetas_for(ss: Sequence[Spec]) -> np.ndarray:
         for sp in ss:  # a spec outside the held-out list (Fig. 10's installations) is adapted when set
             if sp.key() not in table:
-                table[sp.key()] = adapt_to(ctx, theta, sp, s, 1000 + len(table))["theta"]
+                seed = 1000 + int(hashlib.sha256(sp.key().encode()).hexdigest()[:6], 16)
+                table[sp.key()] = adapt_to(ctx, theta, sp, s, seed)["theta"]
         return np.stack([table[sp.key()] for sp in ss])
 
     return Method(
