@@ -34,7 +34,7 @@ from offline.evaluation.metarl_common import (
     training_specs,
 )
 from offline.evaluation.metarl_settings import PEARLSettings
-from offline.evaluation.pearl_sac import PEARLAgent, Replay
+from offline.evaluation.pearl_sac import PEARLAgent, Replay, context_rows
 from offline.reward.compiler import CompiledReward
 from plant.core import DCManager
 from plant.spec import FamilySpec
@@ -45,9 +45,7 @@ TRAIN_SEEDS = 4_000_000  # episode seeds of meta-training (iteration * 1000 + sp
 
 def transitions(b: Batch, reward_scale: float) -> np.ndarray:
     """Encoder inputs (T, n, 2 * obs_dim + act_dim + 1) of a batch."""
-    return np.concatenate(
-        [b.obs, np.clip(b.act, -1, 1), b.rew[..., None] * reward_scale, b.next_obs], axis=-1
-    )
+    return context_rows(b.obs, b.act, b.rew, b.next_obs, reward_scale)
 
 
 def _rollout(
@@ -112,7 +110,7 @@ def meta_train(ctx: Context, s: PEARLSettings, seed: int = SEED) -> dict[str, An
         "state": agent.state(),
         "train_s": time.perf_counter() - t0,
         "env_steps": env_steps,
-        "grad_steps": max(0, s.iterations - s.warmup_iterations + 1) * s.grad_steps,
+        "grad_steps": (s.iterations - max(s.warmup_iterations - 1, 0)) * s.grad_steps,
         "curve": curve,  # [iteration, mean episode return of its rollouts, last losses, wall s]
         "settings": s.__dict__,
         "seed": seed,
@@ -154,10 +152,8 @@ class OnlineContext:
         self.count = 0
 
     def add(self, obs: np.ndarray, act: np.ndarray, rew: np.ndarray, next_obs: np.ndarray) -> None:
-        row = np.concatenate(
-            [obs, np.clip(act, -1, 1), np.asarray(rew).reshape(-1, 1) * self.s.reward_scale, next_obs], axis=1
-        )
-        self.ring[:, self.count % self.s.context] = row
+        rows = context_rows(obs, act, np.asarray(rew).reshape(-1), next_obs, self.s.reward_scale)
+        self.ring[:, self.count % self.s.context] = rows
         self.count += 1
 
     def z(self, agent: PEARLAgent) -> np.ndarray:

@@ -19,6 +19,14 @@ LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 RLBatch = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # obs, act, rew, next_obs
 
 
+def context_rows(
+    obs: np.ndarray, act: np.ndarray, rew: np.ndarray, next_obs: np.ndarray, reward_scale: float
+) -> np.ndarray:
+    """The encoder's input per transition, ``(s, clip(a), reward_scale * r, s')`` on the last axis."""
+    r = np.asarray(rew, dtype=np.float32)[..., None] * reward_scale
+    return np.concatenate([obs, np.clip(act, -1, 1), r, next_obs], axis=-1)
+
+
 def mlp(n_in: int, hidden: int, n_out: int) -> torch.nn.Sequential:
     return torch.nn.Sequential(
         torch.nn.Linear(n_in, hidden),
@@ -104,8 +112,7 @@ class Replay:
         ep = int(rng.integers(0, self.size // self.horizon))
         start = ep * self.horizon + int(rng.integers(0, self.horizon - n + 1))
         i = np.arange(start, start + n)
-        o, a, r, o2 = self.obs[i], np.clip(self.act[i], -1, 1), self.rew[i], self.next_obs[i]
-        return np.concatenate([o, a, r[:, None] * reward_scale, o2], axis=1)
+        return context_rows(self.obs[i], self.act[i], self.rew[i], self.next_obs[i], reward_scale)
 
 
 class PEARLAgent:

@@ -136,3 +136,71 @@ def test_settings_reject_what_the_methods_cannot_run() -> None:
         PEARLSettings(context=40)
     with pytest.raises(ValueError, match=r"pearl.grad_steps must be >= 1"):
         PEARLSettings(grad_steps=0)
+
+
+def _tiny_maml_data(seed: int) -> tuple[dict, dict]:
+    g = torch.Generator().manual_seed(seed)
+
+    def task() -> dict:
+        return {
+            "obs": torch.randn(2, 10, 3, generator=g),
+            "act": torch.randn(2, 10, 2, generator=g),
+            "adv": torch.randn(2, 10, generator=g),
+            "logp": torch.randn(2, 10, generator=g) - 2.0,
+        }
+
+    return task(), task()
+
+
+@pytest.mark.parametrize("first_order", [False, True])
+def test_maml_meta_gradient_flows_through_the_inner_step(first_order: bool) -> None:
+    """torch.func's meta-gradient equals autograd's through an explicit inner step (create_graph), and the
+    first-order variant equals the one with the inner gradient detached, which differs."""
+    from offline.evaluation.maml import MAML, MainPolicy, log_prob
+    from policy_artefact.architecture import MainPolicySpec
+
+    mspec = MainPolicySpec(3, 2, (8,))
+    pol = MainPolicy(mspec, -1.0, 0)
+    s = MAMLSettings(inner_lr=0.3, inner_steps=2, first_order=first_order)
+    tr, val = _tiny_maml_data(1)
+    m = MAML(pol, s)
+    m.meta_loss(dict(pol.named_parameters()), tr, val).backward()
+    got = {k: v.grad.clone() for k, v in pol.named_parameters()}
+
+    def reference(detach: bool) -> dict[str, torch.Tensor]:
+        p0 = {k: v.detach().clone().requires_grad_() for k, v in pol.named_parameters()}
+        total = torch.zeros(())
+        for b in range(2):
+            q = dict(p0)
+            for _ in range(s.inner_steps):
+                ratio = torch.exp(log_prob(pol, q, tr["obs"][b], tr["act"][b]) - tr["logp"][b])
+                inner = -(ratio * tr["adv"][b]).mean()
+                gs = torch.autograd.grad(inner, list(q.values()), create_graph=not detach)
+                q = {k: v - s.inner_lr * gi for (k, v), gi in zip(q.items(), gs, strict=True)}
+            ratio = torch.exp(log_prob(pol, q, val["obs"][b], val["act"][b]) - val["logp"][b])
+            adv = val["adv"][b]
+            total = total - torch.minimum(ratio * adv, ratio.clamp(0.8, 1.2) * adv).mean()
+        (total / 2).backward()
+        return {k: v.grad for k, v in p0.items() if v.grad is not None}
+
+    want, other = reference(detach=first_order), reference(detach=not first_order)
+    for k in got:
+        assert torch.allclose(got[k], want[k], atol=1e-5), k
+    assert max(float((got[k] - other[k]).abs().max()) for k in got) > 1e-3
+
+
+def test_pearl_posterior_is_the_product_of_the_transition_factors() -> None:
+    from offline.evaluation.pearl_sac import Encoder
+
+    torch.manual_seed(0)
+    enc = Encoder(4, 16, 3)
+    rows = torch.randn(2, 4)
+    m_i, v_i = enc(rows[:, None, :])  # each row alone: its own factor
+    m, v = enc(rows[None])  # both rows: the product of the two factors
+    prec = 1 / v_i[0] + 1 / v_i[1]
+    assert torch.allclose(v[0], 1 / prec, rtol=1e-5)
+    assert torch.allclose(m[0], (m_i[0] / v_i[0] + m_i[1] / v_i[1]) / prec, rtol=1e-5, atol=1e-6)
+    m4, v4 = enc(
+        rows[:1].expand(4, -1)[None]
+    )  # one transition seen 4 times: same mean, a quarter the variance
+    assert torch.allclose(m4[0], m_i[0], atol=1e-6) and torch.allclose(v4[0], v_i[0] / 4, rtol=1e-5)
