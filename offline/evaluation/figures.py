@@ -232,7 +232,7 @@ def fig10(data: dict[str, Any], path: Path) -> None:
     axes[2].set_xlabel("hour")
     axes[2].legend(fontsize=7)
     servers = " -> ".join(f"{s:g}" for s in data["servers"])
-    fig.suptitle(f"Fig. 10 analogue, family (a), zero-shot: servers {servers}, SLA 22 C (MAML/PEARL not run)")
+    fig.suptitle(f"Fig. 10 analogue, family (a), zero-shot: servers {servers}, SLA 22 C")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

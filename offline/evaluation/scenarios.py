@@ -145,7 +145,7 @@ def fig8(ctx: Context) -> dict[str, Any]:
 
 
 FIG10_SERVERS = (100.0, 115.0, 135.0, 150.0)  # the paper's 100/115/135/185; 185 is outside our envelope
-FIG10_METHODS = ("pid", "fixed_drl", "cpn", "dcopilot", "mpc")
+FIG10_METHODS = ("pid", "fixed_drl", "cpn", "maml", "pearl", "dcopilot", "mpc")
 
 
 def fig10(ctx: Context) -> dict[str, Any]:
