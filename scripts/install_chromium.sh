@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Install Debian's chromium for the console's browser test (tests/service/test_svc_console_browser.py),
+# Install Debian's chromium for the console's browser test (tests/service/console/test_svc_console_browser.py),
 # driven by playwright from PyPI pointed at /usr/bin/chromium (playwright never downloads a browser here).
 # No-op when it is already installed; without root or apt-get it says why and leaves the test to skip
 # (in CI, CI=true, the test fails instead of skipping).

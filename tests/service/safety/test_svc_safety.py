@@ -123,7 +123,7 @@ def test_envelope_pulls_a_zone_past_its_margin_back(back: float):
     from service.actions.safety import SafetyLayer, check_observation
     from service.settings import Settings
 
-    models = Path(__file__).resolve().parents[2] / "models"
+    models = Path(__file__).resolve().parents[3] / "models"
     art = load_artefact(models / "a")
     settings = Settings(
         database_url="sqlite://", models_dir=models, envelope_margin_c=0.1, envelope_return_fraction=back
@@ -164,7 +164,7 @@ def test_envelope_cools_with_the_chilled_water_when_the_coil_cannot_reach_its_se
     from service.actions.safety import SafetyLayer, check_observation
     from service.settings import Settings
 
-    models = Path(__file__).resolve().parents[2] / "models"
+    models = Path(__file__).resolve().parents[3] / "models"
     art = load_artefact(models / "d")
     names = art.action_names
     chw, fan = names.index("chilled_water_setpoint"), names.index("tower_fan_speed")
@@ -231,7 +231,7 @@ def test_a_cold_step_starts_from_the_setpoints_the_bms_reads_back():
     from service.actions.safety import SafetyLayer, check_observation
     from service.settings import Settings
 
-    models = Path(__file__).resolve().parents[2] / "models"
+    models = Path(__file__).resolve().parents[3] / "models"
     art = load_artefact(models / "a")
     lows, highs = art.obs_low.tolist(), art.obs_high.tolist()
     base = {n: 0.5 * (lo + hi) for n, lo, hi in zip(art.obs_names, lows, highs, strict=True)}
@@ -274,7 +274,7 @@ def test_envelope_adds_air_when_a_zone_past_its_hot_margin_has_no_supply_air_lef
     from service.actions.safety import SUPPLY_HEADROOM_C, SafetyLayer, check_observation
     from service.settings import Settings
 
-    models = Path(__file__).resolve().parents[2] / "models"
+    models = Path(__file__).resolve().parents[3] / "models"
     art = load_artefact(models / "a")
     settings = Settings(database_url="sqlite://", models_dir=models)
     i_sa, i_f = (
@@ -317,7 +317,7 @@ def test_a_short_coil_past_its_hot_margin_gets_its_water_stepped_not_more_air():
     from service.actions.safety import SafetyLayer, check_observation
     from service.settings import Settings
 
-    models = Path(__file__).resolve().parents[2] / "models"
+    models = Path(__file__).resolve().parents[3] / "models"
     art = load_artefact(models / "d")
     settings = Settings(database_url="sqlite://", models_dir=models)
     names = art.action_names

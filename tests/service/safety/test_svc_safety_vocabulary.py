@@ -21,7 +21,7 @@ from service.actions.schemas import Handoff, Override, Safety
 from service.metrics import CONTROLLERS, FALLBACK_REASONS, OVERRIDE_KINDS, ServiceMetrics
 from service.settings import Settings
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def _enum(schema: dict, ref_or_field: dict) -> list[str]:

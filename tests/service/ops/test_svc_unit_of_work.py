@@ -13,7 +13,7 @@ from sqlalchemy.orm import sessionmaker
 
 from service.db.unit_of_work import after_commit, unit_of_work
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture()

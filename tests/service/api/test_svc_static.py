@@ -10,7 +10,7 @@ from pathlib import Path
 
 from sqlalchemy import create_engine, inspect
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 FORBIDDEN = ("plant", "offline", "gymnasium", "stable_baselines3", "torch")
 HEAD = sorted(p.name.split("_", 1)[0] for p in (ROOT / "service/migrations/versions").glob("[0-9]*.py"))[-1]
 

@@ -16,7 +16,7 @@ import torch
 from offline.common.hypernet import HyperNetwork
 from policy_artefact import load_artefact, normalise_spec
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 MODELS = ROOT / "models"
 FAMILIES = sorted(p.name for p in MODELS.iterdir() if (p / "manifest.json").is_file())
 
