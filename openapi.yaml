@@ -2232,6 +2232,13 @@ components:
           description: observations the service filled in (time of day from timestamp and the zone's time
             zone; workload_next from workload_utilisation; previous_<action> from the setpoints last served
             or the initial rule)
+        replayed:
+          type: boolean
+          title: Replayed
+          description: 'true: this zone was already served a step with this timestamp (a retry); this
+            is that step''s first answer, unchanged, and nothing was recorded or advanced again. Absent
+            on a new step'
+          default: false
       type: object
       required:
       - zone_id

@@ -6,7 +6,10 @@ the head of the buffer and is retried every ``step_flush_interval_s`` (doubling 
 database answers again: an outage loses nothing while the buffer has room. Past the bound, new records are
 dropped and counted (``dcopilot_step_records_dropped_total``) rather than slowing the control step down.
 A crash loses what is buffered (at most ``step_flush_interval_s`` of records while the database is up).
-Stopping the recorder flushes what it can. The same thread writes the safety layer's "policy distrusted"
+Stopping the recorder flushes what it can. An archived zone's records are dropped: those still buffered
+here (:meth:`forget`, called at the archive) and, for any replica, those whose write meets the archive
+(:func:`repository.insert_steps` checks the zone is live in the insert's transaction), so none lands
+after the archive's purge. The same thread writes the safety layer's "policy distrusted"
 flag to the zone row (:meth:`distrust`, retried like a batch while the database is away), so no control
 step waits for the database.
 """
@@ -40,12 +43,15 @@ class StepRecorder:
         self._thread: threading.Thread | None = None
         self._failing = False
         self._recent: dict[str, collections.deque[tuple[float, dict[str, float]]]] = {}
+        self._archived: set[str] = set()  # zones archived while this process ran (ids are never reused)
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self._run, name="dcopilot-step-recorder", daemon=True)
         self._thread.start()
 
     def record(self, row: dict[str, Any]) -> None:
+        if row["zone_id"] in self._archived:
+            return
         recent = self._recent.get(row["zone_id"])
         if recent is None:
             recent = self._recent.setdefault(row["zone_id"], collections.deque(maxlen=RECENT_PER_ZONE))
@@ -59,6 +65,12 @@ class StepRecorder:
         """This process's last served steps of a zone (step time, setpoints), including any not yet
         written: telemetry pairs each sample with the airflow served before it, often milliseconds ago."""
         return list(self._recent.get(zone_id, ()))
+
+    def forget(self, zone_id: str) -> None:
+        """The zone was archived: its buffered records are not written (nor any recorded later)."""
+        self._archived.add(zone_id)
+        self._recent.pop(zone_id, None)
+        self._wake.set()
 
     @property
     def buffered(self) -> int:
@@ -86,16 +98,20 @@ class StepRecorder:
             self._distrust.popleft()
 
     def flush(self) -> int:
-        """Write one batch; on failure put it back at the head of the buffer. Returns rows written."""
+        """Write one batch; on failure put it back at the head of the buffer. Returns the rows taken off the
+        buffer for good (written, or dropped as archived)."""
         self._write_distrust()
         rows: list[dict[str, Any]] = []
         while self._queue and len(rows) < BATCH:
             rows.append(self._queue.popleft())
-        written = 0
+        taken = len(rows)
+        if self._archived:
+            rows = [r for r in rows if r["zone_id"] not in self._archived]
+        written = 0 if rows else taken  # "written": taken off the buffer for good
         if rows:
             try:
                 repo.insert_steps(self._engine, rows)
-                written = len(rows)
+                written = taken
                 if self._failing:
                     log.warning("step records are being written again")
                 self._failing = False

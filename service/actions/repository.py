@@ -4,15 +4,54 @@ from __future__ import annotations
 
 from typing import Any, cast
 
-from sqlalchemy import Engine, Table, insert, select, update
+from sqlalchemy import Connection, Engine, Insert, Table, insert, select, update
+from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session
 
 from service.db.models import ActionStep, PolicyTrustEvent, Zone, utcnow
 
+_STEPS = cast(Table, ActionStep.__table__)
+_ZONES = cast(Table, Zone.__table__)
+_IN_CHUNK = 500
 
-def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> None:
+
+def _insert_once(dialect: str) -> Insert:
+    """INSERT that skips a step already recorded (the unique (zone_id, t): a retry served by another
+    replica, or a write retried after its commit was lost)."""
+    if dialect == "postgresql":
+        return postgresql.insert(_STEPS).on_conflict_do_nothing(index_elements=["zone_id", "t"])
+    if dialect == "sqlite":
+        return sqlite.insert(_STEPS).on_conflict_do_nothing(index_elements=["zone_id", "t"])
+    return insert(_STEPS)  # pragma: no cover - the service runs on SQLite or PostgreSQL
+
+
+def _live_zones(conn: Connection, zone_ids: list[str]) -> set[str]:
+    """Which of these zones are live, locked against a concurrent archive until this transaction ends
+    (PostgreSQL: FOR SHARE waits for an archive in flight and then sees it; SQLite: the write lock is held)."""
+    live: set[str] = set()
+    for i in range(0, len(zone_ids), _IN_CHUNK):
+        q = select(_ZONES.c.id).where(
+            _ZONES.c.id.in_(zone_ids[i : i + _IN_CHUNK]), _ZONES.c.archived_at.is_(None)
+        )
+        if conn.dialect.name == "postgresql":
+            q = q.with_for_update(read=True)
+        live.update(conn.execute(q).scalars())
+    return live
+
+
+def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> int:
+    """Insert step records, in one transaction that first checks their zones are live: a record of a zone
+    archived meanwhile (by any replica) is dropped, so none lands after the archive's purge; a step already
+    recorded is skipped. Returns how many rows were offered for insert (live zones)."""
+    ids = sorted({r["zone_id"] for r in rows})
     with engine.begin() as conn:
-        conn.execute(insert(cast(Table, ActionStep.__table__)), rows)
+        if conn.dialect.name == "sqlite":
+            conn.exec_driver_sql("BEGIN IMMEDIATE")  # the write lock before the check, not at the insert
+        live = _live_zones(conn, ids)
+        keep = rows if len(live) == len(ids) else [r for r in rows if r["zone_id"] in live]
+        if keep:
+            conn.execute(_insert_once(conn.dialect.name), keep)
+    return len(keep)
 
 
 def steps(

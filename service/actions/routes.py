@@ -1,8 +1,16 @@
 """The control-path routes, served as lean routes (:mod:`service.lean`): one step, or a batch of steps
-for a BMS gateway that serves many zones per call."""
+for a BMS gateway that serves many zones per call.
+
+A batch does not hold the event loop: it gives the loop back every :data:`YIELD_AFTER_S` of serving, so a
+single action or a spec post waiting behind four 1000-step batches waits for slices, not for whole
+batches (scripts/bench_loop.py measures it). Its steps are still served one at a time on the loop (the
+safety layer's per-zone state is the loop's), so a step is never interleaved with another.
+"""
 
 from __future__ import annotations
 
+import asyncio
+import time
 from typing import Annotated, Any
 
 import orjson
@@ -22,6 +30,7 @@ from service.schemas import ERROR_RESPONSES, ZoneId
 router = APIRouter(tags=["actions"], responses=ERROR_RESPONSES)
 _ZONE = TypeAdapter(ZoneId)
 JSON = "application/json"
+YIELD_AFTER_S = 0.002  # a batch serves this long at most before other requests get the loop
 
 
 async def _serve_one(request: Request) -> Response:
@@ -77,6 +86,8 @@ async def _serve_batch(request: Request) -> Response:
     except RequestValidationError:
         steps, problems = _validate_each(_items(raw))
     results: list[dict[str, Any]] = []
+    clock = time.perf_counter
+    until = clock() + YIELD_AFTER_S
     for i, step in enumerate(steps):
         if i in problems:
             results.append(problems[i])
@@ -87,6 +98,9 @@ async def _serve_batch(request: Request) -> Response:
         except DomainError as exc:
             error = {"code": exc.code, "message": exc.message, "field": exc.field}
             results.append({"zone_id": step.zone_id, "status": exc.status_code, "error": error})
+        if clock() > until:
+            await asyncio.sleep(0)  # let waiting requests run
+            until = clock() + YIELD_AFTER_S
     failed = sum(1 for r in results if "error" in r)
     body = {"results": results, "served": len(results) - failed, "failed": failed}
     return Response(orjson.dumps(body), media_type=JSON)

@@ -98,6 +98,11 @@ class ActionOut(BaseModel):
         "zone; workload_next from workload_utilisation; previous_<action> from the setpoints last served or "
         "the initial rule)",
     )
+    replayed: bool = Field(
+        False,
+        description="true: this zone was already served a step with this timestamp (a retry); this is that "
+        "step's first answer, unchanged, and nothing was recorded or advanced again. Absent on a new step",
+    )
 
 
 MAX_BATCH = 1000

@@ -1,7 +1,8 @@
 """The control step: cached policy forward, the safety layer, metrics and the (queued) step record.
 
 Nothing here touches the database: the policy comes from :class:`PolicyCache` (kept current by a
-background job) and the step record is queued for the background writer.
+background job) and the step record is queued for the background writer. A repeated (zone, timestamp)
+step gets its first answer back before anything else runs (:mod:`service.actions.replay`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from starlette.concurrency import run_in_threadpool
 from policy_artefact import Artefact
 from service.actions.inputs import complete, readback
 from service.actions.recorder import StepRecorder
+from service.actions.replay import StepReplay
 from service.actions.safety import Band, Decision, SafetyLayer, check_observation
 from service.actions.schemas import ActionRequest
 from service.errors import InvalidInputError, UnavailableError
@@ -31,6 +33,13 @@ class ActionService:
     ) -> None:
         self._cache, self._s, self._m, self._recorder = cache, settings, metrics, recorder
         self.safety = SafetyLayer(settings)
+        self.replay = StepReplay()
+        cache.on_archive.append(self.forget)
+
+    def forget(self, zone_id: str) -> None:
+        """The zone was archived: its remembered answers and buffered step records go."""
+        self.replay.forget(zone_id)
+        self._recorder.forget(zone_id)
 
     async def serve(self, zone_id: str, req: ActionRequest) -> dict[str, Any]:
         """The control step from memory; only a zone this process has never seen is loaded (in a
@@ -48,9 +57,13 @@ class ActionService:
 
     def act(self, zone_id: str, req: ActionRequest) -> dict[str, Any]:
         """One control step; the result is the ``ActionOut`` shape as a plain dict, serialised by the route
-        with orjson (the hot path skips a second pydantic pass)."""
+        with orjson (the hot path skips a second pydantic pass). A step already served (same zone and
+        timestamp) returns its first answer, marked ``replayed``: nothing advances, nothing is recorded."""
         t0 = time.perf_counter()
         entry = self._cache.get(zone_id)
+        seen = self.replay.lookup(zone_id, req)
+        if isinstance(seen, dict):
+            return seen
         art = entry.artefact
         if art is None:
             raise UnavailableError(f"the artefact of family {entry.family!r} is not loaded", "family")
@@ -65,6 +78,8 @@ class ActionService:
             _, where, message = check.problems[0]
             more = f" (+{len(check.problems) - 1} more)" if len(check.problems) > 1 else ""
             raise InvalidInputError(message + more, where)
+        if seen is not None:
+            raise seen  # the same (zone, timestamp) served before with another request: 409
         now = time.time()
         active = entry.active
         psi = active.psi if active is not None else {}
@@ -108,7 +123,7 @@ class ActionService:
             }
         )
         ok = None if t_v is None and h_v is None else (t_v or 0.0) <= 0 and (h_v or 0.0) <= 0
-        return {
+        out: dict[str, Any] = {
             "zone_id": zone_id,
             "timestamp": req.timestamp,
             "mode": d.controller,
@@ -132,6 +147,8 @@ class ActionService:
             "valid_until": valid_until,
             "derived": derived,
         }
+        self.replay.remember(zone_id, req, out)
+        return out
 
     def _observe_band(
         self, zone_id: str, usable: Mapping[str, float], bands: tuple[Band | None, Band | None]

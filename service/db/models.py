@@ -192,7 +192,11 @@ class ActionStep(Base):
     """One served control step (written in batches off the hot path), enough for SLA reporting."""
 
     __tablename__ = "action_steps"
-    __table_args__ = (Index("ix_action_steps_zone_id_id", "zone_id", "id"),)
+    __table_args__ = (
+        Index("ix_action_steps_zone_id_id", "zone_id", "id"),
+        # one record per (zone, step time): a retried step is recorded once, by any replica (0010)
+        Index("uq_action_steps_zone_id_t", "zone_id", "t", unique=True),
+    )
     id: Mapped[int] = mapped_column(BigId, primary_key=True, autoincrement=True)
     zone_id: Mapped[str] = mapped_column(String(64))  # no FK: written in batches off the hot path
     t: Mapped[float] = mapped_column(Float)  # control-step time, epoch seconds

@@ -28,6 +28,7 @@ from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
 from service.policies import repository as repo
 from service.policies.plant_context import ContextValue, resolve
+from service.zones.missing import not_found
 
 log = logging.getLogger("dcopilot.policies")
 
@@ -92,6 +93,8 @@ class PolicyCache:
         self._overdue = 2.0 * ttl + 1.0
         self._zones: dict[str, CachedZone] = {}
         self.db_ok: Callable[[], bool] = lambda: True  # set to the database monitor's view by the app
+        # called with the zone id when a zone is archived (here, or seen gone by the version check)
+        self.on_archive: list[Callable[[str], None]] = []
         self._lock = threading.Lock()
 
     def warm(self) -> int:
@@ -132,7 +135,7 @@ class PolicyCache:
                 continue
             version = versions.get(zid)
             if version is None:
-                self._zones.pop(zid, None)
+                self.forget(zid)  # archived (in another process)
             elif version != entry.version:
                 try:
                     self._load(zid, "changed")
@@ -147,7 +150,7 @@ class PolicyCache:
             found = repo.zone_with_active(s, zone_id)
             if found is None:
                 self._zones.pop(zone_id, None)
-                raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+                raise not_found(s, zone_id)  # never existed, or archived: when and by whom
             entry = self.build(*found)
         self._metrics.policy_reloads.labels(reason).inc()
         return self._store(entry)
@@ -194,9 +197,12 @@ class PolicyCache:
             return old
 
     def forget(self, zone_id: str) -> None:
-        """Drop a zone (archived in this process): the next lookup re-reads the database."""
+        """Drop an archived zone (the next lookup re-reads the database and says when it was archived)
+        and tell :attr:`on_archive` (the action path drops the zone's queued step records)."""
         with self._lock:
             self._zones.pop(zone_id, None)
+        for hook in self.on_archive:
+            hook(zone_id)
 
     def install(self, zone: Zone, rev: SpecRevision | None, generated: GeneratedPolicy | None) -> None:
         """After a commit in this process: serve the new state at once."""

@@ -14,7 +14,7 @@ from policy_artefact import Artefact
 from service.actions import repository as actions_repo
 from service.db.models import SpecRevision, TelemetryAggregate, Zone
 from service.db.unit_of_work import after_commit
-from service.errors import InvalidInputError, NotFoundError
+from service.errors import InvalidInputError
 from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache
 from service.settings import Settings
@@ -28,6 +28,7 @@ from service.telemetry.schemas import MuVectorOut, Sample, TelemetryOut, Telemet
 from service.timestamps import valid_time
 from service.units import convert, unit_hint
 from service.zones import repository as zones_repo
+from service.zones.missing import not_found
 
 MU = specs.ESTIMATED_MU
 AIRFLOW = "airflow_fraction"  # the served action the heat balance pairs with each sample
@@ -210,7 +211,7 @@ class TelemetryService:
         metrics, settings = self._metrics, self._settings
         zone = zones_repo.lock(session, zone_id)
         if zone is None:
-            raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+            raise not_found(session, zone_id)  # never existed, or archived: when and by whom
         art = self._specs.registry.for_zone(zone.family)
         samples = _in_family_units(art, body.units, body.samples)
         _check_samples(art, samples)

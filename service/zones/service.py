@@ -8,13 +8,14 @@ from sqlalchemy.orm import Session
 from service.actions.inputs import time_zone
 from service.db.models import ActionStep, SpecRevision, Zone, ZoneEvent, utcnow
 from service.db.unit_of_work import after_commit
-from service.errors import ConflictError, NotFoundError
+from service.errors import ConflictError
 from service.policies.cache import PolicyCache
 from service.specs import repository as specs_repo
 from service.specs import service as specs
 from service.telemetry.schemas import MuVectorOut
 from service.timestamps import to_datetime
 from service.zones import repository as repo
+from service.zones.missing import not_found
 from service.zones.schemas import SlaState, ZoneArchived, ZoneList, ZoneOut, ZonePut
 from service.zones.trust import zone_trust
 
@@ -144,18 +145,6 @@ class ZoneService:
             purged=purged,
             revisions_kept=revisions,
         )
-
-
-def not_found(session: Session, zone_id: str) -> NotFoundError:
-    """The 404 of a zone that is not live: it never existed, or it was archived (when, by whom)."""
-    zone = repo.get(session, zone_id, include_archived=True)
-    if zone is not None and zone.archived_at is not None:
-        return NotFoundError(
-            f"zone {zone_id!r} was archived on {zone.archived_at:%Y-%m-%d %H:%M} UTC by {zone.archived_by}; "
-            "its telemetry was purged and its spec revisions stay in the registry",
-            "zone_id",
-        )
-    return NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
 
 
 def live_zone(session: Session, zone_id: str) -> Zone:

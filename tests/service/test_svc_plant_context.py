@@ -5,6 +5,7 @@ setpoints change with it."""
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -102,7 +103,12 @@ def put_zone(c: TestClient, zone_id: str, units: float = 120.0) -> None:
     c.put(f"/v1/zones/{zone_id}", json={"family": "a", "spec": spec}).raise_for_status()
 
 
-def act(c: TestClient, zone_id: str, t: float = T0, **extra: float) -> dict[str, Any]:
+_STEPS = itertools.count()
+
+
+def act(c: TestClient, zone_id: str, t: float | None = None, **extra: float) -> dict[str, Any]:
+    """One step; each call a new step (a repeated timestamp would be a retry, answered from memory)."""
+    t = T0 + next(_STEPS) if t is None else t
     body = {"timestamp": t, "observation": obs_a(**extra), "on_invalid": "fallback"}
     r = c.post(f"/v1/zones/{zone_id}/actions", json=body)
     assert r.status_code == 200, r.text

@@ -117,9 +117,10 @@ def test_site_artefact_served_like_a_family(start_service, sqlite_url, site_mode
     assert set(a["setpoints"]) == {"supply_air_temperature_setpoint", "airflow_fraction"}
     r = ic.post(
         "/v1/zones/site-zone/actions",
-        json={**req, "observation": {**obs, "zone_air_temperature": None}, "on_invalid": "fallback"},
-    )
-    a = r.json()  # a missing zone reading: the fallback law, as for family a
+        json={**req, "timestamp": req["timestamp"] + 60, "observation": {**obs, "zone_air_temperature": None},
+              "on_invalid": "fallback"},
+    )  # fmt: skip
+    a = r.json()  # the next step, a missing zone reading: the fallback law, as for family a
     assert (
         r.status_code == 200 and a["mode"] == "fallback" and a["safety"]["fallback_reasons"] == ["missing"]
     ), a

@@ -1,0 +1,253 @@
+"""A step is served and recorded once: a retried (zone, timestamp) gets its first answer back (single and
+batch, over HTTP), a different request for a served step is a 409 naming the field, the database keeps
+one record per step (also when two replicas write it; migration 0010 removes old duplicates). Archiving:
+actions and telemetry on an archived zone say when and by whom, and no step record of the zone lands
+after its purge (buffered here, or written by another replica)."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from sqlalchemy import create_engine, text
+from svc_testlib import make_zone, obs_a, postgres_url
+
+T0 = 1_800_000_000.0
+
+
+def _records(url: str, zone: str) -> list[tuple[float, str]]:
+    engine = create_engine(url)
+    try:
+        with engine.connect() as conn:
+            q = text("SELECT t, mode FROM action_steps WHERE zone_id = :z ORDER BY id")
+            return [(float(t), m) for t, m in conn.execute(q, {"z": zone})]
+    finally:
+        engine.dispose()
+
+
+def _wait_records(url: str, zone: str, n: int) -> list[tuple[float, str]]:
+    deadline = time.monotonic() + 10
+    while len(_records(url, zone)) < n and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # and nothing more arrives (the recorder flushes every 0.2 s)
+    return _records(url, zone)
+
+
+def test_a_retried_step_gets_its_first_answer_and_state_does_not_advance(shared_service) -> None:
+    """25.3 C is 0.3 C past the 23-25 C band: two consecutive steps hand the zone to the fallback. The same
+    step sent twice (a gateway's retry) is one step: the retry is the first answer, marked replayed, the
+    hand-off has not advanced, and one record is stored; the next real step is the second one past."""
+    c = shared_service.client("integrator")
+    make_zone(shared_service.client("operator"), "once1")
+    body = {"timestamp": time.time(), "observation": obs_a(zone_air_temperature=25.3)}
+    first = c.post("/v1/zones/once1/actions", json=body)
+    again = c.post("/v1/zones/once1/actions", json=body)
+    assert first.status_code == again.status_code == 200, again.text
+    a, b = first.json(), again.json()
+    assert "replayed" not in a and b.pop("replayed") is True
+    assert a == b  # setpoints, safety verdict, compute_us: the first answer byte for byte
+    assert a["safety"]["handoff"]["state"] == "policy"
+    nxt = c.post("/v1/zones/once1/actions", json={**body, "timestamp": body["timestamp"] + 60}).json()
+    assert (
+        nxt["safety"]["handoff"]["state"] == "fallback"
+        and "sla_violation" in nxt["safety"]["fallback_reasons"]
+    )
+    got = _wait_records(shared_service.env["DCOPILOT_DATABASE_URL"], "once1", 2)
+    assert [t for t, _ in got] == [body["timestamp"], body["timestamp"] + 60]
+
+
+def test_the_same_step_with_another_observation_is_a_409_naming_the_field(shared_service) -> None:
+    c = shared_service.client("integrator")
+    make_zone(shared_service.client("operator"), "once2")
+    t = time.time()
+    assert c.post("/v1/zones/once2/actions", json={"timestamp": t, "observation": obs_a()}).status_code == 200
+    r = c.post("/v1/zones/once2/actions", json={"timestamp": t, "observation": obs_a(it_power=97.0)})
+    assert r.status_code == 409, r.text
+    err = r.json()["error"]
+    assert err["code"] == "conflict" and err["field"] == "observation.it_power"
+    assert (
+        "it_power=90.0" in err["message"] and "97.0" in err["message"] and "new timestamp" in err["message"]
+    )
+    # the same readings in other units are another request too (units are part of the step)
+    r = c.post(
+        "/v1/zones/once2/actions", json={"timestamp": t, "observation": obs_a(), "units": {"it_power": "kW"}}
+    )
+    assert r.status_code == 409 and r.json()["error"]["field"] == "units.it_power"
+    # an ISO timestamp of the same instant is the same step: replayed
+    iso = time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime(int(t)))
+    c.post("/v1/zones/once2/actions", json={"timestamp": int(t), "observation": obs_a()}).raise_for_status()
+    r = c.post("/v1/zones/once2/actions", json={"timestamp": iso + "Z", "observation": obs_a()})
+    assert r.status_code == 200 and r.json()["replayed"] is True
+
+
+def test_a_batch_with_a_zone_twice_serves_it_once(shared_service) -> None:
+    c = shared_service.client("integrator")
+    for z in ("once3", "once4"):
+        make_zone(shared_service.client("operator"), z)
+    t = time.time()
+    hot = {"timestamp": t, "observation": obs_a(zone_air_temperature=25.3)}
+    steps = [{"zone_id": "once3", **hot}, {"zone_id": "once4", **hot}, {"zone_id": "once3", **hot},
+             {"zone_id": "once4", "timestamp": t, "observation": obs_a(zone_air_temperature=25.4)}]  # fmt: skip
+    body = c.post("/v1/actions/batch", json={"steps": steps}).json()
+    one, two, one_again, conflict = body["results"]
+    assert body["served"] == 3 and body["failed"] == 1
+    assert one_again.pop("replayed") is True and one_again == one
+    assert one["safety"]["handoff"]["state"] == "policy"
+    assert conflict["status"] == 409 and conflict["error"]["field"] == "observation.zone_air_temperature"
+    # the batch retried as a whole: every step is its first answer
+    retry = c.post("/v1/actions/batch", json={"steps": steps[:3]}).json()["results"]
+    assert all(r.pop("replayed") for r in retry) and retry == [one, two, one]
+    url = shared_service.env["DCOPILOT_DATABASE_URL"]
+    assert len(_wait_records(url, "once3", 1)) == 1 and len(_records(url, "once4")) == 1
+
+
+def test_actions_and_telemetry_on_an_archived_zone_say_when_and_by_whom(shared_service) -> None:
+    op, it = shared_service.client("operator"), shared_service.client("integrator")
+    make_zone(op, "gone1")
+    assert it.post("/v1/zones/gone1/actions", json={"timestamp": time.time(), "observation": obs_a()}).status_code == 200  # fmt: skip
+    assert op.delete("/v1/zones/gone1", params={"reason": "hall closed"}).status_code == 200
+    single = it.post("/v1/zones/gone1/actions", json={"timestamp": time.time(), "observation": obs_a()})
+    batch = it.post("/v1/actions/batch", json={"steps": [{"zone_id": "gone1", "timestamp": time.time(), "observation": obs_a()}]})  # fmt: skip
+    sample = {"timestamp": time.time(), "it_power": 90.0, "workload_utilisation": 0.5}
+    tele = it.post("/v1/zones/gone1/telemetry", json={"samples": [sample]})
+    errors = [single.json()["error"], batch.json()["results"][0]["error"], tele.json()["error"]]
+    assert single.status_code == tele.status_code == batch.json()["results"][0]["status"] == 404
+    for err in errors:
+        assert err["field"] == "zone_id", err
+        assert "was archived on " in err["message"] and " UTC by env:operator" in err["message"], err
+
+
+# --- in process: the recorder and the database ------------------------------------------------------------
+
+
+def _app(url: str, **settings: Any) -> Any:
+    from fastapi.testclient import TestClient
+
+    from service.app import create_app
+    from service.settings import Settings
+
+    root = Path(__file__).resolve().parents[2]
+    return TestClient(create_app(Settings(database_url=url, models_dir=root / "models", auth_disabled=True, **settings)))  # fmt: skip
+
+
+def _step(zone: str, t: float) -> dict[str, Any]:
+    return {"zone_id": zone, "t": t, "received_at": t, "spec_id": None, "policy_id": None, "mode": "fallback",
+            "reasons": "", "overrides": "", "temperature_violation": 0.0, "humidity_violation": None,
+            "observation": {}, "action": {}, "compute_us": 1.0, "meters": None, "valid_until": t + 900}  # fmt: skip
+
+
+def _queued_records_of_an_archived_zone_never_land(url: str) -> None:
+    """Records buffered when the zone is archived (here, and in a second replica's recorder that is not
+    told) are not written after the purge; a live zone's records are, once per (zone, t)."""
+    from service.actions.recorder import StepRecorder
+    from service.metrics import ServiceMetrics
+
+    with _app(url, step_flush_interval_s=3600.0, staleness_clock="zone") as client:
+        for z in ("arch1", "live1"):
+            client.put(f"/v1/zones/{z}", json={"family": "a"}).raise_for_status()
+        app = client.app
+        engine = app.state.engine  # type: ignore[attr-defined]
+        replica = StepRecorder(engine, ServiceMetrics(10), 3600.0, 1000)  # another process's recorder
+        for k in range(50):
+            for z in ("arch1", "live1"):
+                body = {"timestamp": T0 + 900 * k, "observation": obs_a()}
+                client.post(f"/v1/zones/{z}/actions", json=body).raise_for_status()
+            replica.record(_step("arch1", T0 + 900 * k + 1))
+        replica.record(_step("live1", T0))  # the same step as the first one recorded here: kept once
+        replica.record(_step("live1", T0 + 1))
+        assert app.state.recorder.buffered == 100  # type: ignore[attr-defined]
+        r = client.delete("/v1/zones/arch1", params={"reason": "race"})
+        assert r.status_code == 200 and r.json()["purged"]["step_records"] == 0
+        while app.state.recorder.flush():  # type: ignore[attr-defined]
+            pass
+        assert replica.flush() == 52
+    engine = create_engine(url)  # after the app's recorder stopped (its last write committed)
+    try:
+        with engine.connect() as conn:
+            rows = conn.execute(text("SELECT zone_id, t FROM action_steps ORDER BY zone_id, t")).all()
+    finally:
+        engine.dispose()
+    assert {z for z, _ in rows} == {"live1"}
+    assert [t for _, t in rows] == [T0, T0 + 1] + [T0 + 900 * k for k in range(1, 50)]
+
+
+def test_queued_records_of_an_archived_zone_never_land(tmp_path: Path) -> None:
+    _queued_records_of_an_archived_zone_never_land(f"sqlite:///{tmp_path / 'a.db'}")
+
+
+def test_queued_records_of_an_archived_zone_never_land_on_postgresql() -> None:
+    _queued_records_of_an_archived_zone_never_land(postgres_url())
+
+
+def test_a_write_racing_an_archive_on_postgresql_waits_and_drops_the_zone() -> None:
+    """Two replicas: one archives (its transaction holds the zone's lock and has purged), the other's
+    recorder writes a batch meanwhile; the write waits for the archive, sees it, and stores nothing."""
+    from service.actions import repository as steps_repo
+    from service.db.migrate import upgrade
+
+    url = postgres_url()
+    engine = create_engine(url)
+    try:
+        upgrade(engine)
+        with engine.begin() as conn:
+            conn.execute(text(
+                "INSERT INTO zones (id, family, title, auto_mu, created_at, created_by, updated_at, version, "
+                "revision_seq, time_zone) VALUES ('race1', 'a', '', true, now(), 't', now(), 0, 0, 'UTC')"
+            ))  # fmt: skip
+        archive = engine.connect()
+        tx = archive.begin()
+        archive.execute(text("UPDATE zones SET version = version + 1 WHERE id = 'race1'"))  # the zone lock
+        archive.execute(text("DELETE FROM action_steps WHERE zone_id = 'race1'"))
+        archive.execute(text("UPDATE zones SET archived_at = now(), archived_by = 'op' WHERE id = 'race1'"))
+        done: list[int] = []
+        writer = threading.Thread(
+            target=lambda: done.append(steps_repo.insert_steps(engine, [_step("race1", T0)]))
+        )
+        writer.start()
+        writer.join(timeout=1.0)
+        assert writer.is_alive(), "the write must wait for the archive in flight"
+        tx.commit()
+        archive.close()
+        writer.join(timeout=10)
+        assert done == [0]
+        with engine.connect() as conn:
+            assert conn.execute(text("SELECT count(*) FROM action_steps")).scalar() == 0
+    finally:
+        engine.dispose()
+
+
+def _migration_keeps_each_steps_first_record(url: str) -> None:
+    from sqlalchemy.exc import IntegrityError
+
+    from service.db.migrate import current, upgrade
+
+    engine = create_engine(url)
+    insert = text(
+        "INSERT INTO action_steps (zone_id, t, received_at, mode, reasons, observation, action, compute_us, "
+        "overrides) VALUES (:z, :t, :r, 'policy', '', '{}', :a, 1.0, '')"
+    )
+    try:
+        upgrade(engine, "0009")
+        with engine.begin() as conn:  # a retry recorded twice before 0010, and two distinct steps
+            for z, t, r in (("z1", T0, 1.0), ("z1", T0, 2.0), ("z1", T0 + 900, 3.0), ("z2", T0, 4.0)):
+                conn.execute(insert, {"z": z, "t": t, "r": r, "a": f'{{"r": {r}}}'})
+        upgrade(engine)
+        assert current(engine) == "0010"
+        with engine.connect() as conn:
+            rows = conn.execute(text("SELECT zone_id, t, received_at FROM action_steps ORDER BY id")).all()
+        assert [tuple(r) for r in rows] == [("z1", T0, 1.0), ("z1", T0 + 900, 3.0), ("z2", T0, 4.0)]
+        with pytest.raises(IntegrityError), engine.begin() as conn:
+            conn.execute(insert, {"z": "z2", "t": T0, "r": 5.0, "a": "{}"})
+    finally:
+        engine.dispose()
+
+
+def test_migration_0010_keeps_each_steps_first_record(tmp_path: Path) -> None:
+    _migration_keeps_each_steps_first_record(f"sqlite:///{tmp_path / 'old.db'}")
+
+
+def test_migration_0010_keeps_each_steps_first_record_on_postgresql() -> None:
+    _migration_keeps_each_steps_first_record(postgres_url())
