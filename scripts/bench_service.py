@@ -156,25 +156,47 @@ def observation(i: int) -> dict[str, float]:
     }
 
 
-def action_requests(host: str) -> list[bytes]:
-    """64 pre-serialised single-step requests over 4 zones (the same bytes for the service and the floor)."""
-    stamp = time.time()
-    out = []
-    for i in range(64):
-        body = json.dumps({"timestamp": stamp, "observation": observation(i)}).encode()
-        out.append(_post(host, f"/v1/zones/bench{i % 4}/actions", body))
+# Every request is a new control step: a repeated (zone, timestamp) is answered from the service's replay
+# memory (service/actions/replay.py) and would measure that instead. Requests are pre-serialised with this
+# placeholder where the timestamp goes; the load generator writes a fresh one (same width) into each.
+STAMP = b"%STAMP%%%%%%%%%%%"
+_clock = {"t": 0.0, "n": 0}
+
+
+def fresh_stamp() -> bytes:
+    """A timestamp no request of this run had: the wall clock at the start plus 10 us per request."""
+    if not _clock["t"]:
+        _clock["t"] = float(int(time.time()))
+    _clock["n"] += 1
+    out = f"{_clock['t'] + _clock['n'] * 1e-5:.6f}".encode()
+    assert len(out) == len(STAMP)
     return out
 
 
+def _stamped(body: dict[str, object]) -> bytes:
+    return json.dumps(body).encode().replace(b'"@T"', STAMP)
+
+
+def action_requests(host: str) -> list[bytes]:
+    """64 single-step requests over 4 zones (the same bytes for the service and the floor)."""
+    return [
+        _post(
+            host,
+            f"/v1/zones/bench{i % 4}/actions",
+            _stamped({"timestamp": "@T", "observation": observation(i)}),
+        )
+        for i in range(64)
+    ]
+
+
 def batch_requests(host: str, zones: int) -> list[bytes]:
-    stamp = time.time()
     out = []
     for k in range(4):
         steps = [
-            {"zone_id": f"bench{z}", "timestamp": stamp, "observation": observation(z + k)}
+            {"zone_id": f"bench{z}", "timestamp": "@T", "observation": observation(z + k)}
             for z in range(zones)
         ]
-        out.append(_post(host, "/v1/actions/batch", json.dumps({"steps": steps}).encode()))
+        out.append(_post(host, "/v1/actions/batch", _stamped({"steps": steps})))
     return out
 
 
@@ -204,7 +226,7 @@ async def sustained(
         reader, writer = await asyncio.open_connection(host, int(port))
         i = w
         while time.perf_counter() < deadline:
-            writer.write(requests[i % len(requests)])
+            writer.write(requests[i % len(requests)].replace(STAMP, fresh_stamp()))
             head = await reader.readuntil(b"\r\n\r\n")
             if not head.startswith(b"HTTP/1.1 200"):
                 raise RuntimeError(head.decode(errors="replace"))
@@ -273,7 +295,7 @@ def main() -> int:
             print(f"HTTP spec post, idle (generate + DB write + activate): {pct(ts[10:])}")
             ts = []
             for i in range(args.actions):
-                body = {"timestamp": time.time(), "observation": observation(i)}
+                body = {"timestamp": float(fresh_stamp()), "observation": observation(i)}
                 t0 = time.perf_counter()
                 c.post(f"/v1/zones/bench{i % 4}/actions", json=body).raise_for_status()
                 ts.append(time.perf_counter() - t0)

@@ -4,25 +4,43 @@ from __future__ import annotations
 
 from typing import Any, cast
 
-from sqlalchemy import Connection, Engine, Insert, Table, insert, select, update
-from sqlalchemy.dialects import postgresql, sqlite
+import orjson
+from sqlalchemy import Connection, Engine, Table, insert, select, update
 from sqlalchemy.orm import Session
 
 from service.db.models import ActionStep, PolicyTrustEvent, Zone, utcnow
 
-_STEPS = cast(Table, ActionStep.__table__)
 _ZONES = cast(Table, Zone.__table__)
 _IN_CHUNK = 500
 
 
-def _insert_once(dialect: str) -> Insert:
+# the step-record columns, in the order of the insert's parameters; JSON columns are encoded by orjson here
+# (the recorder's thread shares the GIL with the event loop: SQLAlchemy's per-row bind processing and the
+# standard library's JSON cost ~4x more per row)
+_COLUMNS = ("zone_id", "t", "received_at", "spec_id", "policy_id", "mode", "reasons", "overrides",
+            "temperature_violation", "humidity_violation", "observation", "action", "compute_us", "meters",
+            "valid_until")  # fmt: skip
+_JSON = frozenset({"observation", "action", "meters"})
+
+
+def _insert_once_sql(dialect: str, paramstyle: str) -> str:
     """INSERT that skips a step already recorded (the unique (zone_id, t): a retry served by another
     replica, or a write retried after its commit was lost)."""
-    if dialect == "postgresql":
-        return postgresql.insert(_STEPS).on_conflict_do_nothing(index_elements=["zone_id", "t"])
-    if dialect == "sqlite":
-        return sqlite.insert(_STEPS).on_conflict_do_nothing(index_elements=["zone_id", "t"])
-    return insert(_STEPS)  # pragma: no cover - the service runs on SQLite or PostgreSQL
+    mark = "?" if paramstyle == "qmark" else "%s"
+    values = ", ".join(
+        f"CAST({mark} AS JSON)" if c in _JSON and dialect == "postgresql" else mark for c in _COLUMNS
+    )
+    return f"INSERT INTO action_steps ({', '.join(_COLUMNS)}) VALUES ({values}) ON CONFLICT (zone_id, t) DO NOTHING"
+
+
+def _json(value: Any) -> str | None:
+    """A JSON column's text (numpy scalars as numbers; non-finite floats as null, which the action path's
+    records never hold: it keeps only finite readings)."""
+    return None if value is None else orjson.dumps(value, option=orjson.OPT_SERIALIZE_NUMPY).decode()
+
+
+def _params(row: dict[str, Any]) -> tuple[Any, ...]:
+    return tuple(_json(row[c]) if c in _JSON else row[c] for c in _COLUMNS)
 
 
 def _live_zones(conn: Connection, zone_ids: list[str]) -> set[str]:
@@ -50,7 +68,8 @@ def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> int:
         live = _live_zones(conn, ids)
         keep = rows if len(live) == len(ids) else [r for r in rows if r["zone_id"] in live]
         if keep:
-            conn.execute(_insert_once(conn.dialect.name), keep)
+            sql = _insert_once_sql(conn.dialect.name, conn.dialect.paramstyle)
+            conn.exec_driver_sql(sql, [_params(r) for r in keep])
     return len(keep)
 
 

@@ -1,10 +1,11 @@
 """The control-path routes, served as lean routes (:mod:`service.lean`): one step, or a batch of steps
 for a BMS gateway that serves many zones per call.
 
-A batch does not hold the event loop: it gives the loop back every :data:`YIELD_AFTER_S` of serving, so a
-single action or a spec post waiting behind four 1000-step batches waits for slices, not for whole
-batches (scripts/bench_loop.py measures it). Its steps are still served one at a time on the loop (the
-safety layer's per-zone state is the loop's), so a step is never interleaved with another.
+A batch does not hold the event loop: it gives the loop back every :data:`YIELD_AFTER_S` of serving, and
+batches are served one at a time (:attr:`ActionService.batch_gate`; the others wait without taking loop
+turns), so a single action or a spec post arriving behind four 1000-step batches waits for one slice per
+hop through the loop, not for whole batches (``scripts/bench_loop.py`` measures it). Steps are still served
+on the loop, one at a time (the safety layer's per-zone state is the loop's): never interleaved.
 """
 
 from __future__ import annotations
@@ -80,6 +81,12 @@ async def _serve_batch(request: Request) -> Response:
     await authorize(request, Permission.CONTROL)
     raw = await request.body()
     actions: ActionService = request.app.state.actions
+    async with actions.batch_gate:  # one batch at a time: the others wait without taking loop turns
+        body = await _batch(actions, raw)
+        return Response(orjson.dumps(body), media_type=JSON)
+
+
+async def _batch(actions: ActionService, raw: bytes) -> dict[str, Any]:
     try:  # the common case: every step valid, validated at once by pydantic-core
         steps: list[BatchStep | dict[str, Any]] = list(parse_body(BatchRequest, raw).steps)
         problems: dict[int, dict[str, Any]] = {}
@@ -102,8 +109,7 @@ async def _serve_batch(request: Request) -> Response:
             await asyncio.sleep(0)  # let waiting requests run
             until = clock() + YIELD_AFTER_S
     failed = sum(1 for r in results if "error" in r)
-    body = {"results": results, "served": len(results) - failed, "failed": failed}
-    return Response(orjson.dumps(body), media_type=JSON)
+    return {"results": results, "served": len(results) - failed, "failed": failed}
 
 
 def _validate_each(items: list[Any]) -> tuple[list[BatchStep | dict[str, Any]], dict[int, dict[str, Any]]]:

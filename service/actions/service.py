@@ -7,6 +7,7 @@ step gets its first answer back before anything else runs (:mod:`service.actions
 
 from __future__ import annotations
 
+import asyncio
 import math
 import time
 from collections.abc import Mapping
@@ -15,12 +16,12 @@ from typing import Any
 import numpy as np
 from starlette.concurrency import run_in_threadpool
 
-from policy_artefact import Artefact
 from service.actions.inputs import complete, readback
 from service.actions.recorder import StepRecorder
 from service.actions.replay import StepReplay
 from service.actions.safety import Band, Decision, SafetyLayer, check_observation
 from service.actions.schemas import ActionRequest
+from service.actions.series import KINDS, ZoneSeries
 from service.errors import InvalidInputError, UnavailableError
 from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache, ZoneNotCachedError
@@ -34,12 +35,15 @@ class ActionService:
         self._cache, self._s, self._m, self._recorder = cache, settings, metrics, recorder
         self.safety = SafetyLayer(settings)
         self.replay = StepReplay()
+        self.batch_gate = asyncio.Lock()  # batches are served one at a time (service.actions.routes)
+        self._zone_series: dict[str, ZoneSeries] = {}
         cache.on_archive.append(self.forget)
 
     def forget(self, zone_id: str) -> None:
         """The zone was archived: its remembered answers and buffered step records go."""
         self.replay.forget(zone_id)
         self._recorder.forget(zone_id)
+        self._zone_series.pop(zone_id, None)
 
     async def serve(self, zone_id: str, req: ActionRequest) -> dict[str, Any]:
         """The control step from memory; only a zone this process has never seen is loaded (in a
@@ -98,8 +102,9 @@ class ActionService:
         if d.newly_distrusted:
             self._recorder.distrust(zone_id, entry.version, d.fallback_share, req.timestamp)
         compute_s = time.perf_counter() - t0
-        self._observe(art, zone_id, d, check.usable, req, compute_s)
-        self._observe_band(zone_id, check.usable, d.bands)
+        series = self._series(zone_id, art.family)
+        self._observe(series, d, check.usable, req, compute_s)
+        self._observe_band(series, check.usable, d.bands)
         out_setpoints = dict(zip(art.action_names, d.setpoints.tolist(), strict=True))
         valid_until = req.timestamp + self._s.setpoint_validity_s
         t_v, h_v = d.temperature_violation, d.humidity_violation
@@ -150,52 +155,57 @@ class ActionService:
         self.replay.remember(zone_id, req, out)
         return out
 
+    def _series(self, zone_id: str, family: str) -> ZoneSeries:
+        series = self._zone_series.get(zone_id)
+        if series is None or series.family != family:
+            series = self._zone_series[zone_id] = ZoneSeries(self._m, zone_id, family)
+        return series
+
     def _observe_band(
-        self, zone_id: str, usable: Mapping[str, float], bands: tuple[Band | None, Band | None]
+        self, series: ZoneSeries, usable: Mapping[str, float], bands: tuple[Band | None, Band | None]
     ) -> None:
         """Zone readings and SLA band edges, so a dashboard can draw temperature against the band."""
-        zone = self._m.zone(zone_id)
-        for kind, band in zip(("temperature", "humidity"), bands, strict=True):
+        for kind, band in zip(KINDS, bands, strict=True):
             if band is None:
                 continue
             if band.reading in usable:
-                self._m.child(self._m.zone_reading, zone, kind).set(usable[band.reading])
-            self._m.child(self._m.zone_band, zone, kind, "low").set(band.low)
-            self._m.child(self._m.zone_band, zone, kind, "high").set(band.high)
+                series.set(series.reading[kind], usable[band.reading])
+            series.set(series.band[kind, "low"], band.low)
+            series.set(series.band[kind, "high"], band.high)
 
     def _observe(
         self,
-        art: Artefact,
-        zone_id: str,
+        series: ZoneSeries,
         d: Decision,
         usable: dict[str, float],
         req: ActionRequest,
         compute_s: float,
     ) -> None:
-        m, fam, zone = self._m, art.family, self._m.zone(zone_id)
+        m, fam = self._m, series.family
         t_v, h_v = d.temperature_violation, d.humidity_violation
-        m.child(m.action_latency, fam).observe(compute_s)
-        m.child(m.actions, fam, d.controller).inc()
+        series.latency.observe(compute_s)
+        series.count(d.controller)
         for o in d.overrides:
             m.child(m.safety_overrides, fam, str(o["kind"]), str(o["action"])).inc()
         for r in d.reasons:
             m.child(m.safety_overrides, fam, "fallback", r).inc()
         if d.reasons:
-            m.child(m.fallback_steps, fam).inc()
-        m.child(m.zone_fallback, zone).set(1.0 if d.reasons else 0.0)
-        m.child(m.zone_fallback_share, zone).set(d.fallback_share)
-        m.child(m.zone_policy_distrusted, zone).set(1.0 if d.distrusted else 0.0)
-        step_h = self._s.control_step_s / 3600.0
+            series.fallback_steps.inc()
+        series.set(series.fallback, 1.0 if d.reasons else 0.0)
+        series.set(series.fallback_share, d.fallback_share)
+        series.set(series.distrusted, 1.0 if d.distrusted else 0.0)
+        step_s = self._s.control_step_s
         for kind, v in (("temperature", t_v), ("humidity", h_v)):
             if v is not None:
-                m.child(m.zone_violation, zone, kind).set(v)
-                m.child(m.zone_violation_total, zone, kind).inc(v * self._s.control_step_s)
+                series.set(series.violation[kind], v)
+                if v:
+                    series.violation_total[kind].inc(v * step_s)
         if t_v is not None or h_v is not None:
-            m.child(m.zone_sla_ok, zone).set(1.0 if (t_v or 0) <= 0 and (h_v or 0) <= 0 else 0.0)
+            series.set(series.sla_ok, 1.0 if (t_v or 0) <= 0 and (h_v or 0) <= 0 else 0.0)
         it = usable.get("it_power")
         meters = req.meters
         if meters is not None and it is not None and it > 0:
             if meters.hvac_power is not None:
-                m.child(m.zone_pue, zone).set((it + meters.hvac_power) / it)
+                series.set(series.pue, (it + meters.hvac_power) / it)
             if meters.water is not None:
-                m.child(m.zone_wue, zone).set(meters.water / (it * step_h))
+                series.set(series.wue, meters.water / (it * step_s / 3600.0))

@@ -151,10 +151,11 @@ def _queued_records_of_an_archived_zone_never_land(url: str) -> None:
         app = client.app
         engine = app.state.engine  # type: ignore[attr-defined]
         replica = StepRecorder(engine, ServiceMetrics(10), 3600.0, 1000)  # another process's recorder
+        served = {}
         for k in range(50):
             for z in ("arch1", "live1"):
-                body = {"timestamp": T0 + 900 * k, "observation": obs_a()}
-                client.post(f"/v1/zones/{z}/actions", json=body).raise_for_status()
+                body = {"timestamp": T0 + 900 * k, "observation": obs_a(), "meters": {"hvac_power": 30.0 + k}}
+                served[z, k] = client.post(f"/v1/zones/{z}/actions", json=body).json()
             replica.record(_step("arch1", T0 + 900 * k + 1))
         replica.record(_step("live1", T0))  # the same step as the first one recorded here: kept once
         replica.record(_step("live1", T0 + 1))
@@ -164,6 +165,12 @@ def _queued_records_of_an_archived_zone_never_land(url: str) -> None:
         while app.state.recorder.flush():  # type: ignore[attr-defined]
             pass
         assert replica.flush() == 52
+        # what was written reads back as served (JSON columns: setpoints, readings, meters)
+        first = client.get("/v1/zones/live1/history", params={"limit": 1}).json()["steps"][0]
+        assert first["setpoints"] == served["live1", 0]["setpoints"] and first["meters"] == {
+            "hvac_power": 30.0
+        }
+        assert first["observation"]["it_power"] == 90.0 and first["mode"] == served["live1", 0]["mode"]
     engine = create_engine(url)  # after the app's recorder stopped (its last write committed)
     try:
         with engine.connect() as conn:

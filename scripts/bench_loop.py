@@ -1,0 +1,87 @@
+"""Does a big batch hold the event loop? Latency of spec posts and single actions while batches load the worker.
+
+Starts the service (one uvicorn worker on a SQLite file, as ``scripts/bench_service.py`` does; loopback
+only), creates ``--zones`` zones, then for ``--seconds`` (capped at 60) keeps ``--clients`` keep-alive
+connections posting ``--zones``-step batches (every step a new control step) while two probes run side by
+side: sequential spec posts (generate + DB write + activate) and sequential single actions. Prints each
+probe's p50/p99 and the batch rate meanwhile; stops by itself.
+
+    PYTHONPATH=$PWD .venv/bin/python scripts/bench_loop.py [--clients 4] [--zones 1000] [--seconds 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import httpx
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bench_service as bench  # the service start-up, request builders and load generator
+
+
+def probe(url: str, stop: threading.Event, kind: str, out: list[float]) -> None:
+    """Sequential spec posts or single actions (each a new step) until ``stop``; latencies into ``out``."""
+    with httpx.Client(base_url=url, headers={"Authorization": f"Bearer {bench.KEY}"}, timeout=60) as c:
+        i = 0
+        while not stop.is_set():
+            if kind == "spec":
+                body = {"mu": {"server_units": 100 + i % 50}, "psi": {"temperature_setpoint": 22 + (i % 50) / 10},
+                        "reason": f"loop bench {i}"}  # fmt: skip
+                path, pause = f"/v1/zones/probe{i % 2}/specs", 0.05
+            else:
+                body = {"timestamp": float(bench.fresh_stamp()), "observation": bench.observation(i)}
+                path, pause = f"/v1/zones/probe{2 + i % 2}/actions", 0.01
+            t0 = time.perf_counter()
+            c.post(path, json=body).raise_for_status()
+            out.append(time.perf_counter() - t0)
+            i += 1
+            stop.wait(pause)  # a probe, not a second load
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--clients", type=int, default=4, help="connections posting batches")
+    ap.add_argument("--zones", type=int, default=1000, help="steps per batch (one zone each)")
+    ap.add_argument("--seconds", type=float, default=20.0)
+    args = ap.parse_args()
+    seconds = min(args.seconds, 60.0)
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        proc, url = bench.start(bench.models(tmp), tmp / "bench.db")
+        try:
+            c = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {bench.KEY}"}, timeout=60)
+            spec = {"mu": {"server_units": 120}, "psi": {"temperature_setpoint": 24}, "reason": "bench"}
+            for z in [f"bench{i}" for i in range(args.zones)] + [f"probe{i}" for i in range(4)]:
+                c.put(f"/v1/zones/{z}", json={"family": "a", "spec": spec}).raise_for_status()
+            host = url.removeprefix("http://").split(":")[0]
+            batches = bench.batch_requests(host, args.zones)
+            asyncio.run(bench.sustained(url, 2.0, 1, batches))  # warm: every zone served once
+            stop = threading.Event()
+            lat: dict[str, list[float]] = {"spec": [], "action": []}
+            probes = [threading.Thread(target=probe, args=(url, stop, k, lat[k])) for k in lat]
+            for p in probes:
+                p.start()
+            n, dt, _ = asyncio.run(bench.sustained(url, seconds, args.clients, batches))
+            stop.set()
+            for p in probes:
+                p.join()
+            print(
+                f"{args.clients} clients posting {args.zones}-step batches: {n} batches in {dt:.1f} s "
+                f"({n * args.zones / dt:.0f} zone-actions/s)"
+            )
+            print(f"  HTTP spec post meanwhile: {bench.pct(lat['spec'])}  (bar: p99 <= 100 ms)")
+            print(f"  HTTP single action meanwhile: {bench.pct(lat['action'])}  (bar: p99 <= 50 ms)")
+        finally:
+            proc.terminate()
+            proc.wait(timeout=15)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
