@@ -34,9 +34,24 @@ JSON = "application/json"
 YIELD_AFTER_S = 0.002  # a batch serves this long at most before other requests get the loop
 
 
+_ZONE_IDS: dict[str, str] = {}  # path segment -> its valid zone id (bounded: a cache, not a registry)
+_ZONE_IDS_MAX = 10_000
+
+
+def _zone_id(request: Request) -> str:
+    """The path's zone id, validated (case folded, pattern) once per distinct segment."""
+    raw = request.path_params["zone_id"]
+    zone_id = _ZONE_IDS.get(raw)
+    if zone_id is None:
+        zone_id = parse_path(_ZONE, request, "zone_id")  # a refusal is not cached
+        if len(_ZONE_IDS) < _ZONE_IDS_MAX:
+            _ZONE_IDS[raw] = zone_id
+    return zone_id
+
+
 async def _serve_one(request: Request) -> Response:
     await authorize(request, Permission.CONTROL)
-    zone_id = parse_path(_ZONE, request, "zone_id")
+    zone_id = _zone_id(request)
     body = parse_body(ActionRequest, await request.body())
     actions: ActionService = request.app.state.actions
     return Response(orjson.dumps(await actions.serve(zone_id, body)), media_type=JSON)

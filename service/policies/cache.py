@@ -72,10 +72,11 @@ class CachedZone:
     policy_distrusted: bool = False  # the zone row's trust flag (service.actions.safety)
     # the plant-context inputs of the artefact, resolved for this zone (service.policies.plant_context)
     plant_context: dict[str, ContextValue] = field(default_factory=dict)
+    # their values, computed once per entry (the action path reads them every step; read-only)
+    context_values: dict[str, float] = field(init=False, repr=False)
 
-    @property
-    def context_values(self) -> dict[str, float]:
-        return {k: v.value for k, v in self.plant_context.items()}
+    def __post_init__(self) -> None:
+        self.context_values = {k: v.value for k, v in self.plant_context.items()}
 
 
 class PolicyCache:
