@@ -62,6 +62,10 @@ def main() -> int:
             host = url.removeprefix("http://").split(":")[0]
             batches = bench.batch_requests(host, args.zones)
             asyncio.run(bench.sustained(url, 2.0, 1, batches))  # warm: every zone served once
+            n, dt, _ = asyncio.run(bench.sustained(url, seconds / 2, args.clients, batches))
+            print(
+                f"{args.clients} clients posting {args.zones}-step batches, alone: {n * args.zones / dt:.0f} zone-actions/s"
+            )
             stop = threading.Event()
             lat: dict[str, list[float]] = {"spec": [], "action": []}
             probes = [threading.Thread(target=probe, args=(url, stop, k, lat[k])) for k in lat]
@@ -72,8 +76,8 @@ def main() -> int:
             for p in probes:
                 p.join()
             print(
-                f"{args.clients} clients posting {args.zones}-step batches: {n} batches in {dt:.1f} s "
-                f"({n * args.zones / dt:.0f} zone-actions/s)"
+                f"{args.clients} clients posting {args.zones}-step batches, with the probes: {n} batches in "
+                f"{dt:.1f} s ({n * args.zones / dt:.0f} zone-actions/s)"
             )
             print(f"  HTTP spec post meanwhile: {bench.pct(lat['spec'])}  (bar: p99 <= 100 ms)")
             print(f"  HTTP single action meanwhile: {bench.pct(lat['action'])}  (bar: p99 <= 50 ms)")

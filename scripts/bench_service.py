@@ -2,8 +2,10 @@
 
 Prints: in-process policy generation p50/p99; the floor (a bare FastAPI route with the same body, uvicorn
 and load generator); HTTP spec-post p50/p99 idle and while actions saturate the worker; HTTP action
-p50/p99; sustained actions/s on one uvicorn worker and its ratio to the floor; batch zone-actions/s. Uses ``models/a`` when present, else a test
-artefact of the same architecture (main policy 64x64, hypernetwork 256x256).
+p50/p99; sustained actions/s on one uvicorn worker and its ratio to the floor; batch zone-actions/s. Beside
+each rate, the server's CPU per request (from /proc: steadier than wall-clock rates on a shared machine)
+and the CPU ratio to the floor. Every request is a new control step (fresh timestamps). Uses ``models/a``
+when present, else a test artefact of the same architecture (main policy 64x64, hypernetwork 256x256).
 
     .venv/bin/python scripts/bench_service.py [--actions 3000] [--specs 300] [--seconds 8]
 """
@@ -33,6 +35,13 @@ from fastapi import Request  # noqa: E402 - the floor route's annotation must re
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 KEY = "bench-admin-key-0123456789"
+
+
+def server_cpu(pid: int) -> float:
+    """CPU seconds (user + system, all threads) the server process used so far (Linux /proc). On a shared
+    machine a server's CPU per request is far steadier than its requests per wall second."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def pct(xs: list[float]) -> str:
@@ -279,9 +288,13 @@ def main() -> int:
         bench_generation(models_dir, args.generations)
         floor_proc, floor_url = start_floor()
         try:
+            c0 = server_cpu(floor_proc.pid)
             n, dt, _ = asyncio.run(sustained(floor_url, seconds, args.concurrency))
-            floor = n / dt
-            print(f"floor: bare FastAPI route, same body, uvicorn and load generator: {floor:.0f} requests/s")
+            floor, floor_cpu = n / dt, (server_cpu(floor_proc.pid) - c0) / n
+            print(
+                f"floor: bare FastAPI route, same body, uvicorn and load generator: {floor:.0f} requests/s, "
+                f"{floor_cpu * 1e6:.0f} us of server CPU per request"
+            )
         finally:
             floor_proc.terminate()
             floor_proc.wait(timeout=15)
@@ -300,18 +313,27 @@ def main() -> int:
                 c.post(f"/v1/zones/bench{i % 4}/actions", json=body).raise_for_status()
                 ts.append(time.perf_counter() - t0)
             print(f"HTTP action (sequential, keep-alive): {pct(ts[100:])}")
+            c0 = server_cpu(proc.pid)
             n, dt, cpu = asyncio.run(sustained(url, seconds, args.concurrency))
+            action_cpu = (server_cpu(proc.pid) - c0) / n
             print(
                 f"sustained actions: {n / dt:.0f} actions/s ({n} in {dt:.1f} s, {args.concurrency} concurrent "
                 f"keep-alive connections, one worker; the load generator used {cpu / dt:.0%} of a core); "
                 f"ratio to the floor: {n / dt / floor:.2f}"
             )
+            print(
+                f"  server CPU per action: {action_cpu * 1e6:.0f} us (recorder thread included); "
+                f"CPU ratio to the floor ({floor_cpu * 1e6:.0f} us): {floor_cpu / action_cpu:.2f}"
+            )
             host = url.removeprefix("http://").split(":")[0]
             batches = batch_requests(host, args.batch_zones)
+            c0 = server_cpu(proc.pid)
             n, dt, _ = asyncio.run(sustained(url, seconds, 2, batches))
+            batch_cpu = server_cpu(proc.pid) - c0
             print(
                 f"batch actions: {n * args.batch_zones / dt:.0f} zone-actions/s ({n} calls of "
-                f"{args.batch_zones} steps in {dt:.1f} s, 2 connections, one worker)"
+                f"{args.batch_zones} steps in {dt:.1f} s, 2 connections, one worker); "
+                f"{n * args.batch_zones / batch_cpu:.0f} zone-actions per server CPU second"
             )
             saturated: list[float] = []
 

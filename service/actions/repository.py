@@ -14,33 +14,32 @@ _ZONES = cast(Table, Zone.__table__)
 _IN_CHUNK = 500
 
 
-# the step-record columns, in the order of the insert's parameters; JSON columns are encoded by orjson here
-# (the recorder's thread shares the GIL with the event loop: SQLAlchemy's per-row bind processing and the
-# standard library's JSON cost ~4x more per row)
+# the step-record columns (the keys of a record as the action path queues it)
 _COLUMNS = ("zone_id", "t", "received_at", "spec_id", "policy_id", "mode", "reasons", "overrides",
             "temperature_violation", "humidity_violation", "observation", "action", "compute_us", "meters",
             "valid_until")  # fmt: skip
-_JSON = frozenset({"observation", "action", "meters"})
+_NAMES = ", ".join(_COLUMNS)
+# A whole batch is one statement with one parameter, the records as a JSON array (one orjson call), unpacked
+# by the database: the recorder's thread shares the GIL with the event loop, and per-row work in Python
+# (SQLAlchemy's bind processing, the standard library's JSON, a driver's executemany that releases and
+# re-takes the GIL around every row) took it for 30-45 us per record under load. A step already recorded
+# (the unique (zone_id, t): a retry served by another replica, a write retried after its commit was lost)
+# is skipped.
+_SQLITE_INSERT = (
+    f"INSERT INTO action_steps ({_NAMES}) SELECT "
+    + ", ".join(f"json_extract(value, '$.{c}')" for c in _COLUMNS)
+    + " FROM json_each(?) WHERE true ON CONFLICT (zone_id, t) DO NOTHING"
+)
+_PG_INSERT = (
+    f"INSERT INTO action_steps ({_NAMES}) SELECT {_NAMES} "
+    "FROM json_populate_recordset(NULL::action_steps, CAST(%s AS JSON)) ON CONFLICT (zone_id, t) DO NOTHING"
+)
 
 
-def _insert_once_sql(dialect: str, paramstyle: str) -> str:
-    """INSERT that skips a step already recorded (the unique (zone_id, t): a retry served by another
-    replica, or a write retried after its commit was lost)."""
-    mark = "?" if paramstyle == "qmark" else "%s"
-    values = ", ".join(
-        f"CAST({mark} AS JSON)" if c in _JSON and dialect == "postgresql" else mark for c in _COLUMNS
-    )
-    return f"INSERT INTO action_steps ({', '.join(_COLUMNS)}) VALUES ({values}) ON CONFLICT (zone_id, t) DO NOTHING"
-
-
-def _json(value: Any) -> str | None:
-    """A JSON column's text (numpy scalars as numbers; non-finite floats as null, which the action path's
-    records never hold: it keeps only finite readings)."""
-    return None if value is None else orjson.dumps(value, option=orjson.OPT_SERIALIZE_NUMPY).decode()
-
-
-def _params(row: dict[str, Any]) -> tuple[Any, ...]:
-    return tuple(_json(row[c]) if c in _JSON else row[c] for c in _COLUMNS)
+def _records_json(rows: list[dict[str, Any]]) -> str:
+    """The records as one JSON array (numpy scalars as numbers; the action path keeps only finite
+    readings, so no NaN is written as null)."""
+    return orjson.dumps(rows, option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
 
 def _live_zones(conn: Connection, zone_ids: list[str]) -> set[str]:
@@ -62,15 +61,17 @@ def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> int:
     archived meanwhile (by any replica) is dropped, so none lands after the archive's purge; a step already
     recorded is skipped. Returns how many rows were offered for insert (live zones)."""
     ids = sorted({r["zone_id"] for r in rows})
+    dialect = engine.dialect.name
     with engine.begin() as conn:
-        if conn.dialect.name == "sqlite":
+        if dialect == "sqlite":
             conn.exec_driver_sql("BEGIN IMMEDIATE")  # the write lock before the check, not at the insert
         live = _live_zones(conn, ids)
-        keep = rows if len(live) == len(ids) else [r for r in rows if r["zone_id"] in live]
-        if keep:
-            sql = _insert_once_sql(conn.dialect.name, conn.dialect.paramstyle)
-            conn.exec_driver_sql(sql, [_params(r) for r in keep])
-    return len(keep)
+        if len(live) < len(ids):
+            rows = [r for r in rows if r["zone_id"] in live]
+        if rows:
+            sql = _PG_INSERT if dialect == "postgresql" else _SQLITE_INSERT
+            conn.exec_driver_sql(sql, (_records_json(rows),))
+    return len(rows)
 
 
 def steps(
