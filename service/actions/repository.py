@@ -19,21 +19,35 @@ _COLUMNS = ("zone_id", "t", "received_at", "spec_id", "policy_id", "mode", "reas
             "temperature_violation", "humidity_violation", "observation", "action", "compute_us", "meters",
             "valid_until")  # fmt: skip
 _NAMES = ", ".join(_COLUMNS)
-# A whole batch is one statement with one parameter, the records as a JSON array (one orjson call), unpacked
-# by the database: the recorder's thread shares the GIL with the event loop, and per-row work in Python
-# (SQLAlchemy's bind processing, the standard library's JSON, a driver's executemany that releases and
-# re-takes the GIL around every row) took it for 30-45 us per record under load. A step already recorded
-# (the unique (zone_id, t): a retry served by another replica, a write retried after its commit was lost)
-# is skipped.
-_SQLITE_INSERT = (
-    f"INSERT INTO action_steps ({_NAMES}) SELECT "
-    + ", ".join(f"json_extract(value, '$.{c}')" for c in _COLUMNS)
-    + " FROM json_each(?) WHERE true ON CONFLICT (zone_id, t) DO NOTHING"
-)
+_JSON = frozenset({"observation", "action", "meters"})
+# The recorder's thread shares the GIL with the event loop; per-row work in Python (SQLAlchemy's bind
+# processing, the standard library's JSON) and a driver's executemany, which releases and re-takes the GIL
+# around every row, cost 30-45 us of GIL per record under batch load. So a batch is encoded with orjson
+# before the write lock is taken and written in few statements: PostgreSQL gets the records as one JSON
+# array (json_populate_recordset: 2-4 us of thread CPU per row, the unpacking is the server's), SQLite
+# multi-row VALUES of up to 500 rows (its own JSON unpacking costs ~4x more CPU per row than binding).
+# A step already recorded (the unique (zone_id, t): a retry served by another replica, a write retried
+# after its commit was lost) is skipped.
 _PG_INSERT = (
     f"INSERT INTO action_steps ({_NAMES}) SELECT {_NAMES} "
     "FROM json_populate_recordset(NULL::action_steps, CAST(%s AS JSON)) ON CONFLICT (zone_id, t) DO NOTHING"
 )
+_SQLITE_ROWS = 500  # 7,500 parameters per statement (SQLite allows 32,766)
+_SQLITE_ROW = "(" + ", ".join("?" for _ in _COLUMNS) + ")"
+
+
+def _sqlite_insert(rows: int) -> str:
+    values = ", ".join([_SQLITE_ROW] * rows)
+    return f"INSERT INTO action_steps ({_NAMES}) VALUES {values} ON CONFLICT (zone_id, t) DO NOTHING"
+
+
+def _json(value: Any) -> str | None:
+    return None if value is None else orjson.dumps(value, option=orjson.OPT_SERIALIZE_NUMPY).decode()
+
+
+def _sqlite_params(rows: list[dict[str, Any]]) -> list[Any]:
+    """The rows' values, flat in column order, JSON columns as text."""
+    return [_json(r[c]) if c in _JSON else r[c] for r in rows for c in _COLUMNS]
 
 
 def _records_json(rows: list[dict[str, Any]]) -> str:
@@ -61,16 +75,18 @@ def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> int:
     archived meanwhile (by any replica) is dropped, so none lands after the archive's purge; a step already
     recorded is skipped. Returns how many rows were offered for insert (live zones)."""
     ids = sorted({r["zone_id"] for r in rows})
-    dialect = engine.dialect.name
+    pg = engine.dialect.name == "postgresql"
     with engine.begin() as conn:
-        if dialect == "sqlite":
+        if not pg:
             conn.exec_driver_sql("BEGIN IMMEDIATE")  # the write lock before the check, not at the insert
         live = _live_zones(conn, ids)
         if len(live) < len(ids):
             rows = [r for r in rows if r["zone_id"] in live]
-        if rows:
-            sql = _PG_INSERT if dialect == "postgresql" else _SQLITE_INSERT
-            conn.exec_driver_sql(sql, (_records_json(rows),))
+        if rows and pg:
+            conn.exec_driver_sql(_PG_INSERT, (_records_json(rows),))
+        for i in range(0, len(rows) if not pg else 0, _SQLITE_ROWS):
+            chunk = rows[i : i + _SQLITE_ROWS]
+            conn.exec_driver_sql(_sqlite_insert(len(chunk)), tuple(_sqlite_params(chunk)))
     return len(rows)
 
 
