@@ -162,8 +162,7 @@ def _queued_records_of_an_archived_zone_never_land(url: str) -> None:
         assert app.state.recorder.buffered == 100  # type: ignore[attr-defined]
         r = client.delete("/v1/zones/arch1", params={"reason": "race"})
         assert r.status_code == 200 and r.json()["purged"]["step_records"] == 0
-        while app.state.recorder.flush():  # type: ignore[attr-defined]
-            pass
+        app.state.recorder.stop()  # type: ignore[attr-defined]  # flushed: its thread's last write committed
         assert replica.flush() == 52
         # what was written reads back as served (JSON columns: setpoints, readings, meters)
         first = client.get("/v1/zones/live1/history", params={"limit": 1}).json()["steps"][0]
