@@ -95,10 +95,13 @@ def _items(raw: bytes) -> list[Any]:
 async def _serve_batch(request: Request) -> Response:
     await authorize(request, Permission.CONTROL)
     raw = await request.body()
-    actions: ActionService = request.app.state.actions
-    async with actions.batch_gate:  # one batch at a time: the others wait without taking loop turns
-        body = await _batch(actions, raw)
-        return Response(orjson.dumps(body), media_type=JSON)
+    return Response(await batch_body(request.app.state.actions, raw), media_type=JSON)
+
+
+async def batch_body(actions: ActionService, raw: bytes) -> bytes:
+    """The batch's response body; one batch at a time (the others wait without taking loop turns)."""
+    async with actions.batch_gate:
+        return orjson.dumps(await _batch(actions, raw))
 
 
 async def _batch(actions: ActionService, raw: bytes) -> dict[str, Any]:

@@ -257,3 +257,63 @@ def test_migration_0010_keeps_each_steps_first_record(tmp_path: Path) -> None:
 
 def test_migration_0010_keeps_each_steps_first_record_on_postgresql() -> None:
     _migration_keeps_each_steps_first_record(postgres_url())
+
+
+def test_batches_give_the_event_loop_back(tmp_path: Path) -> None:
+    """Two 1000-step batches posted together: another task on the loop keeps running while they are
+    served (the longest it waits is a small part of one batch's time, not whole batches), both batches are
+    served in full, and one after the other (the gate)."""
+    import asyncio
+    import gc
+
+    import orjson
+
+    from service.actions.routes import batch_body
+
+    with _app(f"sqlite:///{tmp_path / 'loop.db'}", staleness_clock="zone") as client:
+        spec = {"mu": {"server_units": 120}, "psi": {"temperature_setpoint": 24}, "reason": "t"}
+        for z in range(10):
+            client.put(f"/v1/zones/loop{z}", json={"family": "a", "spec": spec}).raise_for_status()
+        actions = client.app.state.actions  # type: ignore[attr-defined]
+        raws = [
+            orjson.dumps({"steps": [{"zone_id": f"loop{i % 10}", "timestamp": T0 + 900 * (b * 1000 + i),
+                                     "observation": obs_a()} for i in range(1000)]})
+            for b in range(2)
+        ]  # fmt: skip
+
+        async def run() -> tuple[list[float], list[float], list[bytes], float]:
+            gaps: list[float] = []
+            ends: list[float] = []
+            done = asyncio.Event()
+
+            async def ticker() -> None:
+                last = time.perf_counter()
+                while not done.is_set():
+                    await asyncio.sleep(0)
+                    now = time.perf_counter()
+                    gaps.append(now - last)
+                    last = now
+
+            async def one(raw: bytes) -> bytes:
+                out = await batch_body(actions, raw)
+                ends.append(time.perf_counter())
+                return out
+
+            tick = asyncio.create_task(ticker())
+            t0 = time.perf_counter()
+            bodies = await asyncio.gather(*(one(r) for r in raws))
+            done.set()
+            await tick
+            return gaps, [e - t0 for e in ends], bodies, time.perf_counter() - t0
+
+        gc.disable()  # a full collection pauses every thread (~0.2 s here): not what this test measures
+        try:
+            gaps, ends, bodies, total = asyncio.run(run())
+        finally:
+            gc.enable()
+    for body in bodies:
+        out = orjson.loads(body)
+        assert out["served"] == 1000 and out["failed"] == 0
+    per_batch = total / 2
+    assert len(gaps) > 20 and max(gaps) < per_batch / 4, ([round(g * 1e3, 1) for g in gaps], per_batch)
+    assert ends[0] < 0.75 * ends[1], ends  # the first batch finished well before the second: one at a time
