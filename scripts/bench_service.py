@@ -2,8 +2,10 @@
 
 Prints: in-process policy generation p50/p99; the floor (a bare FastAPI route with the same body, uvicorn
 and load generator); HTTP spec-post p50/p99 idle and while actions saturate the worker; HTTP action
-p50/p99; sustained actions/s on one uvicorn worker and its ratio to the floor; batch zone-actions/s. Uses ``models/a`` when present, else a test
-artefact of the same architecture (main policy 64x64, hypernetwork 256x256).
+p50/p99; sustained actions/s on one uvicorn worker and its ratio to the floor; batch zone-actions/s. Beside
+each rate, the server's CPU per request (from /proc: steadier than wall-clock rates on a shared machine)
+and the CPU ratio to the floor. Every request is a new control step (fresh timestamps). Uses ``models/a``
+when present, else a test artefact of the same architecture (main policy 64x64, hypernetwork 256x256).
 
     .venv/bin/python scripts/bench_service.py [--actions 3000] [--specs 300] [--seconds 8]
 """
@@ -33,6 +35,13 @@ from fastapi import Request  # noqa: E402 - the floor route's annotation must re
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 KEY = "bench-admin-key-0123456789"
+
+
+def server_cpu(pid: int) -> float:
+    """CPU seconds (user + system, all threads) the server process used so far (Linux /proc). On a shared
+    machine a server's CPU per request is far steadier than its requests per wall second."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def pct(xs: list[float]) -> str:
@@ -156,25 +165,47 @@ def observation(i: int) -> dict[str, float]:
     }
 
 
-def action_requests(host: str) -> list[bytes]:
-    """64 pre-serialised single-step requests over 4 zones (the same bytes for the service and the floor)."""
-    stamp = time.time()
-    out = []
-    for i in range(64):
-        body = json.dumps({"timestamp": stamp, "observation": observation(i)}).encode()
-        out.append(_post(host, f"/v1/zones/bench{i % 4}/actions", body))
+# Every request is a new control step: a repeated (zone, timestamp) is answered from the service's replay
+# memory (service/actions/replay.py) and would measure that instead. Requests are pre-serialised with this
+# placeholder where the timestamp goes; the load generator writes a fresh one (same width) into each.
+STAMP = b"%STAMP%%%%%%%%%%%"
+_clock = {"t": 0.0, "n": 0}
+
+
+def fresh_stamp() -> bytes:
+    """A timestamp no request of this run had: the wall clock at the start plus 10 us per request."""
+    if not _clock["t"]:
+        _clock["t"] = float(int(time.time()))
+    _clock["n"] += 1
+    out = f"{_clock['t'] + _clock['n'] * 1e-5:.6f}".encode()
+    assert len(out) == len(STAMP)
     return out
 
 
+def _stamped(body: dict[str, object]) -> bytes:
+    return json.dumps(body).encode().replace(b'"@T"', STAMP)
+
+
+def action_requests(host: str) -> list[bytes]:
+    """64 single-step requests over 4 zones (the same bytes for the service and the floor)."""
+    return [
+        _post(
+            host,
+            f"/v1/zones/bench{i % 4}/actions",
+            _stamped({"timestamp": "@T", "observation": observation(i)}),
+        )
+        for i in range(64)
+    ]
+
+
 def batch_requests(host: str, zones: int) -> list[bytes]:
-    stamp = time.time()
     out = []
     for k in range(4):
         steps = [
-            {"zone_id": f"bench{z}", "timestamp": stamp, "observation": observation(z + k)}
+            {"zone_id": f"bench{z}", "timestamp": "@T", "observation": observation(z + k)}
             for z in range(zones)
         ]
-        out.append(_post(host, "/v1/actions/batch", json.dumps({"steps": steps}).encode()))
+        out.append(_post(host, "/v1/actions/batch", _stamped({"steps": steps})))
     return out
 
 
@@ -204,7 +235,7 @@ async def sustained(
         reader, writer = await asyncio.open_connection(host, int(port))
         i = w
         while time.perf_counter() < deadline:
-            writer.write(requests[i % len(requests)])
+            writer.write(requests[i % len(requests)].replace(STAMP, fresh_stamp()))
             head = await reader.readuntil(b"\r\n\r\n")
             if not head.startswith(b"HTTP/1.1 200"):
                 raise RuntimeError(head.decode(errors="replace"))
@@ -257,9 +288,13 @@ def main() -> int:
         bench_generation(models_dir, args.generations)
         floor_proc, floor_url = start_floor()
         try:
+            c0 = server_cpu(floor_proc.pid)
             n, dt, _ = asyncio.run(sustained(floor_url, seconds, args.concurrency))
-            floor = n / dt
-            print(f"floor: bare FastAPI route, same body, uvicorn and load generator: {floor:.0f} requests/s")
+            floor, floor_cpu = n / dt, (server_cpu(floor_proc.pid) - c0) / n
+            print(
+                f"floor: bare FastAPI route, same body, uvicorn and load generator: {floor:.0f} requests/s, "
+                f"{floor_cpu * 1e6:.0f} us of server CPU per request"
+            )
         finally:
             floor_proc.terminate()
             floor_proc.wait(timeout=15)
@@ -273,23 +308,32 @@ def main() -> int:
             print(f"HTTP spec post, idle (generate + DB write + activate): {pct(ts[10:])}")
             ts = []
             for i in range(args.actions):
-                body = {"timestamp": time.time(), "observation": observation(i)}
+                body = {"timestamp": float(fresh_stamp()), "observation": observation(i)}
                 t0 = time.perf_counter()
                 c.post(f"/v1/zones/bench{i % 4}/actions", json=body).raise_for_status()
                 ts.append(time.perf_counter() - t0)
             print(f"HTTP action (sequential, keep-alive): {pct(ts[100:])}")
+            c0 = server_cpu(proc.pid)
             n, dt, cpu = asyncio.run(sustained(url, seconds, args.concurrency))
+            action_cpu = (server_cpu(proc.pid) - c0) / n
             print(
                 f"sustained actions: {n / dt:.0f} actions/s ({n} in {dt:.1f} s, {args.concurrency} concurrent "
                 f"keep-alive connections, one worker; the load generator used {cpu / dt:.0%} of a core); "
                 f"ratio to the floor: {n / dt / floor:.2f}"
             )
+            print(
+                f"  server CPU per action: {action_cpu * 1e6:.0f} us (recorder thread included); "
+                f"CPU ratio to the floor ({floor_cpu * 1e6:.0f} us): {floor_cpu / action_cpu:.2f}"
+            )
             host = url.removeprefix("http://").split(":")[0]
             batches = batch_requests(host, args.batch_zones)
+            c0 = server_cpu(proc.pid)
             n, dt, _ = asyncio.run(sustained(url, seconds, 2, batches))
+            batch_cpu = server_cpu(proc.pid) - c0
             print(
                 f"batch actions: {n * args.batch_zones / dt:.0f} zone-actions/s ({n} calls of "
-                f"{args.batch_zones} steps in {dt:.1f} s, 2 connections, one worker)"
+                f"{args.batch_zones} steps in {dt:.1f} s, 2 connections, one worker); "
+                f"{n * args.batch_zones / batch_cpu:.0f} zone-actions per server CPU second"
             )
             saturated: list[float] = []
 

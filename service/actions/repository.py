@@ -4,15 +4,90 @@ from __future__ import annotations
 
 from typing import Any, cast
 
-from sqlalchemy import Engine, Table, insert, select, update
+import orjson
+from sqlalchemy import Connection, Engine, Table, insert, select, update
 from sqlalchemy.orm import Session
 
 from service.db.models import ActionStep, PolicyTrustEvent, Zone, utcnow
 
+_ZONES = cast(Table, Zone.__table__)
+_IN_CHUNK = 500
 
-def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> None:
+
+# the step-record columns (the keys of a record as the action path queues it)
+_COLUMNS = ("zone_id", "t", "received_at", "spec_id", "policy_id", "mode", "reasons", "overrides",
+            "temperature_violation", "humidity_violation", "observation", "action", "compute_us", "meters",
+            "valid_until")  # fmt: skip
+_NAMES = ", ".join(_COLUMNS)
+_JSON = frozenset({"observation", "action", "meters"})
+# The recorder's thread shares the GIL with the event loop; per-row work in Python (SQLAlchemy's bind
+# processing, the standard library's JSON) and a driver's executemany, which releases and re-takes the GIL
+# around every row, cost 30-45 us of GIL per record under batch load. So a batch is encoded with orjson
+# before the write lock is taken and written in few statements: PostgreSQL gets the records as one JSON
+# array (json_populate_recordset: 2-4 us of thread CPU per row, the unpacking is the server's), SQLite
+# multi-row VALUES of up to 500 rows (its own JSON unpacking costs ~4x more CPU per row than binding).
+# A step already recorded (the unique (zone_id, t): a retry served by another replica, a write retried
+# after its commit was lost) is skipped.
+_PG_INSERT = (
+    f"INSERT INTO action_steps ({_NAMES}) SELECT {_NAMES} "
+    "FROM json_populate_recordset(NULL::action_steps, CAST(%s AS JSON)) ON CONFLICT (zone_id, t) DO NOTHING"
+)
+_SQLITE_ROWS = 500  # 7,500 parameters per statement (SQLite allows 32,766)
+_SQLITE_ROW = "(" + ", ".join("?" for _ in _COLUMNS) + ")"
+
+
+def _sqlite_insert(rows: int) -> str:
+    values = ", ".join([_SQLITE_ROW] * rows)
+    return f"INSERT INTO action_steps ({_NAMES}) VALUES {values} ON CONFLICT (zone_id, t) DO NOTHING"
+
+
+def _json(value: Any) -> str | None:
+    return None if value is None else orjson.dumps(value, option=orjson.OPT_SERIALIZE_NUMPY).decode()
+
+
+def _sqlite_params(rows: list[dict[str, Any]]) -> list[Any]:
+    """The rows' values, flat in column order, JSON columns as text."""
+    return [_json(r[c]) if c in _JSON else r[c] for r in rows for c in _COLUMNS]
+
+
+def _records_json(rows: list[dict[str, Any]]) -> str:
+    """The records as one JSON array (numpy scalars as numbers; the action path keeps only finite
+    readings, so no NaN is written as null)."""
+    return orjson.dumps(rows, option=orjson.OPT_SERIALIZE_NUMPY).decode()
+
+
+def _live_zones(conn: Connection, zone_ids: list[str]) -> set[str]:
+    """Which of these zones are live, locked against a concurrent archive until this transaction ends
+    (PostgreSQL: FOR SHARE waits for an archive in flight and then sees it; SQLite: the write lock is held)."""
+    live: set[str] = set()
+    for i in range(0, len(zone_ids), _IN_CHUNK):
+        q = select(_ZONES.c.id).where(
+            _ZONES.c.id.in_(zone_ids[i : i + _IN_CHUNK]), _ZONES.c.archived_at.is_(None)
+        )
+        if conn.dialect.name == "postgresql":
+            q = q.with_for_update(read=True)
+        live.update(conn.execute(q).scalars())
+    return live
+
+
+def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> int:
+    """Insert step records, in one transaction that first checks their zones are live: a record of a zone
+    archived meanwhile (by any replica) is dropped, so none lands after the archive's purge; a step already
+    recorded is skipped. Returns how many rows were offered for insert (live zones)."""
+    ids = sorted({r["zone_id"] for r in rows})
+    pg = engine.dialect.name == "postgresql"
     with engine.begin() as conn:
-        conn.execute(insert(cast(Table, ActionStep.__table__)), rows)
+        if not pg:
+            conn.exec_driver_sql("BEGIN IMMEDIATE")  # the write lock before the check, not at the insert
+        live = _live_zones(conn, ids)
+        if len(live) < len(ids):
+            rows = [r for r in rows if r["zone_id"] in live]
+        if rows and pg:
+            conn.exec_driver_sql(_PG_INSERT, (_records_json(rows),))
+        for i in range(0, len(rows) if not pg else 0, _SQLITE_ROWS):
+            chunk = rows[i : i + _SQLITE_ROWS]
+            conn.exec_driver_sql(_sqlite_insert(len(chunk)), tuple(_sqlite_params(chunk)))
+    return len(rows)
 
 
 def steps(

@@ -1,8 +1,17 @@
 """The control-path routes, served as lean routes (:mod:`service.lean`): one step, or a batch of steps
-for a BMS gateway that serves many zones per call."""
+for a BMS gateway that serves many zones per call.
+
+A batch does not hold the event loop: it gives the loop back every :data:`YIELD_AFTER_S` of serving, and
+batches are served one at a time (:attr:`ActionService.batch_gate`; the others wait without taking loop
+turns), so a single action or a spec post arriving behind four 1000-step batches waits for one slice per
+hop through the loop, not for whole batches (``scripts/bench_loop.py`` measures it). Steps are still served
+on the loop, one at a time (the safety layer's per-zone state is the loop's): never interleaved.
+"""
 
 from __future__ import annotations
 
+import asyncio
+import time
 from typing import Annotated, Any
 
 import orjson
@@ -22,11 +31,27 @@ from service.schemas import ERROR_RESPONSES, ZoneId
 router = APIRouter(tags=["actions"], responses=ERROR_RESPONSES)
 _ZONE = TypeAdapter(ZoneId)
 JSON = "application/json"
+YIELD_AFTER_S = 0.002  # a batch serves this long at most before other requests get the loop
+
+
+_ZONE_IDS: dict[str, str] = {}  # path segment -> its valid zone id (bounded: a cache, not a registry)
+_ZONE_IDS_MAX = 10_000
+
+
+def _zone_id(request: Request) -> str:
+    """The path's zone id, validated (case folded, pattern) once per distinct segment."""
+    raw = request.path_params["zone_id"]
+    zone_id = _ZONE_IDS.get(raw)
+    if zone_id is None:
+        zone_id = parse_path(_ZONE, request, "zone_id")  # a refusal is not cached
+        if len(_ZONE_IDS) < _ZONE_IDS_MAX:
+            _ZONE_IDS[raw] = zone_id
+    return zone_id
 
 
 async def _serve_one(request: Request) -> Response:
     await authorize(request, Permission.CONTROL)
-    zone_id = parse_path(_ZONE, request, "zone_id")
+    zone_id = _zone_id(request)
     body = parse_body(ActionRequest, await request.body())
     actions: ActionService = request.app.state.actions
     return Response(orjson.dumps(await actions.serve(zone_id, body)), media_type=JSON)
@@ -70,13 +95,24 @@ def _items(raw: bytes) -> list[Any]:
 async def _serve_batch(request: Request) -> Response:
     await authorize(request, Permission.CONTROL)
     raw = await request.body()
-    actions: ActionService = request.app.state.actions
+    return Response(await batch_body(request.app.state.actions, raw), media_type=JSON)
+
+
+async def batch_body(actions: ActionService, raw: bytes) -> bytes:
+    """The batch's response body; one batch at a time (the others wait without taking loop turns)."""
+    async with actions.batch_gate:
+        return orjson.dumps(await _batch(actions, raw))
+
+
+async def _batch(actions: ActionService, raw: bytes) -> dict[str, Any]:
     try:  # the common case: every step valid, validated at once by pydantic-core
         steps: list[BatchStep | dict[str, Any]] = list(parse_body(BatchRequest, raw).steps)
         problems: dict[int, dict[str, Any]] = {}
     except RequestValidationError:
         steps, problems = _validate_each(_items(raw))
     results: list[dict[str, Any]] = []
+    clock = time.perf_counter
+    until = clock() + YIELD_AFTER_S
     for i, step in enumerate(steps):
         if i in problems:
             results.append(problems[i])
@@ -86,9 +122,11 @@ async def _serve_batch(request: Request) -> Response:
             results.append(await actions.serve(step.zone_id, step))
         except DomainError as exc:
             results.append({"zone_id": step.zone_id, "status": exc.status_code, "error": exc.detail()})
+        if clock() > until:
+            await asyncio.sleep(0)  # let waiting requests run
+            until = clock() + YIELD_AFTER_S
     failed = sum(1 for r in results if "error" in r)
-    body = {"results": results, "served": len(results) - failed, "failed": failed}
-    return Response(orjson.dumps(body), media_type=JSON)
+    return {"results": results, "served": len(results) - failed, "failed": failed}
 
 
 def _validate_each(items: list[Any]) -> tuple[list[BatchStep | dict[str, Any]], dict[int, dict[str, Any]]]:

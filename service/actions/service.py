@@ -1,11 +1,13 @@
 """The control step: cached policy forward, the safety layer, metrics and the (queued) step record.
 
 Nothing here touches the database: the policy comes from :class:`PolicyCache` (kept current by a
-background job) and the step record is queued for the background writer.
+background job) and the step record is queued for the background writer. A repeated (zone, timestamp)
+step gets its first answer back before anything else runs (:mod:`service.actions.replay`).
 """
 
 from __future__ import annotations
 
+import asyncio
 import math
 import time
 from collections.abc import Mapping
@@ -14,11 +16,12 @@ from typing import Any
 import numpy as np
 from starlette.concurrency import run_in_threadpool
 
-from policy_artefact import Artefact
 from service.actions.inputs import complete, readback
 from service.actions.recorder import StepRecorder
+from service.actions.replay import StepReplay
 from service.actions.safety import Band, Decision, SafetyLayer, check_observation
 from service.actions.schemas import ActionRequest
+from service.actions.series import KINDS, ZoneSeries
 from service.errors import ON_INVALID_HINT, InvalidInputError, UnavailableError
 from service.metrics import ServiceMetrics
 from service.policies.cache import PolicyCache, ZoneNotCachedError
@@ -32,6 +35,16 @@ class ActionService:
     ) -> None:
         self._cache, self._s, self._m, self._recorder = cache, settings, metrics, recorder
         self.safety = SafetyLayer(settings)
+        self.replay = StepReplay()
+        self.batch_gate = asyncio.Lock()  # batches are served one at a time (service.actions.routes)
+        self._zone_series: dict[str, ZoneSeries] = {}
+        cache.on_archive.append(self.forget)
+
+    def forget(self, zone_id: str) -> None:
+        """The zone was archived: its remembered answers and buffered step records go."""
+        self.replay.forget(zone_id)
+        self._recorder.forget(zone_id)
+        self._zone_series.pop(zone_id, None)
 
     async def serve(self, zone_id: str, req: ActionRequest) -> dict[str, Any]:
         """The control step from memory; only a zone this process has never seen is loaded (in a
@@ -49,9 +62,13 @@ class ActionService:
 
     def act(self, zone_id: str, req: ActionRequest) -> dict[str, Any]:
         """One control step; the result is the ``ActionOut`` shape as a plain dict, serialised by the route
-        with orjson (the hot path skips a second pydantic pass)."""
+        with orjson (the hot path skips a second pydantic pass). A step already served (same zone and
+        timestamp) returns its first answer, marked ``replayed``: nothing advances, nothing is recorded."""
         t0 = time.perf_counter()
         entry = self._cache.get(zone_id)
+        seen = self.replay.lookup(zone_id, req)
+        if isinstance(seen, dict):
+            return seen
         art = entry.artefact
         if art is None:
             raise UnavailableError(f"the artefact of family {entry.family!r} is not loaded", "family")
@@ -64,6 +81,8 @@ class ActionService:
         on_invalid = req.on_invalid or self._s.actions_on_invalid
         if check.problems and on_invalid == "reject":
             raise InvalidInputError.of(check.problems, ON_INVALID_HINT)
+        if seen is not None:
+            raise seen  # the same (zone, timestamp) served before with another request: 409
         now = time.time()
         active = entry.active
         psi = active.psi if active is not None else {}
@@ -82,8 +101,9 @@ class ActionService:
         if d.newly_distrusted:
             self._recorder.distrust(zone_id, entry.version, d.fallback_share, req.timestamp)
         compute_s = time.perf_counter() - t0
-        self._observe(art, zone_id, d, check.usable, req, compute_s)
-        self._observe_band(zone_id, check.usable, d.bands)
+        series = self._series(zone_id, art.family)
+        self._observe(series, d, check.usable, req, compute_s)
+        self._observe_band(series, check.usable, d.bands)
         out_setpoints = dict(zip(art.action_names, d.setpoints.tolist(), strict=True))
         valid_until = req.timestamp + self._s.setpoint_validity_s
         t_v, h_v = d.temperature_violation, d.humidity_violation
@@ -107,7 +127,7 @@ class ActionService:
             }
         )
         ok = None if t_v is None and h_v is None else (t_v or 0.0) <= 0 and (h_v or 0.0) <= 0
-        return {
+        out: dict[str, Any] = {
             "zone_id": zone_id,
             "timestamp": req.timestamp,
             "mode": d.controller,
@@ -131,52 +151,59 @@ class ActionService:
             "valid_until": valid_until,
             "derived": derived,
         }
+        self.replay.remember(zone_id, req, out)
+        return out
+
+    def _series(self, zone_id: str, family: str) -> ZoneSeries:
+        series = self._zone_series.get(zone_id)
+        if series is None or series.family != family:
+            series = self._zone_series[zone_id] = ZoneSeries(self._m, zone_id, family)
+        return series
 
     def _observe_band(
-        self, zone_id: str, usable: Mapping[str, float], bands: tuple[Band | None, Band | None]
+        self, series: ZoneSeries, usable: Mapping[str, float], bands: tuple[Band | None, Band | None]
     ) -> None:
         """Zone readings and SLA band edges, so a dashboard can draw temperature against the band."""
-        zone = self._m.zone(zone_id)
-        for kind, band in zip(("temperature", "humidity"), bands, strict=True):
+        for kind, band in zip(KINDS, bands, strict=True):
             if band is None:
                 continue
             if band.reading in usable:
-                self._m.child(self._m.zone_reading, zone, kind).set(usable[band.reading])
-            self._m.child(self._m.zone_band, zone, kind, "low").set(band.low)
-            self._m.child(self._m.zone_band, zone, kind, "high").set(band.high)
+                series.set(series.reading[kind], usable[band.reading])
+            series.set(series.band[kind, "low"], band.low)
+            series.set(series.band[kind, "high"], band.high)
 
     def _observe(
         self,
-        art: Artefact,
-        zone_id: str,
+        series: ZoneSeries,
         d: Decision,
         usable: dict[str, float],
         req: ActionRequest,
         compute_s: float,
     ) -> None:
-        m, fam, zone = self._m, art.family, self._m.zone(zone_id)
+        m, fam = self._m, series.family
         t_v, h_v = d.temperature_violation, d.humidity_violation
-        m.child(m.action_latency, fam).observe(compute_s)
-        m.child(m.actions, fam, d.controller).inc()
+        series.latency.observe(compute_s)
+        series.count(d.controller)
         for o in d.overrides:
             m.child(m.safety_overrides, fam, str(o["kind"]), str(o["action"])).inc()
         for r in d.reasons:
             m.child(m.safety_overrides, fam, "fallback", r).inc()
         if d.reasons:
-            m.child(m.fallback_steps, fam).inc()
-        m.child(m.zone_fallback, zone).set(1.0 if d.reasons else 0.0)
-        m.child(m.zone_fallback_share, zone).set(d.fallback_share)
-        m.child(m.zone_policy_distrusted, zone).set(1.0 if d.distrusted else 0.0)
-        step_h = self._s.control_step_s / 3600.0
+            series.fallback_steps.inc()
+        series.set(series.fallback, 1.0 if d.reasons else 0.0)
+        series.set(series.fallback_share, d.fallback_share)
+        series.set(series.distrusted, 1.0 if d.distrusted else 0.0)
+        step_s = self._s.control_step_s
         for kind, v in (("temperature", t_v), ("humidity", h_v)):
             if v is not None:
-                m.child(m.zone_violation, zone, kind).set(v)
-                m.child(m.zone_violation_total, zone, kind).inc(v * self._s.control_step_s)
-        m.zone_last_steps.seen(zone, time.time(), in_band(t_v, h_v))
+                series.set(series.violation[kind], v)
+                if v:
+                    series.violation_total[kind].inc(v * step_s)
+        m.zone_last_steps.seen(series.zone, time.time(), in_band(t_v, h_v))
         it = usable.get("it_power")
         meters = req.meters
         if meters is not None and it is not None and it > 0:
             if meters.hvac_power is not None:
-                m.child(m.zone_pue, zone).set((it + meters.hvac_power) / it)
+                series.set(series.pue, (it + meters.hvac_power) / it)
             if meters.water is not None:
-                m.child(m.zone_wue, zone).set(meters.water / (it * step_h))
+                series.set(series.wue, meters.water / (it * step_s / 3600.0))

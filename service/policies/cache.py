@@ -28,6 +28,7 @@ from service.families.service import ArtefactRegistry
 from service.metrics import ServiceMetrics
 from service.policies import repository as repo
 from service.policies.plant_context import ContextValue, resolve
+from service.zones.missing import not_found
 
 log = logging.getLogger("dcopilot.policies")
 
@@ -71,10 +72,11 @@ class CachedZone:
     policy_distrusted: bool = False  # the zone row's trust flag (service.actions.safety)
     # the plant-context inputs of the artefact, resolved for this zone (service.policies.plant_context)
     plant_context: dict[str, ContextValue] = field(default_factory=dict)
+    # their values, computed once per entry (the action path reads them every step; read-only)
+    context_values: dict[str, float] = field(init=False, repr=False)
 
-    @property
-    def context_values(self) -> dict[str, float]:
-        return {k: v.value for k, v in self.plant_context.items()}
+    def __post_init__(self) -> None:
+        self.context_values = {k: v.value for k, v in self.plant_context.items()}
 
 
 class PolicyCache:
@@ -92,6 +94,8 @@ class PolicyCache:
         self._overdue = 2.0 * ttl + 1.0
         self._zones: dict[str, CachedZone] = {}
         self.db_ok: Callable[[], bool] = lambda: True  # set to the database monitor's view by the app
+        # called with the zone id when a zone is archived (here, or seen gone by the version check)
+        self.on_archive: list[Callable[[str], None]] = []
         self._lock = threading.Lock()
 
     def warm(self) -> int:
@@ -136,7 +140,7 @@ class PolicyCache:
                 continue
             version = versions.get(zid)
             if version is None:
-                self._zones.pop(zid, None)
+                self.forget(zid)  # archived (in another process)
             elif version != entry.version:
                 try:
                     self._load(zid, "changed")
@@ -151,7 +155,7 @@ class PolicyCache:
             found = repo.zone_with_active(s, zone_id)
             if found is None:
                 self._zones.pop(zone_id, None)
-                raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+                raise not_found(s, zone_id)  # never existed, or archived: when and by whom
             entry = self.build(*found)
         self._metrics.policy_reloads.labels(reason).inc()
         return self._store(entry)
@@ -198,9 +202,12 @@ class PolicyCache:
             return old
 
     def forget(self, zone_id: str) -> None:
-        """Drop a zone (archived in this process): the next lookup re-reads the database."""
+        """Drop an archived zone (the next lookup re-reads the database and says when it was archived)
+        and tell :attr:`on_archive` (the action path drops the zone's queued step records)."""
         with self._lock:
             self._zones.pop(zone_id, None)
+        for hook in self.on_archive:
+            hook(zone_id)
 
     def install(self, zone: Zone, rev: SpecRevision | None, generated: GeneratedPolicy | None) -> None:
         """After a commit in this process: serve the new state at once."""
