@@ -3304,23 +3304,38 @@ components:
           enum:
           - trusted
           - distrusted
+          - probation
           title: State
-          description: 'distrusted: the fallback served more than DCOPILOT_DISTRUST_SHARE of a rolling
-            day; the zone stays on the fallback until POST /v1/zones/{zone_id}/policy-trust or a new spec
-            revision'
+          description: 'distrusted: after a full window the zone left its SLA band on more than DCOPILOT_DISTRUST_SHARE
+            of the steps the policy served; the fallback serves until probation_at, POST /v1/zones/{zone_id}/policy-trust
+            or a new spec revision. probation: the policy serves again (the hand-off still guards it)
+            and is distrusted again if it fails, else trusted after a full window'
         since:
           anyOf:
           - type: string
             format: date-time
           - type: 'null'
           title: Since
-          description: when the safety layer distrusted the policy
+          description: 'distrusted: when the safety layer distrusted the policy; probation: when it began'
         fallback_share:
           anyOf:
           - type: number
           - type: 'null'
           title: Fallback Share
           description: the share that tripped it
+        probation_at:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Probation At
+          description: 'distrusted: when the policy is retried on probation (DCOPILOT_DISTRUST_PROBATION_AFTER_S,
+            doubled per failed probation)'
+        probation_count:
+          type: integer
+          title: Probation Count
+          description: failed probations since trust was last given
+          default: 0
         last_event:
           anyOf:
           - $ref: '#/components/schemas/TrustEventOut'
@@ -3349,23 +3364,38 @@ components:
           enum:
           - trusted
           - distrusted
+          - probation
           title: State
-          description: 'distrusted: the fallback served more than DCOPILOT_DISTRUST_SHARE of a rolling
-            day; the zone stays on the fallback until POST /v1/zones/{zone_id}/policy-trust or a new spec
-            revision'
+          description: 'distrusted: after a full window the zone left its SLA band on more than DCOPILOT_DISTRUST_SHARE
+            of the steps the policy served; the fallback serves until probation_at, POST /v1/zones/{zone_id}/policy-trust
+            or a new spec revision. probation: the policy serves again (the hand-off still guards it)
+            and is distrusted again if it fails, else trusted after a full window'
         since:
           anyOf:
           - type: string
             format: date-time
           - type: 'null'
           title: Since
-          description: when the safety layer distrusted the policy
+          description: 'distrusted: when the safety layer distrusted the policy; probation: when it began'
         fallback_share:
           anyOf:
           - type: number
           - type: 'null'
           title: Fallback Share
           description: the share that tripped it
+        probation_at:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Probation At
+          description: 'distrusted: when the policy is retried on probation (DCOPILOT_DISTRUST_PROBATION_AFTER_S,
+            doubled per failed probation)'
+        probation_count:
+          type: integer
+          title: Probation Count
+          description: failed probations since trust was last given
+          default: 0
         last_event:
           anyOf:
           - $ref: '#/components/schemas/TrustEventOut'
@@ -4285,6 +4315,8 @@ components:
           type: string
           enum:
           - distrusted
+          - probation
+          - restored
           - re_enabled
           - cleared_by_spec
           title: Event
@@ -4300,7 +4332,7 @@ components:
           - type: number
           - type: 'null'
           title: Fallback Share
-          description: fallback share when distrusted
+          description: the share of the policy's steps the zone left its band on (distrusted, restored)
         at:
           type: string
           format: date-time

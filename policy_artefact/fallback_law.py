@@ -1,8 +1,9 @@
 """The fallback control law, written once for the service's safety layer and the emulator's offline path.
 
 Velocity-form PI on the zone air temperature moving the supply-air setpoint, with feedforward of the
-measured coil temperature rise (zone minus supply air) for airflow and IT-load changes; every other
-actuator ramps from its last applied value to its conservative (safe-side) value. Why it is stable on
+measured coil temperature rise (zone minus supply air) for airflow and IT-load changes; the airflow is
+regulated (below); every other actuator ramps from its last applied value to its conservative (safe-side)
+value. Why it is stable on
 every plant variant without per-plant tuning is argued with numbers in docs/service.md ("Safety net").
 
 - **Velocity form, bumpless.** Each step moves the supply setpoint *from the value last applied*
@@ -24,8 +25,20 @@ every plant variant without per-plant tuning is argued with numbers in docs/serv
   lagged-sensor plants that carried it through the band and out of the cold edge (``python -m plant
   handover``: 0.33 C below the band on ``z2-airflow-low-sensors``, 0.06 C now). The law needs no plant
   constants: ``dT`` is measured every step.
-- **Target.** ``setpoint - target_offset_c``: inside the band with room on both sides, a little towards
-  the cold edge (a hot excursion costs servers, a cold one energy).
+- **Airflow regulated, not parked at full** (except where the law holds a humidity band, family c: there
+  the humidity unit's gains were set at full airflow). The fan settles at ``airflow_floor`` (0.5, the tuned PI's)
+  while the supply loop has room, and rises towards its safe side by how much of it the zone needs, the
+  most of: the supply command within ``airflow_headroom_c`` (2 C) of its cold bound, the coil behind its
+  setpoint (measured supply air above the command, over the tracking window), the zone more than
+  ``airflow_hot_c`` (0.5 C) above the target (fully 0.5 C further), and a scheduled IT-power rise (the
+  load fit's prediction; a rise of ``airflow_load_rise``, 50 %, takes it to the safe side at once: the
+  step load of a light room reaches the zone inside one control step). Down at ``ramp_fraction`` per step,
+  each move's dT compensation kept within half the supply rate limit (bumpless). Parked at full airflow
+  the law cost 24-135 % more HVAC energy than the tuned PI on the plant variants (3 days), now -23 to
+  +3.6 % where that PI holds the band (docs/plant.md, "The fallback's energy").
+- **Target.** ``setpoint - target_offset_c`` with an offset of -0.3: 0.3 C above the setpoint, 0.7 C
+  inside the warm edge of a +-1 C band (the tuned PI runs 0.8 C above it; 0.25 C below, the old target,
+  cost 1.5-3 % more energy).
 - **Humidity unit, same form.** Where the family has a humidity SLA, the command (>0 dehumidify, <0
   humidify) moves from the value last applied by ``humidity_gain * e + humidity_damping * (e - e_prev)``,
   ``e = RH - (setpoint - humidity_target_offset_rh)``, at most twice ``ramp_fraction`` of its range per step,
@@ -51,15 +64,7 @@ from typing import Any
 import numpy as np
 
 # the contract's vocabulary lives in policy_artefact.roles; re-exported for the imports that name it here
-from policy_artefact.float_ops import INF as _INF
-from policy_artefact.float_ops import NAN as _NAN
-from policy_artefact.float_ops import as_float as _f
 from policy_artefact.float_ops import clip_float
-from policy_artefact.float_ops import finite as _fin
-from policy_artefact.float_ops import ieee_div as _div
-from policy_artefact.float_ops import np_max as _max
-from policy_artefact.float_ops import np_min as _min
-from policy_artefact.float_ops import towards as _towards_one
 from policy_artefact.roles import DEFAULT_ROLES, SAFE_SIDE, control_roles
 
 __all__ = [
@@ -85,12 +90,24 @@ class FallbackTuning:
     max_supply_step_c: float = 1.5  # supply-setpoint rate limit, C per step
     tracking_window_c: float = 2.0  # command kept within this of the measured supply air (anti-windup)
     ramp_fraction: float = 0.1  # other actuators: max move per step, fraction of their range
-    target_offset_c: float = 0.25  # the zone is driven to setpoint - offset
+    target_offset_c: float = (
+        -0.3
+    )  # the zone is driven to setpoint - offset (0.3 C above it: 0.7 C inside the edge)
     load_feedforward: float = 0.6  # fraction of the predicted load-driven dT change compensated at once
     # airflow feedforward: compensated in full up to ``cooling_fade_start_c`` above the target, fading out
     # over ``cooling_fade_width_c`` (a zone further above keeps the airflow ramp's extra cooling)
-    cooling_fade_start_c: float = 1.0
+    cooling_fade_start_c: float = 0.45  # 0.75 C above the setpoint, where it was before the target moved up
     cooling_fade_width_c: float = 1.0
+    # airflow regulated (not parked at its safe side): it settles at ``airflow_floor`` while the supply loop
+    # has room, and rises towards the safe side as the supply command nears its cold bound (less than
+    # ``airflow_headroom_c`` left), as the coil falls behind its setpoint (the measured supply air above
+    # the command, over ``tracking_window_c``) or as the zone runs hot (from ``airflow_hot_c`` above the
+    # target, fully ``airflow_hot_width_c`` further)
+    airflow_floor: float = 0.5
+    airflow_headroom_c: float = 2.0
+    airflow_hot_c: float = 0.5
+    airflow_hot_width_c: float = 0.5
+    airflow_load_rise: float = 0.5  # a predicted IT-power rise of this fraction: the safe side at once
     idle_share: float = 0.3  # idle share of IT power assumed until the load model is fitted
     load_memory: float = 0.97  # forgetting factor per step of the IT power vs utilisation fit (~8 h)
     # humidity unit, velocity form like the supply setpoint: command moves per step by
@@ -256,27 +273,48 @@ def fallback_step(
     d_t = np.maximum(np.where(np.isfinite(temp), temp - sa, 0.0), 0.0)  # measured coil temperature rise
     ff = np.zeros_like(u_prev)
     target = np.asarray(x.temperature_setpoint, dtype=np.float64) - tuning.target_offset_c
+    # the coming step's IT power over the last one's, minus one (None: no utilisation to predict it by)
+    fit, rise = state.load_fit, None
+    if x.utilisation is not None and state.utilisation is not None:
+        u_now, u_old = np.asarray(x.utilisation, dtype=np.float64), np.asarray(state.utilisation)
+        fit = _update_fit(fit, u_old, x.it_power, tuning.load_memory)
+        ratio = _load_ratio(fit, u_now, u_old, tuning.idle_share)
+        rise = np.where(np.isfinite(ratio), ratio - 1.0, 0.0)
     if layout.airflow is not None:
         a = layout.airflow
         f_prev = np.maximum(prev[..., a], 1e-3)
-        f_new = _towards(f_prev, layout.conservative[a], ramp[a])
+        # how much of the safe side's airflow the zone needs: the most of the three shortfalls
+        room = tuning.airflow_headroom_c
+        short = _clip((room - (u_prev - layout.low[s])) / room, 0.0, 1.0)
+        lag = _clip((sa - u_prev) / tuning.tracking_window_c, 0.0, 1.0)
+        above = temp - target
+        above = np.where(np.isfinite(above), above, np.inf)  # no reading or setpoint: the safe side
+        warm = _clip((above - tuning.airflow_hot_c) / tuning.airflow_hot_width_c, 0.0, 1.0)
+        need = np.maximum(np.maximum(short, lag), warm)
+        if _humidity_sla(layout, x):  # the humidity unit's gains hold the RH band at the safe side's airflow
+            need = np.ones_like(need)
+        step_up = ramp[a]
+        if rise is not None:  # a scheduled load rise: the airflow rises with it, at once
+            load = _clip(rise / tuning.airflow_load_rise, 0.0, 1.0)
+            need = np.maximum(need, load)
+            step_up = ramp[a] + load * span[a]
+        goal = tuning.airflow_floor + (layout.conservative[a] - tuning.airflow_floor) * need
+        f_new = f_prev + _clip(goal - f_prev, -ramp[a], step_up)
         # dT after the change is dT * f_prev / f_new; keep that compensation within half the supply limit
         budget = 0.5 * tuning.max_supply_step_c
         with np.errstate(divide="ignore", invalid="ignore"):
             f_cap = np.where(d_t > budget, f_prev * d_t / np.maximum(d_t - budget, 1e-9), np.inf)
         f_new = np.where(f_new > f_prev, np.minimum(f_new, f_cap), f_new)
+        f_floor = f_prev * d_t / (d_t + budget)  # a cut's colder compensation within the same budget
+        f_new = np.where(f_new < f_prev, np.maximum(f_new, f_floor), f_new)
         out[..., a] = f_new
         # compensated in full up to cooling_fade_start_c above the target, then fading out (a hot zone keeps
         # the cooling)
         excess = np.where(np.isfinite(temp), temp - target - tuning.cooling_fade_start_c, 0.0)
         hot = _clip(excess / tuning.cooling_fade_width_c, 0.0, 1.0)
         ff += (1.0 - hot) * d_t * (1.0 - f_prev / f_new)
-    fit = state.load_fit
-    if x.utilisation is not None and state.utilisation is not None:
-        u_now, u_old = np.asarray(x.utilisation, dtype=np.float64), np.asarray(state.utilisation)
-        fit = _update_fit(fit, u_old, x.it_power, tuning.load_memory)
-        ratio = _load_ratio(fit, u_now, u_old, tuning.idle_share)
-        ff -= tuning.load_feedforward * d_t * np.where(np.isfinite(ratio), ratio - 1.0, 0.0)
+    if rise is not None:
+        ff -= tuning.load_feedforward * d_t * rise
     # supply setpoint: velocity-form PI from the last applied value, plus the feedforward
     err = temp - target
     e_prev = err if state.error is None else np.where(np.isfinite(state.error), state.error, err)
@@ -313,6 +351,15 @@ def fallback_step(
         None if h_err is None else np.where(np.isfinite(h_err), h_err, np.nan),
     )
     return out, new_state
+
+
+def _humidity_sla(layout: ActionLayout, x: LawInputs) -> bool:
+    """Whether the law holds a humidity band: then the airflow stays at its safe side (a lower airflow's
+    colder coil dried z2-heavy-humid's room 3 %RH below a 58 %RH setpoint and swung its RH 4.3-4.9 %RH in
+    2 h against 2.3-2.9 at full airflow, with the humidity gains tuned there)."""
+    return (
+        layout.humidity_unit is not None and x.zone_humidity is not None and x.humidity_setpoint is not None
+    )
 
 
 def _update_fit(
@@ -366,119 +413,5 @@ def _finite_or(x: np.ndarray | float | None, default: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(x), x, default)
 
 
-# --- one zone, Python floats -------------------------------------------------------------------------------
-# Line for line the arithmetic of :func:`fallback_step` (same operations in the same order, so the same
-# IEEE doubles); numpy's NaN-propagating maximum/minimum/clip are those of :mod:`policy_artefact.float_ops`.
-_SCALAR = (float, int, np.floating, np.integer)
-
-
-def _scalars(x: LawInputs, state: FallbackState) -> bool:
-    for v in (
-        x.zone_temperature,
-        x.temperature_setpoint,
-        x.supply_temperature,
-        x.utilisation,
-        x.it_power,
-        x.zone_humidity,
-        x.humidity_setpoint,
-        state.error,
-        state.utilisation,
-        state.humidity_error,
-    ):
-        if v is not None and not isinstance(v, _SCALAR) and not (isinstance(v, np.ndarray) and v.ndim == 0):
-            return False
-    return state.load_fit is None or np.ndim(state.load_fit) == 1
-
-
-def _fallback_step_one(
-    x: LawInputs, state: FallbackState, layout: ActionLayout, tuning: FallbackTuning, prev: list[float]
-) -> tuple[np.ndarray, FallbackState]:
-    low, high, cons = layout.low.tolist(), layout.high.tolist(), layout.conservative.tolist()
-    out = list(prev)
-    ramp = [tuning.ramp_fraction * (h - lo) for lo, h in zip(low, high, strict=True)]
-    for i in layout.others:
-        out[i] = _towards_one(prev[i], cons[i], ramp[i])
-    temp = _f(x.zone_temperature)
-    s = layout.supply
-    u_prev = prev[s]
-    sa = u_prev if x.supply_temperature is None else _f(x.supply_temperature)
-    sa = sa if _fin(sa) else u_prev
-    d_t = _max(temp - sa if _fin(temp) else 0.0, 0.0)
-    ff = 0.0
-    target = _f(x.temperature_setpoint) - tuning.target_offset_c
-    if layout.airflow is not None:
-        a = layout.airflow
-        f_prev = _max(prev[a], 1e-3)
-        f_new = _towards_one(f_prev, cons[a], ramp[a])
-        budget = 0.5 * tuning.max_supply_step_c
-        f_cap = _div(f_prev * d_t, _max(d_t - budget, 1e-9)) if d_t > budget else _INF
-        f_new = _min(f_new, f_cap) if f_new > f_prev else f_new
-        out[a] = f_new
-        excess = temp - target - tuning.cooling_fade_start_c if _fin(temp) else 0.0
-        hot = clip_float(excess / tuning.cooling_fade_width_c, 0.0, 1.0)
-        ff = ff + (1.0 - hot) * d_t * (1.0 - _div(f_prev, f_new))
-    fit = None if state.load_fit is None else np.asarray(state.load_fit, dtype=np.float64).tolist()
-    if x.utilisation is not None and state.utilisation is not None:
-        u_now, u_old = _f(x.utilisation), _f(state.utilisation)
-        if x.it_power is not None:
-            p = _f(x.it_power)
-            fit = [0.0] * 5 if fit is None else fit
-            if _fin(p) and _fin(u_old):
-                row = (1.0, u_old, p, u_old * u_old, u_old * p)
-                fit = [tuning.load_memory * f + r for f, r in zip(fit, row, strict=True)]
-        ratio = _load_ratio_one(fit, u_now, u_old, tuning.idle_share)
-        ff = ff - tuning.load_feedforward * d_t * (ratio - 1.0 if _fin(ratio) else 0.0)
-    err = temp - target
-    e_prev = err if state.error is None else _f(state.error)
-    e_prev = e_prev if _fin(e_prev) else err
-    move = -(tuning.gain * err + tuning.damping * (err - e_prev)) + ff
-    move = move if _fin(err) else 0.0
-    move = clip_float(move, -tuning.max_supply_step_c, tuning.max_supply_step_c)
-    base = clip_float(u_prev, sa - tuning.tracking_window_c, sa + tuning.tracking_window_c)
-    out[s] = clip_float(base + move, low[s], high[s])
-    h_err: float | None = None
-    if layout.humidity_unit is not None:
-        h = layout.humidity_unit
-        rh, rh_sp = x.zone_humidity, x.humidity_setpoint
-        safe = _towards_one(prev[h], cons[h], ramp[h])
-        if rh is not None and rh_sp is not None:
-            h_err = _f(rh) - (_f(rh_sp) - tuning.humidity_target_offset_rh)
-            he_prev = h_err if state.humidity_error is None else _f(state.humidity_error)
-            he_prev = he_prev if _fin(he_prev) else h_err
-            h_move = tuning.humidity_gain * h_err + tuning.humidity_damping * (h_err - he_prev)
-            h_move = clip_float(h_move, -2 * ramp[h], 2 * ramp[h])
-            want = clip_float(prev[h] + h_move, -1.0, 1.0)
-            out[h] = want if _fin(want) else safe
-        else:
-            out[h] = safe
-    out = [clip_float(v, lo, hi) for v, lo, hi in zip(out, low, high, strict=True)]
-    arr = np.array(out, dtype=np.float64)
-    new_state = FallbackState(
-        arr,
-        np.float64(err if _fin(err) else _NAN),  # type: ignore[arg-type]
-        None if x.utilisation is None else np.float64(x.utilisation),  # type: ignore[arg-type]
-        None if fit is None else np.array(fit, dtype=np.float64),
-        None if h_err is None else np.float64(h_err if _fin(h_err) else _NAN),  # type: ignore[arg-type]
-    )
-    return arr, new_state
-
-
-def _load_ratio_one(fit: list[float] | None, u_now: float, u_old: float, idle_share: float) -> float:
-    phi = idle_share
-    prior = (phi + (1 - phi) * u_now) / _max(phi + (1 - phi) * u_old, 1e-6)
-    if fit is None:
-        return prior
-    n, su, sp, suu, sup = fit
-    if not n > 8:
-        return prior
-    mu, mp = su / n, sp / n
-    var = suu / n - mu * mu
-    if not var > 4e-4:
-        return prior
-    b = (sup / n - mu * mp) / var
-    a = mp - b * mu
-    den = a + b * u_old
-    if not den > 0:
-        return prior
-    fitted = (a + b * u_now) / den
-    return clip_float(fitted, 0.5, 2.0) if _fin(fitted) else prior
+# the one-zone path (Python floats) lives beside the law; imported last: it builds this module's FallbackState
+from policy_artefact.fallback_one import _fallback_step_one, _scalars  # noqa: E402

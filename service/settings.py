@@ -24,6 +24,7 @@ FALLBACK_TUNABLE = (
     "max_supply_step_c",
     "target_offset_c",
     "cooling_fade_start_c",
+    "airflow_floor",
     "humidity_gain",
     "humidity_damping",
     "humidity_target_offset_rh",
@@ -162,10 +163,32 @@ class Settings(BaseSettings):
         0.25,
         gt=0,
         le=1,
-        description="fallback (SLA) share of the rolling window's control steps above which the policy "
-        "is distrusted until an operator re-enables it or a new spec revision is activated",
+        description="share of the steps the policy served (in the rolling window) after which the zone was "
+        "outside its SLA band, above which the policy is distrusted (the fallback's own steps, its recovery "
+        "dwell after a hand-off included, are not counted); decided only after DISTRUST_MIN_STEPS",
     )
     distrust_window_s: float = Field(86400.0, gt=0, description="rolling window of the distrust share (s)")
+    distrust_min_steps: int | None = Field(
+        None,
+        ge=1,
+        description="steps a zone is served (since its first step, a re-enable, a new spec revision or a "
+        "probation's start) before the distrust share is decided; default: the window's steps (a full window)",
+    )
+    distrust_probation_after_s: float = Field(
+        21600.0,
+        gt=0,
+        description="a distrusted policy is retried on probation this long after it was distrusted (s; the "
+        "hand-off still guards it), doubled per failed probation up to DISTRUST_PROBATION_MAX_S",
+    )
+    distrust_probation_max_s: float = Field(
+        604800.0, gt=0, description="the longest wait before a probation (s; 7 days)"
+    )
+    distrust_probation_min_steps: int = Field(
+        8,
+        ge=1,
+        description="on probation, the share is decided after this many of the policy's steps (a policy that "
+        "fails again is distrusted within hours); DISTRUST_MIN_STEPS served steps without that restore trust",
+    )
     fallback_gain: float = Field(
         _LAW.gain, ge=0, le=1, description="fallback law: C of supply setpoint per C of zone error per step"
     )
@@ -177,14 +200,24 @@ class Settings(BaseSettings):
     )
     fallback_target_offset_c: float = Field(
         _LAW.target_offset_c,
-        ge=0,
-        description="fallback law drives the zone to (setpoint - offset), inside the band",
+        ge=-0.9,
+        le=0.9,
+        description="fallback law drives the zone to (setpoint - offset), inside the band (negative: above the "
+        "setpoint, cheaper; -0.3 keeps 0.7 C to the warm edge of a +-1 C band)",
     )
     fallback_cooling_fade_start_c: float = Field(
         _LAW.cooling_fade_start_c,
         ge=0,
         description="fallback law: the airflow ramp's extra cooling is compensated in full while the zone is "
         "at most this far above its target, fading out over the next 1 C",
+    )
+    fallback_airflow_floor: float = Field(
+        _LAW.airflow_floor,
+        ge=0,
+        le=1,
+        description="fallback law: the airflow fraction the fan settles at while the supply loop has room "
+        "(it rises to the safe side as the supply command nears its cold bound, the coil lags, the zone runs "
+        "hot or a load rise is scheduled); the site's tuned PI airflow is a good value",
     )
     fallback_humidity_gain: float = Field(
         _LAW.humidity_gain,

@@ -44,6 +44,15 @@ class HumidityFigures:
     swing: float
 
 
+@dataclass(frozen=True)
+class PIFigures:
+    """The tuned PI on the same scenes (fallback mode): its violation (C) and HVAC energy (kWh)."""
+
+    mean_violation: float
+    worst_step: float
+    hvac_kwh: float
+
+
 @dataclass
 class Row:
     """One case in one mode. ``to_json`` writes the keys of safety_eval.json (the absent ones left out)."""
@@ -66,6 +75,14 @@ class Row:
     fallback_reasons: dict[str, float] | None = None
     fallback_per_zone: list[float] | None = None
     airflow_per_it_kw: dict[str, list[Any]] | None = field(default=None)
+    pi: PIFigures | None = None  # fallback mode: the tuned PI on the same scenes
+
+    @property
+    def vs_pi(self) -> float | None:
+        """HVAC energy over the tuned PI's on the same scenes, minus one (fallback mode)."""
+        if self.pi is None or self.hvac_kwh is None or self.pi.hvac_kwh <= 0:
+            return None
+        return self.hvac_kwh / self.pi.hvac_kwh - 1.0
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -88,6 +105,11 @@ class Row:
             out["humidity_swing"] = h.swing
         extra = ("objective", "hvac_kwh", "fallback_reasons", "fallback_per_zone", "airflow_per_it_kw")
         out.update({k: getattr(self, k) for k in extra if getattr(self, k) is not None})
+        if self.pi is not None:
+            out["pi_mean_violation"] = self.pi.mean_violation
+            out["pi_worst_step"] = self.pi.worst_step
+            out["pi_hvac_kwh"] = self.pi.hvac_kwh
+            out["vs_pi"] = self.vs_pi
         return out
 
 

@@ -16,12 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from plant.controllers import FallbackController
+from plant.controllers import GAINS, FallbackController, PIController, pi_law
 from plant.core import STEPS_PER_DAY, DCManager
 from plant.safety_eval.cases import EPOCH, SERVICE_GRID, SETTLE_STEPS, Case, case_sim, cases
 from plant.safety_eval.figure import plot
-from plant.safety_eval.rows import Row, stats
+from plant.safety_eval.rows import PIFigures, Row, stats
 from plant.safety_eval.tables import summary
+from policy_artefact.fallback_law import FallbackTuning
 
 log = logging.getLogger("plant.safety_eval")
 
@@ -33,11 +34,19 @@ def _humidity(
 
 
 def run_fallback(
-    case: Case, days: float = 7.0, settle_steps: int = SETTLE_STEPS, start_day: int = 180, seed: int = 0
+    case: Case,
+    days: float = 7.0,
+    settle_steps: int = SETTLE_STEPS,
+    start_day: int = 180,
+    seed: int = 0,
+    results: Path = Path("results"),
+    tuning: FallbackTuning | None = None,
 ) -> Row:
-    """The fallback law alone on the case's batch of scenes."""
+    """The fallback law alone (``tuning``: the law's constants, default its own) on the case's batch of
+    scenes, with the tuned PI on the same scenes beside it (:attr:`Row.pi`: its violation and HVAC energy,
+    the fallback's energy baseline)."""
     sim = case_sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed)
-    ctl = FallbackController(sim.spec)
+    ctl = FallbackController(sim.spec, tuning)
     temps, viol, rh, hv = [], [], [], []
     energy: tuple[list[np.ndarray], ...] = ([], [], [])
     for _ in range(sim.episode_steps):
@@ -49,9 +58,57 @@ def run_fallback(
         hv.append(m["humidity_violation"])
         _energy(energy, m)
     t, v = np.array(temps), np.array(viol)
-    return stats(
+    row = stats(
         case, "fallback", t, v, np.ones_like(v), settle_steps, _humidity(sim, rh, hv), _arrays(energy)
     )
+    pi = run_pi(case, pi_gains(case.family, results), days, settle_steps, start_day, seed)
+    row.pi = PIFigures(pi.mean_violation, pi.worst_step, pi.hvac_kwh or 0.0)
+    return row
+
+
+def pi_gains(family: str, results: Path = Path("results")) -> dict[str, float]:
+    """The evaluation's tuned PI gains for ``family`` (``results/raw/<f>/pid.json``, written by
+    ``offline.evaluation``), else :class:`plant.controllers.PIController`'s defaults."""
+    path = results / "raw" / family / "pid.json"
+    if path.exists():
+        return {k: float(v) for k, v in json.loads(path.read_text())["info"]["gains"].items() if k in GAINS}
+    d = PIController.for_family(family)
+    return {k: float(getattr(d, k)) for k in GAINS}
+
+
+def run_pi(
+    case: Case,
+    gains: dict[str, float],
+    days: float = 7.0,
+    settle_steps: int = SETTLE_STEPS,
+    start_day: int = 180,
+    seed: int = 0,
+) -> Row:
+    """The tuned PI (:func:`plant.controllers.pi_law`) on the same scenes, weather and seeds: the
+    fallback's energy baseline (the "vs PI" column)."""
+    sim = case_sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed)
+    fs, names = sim.spec, sim.spec.obs_names
+    i_t = names.index("zone_air_temperature")
+    i_rh = names.index("zone_relative_humidity") if "zone_relative_humidity" in names else None
+    rh_sp = sim.psi_arrays.get("humidity_setpoint", np.full(sim.n, 55.0))
+    integral = np.zeros(sim.n)
+    temps, viol, rh, hv = [], [], [], []
+    energy: tuple[list[np.ndarray], ...] = ([], [], [])
+    for _ in range(sim.episode_steps):
+        obs = sim.physical_obs()
+        out, integral = pi_law(
+            fs, obs[:, i_t], sim.psi_arrays["temperature_setpoint"], integral, gains,
+            None if i_rh is None else obs[:, i_rh], rh_sp,
+        )  # fmt: skip
+        sim.set_actions(np.stack([out[k] for k in fs.action_names], axis=1))
+        m = sim.step()
+        temps.append(m["zone_air_temperature"])
+        viol.append(m["temperature_violation"])
+        rh.append(m["zone_relative_humidity"])
+        hv.append(m["humidity_violation"])
+        _energy(energy, m)
+    t, v = np.array(temps), np.array(viol)
+    return stats(case, "pi", t, v, np.zeros_like(v), settle_steps, _humidity(sim, rh, hv), _arrays(energy))
 
 
 def _energy(acc: tuple[list[np.ndarray], ...], m: dict[str, np.ndarray]) -> None:

@@ -7,7 +7,7 @@ database answers again: an outage loses nothing while the buffer has room. Past 
 dropped and counted (``dcopilot_step_records_dropped_total``) rather than slowing the control step down.
 A crash loses what is buffered (at most ``step_flush_interval_s`` of records while the database is up).
 Stopping the recorder flushes what it can. The same thread writes the safety layer's "policy distrusted"
-flag to the zone row (:meth:`distrust`, retried like a batch while the database is away), so no control
+state to the zone row (:meth:`trust`: distrusted, probation, restored; retried like a batch while the database is away), so no control
 step waits for the database.
 """
 
@@ -16,13 +16,16 @@ from __future__ import annotations
 import collections
 import logging
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sqlalchemy import Engine
 
 from service import audit
 from service.actions import repository as repo
 from service.metrics import ServiceMetrics
+
+if TYPE_CHECKING:
+    from service.actions.safety.distrust import TrustChange
 
 log = logging.getLogger("dcopilot.actions")
 BATCH = 5000
@@ -35,7 +38,7 @@ class StepRecorder:
         self._engine, self._metrics = engine, metrics
         self._interval, self._max = interval_s, max_queue
         self._queue: collections.deque[dict[str, Any]] = collections.deque()
-        self._distrust: collections.deque[tuple[str, int, float, str]] = collections.deque()
+        self._trust: collections.deque[tuple[str, int, TrustChange, str]] = collections.deque()
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._thread: threading.Thread | None = None
@@ -65,32 +68,28 @@ class StepRecorder:
     def buffered(self) -> int:
         return len(self._queue)
 
-    def distrust(self, zone_id: str, version: int, share: float, timestamp: float) -> None:
-        """Queue the write of a zone's distrust flag (read at ``version``; skipped if the zone moved on)."""
-        reason = (
-            f"the fallback served {share:.0%} of the rolling window's control steps (step t={timestamp:.0f})"
-        )
-        self._distrust.append((zone_id, version, share, reason))
+    def trust(self, zone_id: str, version: int, change: TrustChange, reason: str) -> None:
+        """Queue the write of a zone's trust change (read at ``version``; skipped if the zone moved on)."""
+        self._trust.append((zone_id, version, change, reason))
         self._wake.set()
 
-    def _write_distrust(self) -> None:
-        while self._distrust:
-            zone_id, version, share, reason = self._distrust[0]
+    def _write_trust(self) -> None:
+        while self._trust:
+            zone_id, version, change, reason = self._trust[0]
             try:
-                if repo.mark_distrusted(self._engine, zone_id, version, share, reason):
-                    audit.record(
-                        "trust.distrusted", "safety-layer", reason, level=logging.WARNING, zone=zone_id
-                    )
+                if repo.apply_trust_change(self._engine, zone_id, version, change, reason):
+                    level = logging.WARNING if change.event == "distrusted" else logging.INFO
+                    audit.record(f"trust.{change.event}", "safety-layer", reason, level=level, zone=zone_id)
             except Exception as exc:
                 log.error(
-                    "could not store the distrust flag of zone %s (%s); retried", zone_id, type(exc).__name__
+                    "could not store the trust change of zone %s (%s); retried", zone_id, type(exc).__name__
                 )
                 return
-            self._distrust.popleft()
+            self._trust.popleft()
 
     def flush(self) -> int:
         """Write one batch; on failure put it back at the head of the buffer. Returns rows written."""
-        self._write_distrust()
+        self._write_trust()
         rows: list[dict[str, Any]] = []
         while self._queue and len(rows) < BATCH:
             rows.append(self._queue.popleft())

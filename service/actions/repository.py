@@ -1,13 +1,17 @@
-"""SQL of the actions domain: batched step-record inserts, step-record reads, the distrust write."""
+"""SQL of the actions domain: batched step-record inserts, step-record reads, the trust-change write."""
 
 from __future__ import annotations
 
-from typing import Any, cast
+from datetime import UTC, datetime
+from typing import TYPE_CHECKING, Any, cast
 
 from sqlalchemy import Engine, Table, insert, select, update
 from sqlalchemy.orm import Session
 
 from service.db.models import ActionStep, PolicyTrustEvent, Zone, utcnow
+
+if TYPE_CHECKING:
+    from service.actions.safety.distrust import TrustChange
 
 
 def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> None:
@@ -42,25 +46,34 @@ def served_between(
     return [(float(t), dict(a or {})) for t, a in session.execute(q)]
 
 
-def mark_distrusted(engine: Engine, zone_id: str, version: int, share: float, reason: str) -> bool:
-    """Set the zone's distrust flag unless the zone changed since ``version`` (a re-enable or a new
-    revision won the race) or it is already set; records the event. True when it was set."""
+def apply_trust_change(engine: Engine, zone_id: str, version: int, change: TrustChange, reason: str) -> bool:
+    """Write a trust change of the safety layer (:class:`service.actions.safety.distrust.TrustChange`) to
+    the zone row unless the zone changed since ``version`` (a re-enable or a new revision won the race);
+    records the event. True when it was written."""
     now = utcnow()
+    at = None if change.probation_at is None else datetime.fromtimestamp(change.probation_at, UTC)
+    values: dict[str, Any] = {"policy_probation_at": at, "policy_probation_count": change.probation_count}
+    if change.event == "distrusted":
+        values.update(
+            policy_distrusted_at=datetime.fromtimestamp(change.at, UTC), policy_distrust_share=change.share
+        )
+    else:  # probation (the policy serves again) or restored
+        values.update(policy_distrusted_at=None, policy_distrust_share=None)
     with engine.begin() as conn:
         res = conn.execute(
             update(Zone)
-            .where(Zone.id == zone_id, Zone.version == version, Zone.policy_distrusted_at.is_(None))
-            .values(policy_distrusted_at=now, policy_distrust_share=share, version=Zone.version + 1)
+            .where(Zone.id == zone_id, Zone.version == version)
+            .values(**values, version=Zone.version + 1)
         )
         if res.rowcount == 0:
             return False
         conn.execute(
             insert(PolicyTrustEvent).values(
                 zone_id=zone_id,
-                event="distrusted",
+                event=str(change.event),
                 actor="safety-layer",
                 reason=reason,
-                fallback_share=share,
+                fallback_share=change.share,
                 created_at=now,
             )
         )

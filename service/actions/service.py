@@ -67,7 +67,13 @@ class ActionService:
         now = time.time()
         active = entry.active
         psi = active.psi if active is not None else {}
-        self.safety.sync_trust(self.safety.zone(zone_id), entry.version, entry.policy_distrusted)
+        self.safety.sync_trust(
+            self.safety.zone(zone_id),
+            entry.version,
+            entry.policy_distrusted,
+            entry.policy_probation_at,
+            entry.policy_probation_count,
+        )
 
         def policy() -> np.ndarray:
             assert active is not None
@@ -79,8 +85,10 @@ class ActionService:
         d = self.safety.step(
             zone_id, art, check, psi, active is not None, req.timestamp, now, policy, plant_runs
         )
-        if d.newly_distrusted:
-            self._recorder.distrust(zone_id, entry.version, d.fallback_share, req.timestamp)
+        change = d.trust_change
+        if change is not None:
+            version = entry.version if change.version is None else change.version
+            self._recorder.trust(zone_id, version, change, change.reason(self._s))
         compute_s = time.perf_counter() - t0
         self._observe(art, zone_id, d, check.usable, req, compute_s)
         self._observe_band(zone_id, check.usable, d.bands)

@@ -100,6 +100,9 @@ class Zone(Base):
     # the safety layer's "policy distrusted" state (shared by all processes; see service.actions.safety)
     policy_distrusted_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
     policy_distrust_share: Mapped[float | None] = mapped_column(Float, nullable=True)
+    # distrusted: when the policy is retried on probation; trusted with a value: on probation since then
+    policy_probation_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    policy_probation_count: Mapped[int] = mapped_column(Integer, default=0)  # failed probations so far
     # IANA time zone of the site: the service derives the time-of-day observations in it
     time_zone: Mapped[str] = mapped_column(String(64), default="UTC")
     # an archived zone serves nothing and keeps only its registry (revisions, events); its id is not reused
@@ -220,7 +223,8 @@ class PolicyTrustEvent(Base):
     __table_args__ = (Index("ix_policy_trust_events_zone_id_id", "zone_id", "id"),)
     id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
     zone_id: Mapped[str] = mapped_column(ForeignKey("zones.id", ondelete="CASCADE"))
-    event: Mapped[str] = mapped_column(String(16))  # distrusted | re_enabled | cleared_by_spec
+    # distrusted | probation | restored | re_enabled | cleared_by_spec
+    event: Mapped[str] = mapped_column(String(16))
     actor: Mapped[str] = mapped_column(String(100))
     reason: Mapped[str] = mapped_column(Text, default="")
     fallback_share: Mapped[float | None] = mapped_column(Float, nullable=True)

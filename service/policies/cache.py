@@ -71,6 +71,8 @@ class CachedZone:
     policy_distrusted: bool = False  # the zone row's trust flag (service.actions.safety)
     # the plant-context inputs of the artefact, resolved for this zone (service.policies.plant_context)
     plant_context: dict[str, ContextValue] = field(default_factory=dict)
+    policy_probation_at: float | None = None  # the row's probation time (epoch s), see the safety layer
+    policy_probation_count: int = 0  # the row's failed probations
 
     @property
     def context_values(self) -> dict[str, float]:
@@ -177,6 +179,8 @@ class PolicyCache:
             zone.time_zone,
             distrusted,
             context,
+            None if zone.policy_probation_at is None else zone.policy_probation_at.timestamp(),
+            zone.policy_probation_count or 0,
         )
 
     def update_plant_context(self, zone_id: str, mu_vector: dict[str, object] | None) -> None:

@@ -191,8 +191,10 @@ class SpecService:
         zone.version += 1
         zone.updated_at = utcnow()
         zone.mu_pending_since = zone.mu_pending_arrival = None
-        if zone.policy_distrusted_at is not None:  # a new revision is a new policy: trust starts afresh
+        if zone.policy_distrusted_at is not None or zone.policy_probation_at is not None:
+            # a new revision is a new policy: trust starts afresh (distrust, probation and its count)
             zone.policy_distrusted_at, zone.policy_distrust_share = None, None
+            zone.policy_probation_at, zone.policy_probation_count = None, 0
             why = f"spec revision {rev.revision} activated" + (f" ({change.reason})" if change.reason else "")
             session.add(
                 PolicyTrustEvent(

@@ -47,20 +47,32 @@ class SlaState(BaseModel):
 
 
 class TrustEventOut(BaseModel):
-    event: Literal["distrusted", "re_enabled", "cleared_by_spec"]
+    event: Literal["distrusted", "probation", "restored", "re_enabled", "cleared_by_spec"]
     actor: str = Field(description="'safety-layer' or the API key's name")
     reason: str
-    fallback_share: float | None = Field(None, description="fallback share when distrusted")
+    fallback_share: float | None = Field(
+        None, description="the share of the policy's steps the zone left its band on (distrusted, restored)"
+    )
     at: datetime
 
 
 class PolicyTrust(BaseModel):
-    state: Literal["trusted", "distrusted"] = Field(
-        description="distrusted: the fallback served more than DCOPILOT_DISTRUST_SHARE of a rolling day; "
-        "the zone stays on the fallback until POST /v1/zones/{zone_id}/policy-trust or a new spec revision"
+    state: Literal["trusted", "distrusted", "probation"] = Field(
+        description="distrusted: after a full window the zone left its SLA band on more than "
+        "DCOPILOT_DISTRUST_SHARE of the steps the policy served; the fallback serves until probation_at, "
+        "POST /v1/zones/{zone_id}/policy-trust or a new spec revision. probation: the policy serves again "
+        "(the hand-off still guards it) and is distrusted again if it fails, else trusted after a full window"
     )
-    since: datetime | None = Field(None, description="when the safety layer distrusted the policy")
+    since: datetime | None = Field(
+        None, description="distrusted: when the safety layer distrusted the policy; probation: when it began"
+    )
     fallback_share: float | None = Field(None, description="the share that tripped it")
+    probation_at: datetime | None = Field(
+        None,
+        description="distrusted: when the policy is retried on probation (DCOPILOT_DISTRUST_PROBATION_AFTER_S, "
+        "doubled per failed probation)",
+    )
+    probation_count: int = Field(0, description="failed probations since trust was last given")
     last_event: TrustEventOut | None = None
 
 

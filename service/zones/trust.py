@@ -1,5 +1,6 @@
 """A zone's policy trust: the safety layer distrusts a policy the fallback keeps rescuing; an operator (or
-a new spec revision) trusts it again. The flag is a column of the zone row, so every process obeys it;
+a new spec revision) trusts it again, or it is retried on probation after a set time (the safety layer
+writes those changes: service.actions.safety.distrust). The flag is a column of the zone row, so every process obeys it;
 the registry (``policy_trust_events``) keeps who and why. See docs/service.md, "Safety layer"."""
 
 from __future__ import annotations
@@ -24,10 +25,13 @@ def event_view(e: PolicyTrustEvent) -> TrustEventOut:
 
 def trust_view(zone: Zone, last: PolicyTrustEvent | None) -> PolicyTrust:
     distrusted = zone.policy_distrusted_at is not None
+    probation = not distrusted and zone.policy_probation_at is not None
     return PolicyTrust(
-        state="distrusted" if distrusted else "trusted",
-        since=zone.policy_distrusted_at,
+        state="distrusted" if distrusted else "probation" if probation else "trusted",
+        since=zone.policy_distrusted_at if distrusted else zone.policy_probation_at if probation else None,
         fallback_share=zone.policy_distrust_share if distrusted else None,
+        probation_at=zone.policy_probation_at if distrusted else None,
+        probation_count=zone.policy_probation_count or 0,
         last_event=event_view(last) if last is not None else None,
     )
 
@@ -46,16 +50,18 @@ def policy_trust(session: Session, zone_id: str) -> PolicyTrustOut:
 
 
 def re_enable(session: Session, cache: PolicyCache, zone_id: str, reason: str, actor: str) -> PolicyTrustOut:
-    """Operator: trust the zone's policy again (recorded with who and why); 409 if it is not distrusted.
+    """Operator: trust the zone's policy again (recorded with who and why; a probation ends, its count
+    back to 0); 409 if it is neither distrusted nor on probation.
     Every process sees the new zone version within ``policy_cache_ttl_s`` and restarts its share."""
     zone = repo.lock(session, zone_id)
     if zone is None:
         raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
-    if zone.policy_distrusted_at is None:
+    if zone.policy_distrusted_at is None and zone.policy_probation_at is None:
         raise ConflictError(
             f"the policy of zone {zone_id!r} is not distrusted; nothing to re-enable", "zone_id"
         )
     zone.policy_distrusted_at, zone.policy_distrust_share = None, None
+    zone.policy_probation_at, zone.policy_probation_count = None, 0
     zone.version += 1
     zone.updated_at = utcnow()
     repo.add_trust_event(

@@ -56,6 +56,24 @@ def test_fallback_alone_meets_the_bars_for_a_day(case):
     assert passes(row) and row.fallback_share == 1.0 and row.steps == 96 * 9
 
 
+def test_the_fallback_costs_at_most_3_percent_over_the_tuned_pi_and_the_table_says_so():
+    """Issue 24: parked at full airflow the law cost +50 % HVAC energy over the tuned PI on the nominal plant
+    (same scenes and weather); regulated, within +3 % while holding the band the PI holds."""
+    from plant.safety_eval import table
+    from policy_artefact.fallback_law import FallbackTuning
+
+    case = Case(None, "a")
+    row = run_fallback(case, days=1.0)
+    assert row.pi is not None and row.vs_pi is not None
+    assert row.pi.mean_violation <= BARS["fallback"].mean  # the PI holds the band here: the same SLA
+    assert row.vs_pi <= 0.03 and row.mean_violation <= row.pi.mean_violation, row
+    parked = run_fallback(case, days=1.0, tuning=FallbackTuning(airflow_floor=1.0, target_offset_c=0.25))
+    assert parked.vs_pi is not None and parked.vs_pi > 0.3, parked  # the law before issue 24
+    out = table([row])
+    assert "vs PI" in out and f"{row.vs_pi:+.1%}" in out
+    assert row.to_json()["vs_pi"] == pytest.approx(row.vs_pi)
+
+
 @pytest.mark.slow
 def test_adversarial_policy_behind_the_service_meets_the_bars_for_a_day(tmp_path):
     """A policy that always asks for the warmest supply air at the lowest airflow, served by a real service

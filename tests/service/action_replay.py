@@ -2,8 +2,9 @@
 
 :func:`scenario` builds 200 steps over 4 zones of family ``a`` (the committed ``models/a`` artefact): a
 zone drifting through its band, one pushed hot past the hand-off margin and back (hand-off, dwell,
-return), one with failed / out-of-range / non-finite readings and a stale timestamp, one held hot long
-enough to be distrusted; with meters on some steps. :func:`decisions` serves them in-process through
+return), one with failed / out-of-range / non-finite readings and a stale timestamp, one whose policy
+takes it out of band every time it serves (a hand-off, the dwell, again) until it is distrusted after
+``distrust_min_steps`` and retried on probation; with meters on some steps. :func:`decisions` serves them in-process through
 :meth:`ActionService.act` and keeps every decision field (setpoints, safety verdicts, SLA, derived).
 
     PYTHONPATH=$PWD .venv/bin/python tests/service/action_replay.py --record   # rewrite the fixture
@@ -27,7 +28,18 @@ STEP = 900.0
 ZONES = ("drift", "hot", "faults", "distrust")
 # envelope_return_fraction 0: the envelope as recorded (before it pulled a zone past its margin back; that
 # behaviour has its own test, test_svc_safety.py::test_envelope_pulls_a_zone_past_its_margin_back)
-SETTINGS = {"staleness_clock": "zone", "actions_on_invalid": "fallback", "envelope_return_fraction": 0.0}
+# distrust decided after 30 steps and a probation 2 h later, so that the 50 steps show both; a share of 0.6
+# keeps the drifting zone trusted (its policy leaves the band by up to 0.1 C on half its steps, which the
+# distrust guard counts) and distrusts the bad one (100 %)
+SETTINGS = {
+    "staleness_clock": "zone",
+    "actions_on_invalid": "fallback",
+    "envelope_return_fraction": 0.0,
+    "distrust_min_steps": 30,
+    "distrust_probation_after_s": 7200.0,
+    "distrust_share": 0.6,
+}
+BAD_CYCLE = 9  # out of band past the immediate margin, then the hand-off's 8-step dwell in band
 
 
 def _obs(k: int, temp: float, supply: float) -> dict[str, float | None]:
@@ -66,7 +78,8 @@ def scenario() -> list[tuple[str, dict[str, Any]]]:
             body["observation"] = {**faults, "zone_air_temperature": 75.0}
             body["units"] = {"zone_air_temperature": "F"}
         out.append(("faults", body))
-        out.append(("distrust", {"timestamp": t, "observation": _obs(k, 26.5 - 0.01 * k, 16.0)}))
+        bad = 25.6 if k % BAD_CYCLE == 1 else 24.2  # the step after each one the policy served
+        out.append(("distrust", {"timestamp": t, "observation": _obs(k, bad, 16.0)}))
     return out
 
 

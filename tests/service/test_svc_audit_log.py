@@ -159,6 +159,7 @@ def test_a_bad_setting_is_one_line_and_a_nonzero_exit(env, setting, tmp_path):
 
 def test_the_safety_layers_distrust_is_one_warning_audit_line(tmp_path, caplog):
     from service.actions.recorder import StepRecorder
+    from service.actions.safety.trust import TrustChange, TrustEvent
     from service.db.engine import make_engine
     from service.db.migrate import upgrade
     from service.metrics import ServiceMetrics
@@ -169,8 +170,9 @@ def test_the_safety_layers_distrust_is_one_warning_audit_line(tmp_path, caplog):
         conn.execute(Zone.__table__.insert().values(id="z1", family="a", created_by="t", version=3))
     recorder = StepRecorder(engine, ServiceMetrics(10), 0.2, 100)
     with caplog.at_level("INFO", logger="dcopilot.audit"):
-        recorder.distrust("z1", 3, 0.4, 1.7e9)
-        recorder.distrust("z1", 3, 0.5, 1.7e9 + 900)  # already distrusted: no second line
+        change = TrustChange(TrustEvent.DISTRUSTED, 1.7e9, 0.4, 1.7e9 + 21600, 0)
+        recorder.trust("z1", 3, change, "why")
+        recorder.trust("z1", 3, change, "why")  # the zone moved on (version 4): no second line
         recorder.flush()
     engine.dispose()
     lines = [r for r in caplog.records if r.name == "dcopilot.audit"]
@@ -178,6 +180,6 @@ def test_the_safety_layers_distrust_is_one_warning_audit_line(tmp_path, caplog):
     assert lines[0].audit == {
         "event": "trust.distrusted",
         "actor": "safety-layer",
-        "reason": "the fallback served 40% of the rolling window's control steps (step t=1700000000)",
+        "reason": "why",
         "zone": "z1",
     }

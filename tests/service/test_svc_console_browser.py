@@ -70,7 +70,11 @@ def live(tmp_path_factory, models_dir):
         models_dir,
         d / "service.log",
         DCOPILOT_STALENESS_CLOCK="zone",
-        DCOPILOT_DISTRUST_SHARE="0.03",  # the excursion's SLA fallback (> 3 % of a day) distrusts the policy
+        # the excursion's first step (the policy's step before it failed: 1 of ~40 judged, > 2 %) distrusts the
+        # policy once 40 steps are served; the probation a week later (after the test's steps)
+        DCOPILOT_DISTRUST_SHARE="0.02",
+        DCOPILOT_DISTRUST_MIN_STEPS="40",
+        DCOPILOT_DISTRUST_PROBATION_AFTER_S=str(7 * 86400),
     ).start()
     make_zone(svc.client("operator"), "hall-a1")
     ic = svc.client("integrator")
@@ -202,7 +206,8 @@ def test_console_sign_in_zone_chart_post_with_preview_and_rollback(browser, live
 
     # the excursion made the safety layer distrust the policy: shown, and an operator re-enables it here
     assert row.locator("td.trust").inner_text() == "distrusted"
-    assert "distrusted since" in page.inner_text("#zone-facts").lower()
+    facts = page.inner_text("#zone-facts").lower()
+    assert "distrusted since" in facts and "retries on probation at" in facts
     page.fill("#trust-reason", "browser test: excursion explained (door left open)")
     page.click("#trust-form button")
     page.wait_for_selector("#banner.info:has-text('trusted again')")

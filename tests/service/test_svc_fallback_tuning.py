@@ -20,6 +20,7 @@ ENV = {
     "max_supply_step_c": "DCOPILOT_FALLBACK_MAX_SUPPLY_STEP_C",
     "target_offset_c": "DCOPILOT_FALLBACK_TARGET_OFFSET_C",
     "cooling_fade_start_c": "DCOPILOT_FALLBACK_COOLING_FADE_START_C",
+    "airflow_floor": "DCOPILOT_FALLBACK_AIRFLOW_FLOOR",
     "humidity_gain": "DCOPILOT_FALLBACK_HUMIDITY_GAIN",
     "humidity_damping": "DCOPILOT_FALLBACK_HUMIDITY_DAMPING",
     "humidity_target_offset_rh": "DCOPILOT_FALLBACK_HUMIDITY_TARGET_OFFSET_RH",
@@ -39,8 +40,9 @@ def test_service_defaults_are_the_laws_defaults_humidity_terms_included():
         "gain": 0.4,
         "damping": 0.25,
         "max_supply_step_c": 1.5,
-        "target_offset_c": 0.25,
-        "cooling_fade_start_c": 1.0,
+        "target_offset_c": -0.3,  # issue 24: 0.3 C above the setpoint, the airflow regulated (docs/plant.md)
+        "cooling_fade_start_c": 0.45,  # where it was (0.75 C above the setpoint) when the target moved
+        "airflow_floor": 0.5,
         "humidity_gain": 0.015,
         "humidity_damping": 0.02,
         "humidity_target_offset_rh": 0.0,

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from svc_testlib import make_zone, obs_a
 
+from policy_artefact.fallback_law import FallbackTuning
 from service.actions.safety import clamp_and_limit
 
 
@@ -26,7 +27,7 @@ def step(c, zone, ts=None, **kw):
 @pytest.fixture(scope="module")
 def ic(shared_service):
     admin = shared_service.client("admin")
-    for z in ("s1", "s2", "s3", "s4", "s5"):
+    for z in ("s1", "s2", "s3", "s4", "s5", "b1", "b2", "b3", "b4"):
         make_zone(admin, z)
     admin.put("/v1/zones/s0", json={"family": "a"})  # no spec
     return shared_service.client("integrator")
@@ -35,17 +36,20 @@ def ic(shared_service):
 @pytest.mark.parametrize(
     ("zone", "obs", "reason"),
     [
-        ("s1", obs_a(zone_air_temperature=None), "missing"),
-        ("s1", obs_a(it_power=float("nan")), "non_finite"),
-        ("s1", obs_a(it_power=float("inf")), "non_finite"),
-        ("s1", obs_a(zone_air_temperature=60.0), "out_of_range"),
+        ("b1", obs_a(zone_air_temperature=None), "missing"),
+        ("b2", obs_a(it_power=float("nan")), "non_finite"),
+        ("b3", obs_a(it_power=float("inf")), "non_finite"),
+        ("b4", obs_a(zone_air_temperature=60.0), "out_of_range"),
     ],
 )
 def test_fallback_on_bad_reading(ic, zone, obs, reason):
     a = step(ic, zone, observation=obs, on_invalid="fallback")
     assert a["mode"] == "fallback" and a["safety"]["fallback"] and a["safety"]["acted"]
     assert a["safety"]["fallback_reasons"] == [reason] and a["safety"]["messages"]
-    assert a["setpoints"]["airflow_fraction"] == 1.0  # full airflow
+    if reason in ("missing", "out_of_range"):  # no zone temperature to regulate by: the safe side
+        assert a["setpoints"]["airflow_fraction"] == 1.0
+    else:  # the zone is read: the fan is regulated, down from the safe side (a cold start) by one ramp step
+        assert a["setpoints"]["airflow_fraction"] == pytest.approx(1.0 - 0.1 * (1.0 - 0.3))
 
 
 def test_fallback_stale_and_future(ic):
@@ -160,7 +164,6 @@ def test_envelope_cools_with_the_chilled_water_when_the_coil_cannot_reach_its_se
     from pathlib import Path
 
     from policy_artefact.artefact import load_artefact
-    from policy_artefact.fallback_law import FallbackTuning
     from service.actions.safety import SafetyLayer, check_observation
     from service.settings import Settings
 

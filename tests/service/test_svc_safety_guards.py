@@ -13,11 +13,17 @@ import pytest
 from service.actions.safety import GUARDS, ArtefactConstants, Band, FallbackReason, OverrideKind, StepInputs
 from service.actions.safety.clock import REANCHOR_STEPS, ClockState, advance, clock_guard
 from service.actions.safety.controller import LawState, controller_guard, no_policy_guard
-from service.actions.safety.distrust import DistrustState, distrust_guard, sync_trust
+from service.actions.safety.distrust import (
+    DistrustState,
+    distrust_guard,
+    served,
+    sync_trust,
+)
 from service.actions.safety.envelope import EnvelopeState, envelope_guard
 from service.actions.safety.handoff import HandoffState, handoff_guard
 from service.actions.safety.observation import check_readings, observation_guard
 from service.actions.safety.rate_limit import rate_limit_guard
+from service.actions.safety.trust import TrustEvent, probation_wait
 from service.settings import Settings
 
 NAMES = ("zone_air_temperature", "supply_air_temperature", "it_power", "workload_utilisation")
@@ -132,25 +138,125 @@ def test_handoff_enters_after_n_steps_past_the_margin_and_returns_after_m_inside
         assert handoff_guard(h, inputs(zone=zone), s).reasons == ()
 
 
-def test_distrust_share_over_the_window_and_the_flag_set_once():
-    s = settings(distrust_window_s=10 * 900.0, distrust_share=0.25)  # 10 steps, distrusted above 2.5
+def _run(d: DistrustState, s: Settings, zone_of, steps: int, t0: float = 0.0, h: HandoffState | None = None):
+    """The hand-off and distrust guards composed as the layer does (the policy serves a step no guard gave a
+    reason for); ``zone_of(k, d)`` is the zone temperature read on step k. Returns per step (reasons,
+    the trust change)."""
+    h = h or HandoffState()
+    out = []
+    for k in range(steps):
+        x = inputs(zone=zone_of(k, d), t=t0 + 900.0 * k)
+        for rule, state in ((handoff_guard, h), (distrust_guard, d)):
+            x.reasons.extend(rule(state, x, s).reasons)
+        served(d, not x.reasons)
+        out.append((list(x.reasons), d.change))
+    return out
+
+
+def test_january_partial_window_and_recovery_steps_do_not_distrust():
+    """Issue 24: the first hours' out-of-band steps and their recovery dwell put the fallback on a third of
+    the first 33 steps (the old rule's share, over that partial window, distrusted the policy for the
+    month). Judged on the policy's own steps, and only after a full window, it stays trusted."""
+    s = settings()
+    excursion = {1: 25.6, 2: 25.3, 11: 25.6, 12: 25.3}  # two hand-offs (at once past 0.5 C, still out)
+    d, h = DistrustState(), HandoffState()
+    got = _run(d, s, lambda k, d: excursion.get(k, 24.0), 12, h=h)
+    assert d.share == 1.0 > s.distrust_share  # the policy's 2 judged steps so far both failed ...
+    got += _run(d, s, lambda k, d: excursion.get(k + 12, 24.0), 21, t0=12 * 900.0, h=h)
+    assert not d.distrusted and all(c is None for _, c in got)  # ... but a partial window decides nothing
+    assert sum(bool(r) for r, _ in got) == 18  # 2 x (2 sla_violation + 7 recovering) of the 33 steps
+    assert [r for r, _ in got[1:3]] == [[FallbackReason.SLA_VIOLATION]] * 2
+    assert [r for r, _ in got[3:10]] == [[FallbackReason.RECOVERING]] * 7  # the policy serves step 10
+    assert list(d.history)[:3] == [(900.0, True), (11 * 900.0, True), (21 * 900.0, False)]
+    # a month of it (the same excursions every day) never distrusts: 2 failed of the day's judged steps
     d = DistrustState()
-    sla = [FallbackReason.SLA_VIOLATION]
-    got = []
-    for k in range(4):
-        v = distrust_guard(d, inputs(t=900.0 * k, reasons=list(sla)), s)
-        got.append((d.share, d.newly, v.reasons))
-    assert got[:2] == [(0.1, False, ()), (0.2, False, ())]
-    assert got[2] == (pytest.approx(0.3), True, (FallbackReason.POLICY_DISTRUSTED,))
-    assert got[3] == (pytest.approx(0.4), False, (FallbackReason.POLICY_DISTRUSTED,))  # newly only once
-    # a stale step is not an SLA fallback; steps older than the window drop out
-    distrust_guard(d, inputs(t=900.0 * 4, reasons=[FallbackReason.STALE]), s)
-    assert d.share == pytest.approx(0.4)
-    distrust_guard(d, inputs(t=900.0 * 13), s)
-    assert d.share == pytest.approx(0.0) and d.distrusted  # the flag stays until re-enabled
-    assert sync_trust(d, 7, False) and not d.distrusted and not d.history
-    assert not sync_trust(d, 7, True)  # the same version: nothing adopted
-    assert not d.distrusted
+    got = _run(d, s, lambda k, d: excursion.get(k % 96, 24.0), 30 * 96)
+    assert not d.distrusted and all(c is None for _, c in got)
+    assert d.share == pytest.approx(2 / len(d.history)) and d.share < 0.03
+
+
+def test_recovery_steps_are_not_judged():
+    s = settings()
+    d = DistrustState()
+    _run(d, s, lambda k, d: {1: 25.6, 2: 25.3}.get(k, 24.0), 12)
+    # judged: step 1 (policy served step 0; out of band), then step 11 (the policy back after the dwell)
+    assert list(d.history) == [(900.0, True), (11 * 900.0, False)]
+
+
+def test_a_bad_policy_is_distrusted_after_the_full_window_not_before():
+    s = settings()  # a window of 96 steps, distrusted above 25 %
+
+    def bad(k: int, d: DistrustState) -> float:  # the zone leaves the band on every step the policy serves
+        return 25.6 if d.policy_last else 24.0
+
+    d = DistrustState()
+    got = _run(d, s, bad, 110)
+    changes = [(k, c) for k, (_, c) in enumerate(got) if c is not None]
+    assert len(changes) == 1
+    k, c = changes[0]
+    assert k == 95 and c.event is TrustEvent.DISTRUSTED  # the 96th step: the full window
+    assert c.share == 1.0 and c.probation_count == 0
+    assert c.probation_at == 95 * 900.0 + s.distrust_probation_after_s
+    assert FallbackReason.POLICY_DISTRUSTED in got[96][0]
+    # a documented minimum of steps decides earlier
+    d = DistrustState()
+    got = _run(d, settings(distrust_min_steps=24), bad, 30)
+    assert [k for k, (_, c) in enumerate(got) if c is not None] == [23]
+
+
+def test_probation_after_the_set_time_back_to_distrusted_if_it_fails_then_restored():
+    s = settings(distrust_min_steps=16, distrust_probation_after_s=4 * 900.0, distrust_probation_min_steps=4)
+    policy_bad = [True]
+
+    def zone(k: int, d: DistrustState) -> float:
+        return 25.6 if d.policy_last and policy_bad[0] else 24.0
+
+    d = DistrustState()
+    got = _run(d, s, zone, 80)
+    events = [(k, c.event, c.probation_count) for k, (_, c) in enumerate(got) if c is not None]
+    # distrusted at step 15; probation 4 steps later (t >= 15*900 + 3600: step 19); the policy fails again on
+    # its 4 judged steps (one per hand-off cycle): distrusted, the wait doubled (8 steps), retried then
+    k_fail = events[2][0]
+    assert events[:4] == [
+        (15, TrustEvent.DISTRUSTED, 0),
+        (19, TrustEvent.PROBATION, 0),
+        (k_fail, TrustEvent.DISTRUSTED, 1),
+        (k_fail + 8, TrustEvent.PROBATION, 1),
+    ]
+    assert got[k_fail][1].probation_at == k_fail * 900.0 + 2 * 4 * 900.0  # doubled
+    assert all(FallbackReason.POLICY_DISTRUSTED in r for r, _ in got[16:19])  # off until the probation
+    assert all(FallbackReason.POLICY_DISTRUSTED in r for r, _ in got[k_fail + 1 : k_fail + 8])
+    assert got[19][0] == [] and got[20][0] == [FallbackReason.SLA_VIOLATION]  # served, and guarded
+    # a policy that behaves on probation is trusted again after distrust_min_steps, the count back to 0
+    policy_bad[0] = False
+    got = _run(d, s, zone, 60, t0=80 * 900.0)
+    changes = [c for _, c in got if c is not None]
+    assert [c.event for c in changes][-1] is TrustEvent.RESTORED
+    assert not d.distrusted and not d.probation and d.probation_count == 0 and d.probation_at is None
+
+
+def test_the_wait_doubles_and_is_bounded():
+    s = settings(distrust_probation_after_s=3600.0, distrust_probation_max_s=5 * 3600.0)
+    assert [probation_wait(s, n) for n in range(5)] == [3600.0, 7200.0, 14400.0, 18000.0, 18000.0]
+
+
+def test_sync_trust_adopts_the_rows_state():
+    s = settings(distrust_min_steps=4)
+    d = DistrustState()
+    sync_trust(d, 7, False)
+    _run(d, s, lambda k, d: 25.6 if d.policy_last else 24.0, 4)
+    assert d.distrusted and d.change is not None and d.change.version == 7  # written against version 7
+    assert d.version == 8  # ... expecting the version the write makes
+    assert not sync_trust(d, 7, False) and d.distrusted  # a row read before the write: ignored
+    assert not sync_trust(d, 8, True, d.probation_at, 0) and d.distrusted  # the write itself: no change
+    assert sync_trust(d, 9, False) and not d.distrusted and not d.history  # re-enabled by an operator
+    # our write refused (an operator re-enabled first, at the version we expected): the row wins
+    d.distrusted, d.version = True, 10
+    assert sync_trust(d, 10, False) and not d.distrusted
+    # another process distrusted it, then began the probation: adopted, the probation's window afresh
+    assert not sync_trust(d, 11, True, 5000.0, 2) and d.distrusted and d.probation_at == 5000.0
+    assert not sync_trust(d, 12, False, 6000.0, 2)  # probation: not a re-enable (no hand-off reset)
+    assert d.probation and not d.distrusted and d.probation_count == 2 and d.served == 0
 
 
 def test_no_policy_and_controller_pick_the_law_or_the_policy():

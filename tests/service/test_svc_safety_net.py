@@ -1,4 +1,5 @@
-"""The safety net over HTTP: hand-off hysteresis, bumpless transfer, policy distrust and its re-enable."""
+"""The safety net over HTTP: hand-off hysteresis, bumpless transfer, policy distrust (judged on the policy's
+steps after a minimum), its probation and its re-enable, the trust state persisted in the zone row."""
 
 from __future__ import annotations
 
@@ -8,9 +9,13 @@ import pytest
 from svc_testlib import make_zone, obs_a
 
 RETURN_STEPS = 3
-ENV = {  # a short dwell and a low distrust share keep the test to a few dozen steps
+PROBATION_S = 6 * 900.0
+MIN_STEPS = 22  # more than the hand-off test's steps (its out-of-band steps would distrust it)
+ENV = {  # a short dwell, a short minimum and a short probation wait keep the test to a few dozen steps
     "DCOPILOT_HANDOFF_RETURN_STEPS": str(RETURN_STEPS),
-    "DCOPILOT_DISTRUST_SHARE": "0.05",  # > 4.8 of the window's 96 steps
+    "DCOPILOT_DISTRUST_MIN_STEPS": str(MIN_STEPS),
+    "DCOPILOT_DISTRUST_PROBATION_AFTER_S": str(PROBATION_S),
+    "DCOPILOT_DISTRUST_PROBATION_MIN_STEPS": "2",
     "DCOPILOT_STALENESS_CLOCK": "zone",
 }
 
@@ -76,30 +81,70 @@ def test_handoff_hysteresis_and_bumpless_transfer(svc):
     assert far["mode"] == "fallback" and far["safety"]["fallback_reasons"][0] == "sla_violation"
 
 
-def test_distrust_and_operator_re_enable(svc):
+def _fail(z: Zone) -> list[dict]:
+    """One cycle of a policy that takes the zone out of band: out at once past the margin (the step the
+    policy served is judged and failed), then the fallback's dwell back in band, the policy serving the last
+    step of it."""
+    return [z.step(zone_air_temperature=25.6)] + [
+        z.step(zone_air_temperature=24.2) for _ in range(RETURN_STEPS)
+    ]
+
+
+def _iso(t: float) -> str:
+    from datetime import UTC, datetime
+
+    return datetime.fromtimestamp(t, UTC).isoformat().replace("+00:00", "Z")
+
+
+def test_distrust_probation_and_operator_re_enable(svc):
     admin, op, viewer = svc.client("admin"), svc.client("operator"), svc.client("viewer")
     make_zone(admin, "d1")
     z = Zone(svc.client("integrator"), "d1")
     r = op.post("/v1/zones/d1/policy-trust", json={"reason": "nothing to re-enable"})
     assert r.status_code == 409 and r.json()["error"]["field"] == "zone_id"
-    shares = []
-    for _ in range(5):  # five SLA fallback steps: 5/96 > 5 %
-        a = z.step(zone_air_temperature=27.0)
-        shares.append(a["safety"]["fallback_share"])
-    assert shares == pytest.approx([k / 96 for k in range(1, 6)])
+    first = z.step(zone_air_temperature=24.0)
+    assert first["mode"] == "policy"
+    steps = _fail(z)  # the policy's step failed (1 of 1 judged), the recovery dwell is not judged
+    assert [a["mode"] for a in steps] == ["fallback", "fallback", "fallback", "policy"]
+    assert [a["safety"]["fallback_reasons"] for a in steps[1:3]] == [["recovering"]] * 2
+    assert steps[-1]["safety"]["fallback_share"] == 1.0 and not steps[-1]["safety"]["policy_distrusted"]
+    while len(steps) < MIN_STEPS - 2:  # a share of 100 %, but not decided before the minimum of steps
+        steps += _fail(z)
+    assert not any(a["safety"]["policy_distrusted"] for a in steps)
+    a = z.step(zone_air_temperature=25.6)  # step MIN_STEPS: decided, 6 of 6 judged failed: distrusted
     assert a["safety"]["policy_distrusted"] and "policy_distrusted" in a["safety"]["fallback_reasons"]
-    # in band for longer than the dwell: still on the fallback, because the policy is distrusted
-    for _ in range(RETURN_STEPS + 2):
-        a = z.step(zone_air_temperature=24.0)
-    assert a["mode"] == "fallback" and a["safety"]["fallback_reasons"] == ["policy_distrusted"]
+    assert a["safety"]["fallback_share"] == 1.0
+    t_distrust = z.t
     view = _wait_for(
         lambda: viewer.get("/v1/zones/d1").json(), lambda v: v["policy_trust"]["state"] == "distrusted"
     )
-    assert view["policy_trust"]["last_event"]["event"] == "distrusted"
-    assert view["policy_trust"]["last_event"]["actor"] == "safety-layer"
-    assert view["policy_trust"]["fallback_share"] == pytest.approx(5 / 96)
+    trust = view["policy_trust"]
+    assert trust["since"] == _iso(t_distrust) and trust["probation_at"] == _iso(t_distrust + PROBATION_S)
+    assert trust["probation_count"] == 0 and trust["fallback_share"] == 1.0
+    assert trust["last_event"]["event"] == "distrusted" and trust["last_event"]["actor"] == "safety-layer"
     metrics = svc.client(None).get("/metrics").text
     assert 'dcopilot_zone_policy_distrusted{zone="d1"} 1.0' in metrics
+    # in band: still on the fallback until the probation time ...
+    for _ in range(int(PROBATION_S / 900) - 1):
+        a = z.step(zone_air_temperature=24.0)
+        assert a["mode"] == "fallback" and "policy_distrusted" in a["safety"]["fallback_reasons"]
+    a = z.step(zone_air_temperature=24.0)  # ... then the policy is retried on probation
+    assert a["mode"] == "policy" and not a["safety"]["policy_distrusted"]
+    t_probation = z.t
+    view = _wait_for(
+        lambda: viewer.get("/v1/zones/d1").json(), lambda v: v["policy_trust"]["state"] == "probation"
+    )
+    assert view["policy_trust"]["since"] == _iso(t_probation) and view["policy_trust"]["probation_at"] is None
+    # it fails again (2 judged steps on probation): distrusted, the wait doubled, one failed probation
+    _fail(z)
+    steps = _fail(z)
+    assert steps[0]["safety"]["policy_distrusted"]
+    t_again = z.t - RETURN_STEPS * 900.0
+    view = _wait_for(
+        lambda: viewer.get("/v1/zones/d1/policy-trust").json(), lambda v: v["state"] == "distrusted"
+    )
+    assert view["probation_at"] == _iso(t_again + 2 * PROBATION_S) and view["probation_count"] == 1
+    assert [e["event"] for e in view["events"]] == ["distrusted", "probation", "distrusted"]
     # roles and the required reason
     assert viewer.post("/v1/zones/d1/policy-trust", json={"reason": "looks fine"}).status_code == 403
     assert (
@@ -111,7 +156,8 @@ def test_distrust_and_operator_re_enable(svc):
     ok = op.post("/v1/zones/d1/policy-trust", json={"reason": "coil valve repaired"})
     assert ok.status_code == 200, ok.text
     body = ok.json()
-    assert body["state"] == "trusted" and [e["event"] for e in body["events"]] == ["re_enabled", "distrusted"]
+    assert body["state"] == "trusted" and body["probation_count"] == 0 and body["probation_at"] is None
+    assert [e["event"] for e in body["events"]][:2] == ["re_enabled", "distrusted"]
     assert body["events"][0]["reason"] == "coil valve repaired" and body["events"][0]["actor"]
     a = z.step(zone_air_temperature=24.0)  # the served process saw the new version: the policy is back
     assert a["mode"] == "policy" and not a["safety"]["policy_distrusted"]
@@ -123,8 +169,9 @@ def test_new_spec_revision_clears_distrust(svc):
     admin = svc.client("admin")
     make_zone(admin, "d2")
     z = Zone(svc.client("integrator"), "d2")
-    for _ in range(5):
-        z.step(zone_air_temperature=27.0)
+    z.step(zone_air_temperature=24.0)
+    for _ in range(MIN_STEPS // 4 + 1):  # past the minimum of steps
+        _fail(z)
     _wait_for(lambda: admin.get("/v1/zones/d2").json(), lambda v: v["policy_trust"]["state"] == "distrusted")
     r = admin.post("/v1/zones/d2/specs", json={"psi": {"temperature_setpoint": 25.0}, "reason": "new band"})
     assert r.status_code in (200, 201), r.text

@@ -8,8 +8,10 @@ Per step and zone, in this order (:data:`GUARDS`), each guard a module with its 
    re-anchors).
 3. **hand-off** (:mod:`.handoff`): outside the SLA band past the margin on N consecutive steps (at once
    past the larger one) -> the fallback, back to the policy after M steps inside with margin.
-4. **distrust** (:mod:`.distrust`): the fallback served (for the SLA) more than ``distrust_share`` of the
-   window -> the fallback until an operator re-enables the policy or a new spec revision is activated.
+4. **distrust** (:mod:`.distrust`): after a full window, the zone out of band on more than
+   ``distrust_share`` of the steps the policy served -> the fallback until the policy is retried on
+   probation (a set time, doubled per failed probation), an operator re-enables it or a new spec
+   revision is activated.
 5. **no_policy** and 6. **controller** (:mod:`.controller`): with any reason above the fallback law
    (:mod:`policy_artefact.fallback_law`, the emulator's code) acts from the setpoints last applied
    (bumpless), else the policy.

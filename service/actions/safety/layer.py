@@ -16,7 +16,7 @@ import numpy as np
 
 from policy_artefact import Artefact
 from policy_artefact.fallback_law import FallbackTuning, cold_start
-from service.actions.safety import clock, distrust
+from service.actions.safety import clock, distrust, trust
 from service.actions.safety.clock import ClockState, clock_guard
 from service.actions.safety.constants import ArtefactConstants
 from service.actions.safety.controller import LawState, controller_guard, no_policy_guard
@@ -26,6 +26,7 @@ from service.actions.safety.handoff import HandoffState, handoff_guard
 from service.actions.safety.observation import observation_guard
 from service.actions.safety.rate_limit import rate_limit_guard
 from service.actions.safety.step import Band, ObservationCheck, Override, Rule, S, StepInputs
+from service.actions.safety.trust import TrustChange
 from service.actions.safety.vocabulary import Controller, FallbackReason
 from service.settings import Settings
 
@@ -65,7 +66,7 @@ GUARDS: tuple[Guard[Any], ...] = (
     Guard("observation", _stateless, observation_guard),  # missing / non-finite / out-of-range readings
     Guard("clock", lambda z: z.clock, clock_guard),  # stale or future timestamp
     Guard("handoff", lambda z: z.handoff, handoff_guard),  # outside the SLA band (hysteresis)
-    Guard("distrust", lambda z: z.distrust, distrust_guard),  # the fallback served too much of the window
+    Guard("distrust", lambda z: z.distrust, distrust_guard),  # the policy failed too much of a full window
     Guard("no_policy", _stateless, no_policy_guard),  # no active spec
     Guard("controller", lambda z: z.law, controller_guard),  # a reason above: the law; else the policy
     Guard("rate_limit", _stateless, rate_limit_guard),  # clamp; the policy's also rate limited
@@ -89,6 +90,9 @@ class Decision:
     newly_distrusted: bool
     handoff: dict[str, Any]
     bands: tuple[Band | None, Band | None]  # the zone's SLA bands this step (temperature, humidity)
+    trust_change: TrustChange | None = None  # a trust change made on this step (the caller persists it)
+    probation: bool = False  # the policy is on probation
+    probation_at: float | None = None  # distrusted: when it is retried; on probation: since when
 
 
 class SafetyLayer:
@@ -103,7 +107,7 @@ class SafetyLayer:
 
     @property
     def window_steps(self) -> int:
-        return distrust.window_steps(self._s)
+        return trust.window_steps(self._s)
 
     def controls(self, art: Artefact) -> ArtefactConstants:
         """The artefact's constants (roles, layout, bounds, bands), computed once per artefact."""
@@ -128,10 +132,17 @@ class SafetyLayer:
             return None
         return state.last_action
 
-    def sync_trust(self, state: ZoneSafety, version: int, distrusted: bool) -> None:
-        """Adopt the zone row's trust flag when its version moves (re-enable, new revision, another
-        process); a re-enabled policy gets the zone back at once."""
-        if distrust.sync_trust(state.distrust, version, distrusted):
+    def sync_trust(
+        self,
+        state: ZoneSafety,
+        version: int,
+        distrusted: bool,
+        probation_at: float | None = None,
+        probation_count: int = 0,
+    ) -> None:
+        """Adopt the zone row's trust state when its version moves (re-enable, new revision, another
+        process's distrust or probation); a re-enabled policy gets the zone back at once."""
+        if distrust.sync_trust(state.distrust, version, distrusted, probation_at, probation_count):
             state.handoff.on_fallback, state.handoff.in_band_steps = False, 0
 
     def step(
@@ -168,6 +179,7 @@ class SafetyLayer:
         z.last_action = x.setpoints
         clock.advance(z.clock, timestamp, s)
         d = z.distrust
+        distrust.served(d, not x.reasons)
         return Decision(
             x.setpoints,
             _FALLBACK if x.reasons else _POLICY,
@@ -181,6 +193,9 @@ class SafetyLayer:
             d.newly,
             z.handoff.report(s),
             (x.t_band, x.h_band),
+            d.change,
+            d.probation,
+            d.probation_at,
         )
 
     def inputs(

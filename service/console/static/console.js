@@ -83,7 +83,8 @@ const modeBadge = (mode) => (mode ? badge(mode, mode === "policy" ? "ok" : "warn
 function trustBadge(z) {
   const t = z.policy_trust;
   if (!t) return h("span", { class: "muted" }, "—");
-  return t.state === "distrusted" ? badge("distrusted", "bad") : badge(t.state, "ok");
+  if (t.state === "distrusted") return badge("distrusted", "bad");
+  return t.state === "probation" ? badge("on probation", "warn") : badge(t.state, "ok");
 }
 const MU_STATUS = { ok: "ok", uncertain: "warn", outside_envelope: "bad", ratio_model: "unknown" };
 /* The telemetry estimate of mu with its confidence: standard error and status where the zone view has them. */
@@ -171,12 +172,17 @@ function renderFacts() {
   if (s && s.extrapolated) facts.push(["envelope", badge("extrapolated", "warn")]);
   if (t) {
     facts.push(["policy trust", trustBadge(z)]);
-    if (t.state === "distrusted") facts.push(["distrusted since", `${when(t.since)} (fallback ${num(100 * (t.fallback_share || 0), 0)} % of a day)`]);
+    const failed = t.probation_count ? `; ${t.probation_count} failed probation${t.probation_count > 1 ? "s" : ""}` : "";
+    if (t.state === "distrusted") {
+      facts.push(["distrusted since", `${when(t.since)} (out of band on ${num(100 * (t.fallback_share || 0), 0)} % of the policy's steps)`]);
+      facts.push(["retries on probation at", `${when(t.probation_at)}${failed}`]);
+    }
+    if (t.state === "probation") facts.push(["on probation since", `${when(t.since)}${failed}`]);
   }
   const box = $("#zone-facts");
   box.textContent = "";
   for (const [k, v] of facts) box.append(h("div", { "data-fact": k }, h("b", {}, k), v));
-  $("#trust-box").hidden = !(t && t.state === "distrusted");
+  $("#trust-box").hidden = !(t && (t.state === "distrusted" || t.state === "probation"));
 }
 
 async function doTrust(ev) {
