@@ -3569,11 +3569,13 @@ components:
         policy_distrusted:
           type: boolean
           title: Policy Distrusted
-          description: the zone stays on the fallback until re-enabled
+          description: the zone stays on the fallback until its probation (policy_trust.probation_at),
+            a re-enable or a new spec revision
         fallback_share:
           type: number
           title: Fallback Share
-          description: share of the rolling day's control steps the fallback served for the SLA
+          description: 'the distrust share: of the steps the policy served in the rolling day, the share
+            after which the zone was outside its band (the fallback''s own steps are not counted)'
       type: object
       required:
       - acted

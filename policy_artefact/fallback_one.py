@@ -7,7 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from policy_artefact.fallback_law import ActionLayout, FallbackState, FallbackTuning, LawInputs, _humidity_sla
+from policy_artefact.fallback_types import (
+    ActionLayout,
+    FallbackState,
+    FallbackTuning,
+    LawInputs,
+    humidity_sla,
+)
 from policy_artefact.float_ops import INF as _INF
 from policy_artefact.float_ops import NAN as _NAN
 from policy_artefact.float_ops import as_float as _f
@@ -79,7 +85,7 @@ def _fallback_step_one(
         above = above if _fin(above) else _INF
         warm = clip_float((above - tuning.airflow_hot_c) / tuning.airflow_hot_width_c, 0.0, 1.0)
         need = _max(_max(short, lag), warm)
-        if _humidity_sla(layout, x):
+        if humidity_sla(layout, x):
             need = 1.0
         step_up = ramp[a]
         if rise is not None:

@@ -229,14 +229,15 @@ class ServiceMetrics:
         )
         self.zone_fallback_share = Gauge(
             "dcopilot_zone_fallback_share",
-            "share of the rolling day's control steps the fallback served for the SLA (distrust above "
-            "DCOPILOT_DISTRUST_SHARE)",
+            "share of the steps the policy served in the rolling day after which the zone was out of band "
+            "(distrust above DCOPILOT_DISTRUST_SHARE, once DCOPILOT_DISTRUST_MIN_STEPS were served)",
             ["zone"],
             registry=r,
         )
         self.zone_policy_distrusted = Gauge(
             "dcopilot_zone_policy_distrusted",
-            "1 while the zone's policy is distrusted (the fallback serves until an operator re-enables it)",
+            "1 while the zone's policy is distrusted (the fallback serves until its probation, a re-enable or "
+            "a new spec revision)",
             ["zone"],
             registry=r,
         )

@@ -66,9 +66,13 @@ class Safety(BaseModel):
     overrides: list[Override]
     messages: list[str]
     handoff: Handoff
-    policy_distrusted: bool = Field(description="the zone stays on the fallback until re-enabled")
+    policy_distrusted: bool = Field(
+        description="the zone stays on the fallback until its probation (policy_trust.probation_at), a "
+        "re-enable or a new spec revision"
+    )
     fallback_share: float = Field(
-        description="share of the rolling day's control steps the fallback served for the SLA"
+        description="the distrust share: of the steps the policy served in the rolling day, the share after "
+        "which the zone was outside its band (the fallback's own steps are not counted)"
     )
 
 
