@@ -6,9 +6,9 @@ the head of the buffer and is retried every ``step_flush_interval_s`` (doubling 
 database answers again: an outage loses nothing while the buffer has room. Past the bound, new records are
 dropped and counted (``dcopilot_step_records_dropped_total``) rather than slowing the control step down.
 A crash loses what is buffered (at most ``step_flush_interval_s`` of records while the database is up).
-Stopping the recorder flushes what it can. The same thread writes the safety layer's "policy distrusted"
-state to the zone row (:meth:`trust`: distrusted, probation, restored; retried like a batch while the database is away), so no control
-step waits for the database.
+Stopping the recorder flushes what it can. The same thread writes the safety layer's trust changes to the
+zone row (:meth:`trust`: distrusted, probation, restored; retried like a batch while the database is
+away), so no control step waits for the database.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from service.actions import repository as repo
 from service.metrics import ServiceMetrics
 
 if TYPE_CHECKING:
-    from service.actions.safety.distrust import TrustChange
+    from service.actions.safety.trust import TrustChange
 
 log = logging.getLogger("dcopilot.actions")
 BATCH = 5000

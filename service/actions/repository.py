@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 from service.db.models import ActionStep, PolicyTrustEvent, Zone, utcnow
 
 if TYPE_CHECKING:
-    from service.actions.safety.distrust import TrustChange
+    from service.actions.safety.trust import TrustChange
 
 
 def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> None:

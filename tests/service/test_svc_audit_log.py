@@ -174,8 +174,20 @@ def test_the_safety_layers_distrust_is_one_warning_audit_line(tmp_path, caplog):
         recorder.trust("z1", 3, change, "why")
         recorder.trust("z1", 3, change, "why")  # the zone moved on (version 4): no second line
         recorder.flush()
+        probation = TrustChange(TrustEvent.PROBATION, 1.7e9 + 21600, 0.0, 1.7e9 + 21600, 0)
+        recorder.trust("z1", 4, probation, "retried")
+        recorder.flush()
+    with engine.connect() as conn:
+        row = conn.execute(
+            Zone.__table__.select().with_only_columns(
+                Zone.version, Zone.policy_distrusted_at, Zone.policy_probation_at, Zone.policy_probation_count
+            )
+        ).one()
     engine.dispose()
+    assert row[0] == 5 and row[1] is None and row[2].timestamp() == 1.7e9 + 21600 and row[3] == 0
     lines = [r for r in caplog.records if r.name == "dcopilot.audit"]
+    assert [(r.audit["event"], r.levelname) for r in lines[1:]] == [("trust.probation", "INFO")]
+    lines = lines[:1]
     assert len(lines) == 1 and lines[0].levelname == "WARNING"
     assert lines[0].audit == {
         "event": "trust.distrusted",
