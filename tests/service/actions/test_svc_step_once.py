@@ -240,7 +240,7 @@ def _migration_keeps_each_steps_first_record(url: str) -> None:
         with engine.begin() as conn:  # a retry recorded twice before 0010, and two distinct steps
             for z, t, r in (("z1", T0, 1.0), ("z1", T0, 2.0), ("z1", T0 + 900, 3.0), ("z2", T0, 4.0)):
                 conn.execute(insert, {"z": z, "t": t, "r": r, "a": f'{{"r": {r}}}'})
-        upgrade(engine)
+        upgrade(engine, "0010")
         assert current(engine) == "0010"
         with engine.connect() as conn:
             rows = conn.execute(text("SELECT zone_id, t, received_at FROM action_steps ORDER BY id")).all()

@@ -63,6 +63,7 @@ def test_metrics_label_vocabularies_are_the_enums_and_the_kind_label_adds_the_fa
 def test_every_kind_label_the_service_emits_is_in_the_metrics_vocabulary():
     """A fallback step with a clamp: the samples ActionService writes carry kind clamp (per action) and
     kind fallback (per reason), both in OVERRIDE_KINDS, the reason label a FallbackReason."""
+    from service.actions.series import ZoneSeries
     from service.actions.service import ActionService
 
     m = ServiceMetrics()
@@ -72,7 +73,8 @@ def test_every_kind_label_the_service_emits_is_in_the_metrics_vocabulary():
         np.zeros(2), Controller.FALLBACK, [FallbackReason.STALE, FallbackReason.NO_POLICY], ["m", "m"], [clamp],
         None, None, 0.0, False, False, {}, (None, None),
     )  # fmt: skip
-    ActionService._observe(fake, SimpleNamespace(family="a"), "z", d, {}, SimpleNamespace(meters=None), 1e-5)  # type: ignore[arg-type]
+    series = ZoneSeries(m, "z", "a")
+    ActionService._observe(fake, series, d, {}, SimpleNamespace(meters=None), 1e-5)  # type: ignore[arg-type]
     from prometheus_client import generate_latest
 
     samples = [
