@@ -40,12 +40,7 @@ SAFE_SIDE: dict[str, float] = {
 }
 
 
-def control_roles(manifest: Mapping[str, Any]) -> dict[str, str]:
-    """Role -> name for an artefact manifest: :data:`DEFAULT_ROLES` overridden by ``control_roles``."""
-    return resolve_roles(manifest.get("control_roles"))
-
-
-def resolve_roles(renamed: Mapping[str, Any] | None) -> dict[str, str]:
+def control_roles(renamed: Mapping[str, Any] | None) -> dict[str, str]:
     """Role -> name: :data:`DEFAULT_ROLES` overridden by ``renamed`` (a manifest's ``control_roles``);
     an unknown role is an error naming the known ones."""
     roles = dict(DEFAULT_ROLES)

@@ -210,14 +210,12 @@ def adversarial_artefact(src: Path, dest: Path) -> None:
     bias generated as a constant far beyond the action range (the safety layer clamps it)."""
     import safetensors.numpy
 
-    from policy_artefact import MainPolicySpec, write_artefact
+    from policy_artefact import ManifestDraft, parse_manifest, write_artefact
 
-    manifest = json.loads((src / "manifest.json").read_text())
+    manifest = parse_manifest(json.loads((src / "manifest.json").read_text()))
     tensors = {k: v.copy() for k, v in safetensors.numpy.load_file(str(src / "hypernet.safetensors")).items()}
-    spec = MainPolicySpec.from_manifest(
-        len(manifest["observations"]), len(manifest["actions"]), manifest["main_policy"]
-    )
-    names = [a["name"] for a in manifest["actions"]]
+    spec = manifest.main_policy.spec(len(manifest.observations), len(manifest.actions))
+    names = [a.name for a in manifest.actions]
     want = np.zeros(len(names))
     for j, n in enumerate(names):
         want[j] = {"supply_air_temperature_setpoint": 3.0, "airflow_fraction": -3.0}.get(n, 0.0)
@@ -225,11 +223,9 @@ def adversarial_artefact(src: Path, dest: Path) -> None:
         if name in ("mu.weight", "mu.bias"):
             tensors["head.weight"][a:b] = 0.0
             tensors["head.bias"][a:b] = want if name == "mu.bias" else 0.0
-    manifest = {k: v for k, v in manifest.items() if k not in ("files", "schema_version")}
-    manifest["title"] = (
-        f"ADVERSARIAL test policy (warmest supply air, lowest airflow) from {manifest.get('title', '')}"
-    )
-    write_artefact(dest, manifest, {"hypernet": tensors})
+    doc = {k: v for k, v in manifest.to_json().items() if k not in ("files", "schema_version")}
+    doc["title"] = f"ADVERSARIAL test policy (warmest supply air, lowest airflow) from {manifest.title}"
+    write_artefact(dest, ManifestDraft.model_validate(doc), {"hypernet": tensors})
 
 
 def evaluate(

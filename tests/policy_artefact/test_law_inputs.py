@@ -19,9 +19,9 @@ OBSERVED = ["zone_air_temperature", "supply_air_temperature", "workload_utilisat
 
 def test_the_vocabulary_lives_in_roles_and_fallback_law_re_exports_it():
     assert law.DEFAULT_ROLES is roles.DEFAULT_ROLES and law.SAFE_SIDE is roles.SAFE_SIDE
-    assert law.control_roles({"control_roles": {"airflow": "fan"}})["airflow"] == "fan"
+    assert law.control_roles({"airflow": "fan"})["airflow"] == "fan"
     with pytest.raises(ValueError, match=r"unknown role\(s\) \['fans'\]"):
-        roles.resolve_roles({"fans": "x"})
+        roles.control_roles({"fans": "x"})
 
 
 def test_from_readings_nan_for_an_observed_reading_missing_none_for_one_not_observed():

@@ -17,7 +17,7 @@ import numpy as np
 
 from policy_artefact import Artefact
 from policy_artefact.fallback_law import ActionLayout
-from policy_artefact.roles import DEFAULT_ROLES, resolve_roles
+from policy_artefact.roles import DEFAULT_ROLES, control_roles
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,7 @@ class ArtefactConstants:
             art.act_high,
             art.act_conservative,
             m.sla.by_name,
-            resolve_roles(m.control_roles),
+            control_roles(m.control_roles),
             art.family,
         )
 
