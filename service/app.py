@@ -12,6 +12,7 @@ from typing import Any
 from fastapi import FastAPI
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from service.actions.fast_path import ControlFastPath
 from service.actions.history_routes import router as history_router
 from service.actions.recorder import StepRecorder
 from service.actions.routes import router as actions_router
@@ -71,6 +72,13 @@ class HttpMetrics:
             metrics: ServiceMetrics = scope["app"].state.metrics
             metrics.child(metrics.http_requests, template, scope["method"], str(status[0])).inc()
             metrics.child(metrics.http_latency, template).observe(time.perf_counter() - t0)
+
+
+class ServiceApp(FastAPI):
+    """The FastAPI app with the control path's front door (:mod:`service.actions.fast_path`) outermost."""
+
+    def build_middleware_stack(self) -> ASGIApp:
+        return ControlFastPath(super().build_middleware_stack(), self)
 
 
 def _startup(app: FastAPI, settings: Settings) -> None:
@@ -141,7 +149,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             app.state.recorder.stop()
             app.state.engine.dispose()
 
-    app = FastAPI(
+    app = ServiceApp(
         title="DCoPilot service",
         version=VERSION,
         summary="Spec-driven data-center cooling control: spec registry, millisecond policy generation, "

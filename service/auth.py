@@ -132,6 +132,9 @@ class Authenticator:
         self._sessions, self._ttl = sessions, ttl
         # the actor is the configured name: no part of the secret is ever written to the registry
         self._env = {hash_key(k): Principal(f"env:{name}", role) for role, name, k in env_keys}
+        # the configured keys by their plain text too (they are configuration, held in memory anyway):
+        # the control path asks for the same key every step, and a dict lookup beats a SHA-256
+        self._env_plain = {k: self._env[hash_key(k)] for _, _, k in env_keys}
         self._cache: dict[str, tuple[float, Principal | None]] = {}
         self._lock = threading.Lock()
         self.db_ok: Callable[[], bool] = lambda: True  # set to the database monitor's view by the app
@@ -139,6 +142,9 @@ class Authenticator:
     def cached(self, key: str) -> Principal | None:
         """The principal of an environment key or of a fresh cache entry; None when a lookup is needed
         (answers from memory only, so it may run on the event loop)."""
+        p = self._env_plain.get(key)
+        if p is not None:
+            return p
         h = hash_key(key)
         p = self._env.get(h)
         if p is not None:

@@ -29,7 +29,7 @@ log = logging.getLogger("dcopilot.errors")
 BODY_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 
 
-def _header(scope: Scope, name: bytes) -> bytes | None:
+def header(scope: Scope, name: bytes) -> bytes | None:
     for k, v in scope["headers"]:
         if k == name:
             return v
@@ -42,10 +42,10 @@ def _text(value: bytes | None) -> str | None:
 
 def presented_key(scope: Scope) -> str | None:
     """The API key of ``Authorization: Bearer <key>`` or ``X-API-Key: <key>``, if any."""
-    key = _header(scope, b"x-api-key")
+    key = header(scope, b"x-api-key")
     if key:
         return key.decode("latin-1")
-    auth = _header(scope, b"authorization")
+    auth = header(scope, b"authorization")
     if auth:
         scheme, _, cred = auth.decode("latin-1").partition(" ")
         if scheme.lower() == "bearer" and cred.strip():
@@ -90,11 +90,11 @@ class RequestGuard:
             body = await self._read_body(receive, send)
             if body is None:
                 return
-            receive = _replay(body, receive)
+            receive = replay(body, receive)
         await self._run_keeping_connection(scope, receive, send)
 
     async def _refuse_early(self, scope: Scope, send: Send) -> bool:
-        length = _header(scope, b"content-length")
+        length = header(scope, b"content-length")
         if length is not None:
             try:
                 n = int(length)
@@ -112,7 +112,7 @@ class RequestGuard:
                 send,
                 401,
                 "unauthorized",
-                missing_key_message(_text(_header(scope, b"authorization"))),
+                missing_key_message(_text(header(scope, b"authorization"))),
                 close=True,
                 extra={"WWW-Authenticate": "Bearer"},
             )
@@ -179,7 +179,8 @@ class RequestGuard:
             )
 
 
-def _replay(body: bytes, receive: Receive) -> Callable[[], Awaitable[Message]]:
+def replay(body: bytes, receive: Receive) -> Callable[[], Awaitable[Message]]:
+    """``receive`` that first hands out ``body`` (already read) as the whole request body."""
     sent = False
 
     async def replay() -> Message:
@@ -190,6 +191,24 @@ def _replay(body: bytes, receive: Receive) -> Callable[[], Awaitable[Message]]:
         return await receive()
 
     return replay
+
+
+SECURITY_HEADERS = ((b"cache-control", b"no-store"), (b"x-content-type-options", b"nosniff"))
+_SECURITY_NAMES = frozenset(k for k, _ in SECURITY_HEADERS)
+
+
+def secured(send: Send) -> Send:
+    """``send`` with :class:`SecurityHeaders`' headers added to the response start."""
+
+    async def send_with_headers(message: Message) -> None:
+        if message["type"] == "http.response.start":
+            headers = list(message.get("headers", ()))
+            present = {k.lower() for k, _ in headers} & _SECURITY_NAMES
+            headers.extend(h for h in SECURITY_HEADERS if h[0] not in present)
+            message = {**message, "headers": headers}
+        await send(message)
+
+    return send_with_headers
 
 
 class SecurityHeaders:
@@ -205,15 +224,4 @@ class SecurityHeaders:
             await self.app(scope, receive, send)
             return
 
-        async def send_with_headers(message: Message) -> None:
-            if message["type"] == "http.response.start":
-                headers = list(message.get("headers", []))
-                names = {k.lower() for k, _ in headers}
-                if b"cache-control" not in names:
-                    headers.append((b"cache-control", b"no-store"))
-                if b"x-content-type-options" not in names:
-                    headers.append((b"x-content-type-options", b"nosniff"))
-                message = {**message, "headers": headers}
-            await send(message)
-
-        await self.app(scope, receive, send_with_headers)
+        await self.app(scope, receive, secured(send))

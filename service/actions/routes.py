@@ -38,6 +38,15 @@ _ZONE_IDS: dict[str, str] = {}  # path segment -> its valid zone id (bounded: a 
 _ZONE_IDS_MAX = 10_000
 
 
+ACTION_TEMPLATE = "/v1/zones/{zone_id}/actions"
+BATCH_TEMPLATE = "/v1/actions/batch"
+
+
+def known_zone_id(segment: str) -> str | None:
+    """The zone id of a path segment validated before (:mod:`service.actions.fast_path`), else None."""
+    return _ZONE_IDS.get(segment)
+
+
 def _zone_id(request: Request) -> str:
     """The path's zone id, validated (case folded, pattern) once per distinct segment."""
     raw = request.path_params["zone_id"]
@@ -64,7 +73,7 @@ def post_action(
 
 
 router.add_api_route(
-    "/v1/zones/{zone_id}/actions",
+    ACTION_TEMPLATE,
     post_action,
     methods=["POST"],
     response_model=ActionOut,
@@ -154,7 +163,7 @@ def post_actions_batch(
 
 
 router.add_api_route(
-    "/v1/actions/batch",
+    BATCH_TEMPLATE,
     post_actions_batch,
     methods=["POST"],
     response_model=BatchOut,
