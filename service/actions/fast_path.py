@@ -81,10 +81,11 @@ class ControlFastPath:
     def _admissible(self, scope: Scope) -> bool:
         """What the request guard and the route's role check would let through without a database."""
         state = self.service.state
+        settings = state.settings
         length = header(scope, b"content-length")
-        if length is None or not length.isdigit() or int(length) > state.settings.max_body_bytes:
+        if length is None or not length.isdigit() or int(length) > settings.max_body_bytes:
             return False
-        if state.settings.auth_disabled:
+        if settings.auth_disabled:
             return True
         key = presented_key(scope)
         principal = state.authenticator.cached(key) if key is not None else None
