@@ -51,7 +51,6 @@ class ControlFastPath:
 
     def __init__(self, app: ASGIApp, service: Any) -> None:
         self.app, self.service = app, service  # service: the FastAPI app (its state is set at start-up)
-        self._children: dict[tuple[str, int], tuple[Any, Any]] = {}
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http" or scope["method"] != "POST" or scope.get("root_path"):
@@ -149,14 +148,8 @@ class ControlFastPath:
         self._count(template, 500, t0)
 
     def _count(self, template: str, status: int, t0: float) -> None:
-        """The HTTP metrics middleware's two series, their children looked up once."""
-        key = (template, status)
-        found = self._children.get(key)
-        if found is None:
-            m = self.service.state.metrics
-            found = self._children[key] = (
-                m.child(m.http_requests, template, "POST", str(status)),
-                m.child(m.http_latency, template),
-            )
-        found[0].inc()
-        found[1].observe(time.perf_counter() - t0)
+        """The HTTP metrics middleware's two series (the children cached by :class:`ServiceMetrics`, which
+        a restart of the app's lifespan replaces: so they are not held here)."""
+        m = self.service.state.metrics
+        m.child(m.http_requests, template, "POST", str(status)).inc()
+        m.child(m.http_latency, template).observe(time.perf_counter() - t0)

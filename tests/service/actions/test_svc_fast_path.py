@@ -153,3 +153,22 @@ def test_the_common_case_skips_the_stack_and_is_counted(
     r = post(door, "/v1/actions/batch", {"steps": [{"zone_id": "z2", **step(T0 + 9 * 900)}]})
     assert r.status_code == 200 and r.json()["served"] == 1
     assert count() == before + 1
+
+
+def test_a_restarted_app_counts_in_its_new_metrics(models_dir: Path, tmp_path: Path) -> None:
+    """A second lifespan of the same app object makes new metrics: the door counts there, not in the old."""
+    from service.app import create_app
+    from service.settings import Settings
+
+    app = create_app(Settings(database_url=f"sqlite:///{tmp_path / 'r.db'}", models_dir=models_dir,
+                              auth_disabled=True, staleness_clock="zone"))  # fmt: skip
+    labels = {"route": "/v1/zones/{zone_id}/actions", "method": "POST", "status": "200"}
+    spec = {"mu": {"server_units": 120.0}, "psi": {"temperature_setpoint": 24.0}, "reason": "test"}
+    for life in range(2):
+        with TestClient(app) as c:
+            if life == 0:
+                c.put("/v1/zones/r1", json={"family": "a", "spec": spec}).raise_for_status()
+            for k in range(3):
+                assert post(c, "/v1/zones/r1/actions", step(T0 + (10 * life + k) * 900)).status_code == 200
+            value = app.state.metrics.registry.get_sample_value("dcopilot_http_requests_total", labels)
+            assert value == 3
