@@ -183,14 +183,14 @@ def replay(body: bytes, receive: Receive) -> Callable[[], Awaitable[Message]]:
     """``receive`` that first hands out ``body`` (already read) as the whole request body."""
     sent = False
 
-    async def replay() -> Message:
+    async def replayed() -> Message:
         nonlocal sent
         if not sent:
             sent = True
             return {"type": "http.request", "body": body, "more_body": False}
         return await receive()
 
-    return replay
+    return replayed
 
 
 SECURITY_HEADERS = ((b"cache-control", b"no-store"), (b"x-content-type-options", b"nosniff"))
