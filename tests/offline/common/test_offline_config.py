@@ -182,6 +182,6 @@ def test_manifest_states_each_context_inputs_nominal_rule(tmp_path):
     fam = load_config("a", p).env.family("a")
     entries = {v.name: _obs_var(v, fam) for v in fam.observations if v.name.startswith("plant_")}
     air, sens = entries["plant_airflow_per_it_kw"], entries["plant_inlet_sensitivity"]
-    assert air[NOMINAL_KEYS["airflow_per_it_kw"]] == 25.0 and "nominal_value" not in air
-    assert sens["nominal_value"] == 0.0 and sens["plant_parameter"] == "inlet_sensitivity"
-    assert sens["low"] == 0.0 and 6.0 < sens["high"] < 7.0
+    assert getattr(air, NOMINAL_KEYS["airflow_per_it_kw"]) == 25.0 and air.nominal_value is None
+    assert sens.nominal_value == 0.0 and sens.plant_parameter == "inlet_sensitivity"
+    assert sens.low == 0.0 and 6.0 < sens.high < 7.0
