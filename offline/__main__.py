@@ -2,7 +2,10 @@
 evaluate`` (console script ``dcopilot-offline``). Paths: artefacts go to ``--out`` (default
 ``models/<family>``), pools and reports to ``--work-dir`` (default ``runs/build_<family>``); ``evaluate
 --build-work`` reads the latter. With ``--scene`` the build is a site artefact ``<family>@<site>`` trained
-on that calibrated scene (``models/<family>@<site>``, ``runs/build_<family>@<site>``)."""
+on that calibrated scene (``models/<family>@<site>``, ``runs/build_<family>@<site>``), by default with the
+family's recorded configuration (``models/<family>/resolved_config.yaml``, the one that made the committed
+family artefact; ``--config`` or ``--budget`` choose otherwise). ``python -m offline onboard`` runs the whole
+site onboarding (identify -> site build -> pin -> acceptance; :mod:`offline.onboarding`)."""
 
 from __future__ import annotations
 
@@ -24,7 +27,11 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="cmd", required=True)
     b = sub.add_parser("build", help="build the hypernetwork artefact of one or all families")
     b.add_argument("--family", required=True, choices=[*FAMILIES, "all"])
-    b.add_argument("--config", help="YAML file merged over the packaged defaults")
+    b.add_argument(
+        "--config",
+        help="YAML file merged over the packaged defaults (with --scene, default: the family's recorded "
+        "models/<family>/resolved_config.yaml)",
+    )
     b.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override, e.g. grid.n_mu=3"
     )
@@ -58,9 +65,35 @@ def _parser() -> argparse.ArgumentParser:
         help=f"with --scene: the site id, {SITE_PATTERN} (default: the scene file's stem, lower-cased)",
     )
     from offline.evaluation.cli import register
+    from offline.onboarding import register as register_onboard
 
     register(sub)
+    register_onboard(sub)
     return p
+
+
+RECORDED_CONFIG = "resolved_config.yaml"
+
+
+def site_config(family: str, config: str | None, budget: str, models: Path = Path("models")) -> str | None:
+    """The configuration file a site build uses: ``--config`` when given; else, unless a ``--budget``
+    preset was asked for, the family's recorded one (``models/<family>/resolved_config.yaml``, what made
+    the committed artefact: a site artefact is that family retrained on its scene); else None (packaged
+    defaults). Says which on stderr."""
+    if config is not None:
+        print(f"site build: configuration {config} (--config)", file=sys.stderr)
+        return config
+    recorded = models / family / RECORDED_CONFIG
+    if budget == "default" and recorded.is_file():
+        print(
+            f"site build: the family's recorded configuration {recorded} (what built models/{family}; "
+            "--config FILE or --budget NAME to change)",
+            file=sys.stderr,
+        )
+        return str(recorded)
+    why = f"--budget {budget}" if budget != "default" else f"{recorded} does not exist"
+    print(f"site build: the packaged defaults offline/configs ({why})", file=sys.stderr)
+    return None
 
 
 def _overrides(args: argparse.Namespace) -> list[str]:
@@ -123,7 +156,7 @@ def site_build(args: argparse.Namespace) -> SiteBuild | None:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
-    if args.cmd == "evaluate":
+    if args.cmd in ("evaluate", "onboard"):
         return int(args.func(args, argv[1:]) or 0)
     from offline.pipeline import build_family
 
@@ -136,11 +169,13 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    config = args.config
     if site is not None:  # the plants the build trains on: the site's scene only
         overrides.append(f"env.plants={json.dumps([str(site.scene)])}")
+        config = site_config(args.family, args.config, args.budget)
     for f in fams:
         try:
-            cfg = load_config(f, args.config, overrides, budget=args.budget)
+            cfg = load_config(f, config, overrides, budget=args.budget)
         except ConfigError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2

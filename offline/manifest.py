@@ -33,6 +33,7 @@ from policy_artefact.manifest import (
     MainPolicySection,
     ManifestDraft,
     MuEstimator,
+    MuExtrapolation,
     Normalisation,
     Observation,
     RewardForm,
@@ -85,11 +86,18 @@ def _mu_estimator(family: FamilySpec, scene: str | Path | None = None) -> MuEsti
         from plant.scene import load_scene
 
         p = load_scene(scene if scene is not None else family.scene).params()
-        return MuEstimator(
-            kind="linear_power",
-            idle_kw_per_unit=float(p[kl.P_IDLE]),
-            peak_kw_per_unit=float(p[kl.P_PEAK]),
-        )
+        idle, peak = float(p[kl.P_IDLE]), float(p[kl.P_PEAK])
+        marks: list[MuExtrapolation] = []
+        if scene is not None:  # a site: its identified IT model and what the trend log did not reach
+            from plant.identify.report_file import read_provenance
+
+            prov = read_provenance(scene)
+            if prov is not None:
+                idle = min(max(prov.mu.get("idle_fraction", idle / peak), 0.0), 0.95) * peak
+                marks = [MuExtrapolation(parameter=e.parameter, quantity=e.quantity, low=e.low, high=e.high)
+                         for e in prov.extrapolated]  # fmt: skip
+        extra: dict[str, Any] = {"extrapolated": marks} if marks else {}
+        return MuEstimator(kind="linear_power", idle_kw_per_unit=idle, peak_kw_per_unit=peak, **extra)
     except Exception:  # pragma: no cover - depends on plant internals
         return None
 

@@ -75,6 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     tlog.add_argument("--server-units", type=float, default=120.0)
     tlog.add_argument("--days", type=float, default=14.0)
     tlog.add_argument("--seed", type=int, default=0)
+    tlog.add_argument("--site-days", type=float, default=0.0, help="first days without the excitation")
     var = sub.add_parser("variants", help="list the plant variants (Markdown table)")
     var.add_argument("--split", choices=("train", "heldout", "all"), default="all")
     args = parser.parse_args(argv)
@@ -106,7 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from plant.identify.cli import run_trendlog
 
         return run_trendlog(args.out, args.family, args.scene, args.server_units, args.days, args.seed,
-                            variant=args.variant)  # fmt: skip
+                            variant=args.variant, site_days=args.site_days)  # fmt: skip
     return 0
 
 

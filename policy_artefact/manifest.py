@@ -55,6 +55,7 @@ __all__ = [
     "Manifest",
     "ManifestDraft",
     "MuEstimator",
+    "MuExtrapolation",
     "Normalisation",
     "Observation",
     "RewardForm",
@@ -220,12 +221,32 @@ class SiteBlock(Section):
     scene_sha256: Name | None = Field(None, description="the scene file's sha256 (the writer fills it in)")
 
 
+class MuExtrapolation(Section):
+    """A site's identified IT parameter that rests on data not reaching where it is stated: `quantity`
+    (``workload_utilisation`` or ``server_inlet_temperature``) was logged over [`low`, `high`] only."""
+
+    parameter: Name
+    quantity: Name
+    low: Finite
+    high: Finite
+
+
 class MuEstimator(Section):
-    """How the service estimates ``server_units`` from telemetry: ``P_IT = n (P_idle + (P_peak - P_idle) u)``."""
+    """How the service estimates ``server_units`` from telemetry: ``P_IT = n (P_idle + (P_peak - P_idle) u)``.
+    A site artefact's line is its identified IT model; `extrapolated` marks the parts of it the trend log did
+    not reach (the service's ratio model then uses only telemetry inside the logged range)."""
 
     kind: Literal["linear_power"]
     idle_kw_per_unit: Finite
     peak_kw_per_unit: Finite
+    extrapolated: list[MuExtrapolation] = Field(default_factory=list)
+
+    def logged_utilisation(self) -> tuple[float, float] | None:
+        """The utilisation range the idle floor rests on, when it is marked extrapolated (else None)."""
+        for e in self.extrapolated:
+            if e.quantity == "workload_utilisation":
+                return (e.low, e.high)
+        return None
 
     @model_validator(mode="after")
     def _ordered(self) -> MuEstimator:

@@ -25,6 +25,16 @@ from plant.identify.greybox import (
     simulate,
 )
 from plant.identify.parameters import MU_PARAMETERS, PlantMu
+from plant.identify.quality import (
+    BoundHit,
+    Extrapolation,
+    ModeResidual,
+    bound_hits,
+    correlations,
+    day_modes,
+    extrapolations,
+    per_mode,
+)
 from plant.identify.trendlog import TrendLog, TrendLogError
 from plant.psychro import AIR_DENSITY, CP_AIR
 from plant.scene import Scene
@@ -58,6 +68,20 @@ class Identification:
     holdout_rmse: list[float]  # 24-h free-run RMSE per held-out day, C
     it_rmse_kw: float
     notes: list[str] = field(default_factory=list)
+    # what the result can be trusted for (plant.identify.quality)
+    extrapolated: list[Extrapolation] = field(default_factory=list)
+    on_bound: list[BoundHit] = field(default_factory=list)
+    correlated: list[tuple[str, str, float]] = field(default_factory=list)
+    modes: list[ModeResidual] = field(default_factory=list)
+    recirculation: float | None = None  # contained aisle: inlet = supply + r (zone - supply); None: zone air
+    fan_source: str = "template"  # metered (crac_fan_power) | fitted | template
+    design_load_logged: float = math.nan  # kW at u = 1 and the warmest logged inlet (the logged-range line)
+    # traces for the report's plots: (time, measured, simulated) per held-out run; (time, measured, model)
+    holdout_traces: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+    it_trace: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def is_extrapolated(self, name: str) -> bool:
+        return any(e.parameter == name for e in self.extrapolated)
 
 
 # --- chunks -------------------------------------------------------------------------------------------------
@@ -146,9 +170,21 @@ def _day_index(log: TrendLog) -> np.ndarray:
 ROOM_FIELDS = ("m_design", "c_mass", "k_mass", "g_env", "fan_kw")
 
 
+@dataclass(frozen=True)
+class RoomFit:
+    params: RoomParams
+    on_bound: list[BoundHit]
+    correlated: list[tuple[str, str, float]]
+
+
 def _room_fit(x: Inputs, p0: RoomParams, free: tuple[str, ...]) -> RoomParams:
+    return _room_fit_full(x, p0, free).params
+
+
+def _room_fit_full(x: Inputs, p0: RoomParams, free: tuple[str, ...]) -> RoomFit:
     """Output-error least squares over the chunks; each chunk's initial mass temperature is fitted too
-    (a noisy first zone reading would otherwise bias the slow parameters)."""
+    (a noisy first zone reading would otherwise bias the slow parameters). Also says which parameters
+    ended on their bound and which are strongly correlated (plant.identify.quality)."""
     n_chunks = x.dt.shape[0]
     z0 = np.concatenate([np.log([max(getattr(p0, f), 1e-3) for f in free]), np.zeros(n_chunks)])
     lo = np.concatenate([z0[: len(free)] - np.log(20.0), np.full(n_chunks, -5.0)])
@@ -163,7 +199,10 @@ def _room_fit(x: Inputs, p0: RoomParams, free: tuple[str, ...]) -> RoomParams:
         return np.nan_to_num(r, nan=10.0)
 
     sol = least_squares(resid, z0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-4, max_nfev=200)
-    return params(sol.x)
+    k = len(free)
+    return RoomFit(
+        params(sol.x), bound_hits(free, sol.x[:k], lo[:k], hi[:k]), correlations(free, np.asarray(sol.jac))
+    )
 
 
 def _room_cost(x: Inputs, p: RoomParams) -> float:
@@ -276,11 +315,16 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         free.remove("m_design")
         p0 = replace(p0, m_design=float(np.nanpercentile(flow, 99)))
         notes.append("airflow logged in kg/s: the design airflow is its 99th percentile (a lower bound)")
-    if "crac_fan_power" not in log.values:
-        if np.nanstd(flow[mask_train]) >= 0.02:
-            free.append("fan_kw")
-        else:
-            notes.append("constant airflow and no crac_fan_power point: fan heat kept at the template's")
+    fan_source = "template"
+    if "crac_fan_power" in log.values:
+        p0 = replace(p0, fan_kw=_metered_fan_kw(log, p0.m_design))
+        fan_source = "metered"
+        notes.append(f"fan design power from the metered crac_fan_power: {p0.fan_kw:.2f} kW at full flow")
+    elif np.nanstd(flow[mask_train]) >= 0.02:
+        free.append("fan_kw")
+        fan_source = "fitted"
+    else:
+        notes.append("constant airflow and no crac_fan_power point: fan heat kept at the template's")
     lag = _sensor_lag(log, days, set(train), p0, tuple(free), opts.max_lag)
     if lag:
         notes.append(f"zone temperature sensor lags the inputs by {lag} sample(s): fitted with that lag")
@@ -295,7 +339,8 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
             ok &= np.isfinite(u)
         return _it_fit(log.values["it_power"][ok], None if u is None else u[ok], t_inlet[ok])
 
-    room = _room_fit(x_train, p0, tuple(free))
+    fit = _room_fit_full(x_train, p0, tuple(free))
+    room = fit.params
     # the servers' inlet over each interval: the fitted room's noise-free, exact interval-mean zone
     # temperature (the air settles within a minute of a setpoint step, so an end-point average would not
     # do; a noisy reading would flatten the slope: errors in variables); the reading where not simulated
@@ -305,6 +350,13 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         simulate(room, x_, means=mean_)
         for r, (a, b) in enumerate(runs_):
             t_inlet[a + 1 : b] = mean_[r, 1 : b - a]
+    recirc = _recirculation(log)
+    if recirc is not None:  # contained aisle: the servers breathe the supply air plus recirculated zone air
+        t_inlet = tsa + recirc * (t_inlet - tsa)
+        notes.append(
+            f"contained aisle: rack inlet = supply + {recirc:.3f} x (zone - supply), fitted on the "
+            "rack_inlet_temperature point; the IT model is fitted on that inlet"
+        )
     it = it_fit(mask_train)
     mu = _mu(room, it)
     warm = t_inlet[mask_train & np.isfinite(t_inlet)]
@@ -313,6 +365,10 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         notes.append(
             f"inlet_sensitivity: {unseen}; the slope is that of the logged range (log days that run warmer)"
         )
+    extrap = extrapolations(None if util is None else util[mask_train], t_inlet[mask_train])
+    logged_load = mu.it_design_load
+    if warm.size and util is not None and math.isfinite(it[4]):
+        logged_load = float(it_power_predict(it, np.array([1.0]), np.array([float(warm.max())]))[0])
     # bootstrap over training days
     rng = np.random.default_rng(opts.seed)
     samples = []
@@ -355,6 +411,10 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         if rmse:
             break
         notes.append("no held-out day has a 24-h run without a gap: free-run RMSE over the shorter runs")
+    traces = [
+        (log.time[a:b], x_hold.t_zone[r, : b - a], sim[r, : b - a]) for r, (a, b) in enumerate(runs_hold)
+    ]
+    modes = per_mode(day_modes(tsa, days, usable), _rmse_by_day(log, days, usable, room))
     pred = it_power_predict(it, util, t_inlet) if util is not None else np.full_like(tsa, it[0])
     okp = np.isfinite(pred) & np.isfinite(log.values["it_power"]) & np.isin(days, hold)
     it_rmse = (
@@ -363,8 +423,56 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
     return Identification(
         mu=mu, spread=spread, interval=interval, identified=identified, room=room,
         it_theta=tuple(float(v) for v in it), train_days=train, holdout_days=hold,
-        holdout_rmse=rmse, it_rmse_kw=it_rmse, notes=notes,
+        holdout_rmse=rmse, it_rmse_kw=it_rmse, notes=notes, extrapolated=extrap, on_bound=fit.on_bound,
+        correlated=fit.correlated, modes=modes, recirculation=recirc, fan_source=fan_source,
+        design_load_logged=logged_load, holdout_traces=traces,
+        it_trace=(log.time[np.isin(days, hold)], log.values["it_power"][np.isin(days, hold)],
+                  pred[np.isin(days, hold)]),
     )  # fmt: skip
+
+
+def _metered_fan_kw(log: TrendLog, m_design: float) -> float:
+    """The fan's power at full flow from its meter: least squares of P_fan = P_design f^3 (a metered point
+    always overrides the template)."""
+    p, f = log.values["crac_fan_power"], log.values["airflow"]
+    if log.airflow_absolute:
+        f = f / m_design
+    ok = np.isfinite(p) & np.isfinite(f) & (f > 0.05)
+    if not ok.any():
+        raise TrendLogError("crac_fan_power", "no sample with both a fan power and an airflow above 5 %")
+    f3 = f[ok] ** 3
+    return float(max(np.sum(p[ok] * f3) / np.sum(f3 * f3), 0.01))
+
+
+def _recirculation(log: TrendLog) -> float | None:
+    """r of the contained-aisle inlet, inlet - supply = r (zone - supply), by least squares (None without
+    the rack_inlet_temperature point); refused outside [0, 1]."""
+    if "rack_inlet_temperature" not in log.values:
+        return None
+    ti, tz, ts = (log.values[n] for n in ("rack_inlet_temperature", "zone_air_temperature",
+                                          "supply_air_temperature"))  # fmt: skip
+    ok = np.isfinite(ti) & np.isfinite(tz) & np.isfinite(ts)
+    dz, di = tz[ok] - ts[ok], ti[ok] - ts[ok]
+    if ok.sum() < 8 or float(np.sum(dz * dz)) < 1e-6:
+        raise TrendLogError("rack_inlet_temperature", "too few samples with zone, supply and rack inlet")
+    r = float(np.sum(di * dz) / np.sum(dz * dz))
+    if not -0.05 <= r <= 1.05:
+        raise TrendLogError(
+            "rack_inlet_temperature",
+            f"recirculation {r:.2f} outside 0..1 (the inlet should lie between supply and zone air)",
+        )
+    return min(max(r, 0.0), 1.0)
+
+
+def _rmse_by_day(log: TrendLog, days: np.ndarray, usable: list[int], room: RoomParams) -> dict[int, float]:
+    """Free-run zone RMSE of each usable day's runs (all rows of the day pooled)."""
+    x, chunk_days, _ = _chunks(log, days, set(usable))
+    sim = simulate(room, x)
+    out: dict[int, list[float]] = {}
+    for r, d in enumerate(chunk_days):
+        v = x.valid[r, 1:] & np.isfinite(x.t_zone[r, 1:])
+        out.setdefault(int(d), []).extend(((sim[r, 1:][v] - x.t_zone[r, 1:][v]) ** 2).tolist())
+    return {d: float(np.sqrt(np.mean(e))) if e else math.nan for d, e in out.items()}
 
 
 def _repeat(x: Inputs, rep: np.ndarray) -> Inputs:

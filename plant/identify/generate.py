@@ -44,7 +44,10 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "outdoor_dry_bulb": ("OAT", "F"),
     "outdoor_wet_bulb": ("OA-WB", "C"),
     "hvac_power": ("HVAC-TOTAL-KW", "kW"),
+    "crac_fan_power": ("CRAC1-FAN-KW", "kW"),
 }
+# written only when the plant has a contained aisle (rack inlet != zone air)
+RACK_INLET_COLUMN = ("rack_inlet_temperature", ("RACK-INLET-AVG", "F"))
 TIMESTAMP_COLUMN = "Timestamp"
 
 
@@ -78,8 +81,10 @@ def simulate_log(
     start_day: int = 160,
     excitation: Excitation | None = Excitation(),
     controller: str = "fallback",
+    site_days: float = 0.0,
 ) -> dict[str, np.ndarray]:
-    """Run the plant; returns the true series (plant units) by quantity plus `time` (epoch s, row end)."""
+    """Run the plant; returns the true series (plant units) by quantity plus `time` (epoch s, row end).
+    The first `site_days` days run without the excitation (the site's own controls)."""
     fs = get_family(family)
     sim = DCManager(fs, [{"server_units": server_units}], [{"temperature_setpoint": setpoint}], days=days,
                     scene=scene, start_day=start_day)  # fmt: skip
@@ -97,7 +102,7 @@ def simulate_log(
     psi = {"temperature_setpoint": setpoint}
     names = ("zone_air_temperature", "supply_air_temperature", "supply_air_temperature_setpoint", "airflow",
              "it_power", "workload_utilisation", "outdoor_dry_bulb", "outdoor_wet_bulb", "hvac_power",
-             "crac_fan_power", "temperature_violation")  # fmt: skip
+             "crac_fan_power", "temperature_violation", "rack_inlet_temperature")  # fmt: skip
     rec: dict[str, list[float]] = {k: [] for k in (*names, "time")}
     for k in range(n):
         phys = sim.physical_obs()
@@ -105,7 +110,7 @@ def simulate_log(
             act = pi.act(dict(zip(fs.obs_names, phys[0], strict=True)), psi)
         else:
             act = dict(zip(fs.action_names, fb.act_batch(phys, psi_arrays)[0], strict=True))
-        if excitation:
+        if excitation and k * STEP_SECONDS >= site_days * 86400.0:
             lo_f, hi_f = excitation.airflow_levels
             act["supply_air_temperature_setpoint"] += excitation.sat_prbs_c * sat_x[k]
             act["airflow_fraction"] = lo_f if flow_x[k] < 0 else hi_f
@@ -120,13 +125,16 @@ def simulate_log(
         rec["airflow"].append(applied["airflow_fraction"])
         rec["workload_utilisation"].append(util)
         for q in ("supply_air_temperature", "it_power", "outdoor_dry_bulb", "outdoor_wet_bulb", "hvac_power",
-                  "crac_fan_power", "temperature_violation"):  # fmt: skip
+                  "crac_fan_power", "temperature_violation", "rack_inlet_temperature"):  # fmt: skip
             rec[q].append(float(m[q][0]))
         # the zone sensor as the BMS reads it (lagged and noisy on variants with real sensors)
         rec["zone_air_temperature"].append(
             float(sim.physical_obs()[0][fs.obs_names.index("zone_air_temperature")])
         )
-    return {k: np.array(v) for k, v in rec.items()}
+    out = {k: np.array(v) for k, v in rec.items()}
+    if float(scene.room["rack_inlet_recirculation"]) >= 1.0:
+        del out["rack_inlet_temperature"]  # no contained aisle: the servers breathe the zone air
+    return out
 
 
 def _to_unit(x: np.ndarray, unit: str) -> np.ndarray:
@@ -135,24 +143,28 @@ def _to_unit(x: np.ndarray, unit: str) -> np.ndarray:
 
 def write_log(series: dict[str, np.ndarray], path: Path, seed: int = 0, gaps: int = 3,
               noise: bool = True) -> Path:  # fmt: skip
-    """Write the CSV (BMS-like names and units, `gaps` outages of 1..3 h, sensor noise) and POINTS.yaml."""
+    """Write the CSV (BMS-like names and units, `gaps` outages of 1..3 h, sensor noise) and POINTS.yaml.
+    The rack-inlet column is written when `series` has it (a contained aisle)."""
+    columns = dict(COLUMNS)
+    if "rack_inlet_temperature" in series:
+        columns[RACK_INLET_COLUMN[0]] = RACK_INLET_COLUMN[1]
     rng = np.random.default_rng(seed + 1)
     n = series["time"].size
     drop = np.zeros(n, dtype=bool)
     for _ in range(gaps):
         a = int(rng.integers(0, n - 12))
         drop[a : a + int(rng.integers(4, 13))] = True
-    blank = rng.random((n, len(COLUMNS))) < 0.005  # single missing cells
+    blank = rng.random((n, len(columns))) < 0.005  # single missing cells
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow([TIMESTAMP_COLUMN, *(c for c, _ in COLUMNS.values())])
+        w.writerow([TIMESTAMP_COLUMN, *(c for c, _ in columns.values())])
         for i in range(n):
             if drop[i]:
                 continue
             stamp = (EPOCH + timedelta(seconds=float(series["time"][i] - EPOCH.timestamp()))).isoformat()
             row: list[Any] = [stamp.replace("+00:00", "Z")]
-            for j, (q, (_, unit)) in enumerate(COLUMNS.items()):
+            for j, (q, (_, unit)) in enumerate(columns.items()):
                 x = float(series[q][i])
                 if (
                     noise
@@ -160,14 +172,14 @@ def write_log(series: dict[str, np.ndarray], path: Path, seed: int = 0, gaps: in
                     and ("temperature" in q or "outdoor" in q)
                 ):
                     x += float(rng.normal(0.0, 0.03))
-                elif noise and q in ("it_power", "hvac_power"):
+                elif noise and q in ("it_power", "hvac_power", "crac_fan_power"):
                     x *= 1.0 + float(rng.normal(0.0, 0.003))  # revenue-grade meter, 0.3 %
                 v = float(_to_unit(np.array(x), unit))
                 row.append("" if blank[i, j] else f"{v:.2f}" if unit != "W" else f"{round(v, -1):.0f}")
             w.writerow(row)
     points = {
         "timestamp": {"column": TIMESTAMP_COLUMN},
-        "points": {q: {"column": c, "unit": u} for q, (c, u) in COLUMNS.items()},
+        "points": {q: {"column": c, "unit": u} for q, (c, u) in columns.items()},
     }
     path.with_suffix(".points.yaml").write_text(yaml.safe_dump(points, sort_keys=False))
     return path

@@ -33,6 +33,8 @@ def format_identification(ident: Identification, truth: PlantMu | None = None) -
             t = tru[v.name]
             err = f"{100 * (x - t) / t:+.1f}%" if abs(t) > 1e-9 else f"{x - t:+.3g}"
             line += f" {t:>10.4g} {err:>8}"
+        if ident.is_extrapolated(v.name):
+            line += "  extrapolated"
         lines.append(line)
     r = np.array(ident.holdout_rmse)
     lines.append("")
@@ -46,7 +48,48 @@ def format_identification(ident: Identification, truth: PlantMu | None = None) -
         f"mass-air conductance {room.k_mass:.1f} kW/K, envelope {room.g_env:.2f} kW/K, fan {room.fan_kw:.1f} kW"
     )
     lines += [f"note: {n}" for n in ident.notes]
+    lines += quality_lines(ident)
     return "\n".join(lines)
+
+
+def quality_lines(ident: Identification) -> list[str]:
+    """The fit-quality section: extrapolated parameters, bounds, correlations, residual per mode."""
+    out = ["", "fit quality:"]
+    for e in ident.extrapolated:
+        out.append(f"  extrapolated: {e.parameter} ({e.quantity} logged {e.low:.4g}..{e.high:.4g}): {e.why}")
+    if not ident.extrapolated:
+        out.append("  extrapolated: none (the data reach where every parameter is stated)")
+    for b in ident.on_bound:
+        out.append(f"  on a bound: {b.name} = {b.value:.4g} at its {b.side} search bound {b.bound:.4g} "
+                   "(not pinned down by the data)")  # fmt: skip
+    if not ident.on_bound:
+        out.append("  on a bound: none")
+    for a, b, c in ident.correlated:
+        out.append(f"  correlation {a} / {b}: {c:+.2f}")
+    for m in ident.modes:
+        out.append(f"  free-run RMSE on {m.mode} days ({len(m.days)}): mean {m.rmse_mean:.3f} C, "
+                   f"worst {m.rmse_worst:.3f} C")  # fmt: skip
+    if math.isfinite(ident.design_load_logged):
+        out.append(f"  design load on the logged-range line (u = 1, warmest logged inlet): "
+                   f"{ident.design_load_logged:.1f} kW; fan design power: {ident.fan_source}")  # fmt: skip
+    return out
+
+
+def provenance(ident: Identification, template: str, source: str) -> dict[str, Any]:
+    """The calibrated scene's ``identification`` section (read back by `read_provenance`)."""
+    return {
+        "source": Path(source).name,
+        "template": template,
+        "mu": {k: round(v, 6) for k, v in ident.mu.as_dict().items()},
+        "design_load_logged_kw": round(ident.design_load_logged, 4),
+        "fan_design_power_from": ident.fan_source,
+        "rack_inlet_recirculation": None if ident.recirculation is None else round(ident.recirculation, 4),
+        "extrapolated": [e.as_dict() for e in ident.extrapolated],
+        "on_bound": [
+            {"name": b.name, "value": round(b.value, 6), "bound": round(b.bound, 6), "side": b.side}
+            for b in ident.on_bound
+        ],
+    }
 
 
 def _set(node: dict[str, Any], key: str, value: float) -> None:
@@ -63,11 +106,13 @@ def calibrated_doc(ident: Identification, template: str, source: str) -> dict[st
     mu, r = ident.mu, ident.room
     _set(rack, "servers_per_rack", mu.it_design_load / (peak * count))
     if math.isfinite(mu.idle_fraction):
-        _set(rack, "server_idle_power", mu.idle_fraction * peak)
+        _set(rack, "server_idle_power", max(mu.idle_fraction, 0.0) * peak)
     if math.isfinite(mu.inlet_sensitivity) and mu.inlet_sensitivity > 0.05:
         # the scene's leakage model, anchored at the reference inlet where mu is stated
         rack["inlet_sensitivity"] = {"value": round(mu.inlet_sensitivity / 100.0, 6), "unit": "1/K"}
         rack["inlet_reference_temperature"] = {"value": INLET_REFERENCE_C, "unit": "C"}
+    if ident.recirculation is not None and ident.recirculation < 1.0:
+        room["rack_inlet_recirculation"] = {"value": round(ident.recirculation, 6), "unit": "1"}
     _set(acu, "design_airflow", r.m_design)
     _set(acu, "design_fan_power", max(r.fan_kw, 0.1))
     _set(room, "mass_heat_capacity", r.c_mass / 1000.0)
@@ -75,6 +120,7 @@ def calibrated_doc(ident: Identification, template: str, source: str) -> dict[st
     m_oa = float(room["outdoor_air_flow"]["value"])
     _set(room, "envelope_ua", max(0.0, r.g_env - m_oa * CP_AIR))
     doc["building"]["name"] = f"{doc['building'].get('name', template)} (calibrated from {Path(source).name})"
+    doc["identification"] = provenance(ident, template, source)
     return doc
 
 

@@ -65,6 +65,9 @@ QUANTITIES: dict[str, Quantity] = {
     for q in (
         Quantity("zone_air_temperature", TEMPERATURE, True, 10.0, 45.0, "zone (return) air temperature"),
         Quantity("supply_air_temperature", TEMPERATURE, True, 4.0, 40.0, "cooling-unit supply air"),
+        Quantity(
+            "rack_inlet_temperature", TEMPERATURE, False, 4.0, 45.0, "server inlet (contained aisle) air"
+        ),
         Quantity("supply_air_temperature_setpoint", TEMPERATURE, False, 4.0, 40.0, "its setpoint"),
         Quantity("airflow", AIRFLOW, True, 0.0, 1.05, "fan speed / airflow (fraction of design or kg/s)"),
         Quantity("it_power", POWER, True, 0.5, 20000.0, "IT electrical power of the zone"),

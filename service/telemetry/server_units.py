@@ -20,19 +20,23 @@ independent bucket per `power_line.INDEPENDENT_S` of sample time). Windows: thre
 every shorter one, so a stationary plant gets the long, quiet window. A real change (servers installed) scales
 the whole line: the last hour's power against the line of the window before it (one parameter) reports it
 within an hour, where the nested windows alone need hours of new data. Without enough utilisation spread in
-any window, the artefact's ratio model is used and the status says so. Pure numpy: the service imports
+any window, the artefact's ratio model is used and the status says so. A site artefact's power model is
+its identified IT model; where the trend log never reached low utilisation its idle floor is marked
+extrapolated (``mu_estimator.extrapolated``) and the ratio model then uses only buckets inside the logged
+utilisation range (`UTILISATION_MARGIN` either side), so it never regenerates on the extrapolated floor.
+Pure numpy: the service imports
 neither plant nor offline.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from policy_artefact.manifest import MuEstimator
 from service.telemetry.power_line import MIN_BUCKETS, Bucket, PowerLine, fit_power_line, n_eff
 
 WINDOW_FRACTIONS = (1.0 / 24.0, 0.25, 1.0)
@@ -43,20 +47,37 @@ RECENT_S = 3600.0
 # The ratio model cannot see its own misfit (a proportional plant at night reads ~65 % of its size), so a
 # change it reports must persist a whole day before it regenerates; by then the regression usually has it.
 RATIO_SUSTAIN_S = 86400.0
+# a bucket counts for the ratio model of a site whose idle floor is extrapolated when its mean utilisation
+# lies within the logged range widened by this
+UTILISATION_MARGIN = 0.05
 
 
 class PowerModel:
     """The artefact's per-unit server power model (``mu_estimator`` section, ``kind: linear_power``)."""
 
-    def __init__(self, idle_kw_per_unit: float, peak_kw_per_unit: float) -> None:
+    def __init__(
+        self,
+        idle_kw_per_unit: float,
+        peak_kw_per_unit: float,
+        logged_utilisation: tuple[float, float] | None = None,
+    ) -> None:
         self.idle, self.peak = float(idle_kw_per_unit), float(peak_kw_per_unit)
         self.delta = self.peak - self.idle
+        # the utilisation range the idle floor rests on when it is an extrapolation (None: trusted)
+        self.logged_utilisation = logged_utilisation
 
     @classmethod
-    def from_manifest(cls, section: Mapping[str, Any] | None) -> PowerModel | None:
-        if not section or section.get("kind") != "linear_power":
+    def from_manifest(cls, section: MuEstimator | None) -> PowerModel | None:
+        if section is None or section.kind != "linear_power":
             return None
-        return cls(section["idle_kw_per_unit"], section["peak_kw_per_unit"])
+        return cls(section.idle_kw_per_unit, section.peak_kw_per_unit, section.logged_utilisation())
+
+    def in_logged_range(self, utilisation: float) -> bool:
+        """Whether the model's ratio may be used at this mean utilisation."""
+        if self.logged_utilisation is None:
+            return True
+        lo, hi = self.logged_utilisation
+        return lo - UTILISATION_MARGIN <= utilisation <= hi + UTILISATION_MARGIN
 
     def per_unit_kw(self, utilisation: float) -> float:
         return self.idle + self.delta * utilisation
@@ -145,9 +166,12 @@ def _rescaled(inside: list[Bucket], t_end: float, peak: float) -> ServerUnitEsti
     return ServerUnitEstimate(k * design / peak, se, "regression", span, len(recent), idle)
 
 
-def _ratio(b: list[Bucket]) -> ServerUnitEstimate | None:
-    """The artefact's model: sum of power over sum of modelled per-unit power (needs MIN_BUCKETS too)."""
-    used = [x for x in b if x.per_unit_power_sum > 0]
+def _ratio(b: list[Bucket], model: PowerModel) -> ServerUnitEstimate | None:
+    """The artefact's model: sum of power over sum of modelled per-unit power (needs MIN_BUCKETS too), over
+    the buckets inside the range the model rests on."""
+    used = [
+        x for x in b if x.per_unit_power_sum > 0 and model.in_logged_range(x.utilisation_sum / max(x.n, 1))
+    ]
     if len(used) < MIN_BUCKETS:
         return None
     ratios = np.array([x.it_power_sum / x.per_unit_power_sum for x in used])
@@ -184,7 +208,7 @@ def estimate(
             best = e
         else:
             break
-    return best if best is not None else _ratio(inside)
+    return best if best is not None else _ratio(inside, model)
 
 
 @dataclass(frozen=True)

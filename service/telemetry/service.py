@@ -215,7 +215,7 @@ class TelemetryService:
         art = self._specs.registry.for_zone(zone.family)
         samples = _in_family_units(art, body.units, body.samples)
         _check_samples(art, samples)
-        model = PowerModel.from_manifest(art.manifest.get("mu_estimator"))
+        model = PowerModel.from_manifest(art.manifest.mu_estimator)
         flows = self._served_airflow(session, zone_id, art, samples)
         rows = _aggregate(session, zone_id, samples, model, settings, flows)
         session.flush()
