@@ -104,13 +104,25 @@ def calibrated_doc(ident: Identification, template: str, source: str) -> dict[st
     peak = float(rack["server_peak_power"]["value"])
     count = float(rack["count"]["value"])
     mu, r = ident.mu, ident.room
-    _set(rack, "servers_per_rack", mu.it_design_load / (peak * count))
-    if math.isfinite(mu.idle_fraction):
-        _set(rack, "server_idle_power", max(mu.idle_fraction, 0.0) * peak)
-    if math.isfinite(mu.inlet_sensitivity) and mu.inlet_sensitivity > 0.05:
-        # the scene's leakage model, anchored at the reference inlet where mu is stated
-        rack["inlet_sensitivity"] = {"value": round(mu.inlet_sensitivity / 100.0, 6), "unit": "1/K"}
-        rack["inlet_reference_temperature"] = {"value": INLET_REFERENCE_C, "unit": "C"}
+    a, b, c, d, knee = ident.it_theta
+    if math.isfinite(knee) and a + b > 0:
+        # the fitted IT model itself, P = (a + b u)(1 + s max(0, T_in - knee)): the logged-range line, so
+        # the site artefact trains on the power the servers draw where the site runs (mu, stated at 25 C,
+        # may be an extrapolation of it: see ident.extrapolated)
+        _set(rack, "servers_per_rack", (a + b) / (peak * count))
+        _set(rack, "server_idle_power", min(max(a / (a + b), 0.0), 0.95) * peak)
+        slope = (c + d) / (a + b)
+        if slope > 5e-4:
+            rack["inlet_sensitivity"] = {"value": round(min(slope, 0.2), 6), "unit": "1/K"}
+            rack["inlet_reference_temperature"] = {"value": round(min(max(knee, 0.0), 40.0), 4), "unit": "C"}
+    else:
+        _set(rack, "servers_per_rack", mu.it_design_load / (peak * count))
+        if math.isfinite(mu.idle_fraction):
+            _set(rack, "server_idle_power", max(mu.idle_fraction, 0.0) * peak)
+        if math.isfinite(mu.inlet_sensitivity) and mu.inlet_sensitivity > 0.05:
+            # the scene's leakage model, anchored at the reference inlet where mu is stated
+            rack["inlet_sensitivity"] = {"value": round(mu.inlet_sensitivity / 100.0, 6), "unit": "1/K"}
+            rack["inlet_reference_temperature"] = {"value": INLET_REFERENCE_C, "unit": "C"}
     if ident.recirculation is not None and ident.recirculation < 1.0:
         room["rack_inlet_recirculation"] = {"value": round(ident.recirculation, 6), "unit": "1"}
     _set(acu, "design_airflow", r.m_design)
