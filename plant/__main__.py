@@ -11,6 +11,8 @@
 - `python -m plant handover`: the fallback law taking over from a policy that ran the zone hot, per variant
   (overshoot through the band, steps until the policy may return); see plant/handover.py.
 - `python -m plant variants [--split train|heldout|all]`: the plant variants as a Markdown table.
+- `python -m plant onboard`: points to `python -m offline onboard` (a site build is offline's; plant never
+  imports offline).
 """
 
 from __future__ import annotations
@@ -31,6 +33,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         from plant.safety_eval import main as safety_main
 
         return safety_main(argv[1:])
+    if argv[:1] == ["onboard"]:
+        # onboarding runs a build, and plant must not import offline (offline -> plant): it lives there
+        print("onboarding runs a site build, so it is an offline command: python -m offline onboard "
+              + " ".join(argv[1:]) + " (docs/onboarding.md)", file=sys.stderr)  # fmt: skip
+        return 2
     if argv[:1] == ["handover"]:
         from plant.handover import main as handover_main
 

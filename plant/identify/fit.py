@@ -35,12 +35,14 @@ from plant.identify.quality import (
     extrapolations,
     per_mode,
 )
+from plant.identify.site_points import metered_fan_kw, recirculation
 from plant.identify.trendlog import TrendLog, TrendLogError
 from plant.psychro import AIR_DENSITY, CP_AIR
 from plant.scene import Scene
 from policy_artefact.plant_mu import knee_unseen
 
 DAY_S = 86400.0
+FAST_MASS = 0.2  # a mass node faster than this fraction of the sample period: its capacity is not seen
 ROOM_INPUTS = ("zone_air_temperature", "supply_air_temperature", "airflow", "it_power", "outdoor_dry_bulb")
 
 
@@ -317,7 +319,7 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         notes.append("airflow logged in kg/s: the design airflow is its 99th percentile (a lower bound)")
     fan_source = "template"
     if "crac_fan_power" in log.values:
-        p0 = replace(p0, fan_kw=_metered_fan_kw(log, p0.m_design))
+        p0 = replace(p0, fan_kw=metered_fan_kw(log, p0.m_design))
         fan_source = "metered"
         notes.append(f"fan design power from the metered crac_fan_power: {p0.fan_kw:.2f} kW at full flow")
     elif np.nanstd(flow[mask_train]) >= 0.02:
@@ -350,7 +352,7 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         simulate(room, x_, means=mean_)
         for r, (a, b) in enumerate(runs_):
             t_inlet[a + 1 : b] = mean_[r, 1 : b - a]
-    recirc = _recirculation(log)
+    recirc = recirculation(log)
     if recirc is not None:  # contained aisle: the servers breathe the supply air plus recirculated zone air
         t_inlet = tsa + recirc * (t_inlet - tsa)
         notes.append(
@@ -401,6 +403,15 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         identified["airflow_per_it_kw"] = False
     if util is None:
         identified.update(it_design_load=False, idle_fraction=False, inlet_sensitivity=False)
+    tau_mass = room.c_mass / room.k_mass
+    if tau_mass < FAST_MASS * log.period_s:
+        identified["thermal_capacity"] = False
+        notes.append(
+            f"thermal_capacity: the fitted mass node settles in {tau_mass:.0f} s, well inside one "
+            f"{log.period_s:.0f} s sample (a light room): the log cannot tell its capacity from the air's "
+            "(the value shown is the fit's, not a measurement); the zone is still predicted (free-run RMSE below), "
+            "a 1-minute log would resolve it"
+        )
     sim = simulate(room, x_hold)
     rmse = []
     for full in (True, False):
@@ -429,39 +440,6 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         it_trace=(log.time[np.isin(days, hold)], log.values["it_power"][np.isin(days, hold)],
                   pred[np.isin(days, hold)]),
     )  # fmt: skip
-
-
-def _metered_fan_kw(log: TrendLog, m_design: float) -> float:
-    """The fan's power at full flow from its meter: least squares of P_fan = P_design f^3 (a metered point
-    always overrides the template)."""
-    p, f = log.values["crac_fan_power"], log.values["airflow"]
-    if log.airflow_absolute:
-        f = f / m_design
-    ok = np.isfinite(p) & np.isfinite(f) & (f > 0.05)
-    if not ok.any():
-        raise TrendLogError("crac_fan_power", "no sample with both a fan power and an airflow above 5 %")
-    f3 = f[ok] ** 3
-    return float(max(np.sum(p[ok] * f3) / np.sum(f3 * f3), 0.01))
-
-
-def _recirculation(log: TrendLog) -> float | None:
-    """r of the contained-aisle inlet, inlet - supply = r (zone - supply), by least squares (None without
-    the rack_inlet_temperature point); refused outside [0, 1]."""
-    if "rack_inlet_temperature" not in log.values:
-        return None
-    ti, tz, ts = (log.values[n] for n in ("rack_inlet_temperature", "zone_air_temperature",
-                                          "supply_air_temperature"))  # fmt: skip
-    ok = np.isfinite(ti) & np.isfinite(tz) & np.isfinite(ts)
-    dz, di = tz[ok] - ts[ok], ti[ok] - ts[ok]
-    if ok.sum() < 8 or float(np.sum(dz * dz)) < 1e-6:
-        raise TrendLogError("rack_inlet_temperature", "too few samples with zone, supply and rack inlet")
-    r = float(np.sum(di * dz) / np.sum(dz * dz))
-    if not -0.05 <= r <= 1.05:
-        raise TrendLogError(
-            "rack_inlet_temperature",
-            f"recirculation {r:.2f} outside 0..1 (the inlet should lie between supply and zone air)",
-        )
-    return min(max(r, 0.0), 1.0)
 
 
 def _rmse_by_day(log: TrendLog, days: np.ndarray, usable: list[int], room: RoomParams) -> dict[int, float]:

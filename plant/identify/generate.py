@@ -122,7 +122,9 @@ def simulate_log(
         applied = dict(zip(fs.action_names, sim.applied_actions[0], strict=True))
         rec["time"].append(EPOCH.timestamp() + start_day * 86400.0 + (k + 1) * STEP_SECONDS)
         rec["supply_air_temperature_setpoint"].append(applied["supply_air_temperature_setpoint"])
-        rec["airflow"].append(applied["airflow_fraction"])
+        # a supervisory zone's own fan loop owns the fan: the BMS logs the airflow it achieved (interval mean)
+        flow = m["achieved_airflow_fraction"][0] if sim.supervisory else applied["airflow_fraction"]
+        rec["airflow"].append(float(flow))
         rec["workload_utilisation"].append(util)
         for q in ("supply_air_temperature", "it_power", "outdoor_dry_bulb", "outdoor_wet_bulb", "hvac_power",
                   "crac_fan_power", "temperature_violation", "rack_inlet_temperature"):  # fmt: skip

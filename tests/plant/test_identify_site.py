@@ -16,7 +16,7 @@ from plant.identify.cli import run_identify
 from plant.identify.fit import FitOptions, identify
 from plant.identify.generate import simulate_log, write_log
 from plant.identify.parameters import mu_of_scene
-from plant.identify.quality import day_modes, extrapolations
+from plant.identify.quality import bound_hits, correlations, day_modes, extrapolations
 from plant.identify.report_file import read_provenance
 from plant.identify.trendlog import load_point_map, read_trend_log
 from plant.scene import load_scene
@@ -59,8 +59,10 @@ def test_contained_aisle_and_metered_fan_are_identified(ident):
     # the bar: every mu parameter within 10 % of the truth (0.03 / 0.3 %/K where it is ~0) or extrapolated
     est, tru = ident.mu.as_dict(), truth.as_dict()
     floor = {"idle_fraction": 0.03, "inlet_sensitivity": 0.3}
-    # thermal_capacity is the known miss (issue 25 report): a 7.5 s mass node under 15-minute samples,
-    # c_mass and k_mass correlated +1.00, listed in the fit-quality section
+    # thermal_capacity is the known miss (issue 25 report): a 7.5 s mass node under 15-minute samples is
+    # reported not identifiable (c_mass and k_mass correlated +1.00 in the fit-quality section)
+    assert not ident.identified["thermal_capacity"]
+    assert any(n.startswith("thermal_capacity: the fitted mass node settles in") for n in ident.notes)
     for name, t in tru.items():
         if name == "thermal_capacity":
             continue
@@ -121,3 +123,21 @@ def test_cli_writes_scene_provenance_and_report(site_log, tmp_path, capsys):
         assert f"]({png})" in md
     printed = capsys.readouterr().out
     assert "fit quality:" in printed and "extrapolated: idle_fraction" in printed
+
+
+def test_bound_hits_and_correlations():
+    lo, hi = np.log([1.0, 1.0]), np.log([800.0, 50.0])
+    hits = bound_hits(("k_mass", "g_env"), np.array([np.log(800.0), np.log(10.0)]), lo, hi)
+    assert [(h.name, h.side) for h in hits] == [("k_mass", "upper")] and hits[0].bound == pytest.approx(800.0)
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=200)
+    jac = np.stack([x, x + 1e-3 * rng.normal(size=200), rng.normal(size=200)], axis=1)
+    pairs = correlations(("a", "b", "c"), jac)
+    assert [(p[0], p[1]) for p in pairs] == [("a", "b")] and abs(pairs[0][2]) > 0.99
+
+
+def test_plant_onboard_points_to_offline(capsys):
+    from plant.__main__ import main
+
+    assert main(["onboard", "--family", "a"]) == 2
+    assert "python -m offline onboard --family a" in capsys.readouterr().err
