@@ -91,9 +91,10 @@ def _mu_estimator(family: FamilySpec, scene: str | Path | None = None) -> MuEsti
         if scene is not None:  # a site: its identified IT model and what the trend log did not reach
             from plant.identify.report_file import read_provenance
 
+            # the calibrated scene's IT terms are the identified model on the logged range (idle floor
+            # a / (a + b) of the fit), so idle and peak above are the identified ones; add the marks
             prov = read_provenance(scene)
             if prov is not None:
-                idle = min(max(prov.mu.get("idle_fraction", idle / peak), 0.0), 0.95) * peak
                 marks = [MuExtrapolation(parameter=e.parameter, quantity=e.quantity, low=e.low, high=e.high)
                          for e in prov.extrapolated]  # fmt: skip
         extra: dict[str, Any] = {"extrapolated": marks} if marks else {}

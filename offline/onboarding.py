@@ -200,11 +200,9 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
     prog.done("pin", t, f"{fid} pinned in {models / PINS_FILE} ({pins[fid][:12]}...)")
 
     t = prog.start("acceptance")
-    peak = float(load_scene(scene).rack["server_peak_power"])
-    load = (
-        prov.design_load_logged_kw if math.isfinite(prov.design_load_logged_kw) else prov.mu["it_design_load"]
-    )
-    units = load / peak
+    # the calibrated scene's own server count: the identified IT line's base over the peak per server (what
+    # the online server-unit estimate finds), not mu's design load extrapolated to 25 C
+    units = float(load_scene(scene).server_units)
     acc = acceptance(art_dir, scene, args.trend_log, args.points, args.family, units, args.setpoint)
     text = _summary(args, fid, scene, art_dir, models, acc, units, prov.extrapolated)
     (out / "acceptance.md").write_text(text)

@@ -363,7 +363,7 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
     mu = _mu(room, it)
     warm = t_inlet[mask_train & np.isfinite(t_inlet)]
     unseen = knee_unseen(float(warm.max()), "the training days'") if warm.size and util is not None else ""
-    if unseen:
+    if unseen and recirc is None:  # (a contained aisle's inlet: the fit-quality mark says it)
         notes.append(
             f"inlet_sensitivity: {unseen}; the slope is that of the logged range (log days that run warmer)"
         )

@@ -227,5 +227,7 @@ def test_a_log_colder_than_the_servers_knee_says_so(tmp_path):
     ident = identify(log, load_scene("zone1"), FitOptions(holdout_days=1, bootstrap=2))
     note = [n for n in ident.notes if n.startswith("inlet_sensitivity: the training days' warmest zone air")]
     assert len(note) == 1 and "25 C is not in the data" in note[0], ident.notes
+    mark = {e.parameter: e for e in ident.extrapolated}["inlet_sensitivity"]  # the typed mark (issue 25)
+    assert mark.quantity == "server_inlet_temperature" and mark.high < 24.0
     assert abs(ident.mu.as_dict()["inlet_sensitivity"]) < 1.0  # %/K: flat below the knee
     assert float(series["zone_air_temperature"].max()) < 24.0

@@ -42,7 +42,10 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, float]:
     make_test_artefact(models / SITE, family_dict("a"), seed=3, hidden=(32, 32), hyper_hidden=(64, 64),
                        site="replay", scene=scene, mu_estimator=est.as_json())  # fmt: skip
     a, b = ident.it_theta[:2]
-    identified = (a + b) / est.peak_kw_per_unit  # the site's design load below the knee, per unit
+    identified = load_scene(
+        scene
+    ).server_units  # the calibrated scene's: the fitted line's base over the peak
+    assert identified == pytest.approx((a + b) / est.peak_kw_per_unit, rel=1e-4)
     return path, models, identified
 
 
