@@ -101,13 +101,20 @@ def acceptance(art_dir: Path, scene_path: Path, trend_log: Path, points: Path, f
                server_units: float, setpoint: float) -> Acceptance:  # fmt: skip
     """The site artefact in closed loop on the calibrated scene, replaying the log's utilisation and
     weather on the log's own 15-minute grid; HVAC energy against the log's over the rows it metered."""
+    from offline.common.config import load_config
     from plant.core import STEP_SECONDS, DCManager
     from plant.identify.trendlog import load_point_map, read_trend_log
     from plant.scene import load_scene
     from plant.spec import get_family
     from policy_artefact import load_artefact
 
-    fs = get_family(family)
+    # the policy interface the artefact was built with (previous actions, plant-context inputs)
+    recorded = art_dir / "resolved_config.yaml"
+    fs = load_config(family, recorded).env.family(family) if recorded.is_file() else get_family(family)
+    art = load_artefact(art_dir)
+    names = [o.name for o in art.manifest.observations]
+    if list(fs.obs_names) != names:
+        raise ValueError(f"{art_dir}: observations {names} are not the family interface {list(fs.obs_names)}")
     log = read_trend_log(trend_log, load_point_map(points))
     grid = np.arange(log.time[0], log.time[-1] + 1.0, STEP_SECONDS)
     idx = np.searchsorted(log.time, grid)
@@ -137,7 +144,6 @@ def acceptance(art_dir: Path, scene_path: Path, trend_log: Path, points: Path, f
         if wb is not None:
             wx[h, 3] = float(wb[hours == h].mean())
     sim.wx = wx
-    art = load_artefact(art_dir)
     policy = art.generate({"server_units": server_units}, {"temperature_setpoint": setpoint})
     logged = series("hvac_power") if log.has("hvac_power") else np.full(n, np.nan)
     viol, energy, logged_kwh = [], 0.0, 0.0

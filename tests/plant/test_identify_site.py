@@ -141,3 +141,16 @@ def test_plant_onboard_points_to_offline(capsys):
 
     assert main(["onboard", "--family", "a"]) == 2
     assert "python -m offline onboard --family a" in capsys.readouterr().err
+
+
+def test_acceptance_runs_an_artefact_with_previous_actions_and_context(site_log):
+    """Regression: the acceptance built the plain family interface (9 observations) for an artefact with
+    previous-action and plant-context inputs (12, the recorded recipe); the committed models/a has them."""
+    from offline.onboarding import acceptance
+
+    path, points = site_log
+    root = Path(__file__).resolve().parents[2]
+    scene = root / "plant" / "scenes" / "zone1.yaml"
+    acc = acceptance(root / "models" / "a", scene, path, points, "a", 120.0, 24.0)
+    assert acc.steps >= 760 and acc.logged_hvac_kwh > 0 and acc.hvac_kwh > 0
+    assert 0.0 <= acc.mean_violation_c <= acc.worst_violation_c
