@@ -11,6 +11,8 @@
 - `python -m plant handover`: the fallback law taking over from a policy that ran the zone hot, per variant
   (overshoot through the band, steps until the policy may return); see plant/handover.py.
 - `python -m plant variants [--split train|heldout|all]`: the plant variants as a Markdown table.
+- `python -m plant onboard`: points to `python -m offline onboard` (a site build is offline's; plant never
+  imports offline).
 """
 
 from __future__ import annotations
@@ -31,6 +33,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         from plant.safety_eval import main as safety_main
 
         return safety_main(argv[1:])
+    if argv[:1] == ["onboard"]:
+        # onboarding runs a build, and plant must not import offline (offline -> plant): it lives there
+        print("onboarding runs a site build, so it is an offline command: python -m offline onboard "
+              + " ".join(argv[1:]) + " (docs/onboarding.md)", file=sys.stderr)  # fmt: skip
+        return 2
     if argv[:1] == ["handover"]:
         from plant.handover import main as handover_main
 
@@ -75,6 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     tlog.add_argument("--server-units", type=float, default=120.0)
     tlog.add_argument("--days", type=float, default=14.0)
     tlog.add_argument("--seed", type=int, default=0)
+    tlog.add_argument("--site-days", type=float, default=0.0, help="first days without the excitation")
     var = sub.add_parser("variants", help="list the plant variants (Markdown table)")
     var.add_argument("--split", choices=("train", "heldout", "all"), default="all")
     args = parser.parse_args(argv)
@@ -106,7 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from plant.identify.cli import run_trendlog
 
         return run_trendlog(args.out, args.family, args.scene, args.server_units, args.days, args.seed,
-                            variant=args.variant)  # fmt: skip
+                            variant=args.variant, site_days=args.site_days)  # fmt: skip
     return 0
 
 

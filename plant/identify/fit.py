@@ -25,12 +25,24 @@ from plant.identify.greybox import (
     simulate,
 )
 from plant.identify.parameters import MU_PARAMETERS, PlantMu
+from plant.identify.quality import (
+    BoundHit,
+    Extrapolation,
+    ModeResidual,
+    bound_hits,
+    correlations,
+    day_modes,
+    extrapolations,
+    per_mode,
+)
+from plant.identify.site_points import metered_fan_kw, recirculation
 from plant.identify.trendlog import TrendLog, TrendLogError
 from plant.psychro import AIR_DENSITY, CP_AIR
 from plant.scene import Scene
 from policy_artefact.plant_mu import knee_unseen
 
 DAY_S = 86400.0
+FAST_MASS = 0.2  # a mass node faster than this fraction of the sample period: its capacity is not seen
 ROOM_INPUTS = ("zone_air_temperature", "supply_air_temperature", "airflow", "it_power", "outdoor_dry_bulb")
 
 
@@ -58,6 +70,20 @@ class Identification:
     holdout_rmse: list[float]  # 24-h free-run RMSE per held-out day, C
     it_rmse_kw: float
     notes: list[str] = field(default_factory=list)
+    # what the result can be trusted for (plant.identify.quality)
+    extrapolated: list[Extrapolation] = field(default_factory=list)
+    on_bound: list[BoundHit] = field(default_factory=list)
+    correlated: list[tuple[str, str, float]] = field(default_factory=list)
+    modes: list[ModeResidual] = field(default_factory=list)
+    recirculation: float | None = None  # contained aisle: inlet = supply + r (zone - supply); None: zone air
+    fan_source: str = "template"  # metered (crac_fan_power) | fitted | template
+    design_load_logged: float = math.nan  # kW at u = 1 and the warmest logged inlet (the logged-range line)
+    # traces for the report's plots: (time, measured, simulated) per held-out run; (time, measured, model)
+    holdout_traces: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+    it_trace: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def is_extrapolated(self, name: str) -> bool:
+        return any(e.parameter == name for e in self.extrapolated)
 
 
 # --- chunks -------------------------------------------------------------------------------------------------
@@ -146,9 +172,21 @@ def _day_index(log: TrendLog) -> np.ndarray:
 ROOM_FIELDS = ("m_design", "c_mass", "k_mass", "g_env", "fan_kw")
 
 
+@dataclass(frozen=True)
+class RoomFit:
+    params: RoomParams
+    on_bound: list[BoundHit]
+    correlated: list[tuple[str, str, float]]
+
+
 def _room_fit(x: Inputs, p0: RoomParams, free: tuple[str, ...]) -> RoomParams:
+    return _room_fit_full(x, p0, free).params
+
+
+def _room_fit_full(x: Inputs, p0: RoomParams, free: tuple[str, ...]) -> RoomFit:
     """Output-error least squares over the chunks; each chunk's initial mass temperature is fitted too
-    (a noisy first zone reading would otherwise bias the slow parameters)."""
+    (a noisy first zone reading would otherwise bias the slow parameters). Also says which parameters
+    ended on their bound and which are strongly correlated (plant.identify.quality)."""
     n_chunks = x.dt.shape[0]
     z0 = np.concatenate([np.log([max(getattr(p0, f), 1e-3) for f in free]), np.zeros(n_chunks)])
     lo = np.concatenate([z0[: len(free)] - np.log(20.0), np.full(n_chunks, -5.0)])
@@ -163,7 +201,10 @@ def _room_fit(x: Inputs, p0: RoomParams, free: tuple[str, ...]) -> RoomParams:
         return np.nan_to_num(r, nan=10.0)
 
     sol = least_squares(resid, z0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-4, max_nfev=200)
-    return params(sol.x)
+    k = len(free)
+    return RoomFit(
+        params(sol.x), bound_hits(free, sol.x[:k], lo[:k], hi[:k]), correlations(free, np.asarray(sol.jac))
+    )
 
 
 def _room_cost(x: Inputs, p: RoomParams) -> float:
@@ -276,11 +317,16 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         free.remove("m_design")
         p0 = replace(p0, m_design=float(np.nanpercentile(flow, 99)))
         notes.append("airflow logged in kg/s: the design airflow is its 99th percentile (a lower bound)")
-    if "crac_fan_power" not in log.values:
-        if np.nanstd(flow[mask_train]) >= 0.02:
-            free.append("fan_kw")
-        else:
-            notes.append("constant airflow and no crac_fan_power point: fan heat kept at the template's")
+    fan_source = "template"
+    if "crac_fan_power" in log.values:
+        p0 = replace(p0, fan_kw=metered_fan_kw(log, p0.m_design))
+        fan_source = "metered"
+        notes.append(f"fan design power from the metered crac_fan_power: {p0.fan_kw:.2f} kW at full flow")
+    elif np.nanstd(flow[mask_train]) >= 0.02:
+        free.append("fan_kw")
+        fan_source = "fitted"
+    else:
+        notes.append("constant airflow and no crac_fan_power point: fan heat kept at the template's")
     lag = _sensor_lag(log, days, set(train), p0, tuple(free), opts.max_lag)
     if lag:
         notes.append(f"zone temperature sensor lags the inputs by {lag} sample(s): fitted with that lag")
@@ -295,7 +341,8 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
             ok &= np.isfinite(u)
         return _it_fit(log.values["it_power"][ok], None if u is None else u[ok], t_inlet[ok])
 
-    room = _room_fit(x_train, p0, tuple(free))
+    fit = _room_fit_full(x_train, p0, tuple(free))
+    room = fit.params
     # the servers' inlet over each interval: the fitted room's noise-free, exact interval-mean zone
     # temperature (the air settles within a minute of a setpoint step, so an end-point average would not
     # do; a noisy reading would flatten the slope: errors in variables); the reading where not simulated
@@ -305,14 +352,25 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         simulate(room, x_, means=mean_)
         for r, (a, b) in enumerate(runs_):
             t_inlet[a + 1 : b] = mean_[r, 1 : b - a]
+    recirc = recirculation(log)
+    if recirc is not None:  # contained aisle: the servers breathe the supply air plus recirculated zone air
+        t_inlet = tsa + recirc * (t_inlet - tsa)
+        notes.append(
+            f"contained aisle: rack inlet = supply + {recirc:.3f} x (zone - supply), fitted on the "
+            "rack_inlet_temperature point; the IT model is fitted on that inlet"
+        )
     it = it_fit(mask_train)
     mu = _mu(room, it)
     warm = t_inlet[mask_train & np.isfinite(t_inlet)]
     unseen = knee_unseen(float(warm.max()), "the training days'") if warm.size and util is not None else ""
-    if unseen:
+    if unseen and recirc is None:  # (a contained aisle's inlet: the fit-quality mark says it)
         notes.append(
             f"inlet_sensitivity: {unseen}; the slope is that of the logged range (log days that run warmer)"
         )
+    extrap = extrapolations(None if util is None else util[mask_train], t_inlet[mask_train])
+    logged_load = mu.it_design_load
+    if warm.size and util is not None and math.isfinite(it[4]):
+        logged_load = float(it_power_predict(it, np.array([1.0]), np.array([float(warm.max())]))[0])
     # bootstrap over training days
     rng = np.random.default_rng(opts.seed)
     samples = []
@@ -345,6 +403,15 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         identified["airflow_per_it_kw"] = False
     if util is None:
         identified.update(it_design_load=False, idle_fraction=False, inlet_sensitivity=False)
+    tau_mass = room.c_mass / room.k_mass
+    if tau_mass < FAST_MASS * log.period_s:
+        identified["thermal_capacity"] = False
+        notes.append(
+            f"thermal_capacity: the fitted mass node settles in {tau_mass:.0f} s, well inside one "
+            f"{log.period_s:.0f} s sample (a light room): the log cannot tell its capacity from the air's "
+            "(the value shown is the fit's, not a measurement); the zone is still predicted (free-run RMSE below), "
+            "a 1-minute log would resolve it"
+        )
     sim = simulate(room, x_hold)
     rmse = []
     for full in (True, False):
@@ -355,6 +422,10 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
         if rmse:
             break
         notes.append("no held-out day has a 24-h run without a gap: free-run RMSE over the shorter runs")
+    traces = [
+        (log.time[a:b], x_hold.t_zone[r, : b - a], sim[r, : b - a]) for r, (a, b) in enumerate(runs_hold)
+    ]
+    modes = per_mode(day_modes(tsa, days, usable), _rmse_by_day(log, days, usable, room))
     pred = it_power_predict(it, util, t_inlet) if util is not None else np.full_like(tsa, it[0])
     okp = np.isfinite(pred) & np.isfinite(log.values["it_power"]) & np.isin(days, hold)
     it_rmse = (
@@ -363,8 +434,23 @@ def identify(log: TrendLog, scene: Scene, opts: FitOptions | None = None) -> Ide
     return Identification(
         mu=mu, spread=spread, interval=interval, identified=identified, room=room,
         it_theta=tuple(float(v) for v in it), train_days=train, holdout_days=hold,
-        holdout_rmse=rmse, it_rmse_kw=it_rmse, notes=notes,
+        holdout_rmse=rmse, it_rmse_kw=it_rmse, notes=notes, extrapolated=extrap, on_bound=fit.on_bound,
+        correlated=fit.correlated, modes=modes, recirculation=recirc, fan_source=fan_source,
+        design_load_logged=logged_load, holdout_traces=traces,
+        it_trace=(log.time[np.isin(days, hold)], log.values["it_power"][np.isin(days, hold)],
+                  pred[np.isin(days, hold)]),
     )  # fmt: skip
+
+
+def _rmse_by_day(log: TrendLog, days: np.ndarray, usable: list[int], room: RoomParams) -> dict[int, float]:
+    """Free-run zone RMSE of each usable day's runs (all rows of the day pooled)."""
+    x, chunk_days, _ = _chunks(log, days, set(usable))
+    sim = simulate(room, x)
+    out: dict[int, list[float]] = {}
+    for r, d in enumerate(chunk_days):
+        v = x.valid[r, 1:] & np.isfinite(x.t_zone[r, 1:])
+        out.setdefault(int(d), []).extend(((sim[r, 1:][v] - x.t_zone[r, 1:][v]) ** 2).tolist())
+    return {d: float(np.sqrt(np.mean(e))) if e else math.nan for d, e in out.items()}
 
 
 def _repeat(x: Inputs, rep: np.ndarray) -> Inputs:
