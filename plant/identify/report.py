@@ -64,8 +64,8 @@ def quality_lines(ident: Identification) -> list[str]:
                    "(not pinned down by the data)")  # fmt: skip
     if not ident.on_bound:
         out.append("  on a bound: none")
-    for a, b, c in ident.correlated:
-        out.append(f"  correlation {a} / {b}: {c:+.2f}")
+    for x, y, c in ident.correlated:
+        out.append(f"  correlation {x} / {y}: {c:+.2f}")
     for m in ident.modes:
         out.append(f"  free-run RMSE on {m.mode} days ({len(m.days)}): mean {m.rmse_mean:.3f} C, "
                    f"worst {m.rmse_worst:.3f} C")  # fmt: skip

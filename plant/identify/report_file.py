@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -45,8 +44,9 @@ def read_provenance(scene_path: str | Path) -> Provenance | None:
     )
 
 
-def _stamp(t: np.ndarray) -> list[datetime]:
-    return [datetime.fromtimestamp(float(x), tz=UTC) for x in t]
+def _stamp(t: np.ndarray) -> np.ndarray:
+    """Epoch seconds as UTC datetime64 (what matplotlib's date axis takes)."""
+    return (np.asarray(t, dtype=np.float64) * 1e3).astype("datetime64[ms]")
 
 
 def _plots(ident: Identification, stem: Path) -> list[str]:
