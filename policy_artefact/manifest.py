@@ -358,12 +358,7 @@ class ManifestDraft(Section):
 
 
 class Manifest(ManifestDraft):
-    """A complete schema-1 manifest: what :func:`policy_artefact.load_artefact` accepts.
-
-    ``manifest["key"]``, ``.get``, ``in``, ``keys`` and ``items`` are a transitional read-only view of the
-    JSON for callers not yet switched to the fields (``service/actions/safety.py``); new code reads
-    fields.
-    """
+    """A complete schema-1 manifest: what :func:`policy_artefact.load_artefact` accepts."""
 
     reward_form: RewardForm
     seeds: Seeds
@@ -413,25 +408,3 @@ class Manifest(ManifestDraft):
         if block.scene_sha256.lower() != self.files[scene].lower():
             raise FieldError("site.scene_sha256", f"{{field}} does not match files[{scene!r}]")
         return self
-
-    # -- transitional dict view (remove once no caller reads the manifest by key) --
-
-    @cached_property
-    def json_view(self) -> dict[str, Any]:
-        """The manifest as the JSON dict it was read from (read-only by convention)."""
-        return self.to_json()
-
-    def __getitem__(self, key: str) -> Any:
-        return self.json_view[key]
-
-    def get(self, key: str, default: Any = None) -> Any:
-        return self.json_view.get(key, default)
-
-    def __contains__(self, key: object) -> bool:
-        return key in self.json_view
-
-    def keys(self) -> Any:
-        return self.json_view.keys()
-
-    def items(self) -> Any:
-        return self.json_view.items()

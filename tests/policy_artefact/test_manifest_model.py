@@ -150,12 +150,13 @@ def test_a_draft_writes_what_its_mapping_writes(tmp_path: Path) -> None:
     assert isinstance(via_draft.manifest.actions[0].conservative, float)
 
 
-def test_the_transitional_dict_view_reads_the_json() -> None:
-    """``manifest["key"]`` / ``.get`` (service/actions/safety.py until it reads fields) is the JSON."""
+def test_the_manifest_is_read_by_field_only() -> None:
+    """No dict view: a string-keyed read is an error, and the SLA bands are fields and named extras."""
     m = load_artefact(MODELS / "c").manifest
-    assert m["observations"] == [o.as_json() for o in m.observations]
-    assert m.get("sla", {}) == {"temperature_band": 1.0, "humidity_band": 5.0} == m.sla.as_json()
-    assert m.get("control_roles") is None and "site" not in m and "mu_estimator" in m
+    with pytest.raises(TypeError):
+        m["observations"]  # type: ignore[index]
+    assert not hasattr(m, "get") and m.sla.as_json() == {"temperature_band": 1.0, "humidity_band": 5.0}
+    assert m.control_roles is None and m.site is None and m.mu_estimator is not None
     assert m.sla.band("humidity_band") == 5.0 and m.sla.band("pressure_band") is None
 
 
