@@ -47,20 +47,7 @@ def run_fallback(
     the fallback's energy baseline)."""
     sim = case_sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed)
     ctl = FallbackController(sim.spec, tuning)
-    temps, viol, rh, hv = [], [], [], []
-    energy: tuple[list[np.ndarray], ...] = ([], [], [])
-    for _ in range(sim.episode_steps):
-        sim.set_actions(ctl.act_batch(sim.physical_obs(), sim.psi_arrays))
-        m = sim.step()
-        temps.append(m["zone_air_temperature"])
-        viol.append(m["temperature_violation"])
-        rh.append(m["zone_relative_humidity"])
-        hv.append(m["humidity_violation"])
-        _energy(energy, m)
-    t, v = np.array(temps), np.array(viol)
-    row = stats(
-        case, "fallback", t, v, np.ones_like(v), settle_steps, _humidity(sim, rh, hv), _arrays(energy)
-    )
+    row = _run_local(case, sim, "fallback", lambda obs: ctl.act_batch(obs, sim.psi_arrays), settle_steps)
     pi = run_pi(case, pi_gains(case.family, results), days, settle_steps, start_day, seed)
     row.pi = PIFigures(pi.mean_violation, pi.worst_step, pi.hvac_kwh or 0.0)
     return row
@@ -92,15 +79,27 @@ def run_pi(
     i_rh = names.index("zone_relative_humidity") if "zone_relative_humidity" in names else None
     rh_sp = sim.psi_arrays.get("humidity_setpoint", np.full(sim.n, 55.0))
     integral = np.zeros(sim.n)
-    temps, viol, rh, hv = [], [], [], []
-    energy: tuple[list[np.ndarray], ...] = ([], [], [])
-    for _ in range(sim.episode_steps):
-        obs = sim.physical_obs()
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        nonlocal integral
         out, integral = pi_law(
             fs, obs[:, i_t], sim.psi_arrays["temperature_setpoint"], integral, gains,
             None if i_rh is None else obs[:, i_rh], rh_sp,
         )  # fmt: skip
-        sim.set_actions(np.stack([out[k] for k in fs.action_names], axis=1))
+        return np.stack([out[k] for k in fs.action_names], axis=1)
+
+    return _run_local(case, sim, "pi", act, settle_steps)
+
+
+def _run_local(
+    case: Case, sim: DCManager, mode: str, act: Callable[[np.ndarray], np.ndarray], settle_steps: int
+) -> Row:
+    """``sim`` run to its end under a plant-side controller ``act(physical obs) -> actions``; its row
+    (fallback share 1 for the fallback law, 0 for the PI)."""
+    temps, viol, rh, hv = [], [], [], []
+    energy: tuple[list[np.ndarray], ...] = ([], [], [])
+    for _ in range(sim.episode_steps):
+        sim.set_actions(act(sim.physical_obs()))
         m = sim.step()
         temps.append(m["zone_air_temperature"])
         viol.append(m["temperature_violation"])
@@ -108,7 +107,8 @@ def run_pi(
         hv.append(m["humidity_violation"])
         _energy(energy, m)
     t, v = np.array(temps), np.array(viol)
-    return stats(case, "pi", t, v, np.zeros_like(v), settle_steps, _humidity(sim, rh, hv), _arrays(energy))
+    share = np.ones_like(v) if mode == "fallback" else np.zeros_like(v)
+    return stats(case, mode, t, v, share, settle_steps, _humidity(sim, rh, hv), _arrays(energy))
 
 
 def _energy(acc: tuple[list[np.ndarray], ...], m: dict[str, np.ndarray]) -> None:
