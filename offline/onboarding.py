@@ -24,6 +24,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -160,7 +162,6 @@ def acceptance(art_dir: Path, scene_path: Path, trend_log: Path, points: Path, f
 
 
 def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
-    from offline.__main__ import main as offline_main
     from plant.identify.cli import run_identify
     from plant.identify.report_file import read_provenance, report_path
     from plant.scene import load_scene
@@ -193,7 +194,8 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
         build += ["--config", args.config]
     for s in args.set:
         build += ["--set", s]
-    rc = offline_main(build)
+    # the build in its own process, as `python -m offline build` (the CLI imports this module: no import circle)
+    rc = subprocess.run([sys.executable, "-m", "offline", *build], check=False).returncode
     if rc:
         return rc
     prog.done("build", t, str(art_dir))
