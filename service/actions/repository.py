@@ -6,7 +6,7 @@ from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any, cast
 
 import orjson
-from sqlalchemy import Connection, Engine, Table, insert, select, update
+from sqlalchemy import Connection, Engine, Table, func, insert, select, update
 from sqlalchemy.orm import Session
 
 from service.db.models import ActionStep, PolicyTrustEvent, Zone, utcnow
@@ -63,35 +63,53 @@ def _records_json(rows: list[dict[str, Any]]) -> str:
 
 def _live_zones(conn: Connection, zone_ids: list[str]) -> set[str]:
     """Which of these zones are live, locked against a concurrent archive until this transaction ends
-    (PostgreSQL: FOR SHARE waits for an archive in flight and then sees it; SQLite: the write lock is held)."""
+    (PostgreSQL: FOR SHARE waits for an archive in flight and then sees it; SQLite: the write lock is held).
+
+    On SQLite each fetched row is a driver step that gives the GIL away and waits to take it back (up to
+    the 5 ms switch interval while the event loop is busy: 1,000 zones once cost the recorder seconds under
+    the write lock, and every spec post waited behind it). So a chunk is first counted in one step, and its
+    rows are fetched only when some zone is not live (an archive, rare)."""
     live: set[str] = set()
+    pg = conn.dialect.name == "postgresql"
     for i in range(0, len(zone_ids), _IN_CHUNK):
-        q = select(_ZONES.c.id).where(
-            _ZONES.c.id.in_(zone_ids[i : i + _IN_CHUNK]), _ZONES.c.archived_at.is_(None)
-        )
-        if conn.dialect.name == "postgresql":
+        chunk = zone_ids[i : i + _IN_CHUNK]
+        where = (_ZONES.c.id.in_(chunk), _ZONES.c.archived_at.is_(None))
+        if not pg and conn.execute(
+            select(func.count()).select_from(_ZONES).where(*where)
+        ).scalar_one() == len(chunk):
+            live.update(chunk)
+            continue
+        q = select(_ZONES.c.id).where(*where)
+        if pg:
             q = q.with_for_update(read=True)
-        live.update(conn.execute(q).scalars())
+        live.update(conn.execute(q).scalars().all())
     return live
 
 
 def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> int:
     """Insert step records, in one transaction that first checks their zones are live: a record of a zone
     archived meanwhile (by any replica) is dropped, so none lands after the archive's purge; a step already
-    recorded is skipped. Returns how many rows were offered for insert (live zones)."""
+    recorded is skipped. Returns how many rows were offered for insert (live zones). The records are encoded
+    before the write lock is taken, so the lock is held for the database's work only."""
     ids = sorted({r["zone_id"] for r in rows})
     pg = engine.dialect.name == "postgresql"
+    params = (
+        [] if pg else [_sqlite_params(rows[i : i + _SQLITE_ROWS]) for i in range(0, len(rows), _SQLITE_ROWS)]
+    )
     with engine.begin() as conn:
         if not pg:
             conn.exec_driver_sql("BEGIN IMMEDIATE")  # the write lock before the check, not at the insert
         live = _live_zones(conn, ids)
         if len(live) < len(ids):
             rows = [r for r in rows if r["zone_id"] in live]
+            if not pg:  # an archive met this write (rare): encode the live rows again
+                params = [
+                    _sqlite_params(rows[i : i + _SQLITE_ROWS]) for i in range(0, len(rows), _SQLITE_ROWS)
+                ]
         if rows and pg:
             conn.exec_driver_sql(_PG_INSERT, (_records_json(rows),))
-        for i in range(0, len(rows) if not pg else 0, _SQLITE_ROWS):
-            chunk = rows[i : i + _SQLITE_ROWS]
-            conn.exec_driver_sql(_sqlite_insert(len(chunk)), tuple(_sqlite_params(chunk)))
+        for chunk in params:
+            conn.exec_driver_sql(_sqlite_insert(len(chunk) // len(_COLUMNS)), tuple(chunk))
     return len(rows)
 
 

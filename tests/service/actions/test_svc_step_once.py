@@ -317,3 +317,42 @@ def test_batches_give_the_event_loop_back(tmp_path: Path) -> None:
     per_batch = total / 2
     assert len(gaps) > 20 and max(gaps) < per_batch / 4, ([round(g * 1e3, 1) for g in gaps], per_batch)
     assert ends[0] < 0.75 * ends[1], ends  # the first batch finished well before the second: one at a time
+
+
+def test_the_recorder_checks_many_zones_in_few_statements_and_drops_an_archived_one(tmp_path: Path) -> None:
+    """1,200 zones in one write: the live check is one count per 500 ids (a row fetch per zone once held
+    SQLite's write lock for seconds under load, and every spec post waited); the chunk holding an
+    archived zone is read row by row, and that zone's record is dropped, the others land."""
+    from sqlalchemy import MetaData, Table, event
+
+    from service.actions.repository import insert_steps
+
+    url = f"sqlite:///{tmp_path / 'many.db'}"
+    with _app(url, step_flush_interval_s=3600.0) as client:
+        client.put("/v1/zones/m0", json={"family": "a"}).raise_for_status()
+    engine = create_engine(url)
+    try:
+        zones = Table("zones", MetaData(), autoload_with=engine)
+        cols = [c.name for c in zones.columns if c.name != "id"]
+        with engine.begin() as conn:
+            for n in range(1, 1200):
+                conn.execute(text(f"INSERT INTO zones (id, {', '.join(cols)}) SELECT 'm{n}', "
+                                  f"{', '.join(cols)} FROM zones WHERE id = 'm0'"))  # fmt: skip
+            conn.execute(text("UPDATE zones SET archived_at = CURRENT_TIMESTAMP WHERE id = 'm700'"))
+        selects: list[str] = []
+
+        def _count(conn: Any, cursor: Any, statement: str, *args: Any) -> None:
+            if statement.lstrip().upper().startswith("SELECT"):
+                selects.append(statement)
+
+        event.listen(engine, "before_cursor_execute", _count)
+        offered = insert_steps(engine, [_step(f"m{n}", T0) for n in range(1200)])
+        event.remove(engine, "before_cursor_execute", _count)
+        assert offered == 1199
+        # 3 counts (500, 500, 200 ids), each one driver step, + the ids of the chunk holding m700
+        assert len(selects) == 4 and sum("count(" in s.lower() for s in selects) == 3, selects
+        with engine.connect() as conn:
+            landed = {z for (z,) in conn.execute(text("SELECT zone_id FROM action_steps"))}
+        assert len(landed) == 1199 and "m700" not in landed and "m1199" in landed
+    finally:
+        engine.dispose()
