@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import multiprocessing
 import sys
 import tempfile
-import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import httpx
 
@@ -25,8 +27,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_service as bench  # the service start-up, request builders and load generator
 
 
-def probe(url: str, stop: threading.Event, kind: str, out: list[float]) -> None:
-    """Sequential spec posts or single actions (each a new step) until ``stop``; latencies into ``out``."""
+def probe(url: str, stop: Any, kind: str, out: Any) -> None:
+    """Sequential spec posts or single actions (each a new step) until ``stop``; latencies (s) to ``out``.
+
+    Run in a process of its own: a probe sharing the load generator's interpreter would measure that
+    interpreter's GIL waits and collector pauses as the service's latency."""
+    lat: list[float] = []
     with httpx.Client(base_url=url, headers={"Authorization": f"Bearer {bench.KEY}"}, timeout=60) as c:
         i = 0
         while not stop.is_set():
@@ -39,9 +45,29 @@ def probe(url: str, stop: threading.Event, kind: str, out: list[float]) -> None:
                 path, pause = f"/v1/zones/probe{2 + i % 2}/actions", 0.01
             t0 = time.perf_counter()
             c.post(path, json=body).raise_for_status()
-            out.append(time.perf_counter() - t0)
+            lat.append(time.perf_counter() - t0)
             i += 1
             stop.wait(pause)  # a probe, not a second load
+    out.put((kind, lat))
+
+
+def run_probes(url: str, meanwhile: Callable[[], object]) -> dict[str, list[float]]:
+    """Both probes side by side (a process each) while ``meanwhile()`` runs; their latencies by probe."""
+    ctx = multiprocessing.get_context("spawn")
+    stop, out = ctx.Event(), ctx.Queue()
+    kinds = {"spec": "spec post", "action": "single action"}
+    probes = [ctx.Process(target=probe, args=(url, stop, kind, out)) for kind in kinds]
+    for p in probes:
+        p.start()
+    time.sleep(1.0)  # the probes' interpreters start before the load does
+    try:
+        meanwhile()
+    finally:
+        stop.set()
+        got = dict(out.get(timeout=60) for _ in probes)
+        for p in probes:
+            p.join()
+    return {kinds[k]: got[k] for k in kinds}
 
 
 def main() -> int:
@@ -66,21 +92,21 @@ def main() -> int:
             print(
                 f"{args.clients} clients posting {args.zones}-step batches, alone: {n * args.zones / dt:.0f} zone-actions/s"
             )
-            stop = threading.Event()
-            lat: dict[str, list[float]] = {"spec": [], "action": []}
-            probes = [threading.Thread(target=probe, args=(url, stop, k, lat[k])) for k in lat]
-            for p in probes:
-                p.start()
-            n, dt, _ = asyncio.run(bench.sustained(url, seconds, args.clients, batches))
-            stop.set()
-            for p in probes:
-                p.join()
+            alone = run_probes(url, lambda: time.sleep(min(5.0, seconds / 3)))  # the baseline: no batches
+            for kind, xs in alone.items():
+                print(f"  HTTP {kind} alone: {bench.pct(xs)}")
+            loaded: list[tuple[int, float]] = []
+            lat = run_probes(
+                url,
+                lambda: loaded.append(asyncio.run(bench.sustained(url, seconds, args.clients, batches))[:2]),
+            )
+            n, dt = loaded[0]
             print(
                 f"{args.clients} clients posting {args.zones}-step batches, with the probes: {n} batches in "
                 f"{dt:.1f} s ({n * args.zones / dt:.0f} zone-actions/s)"
             )
-            print(f"  HTTP spec post meanwhile: {bench.pct(lat['spec'])}  (bar: p99 <= 100 ms)")
-            print(f"  HTTP single action meanwhile: {bench.pct(lat['action'])}  (bar: p99 <= 50 ms)")
+            print(f"  HTTP spec post meanwhile: {bench.pct(lat['spec post'])}  (bar: p99 <= 100 ms)")
+            print(f"  HTTP single action meanwhile: {bench.pct(lat['single action'])}  (bar: p99 <= 50 ms)")
         finally:
             proc.terminate()
             proc.wait(timeout=15)

@@ -12,16 +12,19 @@ from typing import Any
 from fastapi import FastAPI
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from service import interpreter
 from service.actions.fast_path import ControlFastPath
 from service.actions.history_routes import router as history_router
+from service.actions.priority import Foreground
 from service.actions.recorder import StepRecorder
 from service.actions.routes import router as actions_router
 from service.actions.service import ActionService
 from service.auth import Authenticator, Principal
 from service.console.routes import install_console
-from service.db.engine import make_engine, make_session_factory
+from service.db.engine import is_sqlite, make_engine, make_session_factory
 from service.db.migrate import upgrade
 from service.db.monitor import DatabaseMonitor
+from service.db.write_gate import WriteGate
 from service.errors import install_error_handler
 from service.families.routes import router as families_router
 from service.families.service import ArtefactRegistry
@@ -104,7 +107,10 @@ def _startup(app: FastAPI, settings: Settings) -> None:
     cache = PolicyCache(engine, sessions, registry, metrics, settings.policy_cache_ttl_s)
     restored = cache.warm()
     seed_last_steps(metrics, sessions, cache)
-    recorder = StepRecorder(engine, metrics, settings.step_flush_interval_s, settings.step_queue_max)
+    gate = WriteGate(engine, settings.db_statement_timeout_s) if is_sqlite(settings.database_url) else None
+    recorder = StepRecorder(
+        engine, metrics, settings.step_flush_interval_s, settings.step_queue_max, Foreground(), gate
+    )
     recorder.start()
     monitor = DatabaseMonitor(
         engine, metrics, min(settings.db_probe_interval_s, settings.policy_cache_ttl_s or 1.0),
@@ -142,9 +148,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         _startup(app, settings)
+        tuned = interpreter.tune(settings.gc_freeze, settings.gc_young_threshold, settings.switch_interval_s)
         try:
             yield
         finally:
+            interpreter.release(tuned)
             app.state.db_monitor.stop()
             app.state.recorder.stop()
             app.state.engine.dispose()

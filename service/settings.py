@@ -285,6 +285,27 @@ class Settings(BaseSettings):
         "are dropped",
     )
 
+    # process ---------------------------------------------------------------------------------------------
+    gc_freeze: bool = Field(
+        True,
+        description="after start-up, collect once and freeze the start-up heap out of the garbage "
+        "collector's later scans (service.interpreter)",
+    )
+    gc_young_threshold: int = Field(
+        50_000,
+        ge=100,
+        le=10_000_000,
+        description="allocations between two young-generation collections (CPython's default: 700); a "
+        "batch's objects then die young instead of filling the old generations",
+    )
+    switch_interval_s: float = Field(
+        0.001,
+        gt=0,
+        le=0.1,
+        description="the interpreter's GIL switch interval (CPython's default: 0.005): how long a thread "
+        "back from the database waits for a running batch at most",
+    )
+
     # metrics ---------------------------------------------------------------------------------------------
     max_zone_labels: int = Field(200, ge=1, description="per-zone metric series; further zones -> '_other'")
     zone_stale_after_s: float = Field(

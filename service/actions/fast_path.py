@@ -47,12 +47,24 @@ _MAPPED = (
 
 
 class ControlFastPath:
-    """Pure ASGI, outermost: the action routes' common case served directly, the rest passed to ``app``."""
+    """Pure ASGI, outermost: the action routes' common case served directly, the rest passed to ``app``;
+    every request but a batch counted as interactive while in flight (:mod:`service.actions.priority`)."""
 
     def __init__(self, app: ASGIApp, service: Any) -> None:
         self.app, self.service = app, service  # service: the FastAPI app (its state is set at start-up)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        actions = getattr(self.service.state, "actions", None)  # set at start-up
+        if scope["type"] != "http" or scope["path"] == BATCH_TEMPLATE or actions is None:
+            await self._route(scope, receive, send)
+            return
+        actions.foreground.enter()  # an interactive request: batches give way until it is answered
+        try:
+            await self._route(scope, receive, send)
+        finally:
+            actions.foreground.leave()
+
+    async def _route(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http" or scope["method"] != "POST" or scope.get("root_path"):
             await self.app(scope, receive, send)
             return

@@ -11,7 +11,10 @@ here (:meth:`forget`, called at the archive) and, for any replica, those whose w
 (:func:`repository.insert_steps` checks the zone is live in the insert's transaction), so none lands
 after the archive's purge. The same thread writes the safety layer's trust changes to the zone row
 (:meth:`trust`: distrusted, probation, restored; retried like a batch while the database is away), so no
-control step waits for the database.
+control step waits for the database. Interactive requests go first: while one is in flight the recorder
+waits before each write (:mod:`service.actions.priority`, at most 20 ms); on SQLite it writes at most
+``SQLITE_BATCH`` records per transaction and holds the write gate from the lock to the commit
+(:mod:`service.db.write_gate`), so a spec post waits for one short transaction, not for a long one.
 """
 
 from __future__ import annotations
@@ -25,20 +28,34 @@ from sqlalchemy import Engine
 
 from service import audit
 from service.actions import repository as repo
+from service.actions.priority import Foreground
 from service.metrics import ServiceMetrics
 
 if TYPE_CHECKING:
     from service.actions.safety.trust import TrustChange
+    from service.db.write_gate import WriteGate
 
 log = logging.getLogger("dcopilot.actions")
-BATCH = 5000
+BATCH = 5000  # records per write transaction (PostgreSQL: row locks, nobody waits for it)
+SQLITE_BATCH = 250  # SQLite: a transaction holds the one write lock that spec posts and zone changes wait for
 MAX_BACKOFF_S = 5.0
 RECENT_PER_ZONE = 16  # served steps per zone kept in memory for telemetry (written ones are read back)
 
 
 class StepRecorder:
-    def __init__(self, engine: Engine, metrics: ServiceMetrics, interval_s: float, max_queue: int) -> None:
+    def __init__(
+        self,
+        engine: Engine,
+        metrics: ServiceMetrics,
+        interval_s: float,
+        max_queue: int,
+        foreground: Foreground | None = None,
+        gate: WriteGate | None = None,
+    ) -> None:
         self._engine, self._metrics = engine, metrics
+        self.foreground = foreground or Foreground()  # between two writes, interactive requests go first
+        self._gate = gate  # SQLite: held by each write, which blocks every other writer (db.write_gate)
+        self._batch = SQLITE_BATCH if engine.dialect.name == "sqlite" else BATCH
         self._interval, self._max = interval_s, max_queue
         self._queue: collections.deque[dict[str, Any]] = collections.deque()
         self._trust: collections.deque[tuple[str, int, TrustChange, str]] = collections.deque()
@@ -104,7 +121,7 @@ class StepRecorder:
         buffer for good (written, or dropped as archived)."""
         self._write_trust()
         rows: list[dict[str, Any]] = []
-        while self._queue and len(rows) < BATCH:
+        while self._queue and len(rows) < self._batch:
             rows.append(self._queue.popleft())
         taken = len(rows)
         if self._archived:
@@ -112,7 +129,7 @@ class StepRecorder:
         written = 0 if rows else taken  # "written": taken off the buffer for good
         if rows:
             try:
-                repo.insert_steps(self._engine, rows)
+                repo.insert_steps(self._engine, rows, self._gate)
                 written = taken
                 if self._failing:
                     log.warning("step records are being written again")
@@ -139,8 +156,9 @@ class StepRecorder:
         while not self._stop.is_set():
             self._wake.wait(wait)
             self._wake.clear()
-            while self.flush() >= BATCH:
-                pass
+            self.foreground.wait_idle(self._stop)
+            while self.flush() >= self._batch:
+                self.foreground.wait_idle(self._stop)
             wait = min(wait * 2, MAX_BACKOFF_S) if self._failing else self._interval
 
     def stop(self) -> None:

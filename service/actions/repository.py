@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any, cast
 
@@ -13,6 +14,7 @@ from service.db.models import ActionStep, PolicyTrustEvent, Zone, utcnow
 
 if TYPE_CHECKING:
     from service.actions.safety.trust import TrustChange
+    from service.db.write_gate import WriteGate
 
 
 _ZONES = cast(Table, Zone.__table__)
@@ -86,31 +88,42 @@ def _live_zones(conn: Connection, zone_ids: list[str]) -> set[str]:
     return live
 
 
-def insert_steps(engine: Engine, rows: list[dict[str, Any]]) -> int:
+def insert_steps(engine: Engine, rows: list[dict[str, Any]], gate: WriteGate | None = None) -> int:
     """Insert step records, in one transaction that first checks their zones are live: a record of a zone
     archived meanwhile (by any replica) is dropped, so none lands after the archive's purge; a step already
     recorded is skipped. Returns how many rows were offered for insert (live zones). The records are encoded
-    before the write lock is taken, so the lock is held for the database's work only."""
+    before the write lock is taken, so the lock is held for the database's work only; on SQLite ``gate`` is
+    held from the lock to the commit, so a writer of this process waiting for it starts the moment it is free
+    (:mod:`service.db.write_gate`)."""
     ids = sorted({r["zone_id"] for r in rows})
     pg = engine.dialect.name == "postgresql"
     params = (
         [] if pg else [_sqlite_params(rows[i : i + _SQLITE_ROWS]) for i in range(0, len(rows), _SQLITE_ROWS)]
     )
-    with engine.begin() as conn:
+    # the gate (entered first, left last) is released after engine.begin() has committed
+    with contextlib.ExitStack() as gated, engine.begin() as conn:
         if not pg:
             conn.exec_driver_sql("BEGIN IMMEDIATE")  # the write lock before the check, not at the insert
-        live = _live_zones(conn, ids)
-        if len(live) < len(ids):
-            rows = [r for r in rows if r["zone_id"] in live]
-            if not pg:  # an archive met this write (rare): encode the live rows again
-                params = [
-                    _sqlite_params(rows[i : i + _SQLITE_ROWS]) for i in range(0, len(rows), _SQLITE_ROWS)
-                ]
-        if rows and pg:
-            conn.exec_driver_sql(_PG_INSERT, (_records_json(rows),))
-        for chunk in params:
-            conn.exec_driver_sql(_sqlite_insert(len(chunk) // len(_COLUMNS)), tuple(chunk))
+            if gate is not None:
+                gated.enter_context(gate.held())
+        rows = _insert_live(conn, pg, ids, rows, params)
     return len(rows)
+
+
+def _insert_live(
+    conn: Connection, pg: bool, ids: list[str], rows: list[dict[str, Any]], params: list[list[Any]]
+) -> list[dict[str, Any]]:
+    """The rows of live zones inserted in ``conn``'s transaction; returns them."""
+    live = _live_zones(conn, ids)
+    if len(live) < len(ids):
+        rows = [r for r in rows if r["zone_id"] in live]
+        if not pg:  # an archive met this write (rare): encode the live rows again
+            params = [_sqlite_params(rows[i : i + _SQLITE_ROWS]) for i in range(0, len(rows), _SQLITE_ROWS)]
+    if rows and pg:
+        conn.exec_driver_sql(_PG_INSERT, (_records_json(rows),))
+    for chunk in params:
+        conn.exec_driver_sql(_sqlite_insert(len(chunk) // len(_COLUMNS)), tuple(chunk))
+    return rows
 
 
 def steps(

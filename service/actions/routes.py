@@ -10,7 +10,6 @@ on the loop, one at a time (the safety layer's per-zone state is the loop's): ne
 
 from __future__ import annotations
 
-import asyncio
 import time
 from typing import Annotated, Any
 
@@ -132,7 +131,7 @@ async def _batch(actions: ActionService, raw: bytes) -> dict[str, Any]:
         except DomainError as exc:
             results.append({"zone_id": step.zone_id, "status": exc.status_code, "error": exc.detail()})
         if clock() > until:
-            await asyncio.sleep(0)  # let waiting requests run
+            await actions.foreground.give_way()  # waiting requests run (interactive ones first)
             until = clock() + YIELD_AFTER_S
     failed = sum(1 for r in results if "error" in r)
     return {"results": results, "served": len(results) - failed, "failed": failed}

@@ -37,6 +37,7 @@ class ActionService:
         self.safety = SafetyLayer(settings)
         self.replay = StepReplay()
         self.batch_gate = asyncio.Lock()  # batches are served one at a time (service.actions.routes)
+        self.foreground = recorder.foreground  # interactive requests in flight go first (priority)
         self._zone_series: dict[str, ZoneSeries] = {}
         cache.on_archive.append(self.forget)
 
