@@ -168,6 +168,15 @@ class ServiceMetrics:
         self.telemetry_samples = Counter(
             "dcopilot_telemetry_samples", "telemetry samples accepted", ["family"], registry=r
         )
+        self.step_repeats = Counter(
+            "dcopilot_step_repeats",
+            "control steps whose (zone, timestamp) was already served: answered again from memory "
+            "(replayed, a gateway's retry) or refused as a different request for the same step (conflict)",
+            ["outcome"],
+            registry=r,
+        )
+        self.step_replayed = self.step_repeats.labels("replayed")  # children made once: the hot path
+        self.step_conflicts = self.step_repeats.labels("conflict")
         self.step_records_dropped = Counter(
             "dcopilot_step_records_dropped", "action step records that could not be stored", registry=r
         )

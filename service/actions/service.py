@@ -42,8 +42,9 @@ class ActionService:
         cache.on_archive.append(self.forget)
 
     def forget(self, zone_id: str) -> None:
-        """The zone was archived: its remembered answers and buffered step records go."""
+        """The zone was archived: its remembered answers, safety state and buffered step records go."""
         self.replay.forget(zone_id)
+        self.safety.forget(zone_id)
         self._recorder.forget(zone_id)
         self._zone_series.pop(zone_id, None)
 
@@ -69,6 +70,7 @@ class ActionService:
         entry = self._cache.get(zone_id)
         seen = self.replay.lookup(zone_id, req)
         if isinstance(seen, dict):
+            self._m.step_replayed.inc()
             return seen
         art = entry.artefact
         if art is None:
@@ -83,6 +85,7 @@ class ActionService:
         if check.problems and on_invalid == "reject":
             raise InvalidInputError.of(check.problems, ON_INVALID_HINT)
         if seen is not None:
+            self._m.step_conflicts.inc()
             raise seen  # the same (zone, timestamp) served before with another request: 409
         now = time.time()
         active = entry.active

@@ -11,7 +11,6 @@ from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact
 from service.db.models import ActionStep, SpecRevision
-from service.errors import NotFoundError
 from service.families.service import ArtefactRegistry
 from service.specs import repository as repo
 from service.specs import service as specs
@@ -22,6 +21,7 @@ from service.specs.schemas import (
     SpecPreview,
 )
 from service.zones import repository as zones_repo
+from service.zones.missing import not_found
 
 
 def changes(
@@ -49,7 +49,7 @@ def preview(session: Session, registry: ArtefactRegistry, zone_id: str, body: Sp
     """Validate a draft as a post would, and say what it would change; reads only."""
     zone = zones_repo.get(session, zone_id)
     if zone is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+        raise not_found(session, zone_id)
     art = registry.for_zone(zone.family)
     mu_in, psi_in = specs.check_draft(zone, art, body)
     current = repo.by_id(session, zone.active_spec_id)

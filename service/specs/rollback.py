@@ -27,6 +27,7 @@ from service.specs.schemas import (
     SpecOut,
 )
 from service.zones import repository as zones_repo
+from service.zones.missing import not_found
 
 
 def _same(a: Mapping[str, float], b: Mapping[str, float]) -> bool:
@@ -74,7 +75,7 @@ def preview(
     """What a rollback to ``revision`` would activate, against the active revision and the mu estimate."""
     zone = zones_repo.get(session, zone_id)
     if zone is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+        raise not_found(session, zone_id)
     target = _target(session, zone_id, revision)
     art = registry.for_zone(zone.family)
     current = repo.by_id(session, zone.active_spec_id)
@@ -112,7 +113,7 @@ def rollback(
     """Re-activate revision ``revision``'s (mu, psi) as a new revision that records the rollback."""
     zone = zones_repo.lock(session, zone_id)
     if zone is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+        raise not_found(session, zone_id)
     target = _target(session, zone_id, revision)
     conflict = _already_active(zone, target, repo.by_id(session, zone.active_spec_id))
     if conflict is not None:

@@ -22,6 +22,7 @@ from service.specs.limits import check_hard_limits
 from service.specs.schemas import SpecCreate, SpecDraft, SpecList, SpecOut
 from service.units import convert
 from service.zones import repository as zones_repo
+from service.zones.missing import not_found
 
 ESTIMATED_MU = "server_units"
 
@@ -231,7 +232,7 @@ class SpecService:
     def post(self, session: Session, zone_id: str, body: SpecCreate, actor: str) -> SpecOut:
         zone = zones_repo.lock(session, zone_id)
         if zone is None:
-            raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+            raise not_found(session, zone_id)
         rev = self.post_operator_spec(session, zone, body, actor)
         return revision_view(rev, zone.active_spec_id)
 
@@ -263,7 +264,7 @@ def get_spec(session: Session, spec_id: int) -> SpecOut:
 def list_specs(session: Session, zone_id: str, limit: int, before: int | None) -> SpecList:
     zone = zones_repo.get(session, zone_id, include_archived=True)  # the registry outlives the zone
     if zone is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+        raise not_found(session, zone_id)
     revs = repo.history(session, zone_id, limit, before)
     more = len(revs) == limit and revs[-1].revision > 1
     return SpecList(

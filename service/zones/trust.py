@@ -10,10 +10,11 @@ from sqlalchemy.orm import Session
 from service import audit
 from service.db.models import PolicyTrustEvent, Zone, utcnow
 from service.db.unit_of_work import after_commit
-from service.errors import ConflictError, NotFoundError
+from service.errors import ConflictError
 from service.policies.cache import PolicyCache
 from service.specs import repository as specs_repo
 from service.zones import repository as repo
+from service.zones.missing import not_found
 from service.zones.schemas import PolicyTrust, PolicyTrustOut, TrustEventOut
 
 
@@ -43,7 +44,7 @@ def zone_trust(session: Session, zone: Zone) -> PolicyTrust:
 def policy_trust(session: Session, zone_id: str) -> PolicyTrustOut:
     zone = repo.get(session, zone_id)
     if zone is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+        raise not_found(session, zone_id)
     events = repo.trust_events(session, zone_id)
     view = trust_view(zone, events[0] if events else None)
     return PolicyTrustOut(**view.model_dump(), zone_id=zone_id, events=[event_view(e) for e in events])
@@ -55,7 +56,7 @@ def re_enable(session: Session, cache: PolicyCache, zone_id: str, reason: str, a
     Every process sees the new zone version within ``policy_cache_ttl_s`` and restarts its share."""
     zone = repo.lock(session, zone_id)
     if zone is None:
-        raise NotFoundError(f"zone {zone_id!r} does not exist", "zone_id")
+        raise not_found(session, zone_id)
     if zone.policy_distrusted_at is None and zone.policy_probation_at is None:
         raise ConflictError(
             f"the policy of zone {zone_id!r} is not distrusted; nothing to re-enable", "zone_id"

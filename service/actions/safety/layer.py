@@ -120,6 +120,15 @@ class SafetyLayer:
             z.states = tuple(g.state(z) for g in self.guards)  # the guards mutate them, never replace
         return z
 
+    def forget(self, zone_id: str) -> None:
+        """The zone was archived: its state (hand-off, distrust window, last setpoints) goes with it."""
+        self._zones.pop(zone_id, None)
+
+    @property
+    def zones(self) -> int:
+        """Zones with safety state in this process."""
+        return len(self._zones)
+
     def recent(self, state: ZoneSafety, timestamp: float) -> bool:
         """Whether the zone's last served setpoints still describe the plant at ``timestamp``."""
         return clock.recent(state.clock, timestamp, self._s)

@@ -89,6 +89,7 @@ def test_a_batch_with_a_zone_twice_serves_it_once(shared_service) -> None:
         make_zone(shared_service.client("operator"), z)
     t = time.time()
     hot = {"timestamp": t, "observation": obs_a(zone_air_temperature=25.3)}
+    before = _repeats(c)
     steps = [{"zone_id": "once3", **hot}, {"zone_id": "once4", **hot}, {"zone_id": "once3", **hot},
              {"zone_id": "once4", "timestamp": t, "observation": obs_a(zone_air_temperature=25.4)}]  # fmt: skip
     body = c.post("/v1/actions/batch", json={"steps": steps}).json()
@@ -100,11 +101,26 @@ def test_a_batch_with_a_zone_twice_serves_it_once(shared_service) -> None:
     # the batch retried as a whole: every step is its first answer
     retry = c.post("/v1/actions/batch", json={"steps": steps[:3]}).json()["results"]
     assert all(r.pop("replayed") for r in retry) and retry == [one, two, one]
+    after = _repeats(c)  # counted: one replay and one conflict in the batch, three replays in its retry
+    assert (after["replayed"] - before["replayed"], after["conflict"] - before["conflict"]) == (4, 1)
     url = shared_service.env["DCOPILOT_DATABASE_URL"]
     assert len(_wait_records(url, "once3", 1)) == 1 and len(_records(url, "once4")) == 1
 
 
-def test_actions_and_telemetry_on_an_archived_zone_say_when_and_by_whom(shared_service) -> None:
+def _repeats(client: Any) -> dict[str, float]:
+    """dcopilot_step_repeats_total by outcome, from a scrape."""
+    from prometheus_client.parser import text_string_to_metric_families
+
+    out = {"replayed": 0.0, "conflict": 0.0}
+    for fam in text_string_to_metric_families(client.get("/metrics").text):
+        if fam.name == "dcopilot_step_repeats":
+            out.update({s.labels["outcome"]: s.value for s in fam.samples if s.name.endswith("_total")})
+    return out
+
+
+def test_actions_telemetry_and_operator_steps_on_an_archived_zone_say_when_and_by_whom(
+    shared_service,
+) -> None:
     op, it = shared_service.client("operator"), shared_service.client("integrator")
     make_zone(op, "gone1")
     assert it.post("/v1/zones/gone1/actions", json={"timestamp": time.time(), "observation": obs_a()}).status_code == 200  # fmt: skip
@@ -115,9 +131,23 @@ def test_actions_and_telemetry_on_an_archived_zone_say_when_and_by_whom(shared_s
     tele = it.post("/v1/zones/gone1/telemetry", json={"samples": [sample]})
     errors = [single.json()["error"], batch.json()["results"][0]["error"], tele.json()["error"]]
     assert single.status_code == tele.status_code == batch.json()["results"][0]["status"] == 404
+    # and every operator step on the zone: a spec post, its preview, a rollback, its preview, the trust
+    spec = {"mu": {"server_units": 120}, "psi": {"temperature_setpoint": 24}, "reason": "after the archive"}
+    operator_steps = [
+        op.post("/v1/zones/gone1/specs", json=spec),
+        op.post("/v1/zones/gone1/specs/preview", json={"psi": {"temperature_setpoint": 24}}),
+        op.post("/v1/zones/gone1/specs/1/rollback", json={"reason": "back"}),
+        op.post("/v1/zones/gone1/specs/1/rollback/preview", json={}),
+        op.get("/v1/zones/gone1/policy-trust"),
+        op.post("/v1/zones/gone1/policy-trust", json={"reason": "trust it again"}),
+    ]
+    for r in operator_steps:
+        assert r.status_code == 404, (r.request.url, r.text)
+        errors.append(r.json()["error"])
     for err in errors:
         assert err["field"] == "zone_id", err
         assert "was archived on " in err["message"] and " UTC by env:operator" in err["message"], err
+    assert "does not exist" in op.post("/v1/zones/never1/specs", json=spec).json()["error"]["message"]
 
 
 # --- in process: the recorder and the database ------------------------------------------------------------
@@ -356,3 +386,24 @@ def test_the_recorder_checks_many_zones_in_few_statements_and_drops_an_archived_
         assert len(landed) == 1199 and "m700" not in landed and "m1199" in landed
     finally:
         engine.dispose()
+
+
+def test_an_archived_zone_leaves_no_safety_state_or_remembered_answer_behind(tmp_path: Path) -> None:
+    """The hand-off, distrust window and last setpoints of an archived zone are dropped with it (ids are
+    never reused, so kept state is only memory that grows with every archived zone)."""
+    url = f"sqlite:///{tmp_path / 'gone.db'}"
+    with _app(url) as client:
+        make_zone(client, "drop1")  # type: ignore[arg-type]
+        make_zone(client, "keep1")  # type: ignore[arg-type]
+        for z in ("drop1", "keep1"):
+            r = client.post(f"/v1/zones/{z}/actions", json={"timestamp": T0, "observation": obs_a()})
+            assert r.status_code == 200, r.text
+        actions = client.app.state.actions  # type: ignore[attr-defined]
+        assert actions.safety.zones == 2
+        assert client.delete("/v1/zones/drop1", params={"reason": "hall closed"}).status_code == 200
+        assert actions.safety.zones == 1
+        assert actions.safety.recent_setpoints("drop1", T0) is None
+        assert actions.safety.recent_setpoints("keep1", T0) is not None
+        again = client.post("/v1/zones/drop1/actions", json={"timestamp": T0, "observation": obs_a()})
+        assert again.status_code == 404 and "was archived on " in again.json()["error"]["message"]
+        assert actions.safety.zones == 1  # the refused step made no state
