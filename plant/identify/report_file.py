@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -49,6 +50,19 @@ def _stamp(t: np.ndarray) -> np.ndarray:
     return (np.asarray(t, dtype=np.float64) * 1e3).astype("datetime64[ms]")
 
 
+def _save(fig: Any, ax: Any, stem: Path, suffix: str) -> str:
+    """Legend, dates and layout, written beside the report as ``<stem><suffix>``; returns the file name."""
+    import matplotlib.pyplot as plt
+
+    ax.legend(loc="upper right")
+    fig.autofmt_xdate()
+    fig.tight_layout()
+    path = stem.with_name(stem.name + suffix)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path.name
+
+
 def _plots(ident: Identification, stem: Path) -> list[str]:
     import matplotlib
 
@@ -63,12 +77,7 @@ def _plots(ident: Identification, stem: Path) -> list[str]:
             ax.plot(_stamp(t), sim, color="tab:blue", lw=1.0, label="free run (model)" if i == 0 else None)
         ax.set_ylabel("zone air, C")
         ax.set_title("held-out days: 24-h free run of the identified room from each day's first reading")
-        ax.legend(loc="upper right")
-        fig.autofmt_xdate()
-        fig.tight_layout()
-        fig.savefig(stem.with_name(stem.name + ".freerun.png"), dpi=90)
-        plt.close(fig)
-        names.append(stem.with_name(stem.name + ".freerun.png").name)
+        names.append(_save(fig, ax, stem, ".freerun.png"))
     if ident.it_trace is not None:
         t, meas, pred = ident.it_trace
         fig, ax = plt.subplots(figsize=(10, 3.5))
@@ -76,12 +85,7 @@ def _plots(ident: Identification, stem: Path) -> list[str]:
         ax.plot(_stamp(t), pred, "-", lw=0.8, color="tab:orange", label="IT model")
         ax.set_ylabel("IT power, kW")
         ax.set_title("held-out days: the IT power model on the logged utilisation and server inlet")
-        ax.legend(loc="upper right")
-        fig.autofmt_xdate()
-        fig.tight_layout()
-        fig.savefig(stem.with_name(stem.name + ".fit.png"), dpi=90)
-        plt.close(fig)
-        names.append(stem.with_name(stem.name + ".fit.png").name)
+        names.append(_save(fig, ax, stem, ".fit.png"))
     return names
 
 
