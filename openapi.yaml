@@ -2311,6 +2311,18 @@ components:
             type: number
           type: object
           title: Setpoints
+          description: 'what the BMS writes, physical units. direct zones: every action of the family.
+            supervisory zones: the family''s actions without the airflow fraction (the site''s loop keeps
+            the fan) and loop_setpoint, the temperature (C) that loop should hold (absent without an active
+            spec)'
+        integration:
+          type: string
+          enum:
+          - direct
+          - supervisory
+          title: Integration
+          description: 'the zone''s wiring (PUT /v1/zones/{zone_id}): which setpoints are written'
+          default: direct
         policy_id:
           anyOf:
           - type: string
@@ -4560,6 +4572,13 @@ components:
           type: string
           title: Time Zone
           description: IANA time zone of the time-of-day observations
+        integration:
+          type: string
+          enum:
+          - direct
+          - supervisory
+          title: Integration
+          description: 'direct | supervisory: which setpoints the service writes'
         created_at:
           type: string
           format: date-time
@@ -4634,6 +4653,7 @@ components:
       - title
       - auto_mu
       - time_zone
+      - integration
       - created_at
       - created_by
       - updated_at
@@ -4674,6 +4694,18 @@ components:
           default: UTC
           examples:
           - UTC
+        integration:
+          type: string
+          enum:
+          - direct
+          - supervisory
+          title: Integration
+          description: 'direct: the service writes every setpoint of the family, the airflow fraction
+            included; supervisory: the site''s own fan/VAV loop keeps the airflow, the service writes
+            the supply-air setpoint and that loop''s temperature setpoint (loop_setpoint), and the BMS
+            sends the airflow the loop achieved as previous_airflow_fraction (docs/integration.md, ''Direct
+            or supervisory'')'
+          default: direct
         spec:
           anyOf:
           - $ref: '#/components/schemas/SpecCreate'

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
@@ -47,6 +47,8 @@ FamilyId = Annotated[
         examples=["a"],
     ),
 ]
+# how a zone is wired to its BMS: which setpoints the service writes (service.actions.integration)
+Integration = Literal["direct", "supervisory"]
 Units = Annotated[
     dict[VarName, Annotated[str, Field(max_length=32)]] | None,
     Field(

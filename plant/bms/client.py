@@ -108,11 +108,14 @@ class ServiceClient:
         mu: Mapping[str, float],
         psi: Mapping[str, float],
         auto_mu: bool = True,
+        integration: str = "direct",
     ) -> dict[str, Any]:
+        """Create or update the zone with its spec; ``integration``: direct | supervisory (its wiring)."""
         body = {
             "family": family,
             "title": f"{zone_id} (emulated)",
             "auto_mu": auto_mu,
+            "integration": integration,
             "spec": {"mu": dict(mu), "psi": dict(psi), "reason": "commissioning"},
         }
         return self._request("PUT", f"/v1/zones/{zone_id}", "operator", body)

@@ -22,6 +22,7 @@ import numpy as np
 from plant.bms.client import ServiceClient
 from plant.bms.failsafe import Failsafe
 from plant.bms.scenario import Event, Scenario, ZoneScenario
+from plant.bms.wiring import integration_of, write_setpoints
 from plant.core import DCManager
 from policy_artefact.previous_action import previous_name
 
@@ -149,7 +150,9 @@ class Emulator:
                             variant=z.variant)  # fmt: skip
             sim.reset_one(0, np.random.default_rng(rng.integers(2**32)))
             zid = zone_id_for(z, self.mode)
-            out = self.client.put_zone(zid, z.family, z.mu, z.psi, auto_mu=self.mode == "dcopilot")
+            out = self.client.put_zone(
+                zid, z.family, z.mu, z.psi, auto_mu=self.mode == "dcopilot", integration=integration_of(sim)
+            )
             run = ZoneRun(spec=z, sim=sim, zone_id=zid, failsafe=Failsafe(z.family))
             run.readback = readback_points(families, z.family, sim.spec.action_names)
             run.policy_id = _active_policy(out)
@@ -270,8 +273,7 @@ class Emulator:
             run.failsafe.answered(setpoints, resp.get("valid_until"))
         else:
             setpoints, source = run.failsafe.no_answer(stamp, obs, run.psi)
-        act = np.array([[float(setpoints[n]) for n in fs.action_names]])
-        run.sim.set_actions(act)
+        write_setpoints(run.sim, [setpoints])
         m = {k: float(v[0]) for k, v in run.sim.step().items()}
         run.last_obs = {k: v for k, v in obs.items() if v is not None}
         run.last_metrics = m
@@ -314,7 +316,7 @@ class Emulator:
             "service_compute_us": resp.get("compute_us"),
             "service_temperature_violation": (resp.get("sla") or {}).get("temperature_violation"),
             **{f"obs_{k}": (math.nan if v is None else v) for k, v in obs.items() if k in TELEMETRY_FIELDS},
-            **{f"act_{n}": float(act[0, j]) for j, n in enumerate(fs.action_names)},
+            **{f"act_{n}": float(run.sim.applied_actions[0, j]) for j, n in enumerate(fs.action_names)},
             **{k: m[k] for k in (
                 "zone_air_temperature", "zone_relative_humidity", "temperature_violation", "humidity_violation",
                 "temperature_error", "it_power", "hvac_power", "water", "it_energy", "hvac_energy", "pue", "wue")},

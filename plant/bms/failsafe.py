@@ -45,8 +45,15 @@ class Failsafe:
             return dict(self.last_setpoints), "held"
         names = self.spec.action_names
         if not self._local_running:  # hand over from what runs now (cold start: the law's own start)
-            if self.last_setpoints is not None:
-                self.local.hand_over(np.array([[self.last_setpoints[n] for n in names]]))
+            # a supervisory zone's answer has no airflow: the loop's, read back, is what the fan runs at
+            held = [
+                self.last_setpoints.get(n, observation.get(f"previous_{n}"))
+                if self.last_setpoints is not None
+                else None
+                for n in names
+            ]
+            if all(v is not None for v in held):
+                self.local.hand_over(np.array([held], dtype=np.float64))
             else:
                 self.local.state = None
             self._local_running = True

@@ -140,6 +140,7 @@ def run_service(
     plant online (mu vector; an artefact with plant-context inputs reads the ok estimates); regeneration
     stays off, the spec keeps the scene's true server count."""
     from plant.bms.emulator import TELEMETRY_EXTRA, readback_points
+    from plant.bms.wiring import integration_of, write_setpoints
     from policy_artefact.plant_context import AIRFLOW, context_name
 
     ctx_name = context_name(AIRFLOW)
@@ -150,7 +151,7 @@ def run_service(
     tag = secrets.token_hex(3)
     zones = [f"se-{mode[:3]}-{case.name}-{tag}-{i}".lower()[:64] for i in range(sim.n)]
     for zid, mu, psi in zip(zones, sim.mu, sim.psi, strict=True):
-        client.put_zone(zid, case.family, mu, psi, auto_mu=False)
+        client.put_zone(zid, case.family, mu, psi, auto_mu=False, integration=integration_of(sim))
     base = EPOCH + timedelta(days=start_day)
     temps, viol, fb, rh, hv = [], [], [], [], []
     energy: tuple[list[np.ndarray], ...] = ([], [], [])
@@ -170,12 +171,10 @@ def run_service(
                     extra = {x: r[x] for x in TELEMETRY_EXTRA if x in r}
                     client.post_telemetry(zid, stamp, r["it_power"], u, extra)
                 prev_util[i] = r["workload_utilisation"]
-        act = np.empty((sim.n, len(fs.action_names)))
         fallback = np.zeros(sim.n)
         responses = []
         for i, zid in enumerate(zones):
             resp = client.post_action(zid, stamp, readings[i])
-            act[i] = [resp["setpoints"][n] for n in fs.action_names]
             fallback[i] = resp["mode"] == "fallback"
             if k >= settle_steps:
                 for why in resp.get("safety", {}).get("fallback_reasons") or ():
@@ -184,7 +183,7 @@ def run_service(
             served_ctx[i] = resp.get("derived", {}).get(ctx_name, served_ctx[i])
         if on_step is not None:
             on_step(k, sim, obs, responses)
-        sim.set_actions(act)
+        write_setpoints(sim, [r["setpoints"] for r in responses])
         m = sim.step()
         temps.append(m["zone_air_temperature"])
         viol.append(m["temperature_violation"])

@@ -6,7 +6,7 @@ from pydantic import BaseModel, Field
 
 from service.actions.safety.clock import RECENT_STEPS
 from service.actions.safety.vocabulary import Controller, FallbackReason, OverrideKind
-from service.schemas import ErrorDetail, NonNegativeFloat, StrictModel, Units, VarName, ZoneId
+from service.schemas import ErrorDetail, Integration, NonNegativeFloat, StrictModel, Units, VarName, ZoneId
 from service.timestamps import Timestamp
 
 # Observation values may be null (sensor fault) or non-finite; the safety layer decides what that means.
@@ -86,7 +86,14 @@ class ActionOut(BaseModel):
     zone_id: str
     timestamp: float
     mode: Controller
-    setpoints: dict[str, float]
+    setpoints: dict[str, float] = Field(
+        description="what the BMS writes, physical units. direct zones: every action of the family. "
+        "supervisory zones: the family's actions without the airflow fraction (the site's loop keeps the "
+        "fan) and loop_setpoint, the temperature (C) that loop should hold (absent without an active spec)"
+    )
+    integration: Integration = Field(
+        "direct", description="the zone's wiring (PUT /v1/zones/{zone_id}): which setpoints are written"
+    )
     policy_id: str | None
     spec_id: int | None
     revision: int | None

@@ -16,7 +16,9 @@ from typing import Any
 import numpy as np
 from starlette.concurrency import run_in_threadpool
 
+from policy_artefact import Artefact
 from service.actions.inputs import complete, readback
+from service.actions.integration import Supervisory
 from service.actions.recorder import StepRecorder
 from service.actions.replay import StepReplay
 from service.actions.safety import Band, Decision, SafetyLayer, check_observation
@@ -39,6 +41,7 @@ class ActionService:
         self.batch_gate = asyncio.Lock()  # batches are served one at a time (service.actions.routes)
         self.foreground = recorder.foreground  # interactive requests in flight go first (priority)
         self._zone_series: dict[str, ZoneSeries] = {}
+        self._wiring: dict[Artefact, Supervisory] = {}  # per artefact (hashed by identity)
         cache.on_archive.append(self.forget)
 
     def forget(self, zone_id: str) -> None:
@@ -75,11 +78,17 @@ class ActionService:
         art = entry.artefact
         if art is None:
             raise UnavailableError(f"the artefact of family {entry.family!r} is not loaded", "family")
+        sup = self._supervisory(art) if entry.integration == "supervisory" else None
+        if sup is not None:
+            sup.check_request(req.observation)
         # previous-action observations: the setpoints this layer last served the zone, when recent
         last = self.safety.recent_setpoints(zone_id, req.timestamp) if art.previous_actions else None
         observation, derived = complete(
             art, req.observation, req.units, req.timestamp, entry.time_zone, last, entry.context_values
         )
+        if sup is not None and sup.readback is not None and req.observation[sup.readback] is None:
+            observation[sup.readback] = None  # the loop's read-back failed: a missing reading, not ours
+            derived.pop(sup.readback, None)
         check = check_observation(art, observation)
         on_invalid = req.on_invalid or self._s.actions_on_invalid
         if check.problems and on_invalid == "reject":
@@ -117,6 +126,10 @@ class ActionService:
         self._observe(series, d, check.usable, req, compute_s)
         self._observe_band(series, check.usable, d.bands)
         out_setpoints = dict(zip(art.action_names, d.setpoints.tolist(), strict=True))
+        if sup is not None:
+            out_setpoints = sup.written(
+                out_setpoints, sup.loop_setpoint(psi, d.controller, self.safety.tuning.target_offset_c)
+            )
         valid_until = req.timestamp + self._s.setpoint_validity_s
         t_v, h_v = d.temperature_violation, d.humidity_violation
         self._recorder.record(
@@ -144,6 +157,7 @@ class ActionService:
             "timestamp": req.timestamp,
             "mode": d.controller,
             "setpoints": out_setpoints,
+            "integration": entry.integration,
             "policy_id": active.policy_id if active else None,
             "spec_id": active.spec_id if active else None,
             "revision": active.revision if active else None,
@@ -165,6 +179,13 @@ class ActionService:
         }
         self.replay.remember(zone_id, req, out)
         return out
+
+    def _supervisory(self, art: Artefact) -> Supervisory:
+        """The artefact's supervisory wiring, derived once (a zone PUT checked that it has one)."""
+        sup = self._wiring.get(art)
+        if sup is None:
+            sup = self._wiring[art] = Supervisory.of(art)
+        return sup
 
     def _series(self, zone_id: str, family: str) -> ZoneSeries:
         series = self._zone_series.get(zone_id)

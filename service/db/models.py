@@ -105,6 +105,9 @@ class Zone(Base):
     policy_probation_count: Mapped[int] = mapped_column(Integer, default=0)  # failed probations so far
     # IANA time zone of the site: the service derives the time-of-day observations in it
     time_zone: Mapped[str] = mapped_column(String(64), default="UTC")
+    # direct: the service writes every setpoint, the airflow included; supervisory: the site's fan loop keeps
+    # the airflow and the service writes that loop's setpoint instead (service.actions.integration)
+    integration: Mapped[str] = mapped_column(String(16), default="direct")
     # an archived zone serves nothing and keeps only its registry (revisions, events); its id is not reused
     archived_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
     archived_by: Mapped[str | None] = mapped_column(String(100), nullable=True)

@@ -74,6 +74,7 @@ class CachedZone:
     plant_context: dict[str, ContextValue] = field(default_factory=dict)
     policy_probation_at: float | None = None  # the row's probation time (epoch s), see the safety layer
     policy_probation_count: int = 0  # the row's failed probations
+    integration: str = "direct"  # direct | supervisory: which setpoints are written (actions.integration)
     # their values, computed once per entry (the action path reads them every step; read-only)
     context_values: dict[str, float] = field(init=False, repr=False)
 
@@ -185,6 +186,7 @@ class PolicyCache:
             context,
             None if zone.policy_probation_at is None else zone.policy_probation_at.timestamp(),
             zone.policy_probation_count or 0,
+            zone.integration or "direct",
         )
 
     def update_plant_context(self, zone_id: str, mu_vector: dict[str, object] | None) -> None:

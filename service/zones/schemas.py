@@ -5,7 +5,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
-from service.schemas import FamilyId, StrictModel
+from service.schemas import FamilyId, Integration, StrictModel
 from service.specs.schemas import SpecCreate, SpecOut
 from service.telemetry.schemas import MuVectorOut
 
@@ -21,6 +21,13 @@ class ZonePut(StrictModel):
         description="IANA time zone of the site (e.g. Europe/Berlin): the service derives the time-of-day "
         "observations from each step's timestamp in it",
         examples=["UTC"],
+    )
+    integration: Integration = Field(
+        "direct",
+        description="direct: the service writes every setpoint of the family, the airflow fraction included; "
+        "supervisory: the site's own fan/VAV loop keeps the airflow, the service writes the supply-air "
+        "setpoint and that loop's temperature setpoint (loop_setpoint), and the BMS sends the airflow the "
+        "loop achieved as previous_airflow_fraction (docs/integration.md, 'Direct or supervisory')",
     )
     spec: SpecCreate | None = Field(None, description="optional spec, activated at once")
 
@@ -93,6 +100,7 @@ class ZoneOut(BaseModel):
     title: str
     auto_mu: bool
     time_zone: str = Field(description="IANA time zone of the time-of-day observations")
+    integration: Integration = Field(description="direct | supervisory: which setpoints the service writes")
     created_at: datetime
     created_by: str
     updated_at: datetime

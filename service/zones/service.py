@@ -10,9 +10,10 @@ from sqlalchemy.orm import Session
 
 from service import audit
 from service.actions.inputs import time_zone
+from service.actions.integration import Supervisory
 from service.db.models import ActionStep, SpecRevision, Zone, ZoneEvent, utcnow
 from service.db.unit_of_work import after_commit
-from service.errors import ConflictError
+from service.errors import ConflictError, InvalidInputError
 from service.policies.cache import PolicyCache
 from service.specs import repository as specs_repo
 from service.specs import service as specs
@@ -56,6 +57,7 @@ def zone_view(
         title=zone.title,
         auto_mu=zone.auto_mu,
         time_zone=zone.time_zone,
+        integration=zone.integration or "direct",
         created_at=zone.created_at,
         created_by=zone.created_by,
         updated_at=zone.updated_at,
@@ -84,6 +86,13 @@ class ZoneService:
         (view, created)."""
         art = self._specs.registry.get(body.family)
         time_zone(body.time_zone)  # an unknown IANA name is refused before anything changes
+        if body.integration == "supervisory" and art is not None:
+            try:
+                Supervisory.of(art)
+            except ValueError as exc:
+                raise InvalidInputError(
+                    f"integration 'supervisory': {exc}; use 'direct'", "integration"
+                ) from None
         archived = repo.get(session, zone_id, include_archived=True)
         if archived is not None and archived.archived_at is not None:
             raise ConflictError(
@@ -93,7 +102,7 @@ class ZoneService:
                 "zone_id",
             )
         zone = repo.lock(session, zone_id)
-        created = zone is None
+        created, rewired = zone is None, False
         now = utcnow()
         if zone is None:
             zone = Zone(
@@ -102,6 +111,7 @@ class ZoneService:
                 title=body.title,
                 auto_mu=body.auto_mu,
                 time_zone=body.time_zone,
+                integration=body.integration,
                 created_at=now,
                 created_by=actor,
                 updated_at=now,
@@ -122,18 +132,20 @@ class ZoneService:
                     "(create a new zone instead)",
                     "family",
                 )
-            if zone.time_zone != body.time_zone:
-                zone.version += 1  # other processes reload the zone (time of day) within the cache TTL
+            rewired = zone.time_zone != body.time_zone or zone.integration != body.integration
+            if rewired:
+                zone.version += 1  # other processes reload the zone (time of day, wiring) within the TTL
             zone.title, zone.auto_mu, zone.time_zone = body.title, body.auto_mu, body.time_zone
+            zone.integration = body.integration
             zone.updated_at = now
         rev: SpecRevision | None
         if body.spec is not None:
             rev = self._specs.post_operator_spec(session, zone, body.spec, actor, where="spec.")
         else:
             rev = specs_repo.by_id(session, zone.active_spec_id)
-            if created:
-                new_zone = zone
-                after_commit(session, lambda: self._cache.install(new_zone, None, None))
+            if created or rewired:  # this process serves the new wiring at once
+                new_zone, new_rev = zone, rev
+                after_commit(session, lambda: self._cache.install(new_zone, new_rev, None))
         view = zone_view(session, zone, rev, repo.latest_step(session, zone_id), self._stale_after_s)
         return view, created
 

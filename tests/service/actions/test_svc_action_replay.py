@@ -2,7 +2,8 @@
 the same setpoints (to 1e-6 relative: the policy's float32 forward may round differently with another numpy
 or CPU; a logic change moves them far more), the same controller, fallback reasons, overrides, messages, hand-off and
 distrust state, SLA figures and derived values (fixture: ``data/action_replay.json``, recorded with
-``tests/service/action_replay.py --record`` before the hot path was rewritten)."""
+``tests/service/action_replay.py --record`` before the hot path was rewritten; the ``integration`` key,
+added to the response later, was added to each recorded step as "direct" rather than re-recording)."""
 
 from __future__ import annotations
 

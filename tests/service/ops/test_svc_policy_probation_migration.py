@@ -33,7 +33,7 @@ def _keeps_the_zone(url: str) -> None:
                 "revision_seq, time_zone, policy_distrusted_at, policy_distrust_share) VALUES ('z1', 'a', '', "
                 "true, '2026-12-16 00:00:00', 't', '2026-12-16 00:00:00', 3, 1, 'UTC', '2026-12-20 06:00:00', 0.4)"
             ))  # fmt: skip
-        upgrade(engine)
+        upgrade(engine, "0011")
         assert current(engine) == "0011"
         with engine.connect() as conn:
             row = conn.execute(text(

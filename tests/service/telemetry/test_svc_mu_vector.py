@@ -316,9 +316,8 @@ def _migration_keeps_rows(url: str) -> None:
                 "('z1', 1767000000, 3, 270.0, 88.0, 92.0, 1.5, 2.25, '{\"zone_air_temperature\": 72.3}', 5.0)"
             ))  # fmt: skip
         upgrade(engine)
-        assert (
-            current(engine) == "0011"
-        )  # head (0010: one step record per zone and time; 0011: policy probation)
+        # head (0010: one step record per zone and time; 0011: policy probation; 0012: integration mode)
+        assert current(engine) == "0012"
         with engine.connect() as conn:
             row = conn.execute(text(
                 "SELECT n, it_power_sum, it_power_min, it_power_max, utilisation_sum, per_unit_power_sum, "
