@@ -53,6 +53,7 @@ TELEMETRY_EXTRA = (
     "zone_relative_humidity",
     "supply_air_temperature",
     "outdoor_dry_bulb",
+    "previous_airflow_fraction",  # the fan's airflow over the step just ended (a supervisory zone's loop's)
 )
 TELEMETRY_METRICS = ("hvac_power", "water")
 EmulatorMode = Literal["dcopilot", "retrain"]  # DCoPilot's policy, or the retraining baseline

@@ -33,10 +33,12 @@ from service.zones.missing import not_found
 
 MU = specs.ESTIMATED_MU
 AIRFLOW = "airflow_fraction"  # the served action the heat balance pairs with each sample
+READBACK = f"previous_{AIRFLOW}"  # a sample's measured airflow over its interval, when the BMS sends it
 COIL_READINGS = ("zone_air_temperature", "supply_air_temperature", "outdoor_dry_bulb")
 # telemetry points beyond the artefact's observations: name -> (unit, low, high)
 FAN_POWER = "crac_fan_power"  # the cooling unit's fan power (its heat enters the room), metered at its drive
-PLANT_POINTS = {FAN_POWER: ("kW", 0.0, 2000.0)}
+# plant points a sample may carry beyond the artefact's observations: the metered fan, the fan's airflow
+PLANT_POINTS = {FAN_POWER: ("kW", 0.0, 2000.0), READBACK: ("1", 0.0, 1.0)}
 RecentSteps = Callable[[str], list[tuple[float, dict[str, float]]]]
 
 
@@ -189,11 +191,16 @@ class TelemetryService:
     def _served_airflow(
         self, session: Session, zone_id: str, art: Artefact, samples: list[Sample]
     ) -> list[float | None]:
-        """For each sample, the airflow fraction the service served for the step before it (the latest step
-        record strictly before the sample, at most two control steps old): the setpoint that ran while the
-        sample's IT power was averaged. None where there is none (a BMS on its local fallback, an outage)."""
+        """For each sample, the airflow fraction that ran while its IT power was averaged: the sample's own
+        read-back (``extra.previous_airflow_fraction``: what the fan ran, measured by the BMS; the only source
+        for a supervisory zone, whose site loop sets the fan), else the setpoint the service served for the
+        step before it (the latest step record strictly before the sample, at most two control steps old).
+        None where there is neither (a BMS on its local fallback, an outage)."""
         if AIRFLOW not in art.action_names:
             return [None] * len(samples)
+        read = [(s.extra or {}).get(READBACK) for s in samples]
+        if all(x is not None for x in read):
+            return read
         max_age = 2.0 * self._settings.control_step_s
         t0 = min(s.timestamp for s in samples) - max_age
         t1 = max(s.timestamp for s in samples)
@@ -206,7 +213,7 @@ class TelemetryService:
             i = bisect.bisect_left(times, s.timestamp) - 1
             ok = i >= 0 and s.timestamp - times[i] <= max_age
             out.append(float(served[times[i]][AIRFLOW]) if ok else None)
-        return out
+        return [r if r is not None else o for r, o in zip(read, out, strict=True)]
 
     def ingest(self, session: Session, zone_id: str, body: TelemetryPost, actor: str) -> TelemetryOut:
         metrics, settings = self._metrics, self._settings

@@ -351,3 +351,35 @@ def test_a_window_colder_than_the_knee_leaves_the_inlet_sensitivity_uncertain():
     assert p.reason.startswith("the window's warmest zone air was 22.6 C") and "25 C" in p.reason
     q = got["warm"]
     assert q.status == "ok" and q.estimate is not None and abs(q.estimate - truth) < 1.0, q
+
+
+def test_a_sample_carrying_the_fans_airflow_needs_no_served_setpoint(start_service, sqlite_url, models_dir):
+    """A supervisory zone's site loop sets the fan: nothing the service served says what ran. Samples that
+    carry it (extra.previous_airflow_fraction, the BMS's read-back over the interval) are paired with it;
+    the same samples without it find no airflow at all."""
+    service = start_service(sqlite_url, models_dir)
+    op, it = service.client("operator"), service.client("integrator")
+    rng = np.random.default_rng(7)
+    sim = RoomSim(ROOMS["nominal"], t0=1.767e9)
+    samples = []
+    for i in range(40):
+        hours = i / 4.0
+        flow, supply = float(rng.uniform(0.4, 1.0)), float(rng.uniform(15.0, 19.0))  # the site loop's choice
+        samples.append(sim.step(flow, supply, load(hours, rng), outdoor(hours)))
+    for zone, carried in (("muv-read", True), ("muv-none", False)):
+        make_zone(op, zone)
+        for s in samples:
+            extra = {"zone_air_temperature": s["zone"], "supply_air_temperature": s["supply"],
+                     "outdoor_dry_bulb": s["outdoor"]}  # fmt: skip
+            if carried:
+                extra["previous_airflow_fraction"] = s["airflow"]
+            sample = {"timestamp": s["t"], "it_power": s["it_power"], "workload_utilisation": s["util"],
+                      "extra": extra}  # fmt: skip
+            r = it.post(f"/v1/zones/{zone}/telemetry", json={"samples": [sample]})
+            assert r.status_code == 200, r.text
+    read = op.get("/v1/zones/muv-read").json()["mu_vector"]
+    none = op.get("/v1/zones/muv-none").json()["mu_vector"]
+    assert read is not None and read["n_intervals"] == 39 - 7  # every interval paired with its airflow
+    assert none is None or none["n_intervals"] == 0
+    got = {p["name"]: p for p in read["parameters"]}
+    assert abs(got["it_design_load"]["estimate"] - 120.0) < 3.0
