@@ -12,10 +12,12 @@ event loop"), three interpreter defaults made the tail of spec posts and single 
   young collection promoted the batch's live objects towards the old generations, which made the full
   collections frequent. The young threshold is raised (``DCOPILOT_GC_YOUNG_THRESHOLD``, 50,000): the
   batch's objects die young, the few young collections take ~5 ms.
-- **A 5 ms switch interval.** A thread back from the database (a spec post's write, the step recorder's
-  transaction, which holds SQLite's one write lock) waited up to 5 ms for the GIL after *each*
-  statement while a batch ran: a 15-row transaction held the write lock ~50 ms. The interval is 1 ms
-  (``DCOPILOT_SWITCH_INTERVAL_S``).
+- **The switch interval** (``DCOPILOT_SWITCH_INTERVAL_S``, CPython's 5 ms by default). A thread back from
+  the database waits up to one interval for the GIL after each statement while a batch runs (a 15-row
+  recorder transaction held SQLite's write lock ~50 ms before the write gate, :mod:`service.db.write_gate`).
+  1 ms shortened that but cost ~37 % of the batch rate (more GIL hand-offs between the loop and the
+  recorder: 5,523 against 8,747 zone-actions/s, ``scripts/bench_service.py``); with the gate and
+  :mod:`service.actions.priority` the 5 ms default meets the latency bars, so it stays, as a setting.
 
 :func:`tune` applies them when the app starts and :func:`release` restores the interpreter's previous
 settings when it stops (an app started and stopped inside one process, as in the tests, leaves the

@@ -299,11 +299,12 @@ class Settings(BaseSettings):
         "batch's objects then die young instead of filling the old generations",
     )
     switch_interval_s: float = Field(
-        0.001,
+        0.005,
         gt=0,
         le=0.1,
-        description="the interpreter's GIL switch interval (CPython's default: 0.005): how long a thread "
-        "back from the database waits for a running batch at most",
+        description="the interpreter's GIL switch interval (CPython's default): how long a thread back from "
+        "the database waits for a running batch at most; 0.001 shortens spec posts' tail under saturating "
+        "single actions (p99 ~100 against ~190 ms) and costs ~37 % of the batch rate",
     )
 
     # metrics ---------------------------------------------------------------------------------------------
