@@ -47,6 +47,8 @@ def run_fallback(
     the fallback's energy baseline)."""
     sim = case_sim(case, days + settle_steps / STEPS_PER_DAY, start_day, seed)
     ctl = FallbackController(sim.spec, tuning)
+    if sim.supervisory:  # as the service wires it: the site loop holds the law's own target
+        sim.set_loop_setpoint(sim.psi_arrays["temperature_setpoint"] - ctl.tuning.target_offset_c)
     row = _run_local(case, sim, "fallback", lambda obs: ctl.act_batch(obs, sim.psi_arrays), settle_steps)
     pi = run_pi(case, pi_gains(case.family, results), days, settle_steps, start_day, seed)
     row.pi = PIFigures(pi.mean_violation, pi.worst_step, pi.hvac_kwh or 0.0)

@@ -207,3 +207,12 @@ def test_loop_margins_use_the_laws_transfer_function():
     z = 2.0 * np.exp(1j * np.linspace(0.1, 3.0, 7))
     series = (t.gain + t.damping) + sum(t.gain * z ** (-k) for k in range(1, 200))
     assert np.allclose(supply_transfer(z, t), series)
+
+
+def test_a_supervisory_rooms_loop_is_given_the_fallback_laws_target():
+    """As the service wires a supervisory zone under its fallback (loop_setpoint = the law's target): the
+    site loop and the law aim at one temperature. With the loop left at the SLA setpoint, 0.3 C below the
+    law's target, the loop ran the fan up: +27 % HVAC energy over the tuned PI; now below it, in band."""
+    row = run_fallback(Case("z1-light-contained-steps-supervisory", "a"), days=1.0)
+    assert row.mean_violation <= BARS["fallback"].mean and row.worst_step <= BARS["fallback"].worst, row
+    assert row.vs_pi is not None and row.vs_pi < 0.03, row
