@@ -17,6 +17,7 @@ import numpy as np
 
 from plant.controllers import FallbackController
 from plant.spec import get_family
+from policy_artefact.previous_action import previous_name
 
 Source = Literal["service", "held", "local_fallback"]
 
@@ -47,7 +48,7 @@ class Failsafe:
         if not self._local_running:  # hand over from what runs now (cold start: the law's own start)
             # a supervisory zone's answer has no airflow: the loop's, read back, is what the fan runs at
             held = [
-                self.last_setpoints.get(n, observation.get(f"previous_{n}"))
+                self.last_setpoints.get(n, observation.get(previous_name(n)))
                 if self.last_setpoints is not None
                 else None
                 for n in names

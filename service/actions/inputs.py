@@ -119,11 +119,14 @@ def complete(
     zone_tz: str,
     last_served: np.ndarray | None = None,
     plant_context: Mapping[str, float] | None = None,
+    measured_only: frozenset[str] = frozenset(),
 ) -> tuple[dict[str, float | None], dict[str, float]]:
     """(the observation in family units with the derivable values filled in, what was filled in).
 
     ``last_served``: the setpoints the service last served the zone, in manifest action order, when they
-    are recent (None: no recent step); used for the previous-action observations the client left out.
+    are recent (None: no recent step); used for the previous-action observations the client left out,
+    except those in ``measured_only`` (a supervisory zone's airflow, which only the BMS can read back: a
+    null stays a missing reading).
     ``plant_context``: the zone's resolved plant-context inputs (service.policies.plant_context), used for
     those the client left out.
     """
@@ -138,7 +141,7 @@ def complete(
     if FORECAST in names and FORECAST not in obs and obs.get(FORECAST_DEFAULT_FROM) is not None:
         derived[FORECAST] = float(obs[FORECAST_DEFAULT_FROM])  # type: ignore[arg-type]
     if fam.previous:
-        _previous(fam, obs, last_served, derived)
+        _previous(fam, obs, last_served, derived, measured_only)
     for name, value in (plant_context or {}).items():
         if obs.get(name) is None:
             derived[name] = value
@@ -147,10 +150,15 @@ def complete(
 
 
 def _previous(
-    fam: _Family, obs: Mapping[str, float | None], last_served: np.ndarray | None, derived: dict[str, float]
+    fam: _Family,
+    obs: Mapping[str, float | None],
+    last_served: np.ndarray | None,
+    derived: dict[str, float],
+    measured_only: frozenset[str],
 ) -> None:
-    """Fill the previous-action observations the client did not send (or sent as null) into ``derived``."""
-    todo = [p for p in fam.previous if obs.get(p[0]) is None]
+    """Fill the previous-action observations the client did not send (or sent as null) into ``derived``,
+    but not those in ``measured_only``."""
+    todo = [p for p in fam.previous if obs.get(p[0]) is None and p[0] not in measured_only]
     if not todo:
         return
     if last_served is not None:

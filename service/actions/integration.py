@@ -39,6 +39,7 @@ class Supervisory:
     airflow: str  # the family's airflow action
     readback: str | None  # its previous-action observation (the loop's achieved airflow), if it has one
     setpoint: str  # the psi temperature setpoint the loop holds
+    measured: frozenset[str]  # observations only the BMS can give (never filled in: the read-back)
 
     @classmethod
     def of(cls, art: Artefact) -> Supervisory:
@@ -48,7 +49,8 @@ class Supervisory:
         if airflow is None or airflow not in art.action_names:
             raise ValueError(f"family {art.family!r} has no airflow action for a site loop to keep")
         readback = next((o for o, a in art.previous_actions.items() if a == airflow), None)
-        return cls(airflow, readback, roles["temperature_setpoint"])
+        measured = frozenset() if readback is None else frozenset({readback})
+        return cls(airflow, readback, roles["temperature_setpoint"], measured)
 
     def check_request(self, observation: dict[str, float | None]) -> None:
         """The read-back is required where the policy observes it (absent: 422 naming it; null is a failed

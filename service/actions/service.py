@@ -84,11 +84,9 @@ class ActionService:
         # previous-action observations: the setpoints this layer last served the zone, when recent
         last = self.safety.recent_setpoints(zone_id, req.timestamp) if art.previous_actions else None
         observation, derived = complete(
-            art, req.observation, req.units, req.timestamp, entry.time_zone, last, entry.context_values
-        )
-        if sup is not None and sup.readback is not None and req.observation[sup.readback] is None:
-            observation[sup.readback] = None  # the loop's read-back failed: a missing reading, not ours
-            derived.pop(sup.readback, None)
+            art, req.observation, req.units, req.timestamp, entry.time_zone, last, entry.context_values,
+            sup.measured if sup is not None else frozenset(),
+        )  # fmt: skip
         check = check_observation(art, observation)
         on_invalid = req.on_invalid or self._s.actions_on_invalid
         if check.problems and on_invalid == "reject":

@@ -3,7 +3,7 @@
 SQLite lets one transaction write at a time. A writer that finds the lock taken sleeps in the busy
 handler's growing steps (1, 2, 5, 10, 15, 20, 25, ... ms), so it may wake tens of ms after the lock was
 free. In one process the writer that holds the lock longest is the step recorder (a transaction of up to
-``recorder.BATCH`` records, ~5-60 ms under load), and the writers that wait are requests: a spec post, a
+``recorder.SQLITE_BATCH`` records, ~5-60 ms under load), and the writers that wait are requests: a spec post, a
 zone change, telemetry. The recorder holds this gate from the moment it has the write lock until its
 commit has returned (:meth:`WriteGate.held`); any other connection's write statement first waits on the
 gate (woken the moment it opens, for at most the busy timeout), then asks SQLite, which is then free.

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from sqlalchemy.orm import Session
 
 from policy_artefact import Artefact
+from policy_artefact.previous_action import previous_name
 from service.actions import repository as actions_repo
 from service.db.models import SpecRevision, TelemetryAggregate, Zone
 from service.db.unit_of_work import after_commit
@@ -33,7 +34,7 @@ from service.zones.missing import not_found
 
 MU = specs.ESTIMATED_MU
 AIRFLOW = "airflow_fraction"  # the served action the heat balance pairs with each sample
-READBACK = f"previous_{AIRFLOW}"  # a sample's measured airflow over its interval, when the BMS sends it
+READBACK = previous_name(AIRFLOW)  # a sample's measured airflow over its interval, when the BMS sends it
 COIL_READINGS = ("zone_air_temperature", "supply_air_temperature", "outdoor_dry_bulb")
 # telemetry points beyond the artefact's observations: name -> (unit, low, high)
 FAN_POWER = "crac_fan_power"  # the cooling unit's fan power (its heat enters the room), metered at its drive
