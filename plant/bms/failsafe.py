@@ -47,13 +47,9 @@ class Failsafe:
         names = self.spec.action_names
         if not self._local_running:  # hand over from what runs now (cold start: the law's own start)
             # a supervisory zone's answer has no airflow: the loop's, read back, is what the fan runs at
-            held = [
-                self.last_setpoints.get(n, observation.get(previous_name(n)))
-                if self.last_setpoints is not None
-                else None
-                for n in names
-            ]
-            if all(v is not None for v in held):
+            last = self.last_setpoints
+            held = [last.get(n, observation.get(previous_name(n))) for n in names] if last is not None else []
+            if held and all(v is not None for v in held):
                 self.local.hand_over(np.array([held], dtype=np.float64))
             else:
                 self.local.state = None
