@@ -46,6 +46,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-figures", action="store_true", help="skip the figure experiments")
     p.add_argument("--tables-only", action="store_true", help="rebuild tables/figures from <out>/raw only")
+    p.add_argument(
+        "--all",
+        action="store_true",
+        help="the whole evaluation: every family and method at the full budget, the figures, then the "
+        "transfer table on the plant variants with MAML and PEARL (<out>/transfer); progress and a time "
+        "estimate as it goes (overrides --family, --budget, --methods, --no-figures)",
+    )
 
 
 def register(subparsers: Any) -> argparse.ArgumentParser:
@@ -90,27 +97,45 @@ def machine() -> dict[str, Any]:
 def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
     from offline.evaluation import figures, report
     from offline.evaluation.budgets import get_budget
-    from offline.evaluation.runner import run_family
+    from offline.evaluation.progress import Progress
+    from offline.evaluation.runner import planned_stages, run_family
 
+    if args.all:
+        args.family, args.budget, args.methods, args.no_figures = "all", "full", "all", False
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     budget = get_budget(args.budget)
     t0 = time.perf_counter()
+    families, methods = _families(args.family), _methods(args.methods)
     if not args.tables_only:
-        for f in _families(args.family):
+        stages = planned_stages(families, methods, not args.no_figures)
+        stages += [(f, "transfer") for f in families] if args.all else []
+        progress = Progress(stages)
+        for f in families:
             run_family(
                 f,
                 budget,
-                _methods(args.methods),
+                methods,
                 out,
                 Path(args.models),
                 Path(args.cache),
                 Path(args.build_work.format(family=f)),
                 figures=not args.no_figures,
+                progress=progress,
             )
-    cmd = "python -m offline.evaluation evaluate " + " ".join(
-        shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
-    )
+        if args.all:
+            from offline.evaluation import transfer
+
+            for f in families:
+                transfer.write_family(
+                    f,
+                    transfer.TransferSettings(models=Path(args.models), results=out, meta_rl=True),
+                    out / "transfer",
+                    cache=Path(args.cache),
+                    command=_command(argv),
+                )
+                progress.done(f, "transfer")
+    cmd = _command(argv)
     prev = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
     history = list(prev.get("commands", []))
     if not args.tables_only:
@@ -121,17 +146,27 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
                 "at": time.strftime("%Y-%m-%dT%H:%M:%S"),
             }
         )
-    meta = {
-        "command": cmd,
+    # the stamps name the command that made the numbers: a --tables-only rebuild keeps the run's
+    made_by = str(prev.get("command", cmd)) if args.tables_only else cmd
+    meta: dict[str, Any] = {
+        "command": made_by,
         "commands": history,
         "machine": machine(),
         "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
-    text = report.write(out, meta)
-    figures.write_all(out)
+    if args.tables_only:
+        meta["tables_rebuilt_by"] = cmd
+    text = report.write(out, meta, Path(args.models))
+    figures.write_all(out, made_by)
     print(text)
     (out / "run.json").write_text(json.dumps(meta, indent=1))
     return 0
+
+
+def _command(argv: list[str] | None) -> str:
+    return "python -m offline.evaluation evaluate " + " ".join(
+        shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from offline.evaluation import provenance
+
 
 def _plt() -> Any:
     import matplotlib
@@ -22,11 +24,22 @@ def _plt() -> Any:
     return plt
 
 
+def _save(plt: Any, fig: Any, path: Path, stamp: str) -> None:
+    """Lay out, print the provenance stamp in the bottom margin (artefact versions and command), save."""
+    if stamp:
+        fig.tight_layout(rect=(0.0, 0.035, 1.0, 1.0))
+        fig.text(0.005, 0.005, stamp, fontsize=6, color="0.3", ha="left", va="bottom", wrap=True)
+    else:
+        fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def _load(path: Path) -> Any:
     return json.loads(path.read_text()) if path.exists() else None
 
 
-def fig7(data: dict[str, Any], path: Path) -> None:
+def fig7(data: dict[str, Any], path: Path, stamp: str = "") -> None:
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for ax, dim, xl in zip(
@@ -45,9 +58,7 @@ def fig7(data: dict[str, Any], path: Path) -> None:
     axes[1].set_title("environment generalisation (nominal setpoint)")
     axes[1].legend(fontsize=7)
     fig.suptitle("Fig. 7 analogue, family (a): temperature error")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _save(plt, fig, path, stamp)
 
 
 def daily_means(values: np.ndarray, steps_per_day: int = 96) -> tuple[np.ndarray, np.ndarray]:
@@ -58,7 +69,7 @@ def daily_means(values: np.ndarray, steps_per_day: int = 96) -> tuple[np.ndarray
     return np.arange(days + 1, dtype=float), means
 
 
-def fig8(data: dict[str, Any], path: Path) -> None:
+def fig8(data: dict[str, Any], path: Path, stamp: str = "") -> None:
     plt = _plt()
     fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
     t = np.arange(len(data["setpoint"])) / 96.0
@@ -81,9 +92,7 @@ def fig8(data: dict[str, Any], path: Path) -> None:
     axes[0].legend(fontsize=7, loc="upper right")
     axes[1].legend(fontsize=7)
     fig.suptitle("Fig. 8 analogue, family (a): SLA 25 -> 23 C on day 14, 110 -> 145 servers on day 28")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _save(plt, fig, path, stamp)
 
 
 def _curves(path: Path) -> list[dict[str, float]]:
@@ -94,7 +103,12 @@ def _curves(path: Path) -> list[dict[str, float]]:
 
 
 def fig9(
-    family: str, hyp_rows: Sequence[dict], cpn_rows: Sequence[dict], art_dir: Path | None, path: Path
+    family: str,
+    hyp_rows: Sequence[dict],
+    cpn_rows: Sequence[dict],
+    art_dir: Path | None,
+    path: Path,
+    stamp: str = "",
 ) -> None:
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
@@ -147,12 +161,10 @@ def fig9(
     axes[1].set_title("distillation loss (artefact curves)")
     axes[1].legend(fontsize=6)
     fig.suptitle(f"Fig. 9 analogue, family ({family}): hypernetwork vs CPN")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _save(plt, fig, path, stamp)
 
 
-def fig11(data: dict[str, Any], committed: Path | None, path: Path) -> None:
+def fig11(data: dict[str, Any], committed: Path | None, path: Path, stamp: str = "") -> None:
     plt = _plt()
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     for key, lab, st in (
@@ -208,12 +220,10 @@ def fig11(data: dict[str, Any], committed: Path | None, path: Path) -> None:
         ax.set_xlabel("reward-evolution iteration")
         ax.legend(fontsize=7)
     fig.suptitle("Fig. 11 analogue, family (a)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _save(plt, fig, path, stamp)
 
 
-def fig10(data: dict[str, Any], path: Path) -> None:
+def fig10(data: dict[str, Any], path: Path, stamp: str = "") -> None:
     plt = _plt()
     fig, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
     for m in data["methods"].values():
@@ -233,35 +243,44 @@ def fig10(data: dict[str, Any], path: Path) -> None:
     axes[2].legend(fontsize=7)
     servers = " -> ".join(f"{s:g}" for s in data["servers"])
     fig.suptitle(f"Fig. 10 analogue, family (a), zero-shot: servers {servers}, SLA 22 C")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _save(plt, fig, path, stamp)
 
 
-def write_all(out: Path) -> list[str]:
+def write_all(out: Path, command: str = "") -> list[str]:
+    """Every figure whose data is under ``<out>/raw``, each stamped with its artefacts and the command
+    (``command``: the run writing them; else the one ``run.json`` names)."""
     written = []
     raw = out / "raw"
+    prov = provenance.read(out, command)
+    stamp_a = prov.figure_text(["a"])
     d7 = _load(raw / "a" / "fig7.json")
     if d7 and d7.get("methods"):
-        fig7(d7, out / "fig7_temperature_error.png")
+        fig7(d7, out / "fig7_temperature_error.png", stamp_a)
         written.append("fig7_temperature_error.png")
     d8 = _load(raw / "a" / "fig8.json")
     if d8:
-        fig8(d8, out / "fig8_40_day_operation.png")
+        fig8(d8, out / "fig8_40_day_operation.png", stamp_a)
         written.append("fig8_40_day_operation.png")
     d10 = _load(raw / "a" / "fig10.json")
     if d10 and d10.get("methods"):
-        fig10(d10, out / "fig10_zero_shot_server_changes.png")
+        fig10(d10, out / "fig10_zero_shot_server_changes.png", stamp_a)
         written.append("fig10_zero_shot_server_changes.png")
     for fdir in sorted(raw.glob("*")):
         h, c = _load(fdir / "dcopilot.json"), _load(fdir / "cpn.json")
         if h and c:
             art = Path(h["info"]["artefact"]) if h["info"].get("artefact") else None
-            fig9(fdir.name, h["rows"], c["rows"], art, out / f"fig9_hyper_vs_cpn_{fdir.name}.png")
+            fig9(
+                fdir.name,
+                h["rows"],
+                c["rows"],
+                art,
+                out / f"fig9_hyper_vs_cpn_{fdir.name}.png",
+                prov.figure_text([fdir.name]),
+            )
             written.append(f"fig9_hyper_vs_cpn_{fdir.name}.png")
         d11 = _load(fdir / "fig11.json")
         if d11:
             art = Path(h["info"]["artefact"]) if h and h["info"].get("artefact") else None
-            fig11(d11, art, out / f"fig11_reward_forms_{fdir.name}.png")
+            fig11(d11, art, out / f"fig11_reward_forms_{fdir.name}.png", prov.figure_text([fdir.name]))
             written.append(f"fig11_reward_forms_{fdir.name}.png")
     return written

@@ -255,14 +255,24 @@ def meta_train(ctx: Context, s: MAMLSettings, seed: int = SEED) -> dict[str, Any
     }
 
 
-def adapt_to(ctx: Context, theta: np.ndarray, spec: Spec, s: MAMLSettings, seed: int) -> dict[str, Any]:
+def adapt_to(
+    ctx: Context,
+    theta: np.ndarray,
+    spec: Spec,
+    s: MAMLSettings,
+    seed: int,
+    plants: Sequence[str] = DEPLOY_PLANTS,
+) -> dict[str, Any]:
     """Adapt ``theta`` at ``spec``: ``episodes`` x ``horizon`` steps of experience there (episode seeds
-    ``ADAPT_SEEDS + seed * 100 + k``), ``inner_steps`` gradient steps. Returns the adapted theta and cost."""
+    ``ADAPT_SEEDS + seed * 100 + k``) on ``plants`` (the site it will serve), ``inner_steps`` gradient
+    steps. Returns the adapted theta and cost."""
     t0 = time.perf_counter()
     mspec = ctx.mspec()
     th = np.repeat(np.asarray(theta, dtype=np.float32)[None], s.episodes, axis=0)
     seeds = episode_seeds(ADAPT_SEEDS + seed * 100, s.episodes)
-    b = rollout(ctx, reward_of(ctx), [spec] * s.episodes, seeds, th, s.horizon, ADAPT_SEEDS + seed)
+    b = rollout(
+        ctx, reward_of(ctx), [spec] * s.episodes, seeds, th, s.horizon, ADAPT_SEEDS + seed, plants=plants
+    )
     d = {k: v[0] for k, v in task_data(b, th, mspec, 1, gamma_of(ctx)).items()}
     maml = MAML(MainPolicy(mspec, 0.0, 0), s)
     with torch.no_grad():
@@ -283,24 +293,30 @@ def episode_return(ctx: Context, theta: np.ndarray, spec: Spec, seeds: list[int]
     return float(b.rew.sum(0).mean())
 
 
-def prepare(ctx: Context) -> Method:
+def _meta(ctx: Context) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The meta-trained initialisation (cached) and its cache key."""
     s = ctx.budget.maml
     key = {"src": ctx.reward_source, "settings": s.__dict__, "seed": SEED, "mspec": str(ctx.mspec()), "v": 1}
     key["cfg"] = {"grid": [ctx.cfg.grid.n_mu, ctx.cfg.grid.n_psi], "env": ctx.cfg.env.model_dump()}
-    meta = cached(ctx, "maml_meta", key, lambda: meta_train(ctx, s))
-    theta = meta["theta"]
-    specs = ctx.specs
-    akey = {**key, "specs": [sp.key() for sp in specs]}
-    adapted = cached(
-        ctx, "maml_adapt", akey, lambda: [adapt_to(ctx, theta, sp, s, j) for j, sp in enumerate(specs)]
-    )
-    table = {sp.key(): a["theta"] for sp, a in zip(specs, adapted, strict=True)}
+    return cached(ctx, "maml_meta", key, lambda: meta_train(ctx, s)), key
+
+
+def _method(
+    ctx: Context,
+    meta: dict[str, Any],
+    table: dict[str, np.ndarray],
+    adapted: list[dict[str, Any]],
+    plants: Sequence[str],
+) -> Method:
+    """The deployed method: ``table``'s adapted policies, and any other spec adapted on ``plants`` when
+    it is first set (Fig. 10's installations, the transfer table's specs)."""
+    s, theta = ctx.budget.maml, meta["theta"]
 
     def thetas_for(ss: Sequence[Spec]) -> np.ndarray:
-        for sp in ss:  # a spec outside the held-out list (Fig. 10's installations) is adapted when set
+        for sp in ss:
             if sp.key() not in table:
                 seed = 1000 + int(hashlib.sha256(sp.key().encode()).hexdigest()[:6], 16)
-                table[sp.key()] = adapt_to(ctx, theta, sp, s, seed)["theta"]
+                table[sp.key()] = adapt_to(ctx, theta, sp, s, seed, plants)["theta"]
         return np.stack([table[sp.key()] for sp in ss])
 
     return Method(
@@ -319,3 +335,26 @@ def prepare(ctx: Context) -> Method:
         },
         zero_shot=False,
     )
+
+
+def prepare(ctx: Context) -> Method:
+    """MAML on the protocol: meta-trained (cached), adapted at each held-out spec on the nominal plant."""
+    s = ctx.budget.maml
+    meta, key = _meta(ctx)
+    specs = ctx.specs
+    akey = {**key, "specs": [sp.key() for sp in specs]}
+    adapted = cached(
+        ctx,
+        "maml_adapt",
+        akey,
+        lambda: [adapt_to(ctx, meta["theta"], sp, s, j) for j, sp in enumerate(specs)],
+    )
+    table = {sp.key(): a["theta"] for sp, a in zip(specs, adapted, strict=True)}
+    return _method(ctx, meta, table, adapted, DEPLOY_PLANTS)
+
+
+def on_plant(ctx: Context, plant: str) -> Method:
+    """MAML deployed on ``plant`` (a variant): every spec adapted on experience collected there, as a site
+    would adapt it (the transfer table)."""
+    meta, _ = _meta(ctx)
+    return _method(ctx, meta, {}, [], (plant,))

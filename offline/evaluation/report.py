@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from offline.evaluation import tables
+from offline.evaluation import provenance, tables
 
 
 def _status(out: Path) -> dict[str, Any]:
@@ -17,14 +17,27 @@ def _status(out: Path) -> dict[str, Any]:
     return st
 
 
-def write(out: Path, meta: dict[str, Any]) -> str:
+def write(out: Path, meta: dict[str, Any], models: Path | None = None) -> str:
+    """Every table of ``out``, each stamped with the artefact versions it was made with and the command
+    (``models``: the artefact root the ``committed`` check of ``provenance.json`` compares with)."""
     raw = tables.load_raw(out)
     if not raw:
         return "no results under " + str(out / "raw")
+    prov = provenance.read(out, str(meta.get("command", "")))
+    provenance.write(out, prov, models)
+    made = f"_Made with {prov.for_families()}._"
     summary = tables.summary_table(raw)
+    for r in summary:
+        used = prov.artefacts.get(r["family"])
+        r["artefact_version"] = used.version if used else ""
+        r["artefact_hash"] = used.version_hash if used else ""
     t1_md, t1_csv = tables.table1(summary, raw)
+    t1_csv.append(
+        ["artefact", *[prov.artefacts[f].short if f in prov.artefacts else "" for f in _fams(t1_csv)]]
+    )
     bars_md, bars_rows = tables.bars(summary)
     detail = tables.detail_markdown(summary)
+    worst_cost = tables.worst_and_cost_table(summary, raw)
     tables.write_csv(t1_csv, out / "table1.csv")
     tables.write_csv(summary, out / "summary.csv")
     if bars_rows:
@@ -32,8 +45,10 @@ def write(out: Path, meta: dict[str, Any]) -> str:
     for fam, ms in raw.items():
         rows = [{"method": k, **r} for k, v in ms.items() for r in v["rows"]]
         tables.write_csv(rows, out / f"episodes_{fam}.csv")
-    (out / "table1.md").write_text(t1_md + "\n")
-    (out / "bars.md").write_text(bars_md + "\n")
+    (out / "table1.md").write_text(
+        f"{t1_md}\n\nWorst case and the cost of a new specification:\n\n{worst_cost}\n\n{made}\n"
+    )
+    (out / "bars.md").write_text(f"{bars_md}\n\n{made}\n")
     st = _status(out)
     notes = []
     for fam, s in st.items():
@@ -53,6 +68,8 @@ def write(out: Path, meta: dict[str, Any]) -> str:
             f"Reproduce: `{reproduce}` (cached stages are reused; the commands that produced "
             f"these files are listed in `run.json`). Machine: {meta.get('machine')}. Budgets per family: {budgets}.",
             "",
+            made,
+            "",
             "## Table I analogue (mean over held-out specs and seeds)",
             "",
             "Cells: temperature violation (C) / [humidity violation (%RH) for c /] PUE for o1 / WUE (L/kWh) for o2. "
@@ -61,6 +78,13 @@ def write(out: Path, meta: dict[str, Any]) -> str:
             "'(n specs)': evaluated on the first n held-out specs only.",
             "",
             t1_md,
+            "",
+            "## Worst case and the cost of a new specification",
+            "",
+            "Worst episode: the highest 3-day mean violation over specs and seeds; worst step: the largest "
+            "violation of any 15-minute step. Cost: what a new specification needs before the method serves it.",
+            "",
+            worst_cost,
             "",
             "## Temperature MAE to the setpoint",
             "",
@@ -83,3 +107,8 @@ def write(out: Path, meta: dict[str, Any]) -> str:
     (out / "results.md").write_text(text)
     (out / "budget.json").write_text(json.dumps({fam: s["budget"] for fam, s in st.items()}, indent=1))
     return "\n".join(["Table I analogue:", t1_md, "", "Bars:", bars_md])
+
+
+def _fams(t1_csv: list[list[str]]) -> list[str]:
+    """The families of Table I's columns, from its header cells ``(a) s1/o1``."""
+    return [h[1] for h in t1_csv[0][1:]]

@@ -31,6 +31,7 @@ from offline.evaluation import (
 )
 from offline.evaluation.base import Context, Method, cached
 from offline.evaluation.budgets import Budget
+from offline.evaluation.progress import Progress
 from offline.evaluation.protocol import episodes, heldout_specs, simulate
 from plant.spec import FamilySpec, get_family
 
@@ -165,8 +166,10 @@ def run_family(
     build_work: Path,
     figures: bool = True,
     log: Log = print,
+    progress: Progress | None = None,
 ) -> dict[str, Any]:
-    """Evaluate ``methods`` for one family and write ``<out>/raw/<family>/`` (one JSON per method)."""
+    """Evaluate ``methods`` for one family and write ``<out>/raw/<family>/`` (one JSON per method);
+    ``progress`` is told as each method (and the figure data) ends."""
     ctx = make_context(family, budget, models, cache, build_work, log)
     fam = ctx.fam.name
     raw = out / "raw" / fam
@@ -180,11 +183,13 @@ def run_family(
             status[key] = (
                 f"not run for family {fam} at budget {budget.name} (piecewise_families={list(budget.piecewise_families)})"
             )
+            _tell(progress, fam, key, "not run")
             continue
         if key == "dcopilot_small" and fam not in budget.small_build_families:
             status[key] = (
                 f"not run for family {fam} at budget {budget.name} (small_build_families={list(budget.small_build_families)})"
             )
+            _tell(progress, fam, key, "not run")
             continue
         t0 = time.perf_counter()
         try:
@@ -194,6 +199,7 @@ def run_family(
         except Exception as exc:  # one failing method must not sink the others; it is reported
             status[key] = f"failed: {exc!r}"
             log(f"[{fam}] {key} FAILED: {exc!r}\n{traceback.format_exc()}")
+            _tell(progress, fam, key, "FAILED")
             continue
         dt = time.perf_counter() - t0
         rec = {
@@ -213,8 +219,10 @@ def run_family(
             f"[{fam}] {key:15s} viol {tv:.3f} C  obj {np.mean([r['objective'] for r in rows]):.4f}  ({dt:.0f} s)"
         )
         status[key] = "ok"
+        _tell(progress, fam, key, f"{dt:.0f} s")
     if figures:
         status.update(_figure_data(ctx, raw))
+        _tell(progress, fam, "figures")
     sfile = raw / "status.json"
     if sfile.exists():  # runs of other methods of this family keep their entries
         old = json.loads(sfile.read_text())
@@ -227,11 +235,25 @@ def run_family(
                 "budget": budget.as_dict(),
                 "specs": [s.as_dict() for s in ctx.specs],
                 "status": status,
+                "artefact": None
+                if ctx.artefact is None
+                else {"version": ctx.artefact.artefact_version, "version_hash": ctx.artefact.version_hash},
             },
             indent=1,
         )
     )
     return status
+
+
+def _tell(progress: Progress | None, family: str, stage: str, note: str = "") -> None:
+    if progress is not None:
+        progress.done(family, stage, note)
+
+
+def planned_stages(families: Sequence[str], methods: Sequence[str], figures: bool) -> list[tuple[str, str]]:
+    """The (family, stage) pairs :func:`run_family` will report for these families and methods."""
+    out = [(f, m) for f in families for m in methods]
+    return out + ([(f, "figures") for f in families] if figures else [])
 
 
 def _figure_data(ctx: Context, raw: Path) -> dict[str, str]:

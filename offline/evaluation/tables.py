@@ -217,6 +217,41 @@ def mae_table(summary: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(md)
 
 
+def adaptation_cost(r: Mapping[str, Any], zero_shot: bool) -> str:
+    """What a new specification costs a method before it serves: nothing for the zero-shot methods; for
+    the meta-RL baselines their experience and gradient steps on that spec (meta-training beside)."""
+    if r.get("meta_train_s") is not None:
+        grads = int(r.get("adapt_grad_steps") or 0)
+        return (
+            f"{int(r.get('adapt_experience_steps') or 0)} steps of experience, {grads} gradient "
+            f"step{'s' if grads != 1 else ''} ({float(r.get('adapt_s_mean') or 0.0):.1f} s); meta-training "
+            f"{float(r['meta_train_s']) / 60:.0f} min, {int(r.get('meta_env_steps') or 0):,} env steps"
+        )
+    if r["method"] == "mpc":
+        return "a model of the plant (reference)"
+    return "none (zero-shot)" if zero_shot else "a policy trained per spec"
+
+
+def worst_and_cost_table(
+    summary: Sequence[Mapping[str, Any]], raw: Mapping[str, Mapping[str, Mapping[str, Any]]]
+) -> str:
+    """Table I's companion: per family and method the mean and worst violation, the objective, PUE/WUE
+    and what a new specification costs (the paper compares adaptation cost with MAML and PEARL)."""
+    md = [
+        "| family | method | temp. viol. C: mean / worst episode / worst step | hum. viol. %RH: mean / worst episode | objective | PUE | WUE L/kWh | cost of a new spec |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in summary:
+        rec = raw[r["family"]][r["method"]]
+        md.append(
+            f"| {r['family']} | {r['label']} | {r['temperature_violation']:.3f} / {r['worst_temperature_violation']:.3f} / "
+            f"{r['max_instant_violation']:.2f} | "
+            f"{r['humidity_violation']:.3f} / {r['worst_humidity_violation']:.3f} | {r['objective']:.4f} | "
+            f"{r['pue']:.4f} | {r['wue']:.4f} | {adaptation_cost(r, bool(rec.get('zero_shot', True)))} |"
+        )
+    return "\n".join(md)
+
+
 def bars(summary: Sequence[Mapping[str, Any]]) -> tuple[str, list[dict[str, Any]]]:
     """The issue's bars per family, with PASS/FAIL."""
     by = {(r["family"], r["method"]): r for r in summary}

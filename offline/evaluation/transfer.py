@@ -7,7 +7,9 @@ across the envelope (fewest servers at the lowest setpoint, the centre, most ser
 - ``dcopilot``: the artefact under ``--models`` (its generated policy alone: no safety layer, no fallback);
 - ``before``: the artefact under ``--compare`` (e.g. the previous build), when given;
 - ``pid``: the tuned PI of the evaluation (gains from ``results/raw/<f>/pid.json`` when present);
-- ``mpc``: the model-based optimum planning on that variant's own plant (``--mpc``; slow).
+- ``mpc``: the model-based optimum planning on that variant's own plant (``--mpc``; slow);
+- ``maml``, ``pearl`` (``--meta-rl``): the evaluation's meta-trained baselines, MAML adapted on that plant
+  (its adaptation experience is collected there), PEARL inferring its context from that plant's transitions.
 
 Per plant and method: mean violation, worst step, share of steps out of band and the objective, with the
 gap to MPC and to the PI. Mean violation hides short excursions, so the worst step and the out-of-band
@@ -19,17 +21,21 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import shlex
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from offline.common.config import DEFAULT_WORK_DIR as DEFAULT_BUILD_WORK
 from offline.common.types import Spec
 from offline.evaluation.base import ThetaController
 from offline.evaluation.dcopilot import artefact_thetas
 from offline.evaluation.pid import VectorPI, default_gains
 from offline.evaluation.protocol import episodes, simulate
+from offline.evaluation.provenance import HASH_SHOWN
 from plant.spec import FamilySpec, get_family
 from policy_artefact import Artefact, load_artefact
 
@@ -74,28 +80,57 @@ def _artefact_controller(art: Artefact, specs: Sequence[Spec]) -> tuple[FamilySp
     return fam, ThetaController(fam, art.spec, specs, lambda ss: artefact_thetas(art, ss))
 
 
+@dataclass(frozen=True)
+class TransferSettings:
+    """What one transfer run compares, on which plants, over which episodes."""
+
+    models: Path = Path("models")
+    compare: Path | None = None  # a second artefact root, reported as "before"
+    results: Path = Path("results")  # the evaluation's results (the tuned PI's gains)
+    split: str = "all"
+    seeds: tuple[int, ...] = (0, 1)
+    days: float = 3.0
+    with_mpc: bool = False
+    meta_rl: bool = False  # MAML (adapted on each plant) and PEARL (context inferred on each plant)
+    budget: str = "full"  # the meta-RL baselines' budget (their meta-training comes from the cache)
+    build_work: Path = Path(DEFAULT_BUILD_WORK)
+
+
+def _meta_rl(family: str, s: TransferSettings, cache: Path) -> tuple[Any, Any] | None:
+    """(context, PEARL method) of the evaluation's meta-trained baselines (cached; trained if absent)."""
+    if not s.meta_rl:
+        return None
+    from offline.evaluation import pearl
+    from offline.evaluation.budgets import get_budget
+    from offline.evaluation.runner import make_context
+
+    ctx = make_context(
+        family, get_budget(s.budget), s.models, cache, Path(str(s.build_work).format(family=family))
+    )
+    return ctx, pearl.prepare(ctx)
+
+
 def run_transfer(
-    family: str,
-    models: Path,
-    compare: Path | None,
-    results: Path,
-    split: str,
-    seeds: Sequence[int],
-    days: float,
-    with_mpc: bool,
-    log: Any = print,
+    family: str, s: TransferSettings, cache: Path = Path("runs/eval_cache"), log: Any = print
 ) -> list[dict[str, Any]]:
     base = get_family(family)
     ew, ww = base.objective_weights
-    specs, env_seeds = episodes(transfer_specs(base), seeds)
-    arts = {"dcopilot": load_artefact(models / family)}
-    if compare is not None:
-        arts["before"] = load_artefact(compare / family)
+    specs, env_seeds = episodes(transfer_specs(base), s.seeds)
+    arts = {"dcopilot": load_artefact(s.models / family)}
+    if s.compare is not None:
+        arts["before"] = load_artefact(s.compare / family)
+    meta = _meta_rl(family, s, cache)
     rows: list[dict[str, Any]] = []
-    for plant_name, split_name in plants_of(family, split):
+    for plant_name, split_name in plants_of(family, s.split):
         methods = {key: _artefact_controller(art, specs) for key, art in arts.items()}
-        methods["pid"] = (base, VectorPI(base, pid_gains(family, results)))
-        if with_mpc:
+        methods["pid"] = (base, VectorPI(base, pid_gains(family, s.results)))
+        if meta is not None:
+            from offline.evaluation import maml
+
+            ctx, pearl_method = meta
+            methods["maml"] = (ctx.fam, maml.on_plant(ctx, plant_name).make(specs))
+            methods["pearl"] = (ctx.fam, pearl_method.make(specs))
+        if s.with_mpc:
             from offline.evaluation.mpc import MPCController
 
             methods["mpc"] = (
@@ -104,7 +139,7 @@ def run_transfer(
             )
         out: dict[str, dict[str, Any]] = {}
         for key, (fam, ctl) in methods.items():
-            r = simulate(fam, specs, env_seeds, days, ctl, start_day=SUMMER_START_DAY, plant=plant_name)
+            r = simulate(fam, specs, env_seeds, s.days, ctl, start_day=SUMMER_START_DAY, plant=plant_name)
             assert r.out_of_band is not None
             out[key] = {
                 "family": family,
@@ -121,11 +156,12 @@ def run_transfer(
                 if ref in out and ref != key:
                     row[f"gap_{ref}"] = row["objective"] / out[ref]["objective"] - 1.0
             rows.append(row)
-        d = out["dcopilot"]
         log(
-            f"[{family}] {plant_name:<22} {split_name:<8} dcopilot mean {d['mean_violation']:.3f} worst "
-            f"{d['worst_step']:.2f} out {100 * d['out_of_band']:.1f} % gap PI {100 * d.get('gap_pid', 0):+.1f} %"
-            + (f" MPC {100 * d['gap_mpc']:+.1f} %" if "gap_mpc" in d else "")
+            f"[{family}] {plant_name:<22} {split_name:<8} "
+            + "  ".join(
+                f"{k} {r['mean_violation']:.3f}/{r['worst_step']:.2f} C {100 * r.get('gap_pid', 0):+.1f} %"
+                for k, r in out.items()
+            )
         )
     return rows
 
@@ -149,7 +185,7 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def plot(rows: Sequence[dict[str, Any]], path: Path) -> None:
+def plot(rows: Sequence[dict[str, Any]], path: Path, stamp: str = "") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -168,9 +204,35 @@ def plot(rows: Sequence[dict[str, Any]], path: Path) -> None:
         ax.set_xticks(x + 0.4 - width / 2, plants, rotation=60, ha="right", fontsize=8)
         ax.set_title(title)
     axes[1].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.04 if stamp else 0.0, 1.0, 1.0))
+    if stamp:
+        fig.text(0.005, 0.005, stamp, fontsize=6, color="0.3", ha="left", va="bottom")
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def write_family(
+    family: str, s: TransferSettings, out: Path, cache: Path = Path("runs/eval_cache"), command: str = ""
+) -> list[dict[str, Any]]:
+    """Run one family and write ``transfer_<f>.csv``, ``.md`` (stamped with the artefact and command) and
+    ``.png`` under ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows = run_transfer(family, s, cache)
+    with open(out / f"transfer_{family}.csv", "w", newline="") as fh:
+        keys = sorted(
+            {k for r in rows for k in r}, key=lambda k: list(rows[0]).index(k) if k in rows[0] else 99
+        )
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    art = load_artefact(s.models / family)
+    made = f"artefact {art.artefact_version} ({art.version_hash[:HASH_SHOWN]})"
+    made += f"; made by `{command}`" if command else ""
+    text = table(rows)
+    (out / f"transfer_{family}.md").write_text(f"{text}\n\n_Made with {made}._\n")
+    plot(rows, out / f"transfer_{family}.png", made.replace("`", ""))
+    print(text)
+    return rows
 
 
 def register(subparsers: Any) -> argparse.ArgumentParser:
@@ -183,27 +245,33 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--seeds", default="0,1", help="comma list of episode seeds")
     p.add_argument("--days", type=float, default=3.0)
     p.add_argument("--mpc", action="store_true", help="also the MPC on each plant (slow)")
+    p.add_argument(
+        "--meta-rl",
+        action="store_true",
+        help="also MAML (adapted on each plant) and PEARL (context inferred there), meta-trained by the "
+        "evaluation (read from --cache; trained first when absent)",
+    )
+    p.add_argument("--budget", default="full", choices=["quick", "full", "smoke"], help="meta-RL budget")
+    p.add_argument("--cache", type=Path, default=Path("runs/eval_cache"), help="the evaluation's cache")
     p.add_argument("--out", type=Path, default=Path("results/transfer"))
     p.set_defaults(func=run)
     return p
 
 
 def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
-    args.out.mkdir(parents=True, exist_ok=True)
-    seeds = [int(s) for s in str(args.seeds).split(",") if s.strip()]
+    seeds = tuple(int(x) for x in str(args.seeds).split(",") if x.strip())
+    s = TransferSettings(
+        models=args.models,
+        compare=args.compare,
+        results=args.results,
+        split=args.split,
+        seeds=seeds,
+        days=args.days,
+        with_mpc=args.mpc,
+        meta_rl=args.meta_rl,
+        budget=args.budget,
+    )
+    command = "python -m offline.evaluation transfer " + " ".join(shlex.quote(a) for a in (argv or []))
     for f in args.family:
-        rows = run_transfer(
-            f, args.models, args.compare, args.results, args.split, seeds, args.days, args.mpc
-        )
-        with open(args.out / f"transfer_{f}.csv", "w", newline="") as fh:
-            keys = sorted(
-                {k for r in rows for k in r}, key=lambda k: list(rows[0]).index(k) if k in rows[0] else 99
-            )
-            w = csv.DictWriter(fh, fieldnames=keys)
-            w.writeheader()
-            w.writerows(rows)
-        text = table(rows)
-        (args.out / f"transfer_{f}.md").write_text(text + "\n")
-        plot(rows, args.out / f"transfer_{f}.png")
-        print(text)
+        write_family(f, s, args.out, args.cache, command)
     return 0

@@ -69,8 +69,30 @@ def test_evaluate_cli_on_a_tiny_artefact(tiny_models: Path, tmp_path: Path, caps
     assert "Table I analogue" in capsys.readouterr().out
     t1 = (out / "table1.md").read_text()
     assert "**" in t1 and "DCoPilot" in t1
-    # tables can be rebuilt from raw results alone
+    # every table names the artefact it was made with (version and manifest hash) and the command
+    from policy_artefact import load_artefact
+
+    art = load_artefact(tiny_models / "a")
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["artefacts"]["a"] == {
+        "family": "a",
+        "version": art.artefact_version,
+        "version_hash": art.version_hash,
+        "committed": True,
+    }
+    stamp = f"{art.artefact_version} ({art.version_hash[:12]})"
+    for name in ("table1.md", "bars.md", "results.md"):
+        text = (out / name).read_text()
+        assert stamp in text and "--methods pid,fixed_drl,cpn,dcopilot,oracle,mpc" in text, name
+    assert (out / "table1.csv").read_text().splitlines()[-1] == f"artefact,{stamp}"
+    assert "Worst case and the cost of a new specification" in (out / "results.md").read_text()
+    summary = (out / "summary.csv").read_text().splitlines()
+    assert "artefact_version" in summary[0] and all(art.artefact_version in r for r in summary[1:])
+    # tables can be rebuilt from raw results alone; the stamp still names the run that made the numbers
     assert main(["evaluate", "--tables-only", "--out", str(out)]) == 0
+    assert "--methods pid,fixed_drl,cpn,dcopilot,oracle,mpc" in (out / "table1.md").read_text()
+    run = json.loads((out / "run.json").read_text())
+    assert "--tables-only" in run["tables_rebuilt_by"] and "--tables-only" not in run["command"]
 
 
 @pytest.mark.slow

@@ -38,3 +38,22 @@ def test_fig8_draws_the_violation_on_its_day(tmp_path: Path, monkeypatch) -> Non
     assert (tmp_path / "fig8.png").stat().st_size > 0
     monkeypatch.undo()
     plt.close("all")
+
+
+def test_a_figure_names_its_artefact_and_command(tmp_path: Path, monkeypatch) -> None:
+    """The provenance stamp is drawn into the figure itself (a PNG copied elsewhere still says where it
+    came from); without one the figure has no such text."""
+    import matplotlib.pyplot as plt
+
+    n = 96
+    series = {"temperature": [24.0] * n, "violation": [0.0] * n, "mean_violation": 0.0}
+    data = {"setpoint": [24.0] * n, "window_days": 3, "dcopilot": series, "retrain": series, "events": {}}
+    drawn = []
+    monkeypatch.setattr(plt, "close", lambda fig: drawn.append(fig))
+    stamp = "artefacts a-20261223T211949Z (95add8dcfaf8); made by python -m offline evaluate --all"
+    fig8(data, tmp_path / "stamped.png", stamp)
+    fig8(data, tmp_path / "plain.png")
+    stamped, plain = ([t.get_text() for t in f.texts] for f in drawn)
+    assert stamp in stamped and not any("artefact" in t for t in plain)
+    monkeypatch.undo()
+    plt.close("all")

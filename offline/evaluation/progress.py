@@ -1,0 +1,77 @@
+"""Progress and a time estimate for a long evaluation: one line per finished stage with the elapsed time and
+the time left, from measured stage times scaled by how fast this machine has been so far.
+
+The estimates are the wall times measured for the full budget on the 2-core machine
+(docs/evaluation.md, "The command"); a cached stage takes about nothing, so a rerun's estimate falls as
+soon as the first cached stages finish (the scale is clamped so one outlier cannot swing it far).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+# full budget, one family, 2 CPU cores (2026-12-25, two families at a time): seconds per stage
+FULL_STAGE_S: dict[str, float] = {
+    "pid": 10.0,
+    "fixed_drl": 45.0,
+    "cpn": 5.0,
+    "abl": 100.0,
+    "piecewise": 300.0,
+    "dcopilot_small": 250.0,
+    "dcopilot": 10.0,
+    "maml": 900.0,
+    "pearl": 600.0,
+    "oracle": 300.0,
+    "mpc": 150.0,
+    "figures": 900.0,  # family a only: Figs. 7, 8, 10, 11
+    "transfer": 240.0,
+}
+DEFAULT_STAGE_S = 60.0
+SCALE_RANGE = (0.2, 5.0)
+
+
+def _hms(seconds: float) -> str:
+    s = int(max(0.0, seconds))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+@dataclass
+class Progress:
+    """The planned ``stages`` ((family, stage) pairs) of one run; :meth:`done` logs each as it ends."""
+
+    stages: Sequence[tuple[str, str]]
+    log: Callable[[str], None] = print
+    estimate_s: dict[str, float] = field(default_factory=lambda: dict(FULL_STAGE_S))
+    clock: Callable[[], float] = time.perf_counter
+    _t0: float = field(init=False)
+    _done: list[tuple[str, str]] = field(init=False, default_factory=list)
+
+    def __post_init__(self) -> None:
+        self._t0 = self.clock()
+        self.log(f"plan: {len(self.stages)} stages, about {_hms(self.estimate())} on 2 cores (estimate)")
+
+    def _est(self, stage: str) -> float:
+        return self.estimate_s.get(stage, DEFAULT_STAGE_S)
+
+    def estimate(self) -> float:
+        """Seconds left: the remaining stages' estimates scaled by measured / estimated so far."""
+        left = [s for s in self.stages if s not in self._done]
+        rest = sum(self._est(stage) for _, stage in left)
+        est_done = sum(self._est(stage) for _, stage in self._done)
+        if est_done <= 0:
+            return rest
+        lo, hi = SCALE_RANGE
+        scale = min(max((self.clock() - self._t0) / est_done, lo), hi)
+        return rest * scale
+
+    def done(self, family: str, stage: str, note: str = "") -> None:
+        """Stage ``stage`` of ``family`` ended (ran, was cached, failed or was skipped)."""
+        if (family, stage) not in self._done:
+            self._done.append((family, stage))
+        n = len(self._done)
+        self.log(
+            f"[{n}/{len(self.stages)}] {family} {stage}{' ' + note if note else ''}: elapsed "
+            f"{_hms(self.clock() - self._t0)}, about {_hms(self.estimate())} left"
+        )
