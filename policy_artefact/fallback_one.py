@@ -23,6 +23,7 @@ from policy_artefact.float_ops import ieee_div as _div
 from policy_artefact.float_ops import np_max as _max
 from policy_artefact.float_ops import np_min as _min
 from policy_artefact.float_ops import towards as _towards_one
+from policy_artefact.load_model import load_ratio, update_fit
 
 # Line for line the arithmetic of :func:`fallback_step` (same operations in the same order, so the same
 # IEEE doubles); numpy's NaN-propagating maximum/minimum/clip are those of :mod:`policy_artefact.float_ops`.
@@ -67,13 +68,8 @@ def _fallback_step_one(
     rise: float | None = None
     if x.utilisation is not None and state.utilisation is not None:
         u_now, u_old = _f(x.utilisation), _f(state.utilisation)
-        if x.it_power is not None:
-            p = _f(x.it_power)
-            fit = [0.0] * 5 if fit is None else fit
-            if _fin(p) and _fin(u_old):
-                row = (1.0, u_old, p, u_old * u_old, u_old * p)
-                fit = [tuning.load_memory * f + r for f, r in zip(fit, row, strict=True)]
-        ratio = _load_ratio_one(fit, u_now, u_old, tuning.idle_share)
+        fit = update_fit(fit, u_old, None if x.it_power is None else _f(x.it_power), tuning.load_memory)
+        ratio = load_ratio(fit, u_now, u_old, tuning.idle_share)
         rise = ratio - 1.0 if _fin(ratio) else 0.0
     if layout.airflow is not None:
         a = layout.airflow
@@ -138,24 +134,3 @@ def _fallback_step_one(
         None if h_err is None else np.float64(h_err if _fin(h_err) else _NAN),  # type: ignore[arg-type]
     )
     return arr, new_state
-
-
-def _load_ratio_one(fit: list[float] | None, u_now: float, u_old: float, idle_share: float) -> float:
-    phi = idle_share
-    prior = (phi + (1 - phi) * u_now) / _max(phi + (1 - phi) * u_old, 1e-6)
-    if fit is None:
-        return prior
-    n, su, sp, suu, sup = fit
-    if not n > 8:
-        return prior
-    mu, mp = su / n, sp / n
-    var = suu / n - mu * mu
-    if not var > 4e-4:
-        return prior
-    b = (sup / n - mu * mp) / var
-    a = mp - b * mu
-    den = a + b * u_old
-    if not den > 0:
-        return prior
-    fitted = (a + b * u_now) / den
-    return clip_float(fitted, 0.5, 2.0) if _fin(fitted) else prior

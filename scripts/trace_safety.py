@@ -46,21 +46,28 @@ def main() -> None:
         fs = sim.spec
         if k == 0:
             print(
-                f"{case.name} (family {case.family}); per zone: zone C/setpoint, p|f, reasons, {fs.action_names}"
+                f"{case.name} (family {case.family}); per zone: zone C/setpoint, p|f, reasons, "
+                f"{[*fs.action_names, 'loop_setpoint']}"
             )
         if k % args.every:
             return
         zone = fs.obs_names.index("zone_air_temperature")
+        # a supervisory zone's answer has no airflow (nan here) and the site loop's setpoint instead
+        names = [*fs.action_names, "loop_setpoint"]
         cols = [
             _line(
                 float(obs[i, zone]),
                 sim.psi[i]["temperature_setpoint"],
                 r,
-                [r["setpoints"][n] for n in fs.action_names],
+                [r["setpoints"].get(n, float("nan")) for n in names],
             )
             for i, r in enumerate(responses)
         ]
-        print(f"{k:4d} " + " | ".join(cols), flush=True)
+        load = ""
+        if "workload_next" in fs.obs_names:  # the utilisation read now and the coming step's (forecast)
+            u, n = (fs.obs_names.index(x) for x in ("workload_utilisation", "workload_next"))
+            load = f"u {obs[0, u]:.2f}->{obs[0, n]:.2f} "
+        print(f"{k:4d} {load}" + " | ".join(cols), flush=True)
 
     with tempfile.TemporaryDirectory() as tmp:
         no_regen = {"DCOPILOT_TELEMETRY_AUTO_REGENERATE": "false"}

@@ -113,8 +113,9 @@ class ActionService:
 
         plant_runs = readback(art, req.observation, check.usable)
         d = self.safety.step(
-            zone_id, art, check, psi, active is not None, req.timestamp, now, policy, plant_runs
-        )
+            zone_id, art, check, psi, active is not None, req.timestamp, now, policy, plant_runs,
+            sup is not None,
+        )  # fmt: skip
         change = d.trust_change
         if change is not None:
             version = entry.version if change.version is None else change.version

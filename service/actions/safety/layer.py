@@ -165,14 +165,17 @@ class SafetyLayer:
         now: float,
         policy: Callable[[], np.ndarray],
         readback: Mapping[int, float] | None = None,
+        supervisory: bool = False,
     ) -> Decision:
         """Decide who acts this step and with which setpoints; ``policy()`` is called only if it acts.
         ``readback``: action index -> the setpoint the plant runs now, as the client read it back (the
-        previous-action observations it sent itself); used when the layer has no recent setpoint of its own."""
+        previous-action observations it sent itself); used when the layer has no recent setpoint of its own
+        (and, ``supervisory``, for the airflow the site's loop runs)."""
         s, z = self._s, self.zone(zone_id)
         x = self.inputs(
-            z, ArtefactConstants.of(art), check, zone_id, psi, has_policy, timestamp, now, policy, readback
-        )
+            z, ArtefactConstants.of(art), check, zone_id, psi, has_policy, timestamp, now, policy, readback,
+            supervisory,
+        )  # fmt: skip
         messages: list[str] = []
         overrides: list[Override] = []
         for rule, state in zip(self._rules, z.states, strict=True):
@@ -219,6 +222,7 @@ class SafetyLayer:
         now: float,
         policy: Callable[[], np.ndarray] | None,
         readback: Mapping[int, float] | None = None,
+        supervisory: bool = False,
     ) -> StepInputs:
         """The step's inputs: the zone's bands from psi and the SLA, the readings judged against them, and
         where the setpoints start from. Without a recent setpoint of its own the layer starts from what
@@ -245,5 +249,5 @@ class SafetyLayer:
         # positional: the keyword form costs ~1 us more per step
         return StepInputs(
             c, check, zone_id, psi, has_policy, timestamp, now, policy, readback,
-            t_band, h_band, temp, rh, t_v, h_v, start, own is None, refs, [], None,
+            t_band, h_band, temp, rh, t_v, h_v, start, own is None, refs, [], None, supervisory,
         )  # fmt: skip

@@ -53,6 +53,7 @@ class StepInputs:
     refs: list[np.ndarray] = field(default_factory=list)  # the envelope's move references
     reasons: list[FallbackReason] = field(default_factory=list)  # the verdicts so far
     setpoints: np.ndarray | None = None
+    supervisory: bool = False  # the site's loop runs the fan (the zone's integration)
 
     @property
     def usable(self) -> dict[str, float]:

@@ -3,7 +3,10 @@ the same setpoints (to 1e-6 relative: the policy's float32 forward may round dif
 or CPU; a logic change moves them far more), the same controller, fallback reasons, overrides, messages, hand-off and
 distrust state, SLA figures and derived values (fixture: ``data/action_replay.json``, recorded with
 ``tests/service/action_replay.py --record`` before the hot path was rewritten; the ``integration`` key,
-added to the response later, was added to each recorded step as "direct" rather than re-recording)."""
+added to the response later, was added to each recorded step as "direct" rather than re-recording).
+Re-recorded on purpose for issue 24's load anticipation (the envelope predicts the coming step's IT load,
+so with this scenario's utilisation swinging 0.2..0.8 the envelope moved the supply setpoint on 154 of the
+200 steps, by up to 2.2 C through the path it then takes; every step kept its controller and reasons)."""
 
 from __future__ import annotations
 

@@ -40,10 +40,12 @@ def settings(**kw: object) -> Settings:
     return Settings(database_url="sqlite://", **kw)  # type: ignore[arg-type]
 
 
-def inputs(zone: float | None = 24.0, supply: float = 18.0, t: float = 0.0, **kw: object) -> StepInputs:
+def inputs(
+    zone: float | None = 24.0, supply: float = 18.0, t: float = 0.0, util: float = 0.5, **kw: object
+) -> StepInputs:
     """A step of the test zone: the readings judged against its band as the layer does."""
     obs = {"zone_air_temperature": zone, "supply_air_temperature": supply, "it_power": 90.0}
-    obs["workload_utilisation"] = 0.5
+    obs["workload_utilisation"] = util
     check = check_readings(CONSTS, obs)
     band = CONSTS.temperature_band.band(PSI)
     assert band is not None
@@ -314,6 +316,59 @@ def test_envelope_blocks_a_move_predicted_past_the_margin():
     )
     x = inputs(zone=24.5, refs=[last], setpoints=np.array([21.0, 0.65]), reasons=[FallbackReason.STALE])
     assert envelope_guard(e, x, s).setpoints is None
+
+
+def test_envelope_predicts_the_coming_step_load():
+    """A scheduled step down (utilisation 1.0 last step, 0.5 now): with the idle-share prior (0.3) the
+    coming heat is 0.65 of what the 6 K coil rise shows, so holding 18 C supply air would put the zone at
+    18 + 3.9 = 21.9 C, below the 23.2 C floor; the supply setpoint rises to 23.2 - 3.9 = 19.3 C. The same
+    step with the load held passes untouched, and a stale utilisation (over 1.5 steps old) predicts no
+    change."""
+    s = settings(envelope_margin_c=0.2)
+    last = np.array([18.0, 0.65])
+
+    def step(e: EnvelopeState, t: float, util: float) -> np.ndarray | None:
+        """The envelope's setpoints where it moved any (None: the policy's passed untouched)."""
+        x = inputs(zone=24.0, supply=18.0, t=t, util=util, start=last, refs=[last], setpoints=last.copy())
+        v = envelope_guard(e, x, s)
+        return v.setpoints if v.overrides else None
+
+    e = EnvelopeState()
+    assert step(e, 0.0, 1.0) is None  # the first step: no load seen before, nothing predicted
+    out = step(e, 900.0, 0.5)
+    assert out is not None and out[0] == pytest.approx(23.2 - 6.0 * 0.65) and out[1] == 0.65
+    held = EnvelopeState()
+    step(held, 0.0, 0.5)
+    assert step(held, 900.0, 0.5) is None
+    stale = EnvelopeState()
+    step(stale, 0.0, 1.0)
+    assert step(stale, 2 * 900.0, 0.5) is None
+
+
+def test_envelope_in_a_supervisory_zone_predicts_with_the_loops_airflow_range():
+    """The site's loop runs the fan (read back at 0.5; range 0.3..1.0) and holds the zone while it has
+    room: 24 C on 18 C supply air is 3 (fraction x K) of heat. At the loop's maximum 21 C supply air leaves
+    the zone at 24 C, inside the 24.8 C cap, so the policy's 21 C passes (a direct zone at its 0.65 airflow
+    would have been held at 18.8 C); after a step down to 0.65 of the heat, 15 C supply air would overcool
+    the zone with the loop at its minimum (15 + 1.95 / 0.3 = 21.5 C): raised to 23.2 - 6.5 = 16.7 C."""
+    s = settings(envelope_margin_c=0.2)
+    last = np.array([18.0, 0.65])
+
+    def step(e: EnvelopeState, t: float, util: float, want: float, **kw: object) -> np.ndarray | None:
+        x = inputs(
+            zone=24.0, supply=18.0, t=t, util=util, start=last, refs=[last], setpoints=np.array([want, 0.65]),
+            readback={0: 18.0, 1: 0.5}, **kw,
+        )  # fmt: skip
+        v = envelope_guard(e, x, s)
+        return v.setpoints if v.overrides else None
+
+    assert step(EnvelopeState(), 0.0, 0.5, 21.0, supervisory=True) is None
+    direct = step(EnvelopeState(), 0.0, 0.5, 21.0)
+    assert direct is not None and direct[0] == pytest.approx(18.8)
+    e = EnvelopeState()
+    step(e, 0.0, 1.0, 18.0, supervisory=True)
+    out = step(e, 900.0, 0.5, 15.0, supervisory=True)
+    assert out is not None and out[0] == pytest.approx(23.2 - 0.5 * 6.0 * 0.65 / 0.3)
 
 
 def test_envelope_steps_the_coil_water_of_a_short_coil_past_the_hot_margin():
