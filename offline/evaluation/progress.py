@@ -12,21 +12,22 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-# full budget, one family, 2 CPU cores (2026-12-25, two families at a time): seconds per stage
+# full budget, one family, measured 2026-12-25 on the 2-core machine (two evaluation processes side by
+# side): mean wall seconds per stage over the five families; figures = family a's Figs. 7, 8, 10, 11
 FULL_STAGE_S: dict[str, float] = {
-    "pid": 10.0,
-    "fixed_drl": 45.0,
-    "cpn": 5.0,
-    "abl": 100.0,
-    "piecewise": 300.0,
-    "dcopilot_small": 250.0,
-    "dcopilot": 10.0,
-    "maml": 900.0,
-    "pearl": 600.0,
-    "oracle": 300.0,
-    "mpc": 150.0,
-    "figures": 900.0,  # family a only: Figs. 7, 8, 10, 11
-    "transfer": 240.0,
+    "pid": 11.0,
+    "fixed_drl": 61.0,
+    "cpn": 1.0,
+    "abl": 161.0,
+    "piecewise": 181.0,
+    "dcopilot_small": 176.0,
+    "dcopilot": 1.0,
+    "maml": 216.0,
+    "pearl": 246.0,
+    "oracle": 219.0,
+    "mpc": 130.0,
+    "figures": 140.0,  # per family: a's 696 s, the others' figure data is read from the methods' runs
+    "transfer": 10.0,
 }
 DEFAULT_STAGE_S = 60.0
 SCALE_RANGE = (0.2, 5.0)
