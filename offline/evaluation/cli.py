@@ -107,6 +107,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
     budget = get_budget(args.budget)
     t0 = time.perf_counter()
     families, methods = _families(args.family), _methods(args.methods)
+    cmd = _command(argv)
     if not args.tables_only:
         stages = planned_stages(families, methods, not args.no_figures)
         stages += [(f, "transfer") for f in families] if args.all else []
@@ -132,10 +133,9 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> int:
                     transfer.TransferSettings(models=Path(args.models), results=out, meta_rl=True),
                     out / "transfer",
                     cache=Path(args.cache),
-                    command=_command(argv),
+                    command=cmd,
                 )
                 progress.done(f, "transfer")
-    cmd = _command(argv)
     prev = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
     history = list(prev.get("commands", []))
     if not args.tables_only:

@@ -24,14 +24,15 @@ def _plt() -> Any:
     return plt
 
 
-def _save(plt: Any, fig: Any, path: Path, stamp: str) -> None:
-    """Lay out, print the provenance stamp in the bottom margin (artefact versions and command), save."""
+def save_stamped(plt: Any, fig: Any, path: Path, stamp: str, dpi: int = 90) -> None:
+    """Lay out, print the provenance stamp in the bottom margin (artefact versions and command), save and
+    close: every evaluation figure (the transfer table's too) goes out through here."""
     if stamp:
         fig.tight_layout(rect=(0.0, 0.035, 1.0, 1.0))
         fig.text(0.005, 0.005, stamp, fontsize=6, color="0.3", ha="left", va="bottom", wrap=True)
     else:
         fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
 
 
@@ -58,7 +59,7 @@ def fig7(data: dict[str, Any], path: Path, stamp: str = "") -> None:
     axes[1].set_title("environment generalisation (nominal setpoint)")
     axes[1].legend(fontsize=7)
     fig.suptitle("Fig. 7 analogue, family (a): temperature error")
-    _save(plt, fig, path, stamp)
+    save_stamped(plt, fig, path, stamp)
 
 
 def daily_means(values: np.ndarray, steps_per_day: int = 96) -> tuple[np.ndarray, np.ndarray]:
@@ -92,7 +93,7 @@ def fig8(data: dict[str, Any], path: Path, stamp: str = "") -> None:
     axes[0].legend(fontsize=7, loc="upper right")
     axes[1].legend(fontsize=7)
     fig.suptitle("Fig. 8 analogue, family (a): SLA 25 -> 23 C on day 14, 110 -> 145 servers on day 28")
-    _save(plt, fig, path, stamp)
+    save_stamped(plt, fig, path, stamp)
 
 
 def _curves(path: Path) -> list[dict[str, float]]:
@@ -161,7 +162,7 @@ def fig9(
     axes[1].set_title("distillation loss (artefact curves)")
     axes[1].legend(fontsize=6)
     fig.suptitle(f"Fig. 9 analogue, family ({family}): hypernetwork vs CPN")
-    _save(plt, fig, path, stamp)
+    save_stamped(plt, fig, path, stamp)
 
 
 def fig11(data: dict[str, Any], committed: Path | None, path: Path, stamp: str = "") -> None:
@@ -220,7 +221,7 @@ def fig11(data: dict[str, Any], committed: Path | None, path: Path, stamp: str =
         ax.set_xlabel("reward-evolution iteration")
         ax.legend(fontsize=7)
     fig.suptitle("Fig. 11 analogue, family (a)")
-    _save(plt, fig, path, stamp)
+    save_stamped(plt, fig, path, stamp)
 
 
 def fig10(data: dict[str, Any], path: Path, stamp: str = "") -> None:
@@ -243,7 +244,7 @@ def fig10(data: dict[str, Any], path: Path, stamp: str = "") -> None:
     axes[2].legend(fontsize=7)
     servers = " -> ".join(f"{s:g}" for s in data["servers"])
     fig.suptitle(f"Fig. 10 analogue, family (a), zero-shot: servers {servers}, SLA 22 C")
-    _save(plt, fig, path, stamp)
+    save_stamped(plt, fig, path, stamp)
 
 
 def write_all(out: Path, command: str = "") -> list[str]:

@@ -33,9 +33,10 @@ from offline.common.config import DEFAULT_WORK_DIR as DEFAULT_BUILD_WORK
 from offline.common.types import Spec
 from offline.evaluation.base import ThetaController
 from offline.evaluation.dcopilot import artefact_thetas
+from offline.evaluation.figures import save_stamped
 from offline.evaluation.pid import VectorPI, default_gains
 from offline.evaluation.protocol import episodes, simulate
-from offline.evaluation.provenance import HASH_SHOWN
+from offline.evaluation.provenance import ArtefactUsed
 from plant.spec import FamilySpec, get_family
 from policy_artefact import Artefact, load_artefact
 
@@ -204,11 +205,7 @@ def plot(rows: Sequence[dict[str, Any]], path: Path, stamp: str = "") -> None:
         ax.set_xticks(x + 0.4 - width / 2, plants, rotation=60, ha="right", fontsize=8)
         ax.set_title(title)
     axes[1].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    fig.tight_layout(rect=(0.0, 0.04 if stamp else 0.0, 1.0, 1.0))
-    if stamp:
-        fig.text(0.005, 0.005, stamp, fontsize=6, color="0.3", ha="left", va="bottom")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_stamped(plt, fig, path, stamp, dpi=110)
 
 
 def write_family(
@@ -226,7 +223,7 @@ def write_family(
         w.writeheader()
         w.writerows(rows)
     art = load_artefact(s.models / family)
-    made = f"artefact {art.artefact_version} ({art.version_hash[:HASH_SHOWN]})"
+    made = "artefact " + ArtefactUsed(family, art.artefact_version, art.version_hash).short
     made += f"; made by `{command}`" if command else ""
     text = table(rows)
     (out / f"transfer_{family}.md").write_text(f"{text}\n\n_Made with {made}._\n")
